@@ -1,0 +1,62 @@
+"""RAO tables: the columns of ``floating-body rao --csv``.
+
+Columns: ``omega_rad_s, heading_deg``, then for each mode in the database's
+order ``<name>_amp`` (m/m or rad/m) and ``<name>_phase_deg`` (relative to the
+wave elevation at the origin, positive = lag; see :mod:`..core.conventions`).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import IO, Mapping
+
+import numpy as np
+
+from ..core.conventions import RIGID_DOF_NAMES
+from ..core.database import HydroDatabase
+from ..core.frequency_domain import amplitude_phase_deg, rao
+
+
+def rao_table(db: HydroDatabase, omega: np.ndarray, heading_deg: float,
+              extra_damping: Mapping[str, float] | None = None, fixed_payload: bool = False
+              ) -> dict[str, np.ndarray]:
+    """Column name -> values of the RAO table at ``omega`` for ``heading_deg``."""
+    if fixed_payload:
+        db = db.subset(list(RIGID_DOF_NAMES))
+        extra_damping = {k: v for k, v in (extra_damping or {}).items() if k in RIGID_DOF_NAMES}
+    xi = rao(db, omega, heading_deg, extra_damping)
+    amp, phase = amplitude_phase_deg(xi)
+    table: dict[str, np.ndarray] = {"omega_rad_s": np.asarray(omega, float),
+                                    "heading_deg": np.full(len(omega), float(heading_deg))}
+    for k, name in enumerate(db.dof_names):
+        table[f"{name}_amp"] = amp[:, k]
+        table[f"{name}_phase_deg"] = phase[:, k]
+    return table
+
+
+def write_rao_csv(table: Mapping[str, np.ndarray], out: str | Path | IO[str]) -> None:
+    """Write ``table`` as CSV to a path or an open text stream."""
+    names = list(table)
+    rows = np.column_stack([table[n] for n in names])
+
+    def write(stream: IO[str]) -> None:
+        writer = csv.writer(stream, lineterminator="\n")
+        writer.writerow(names)
+        for row in rows:
+            writer.writerow([f"{v:.10g}" for v in row])
+
+    if isinstance(out, (str, Path)):
+        with open(out, "w", newline="") as stream:
+            write(stream)
+    else:
+        write(out)
+
+
+def read_rao_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a table written by :func:`write_rao_csv`."""
+    with open(path, newline="") as stream:
+        reader = csv.reader(stream)
+        names = next(reader)
+        rows = np.array([[float(v) for v in row] for row in reader])
+    return {n: rows[:, k] for k, n in enumerate(names)}

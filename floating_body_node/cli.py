@@ -1,0 +1,118 @@
+"""The ``floating-body`` umbrella command: ``precompute``, ``rao`` (and later ``replay``, ``waves``, ``plot``).
+
+Every subcommand turns a bad input into one clear error line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from .core.errors import FloatingBodyError
+
+
+def _default_database() -> str:
+    from .resources import bundled_database
+    return str(bundled_database())
+
+
+def _key_values(items: Sequence[str], what: str) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items:
+        for pair in item.split(","):
+            name, sep, value = pair.partition("=")
+            if not sep:
+                raise FloatingBodyError(f"{what}: expected MODE=VALUE, found {pair!r}")
+            try:
+                out[name.strip()] = float(value)
+            except ValueError:
+                raise FloatingBodyError(f"{what}: {value!r} is not a number (in {pair!r})") from None
+    return out
+
+
+def _cmd_precompute(args: argparse.Namespace) -> int:
+    from .precompute.run import precompute
+    precompute(args.case, args.output, panel_size=args.panel_size, omega_min=args.omega_min,
+               omega_max=args.omega_max, omega_step=args.omega_step,
+               heading_step_deg=args.heading_step, hydro_from=args.hydro_from,
+               formulation=args.formulation, quiet=args.quiet)
+    return 0
+
+
+def _cmd_rao(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .analysis.rao_table import rao_table, write_rao_csv
+    from .core.database import load_database
+
+    db = load_database(args.database)
+    if args.omega_step <= 0 or args.omega_max < args.omega_min:
+        raise FloatingBodyError("--omega-step must be > 0 and --omega-max >= --omega-min")
+    omega = np.arange(args.omega_min, args.omega_max + 0.5 * args.omega_step, args.omega_step)
+    extra = _key_values(args.extra_damping, "--extra-damping")
+    table = rao_table(db, omega, args.heading, extra, fixed_payload=args.fixed_payload)
+    if args.csv:
+        write_rao_csv(table, args.csv)
+        print(f"wrote {args.csv}")
+    else:
+        write_rao_csv(table, sys.stdout)
+    if args.plot:
+        from .analysis.rao_plot import pendulum_rao_figure
+        pendulum_rao_figure(db, omega, args.heading, extra, args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``floating-body``."""
+    parser = argparse.ArgumentParser(prog="floating-body", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("precompute", help="case YAML -> hydrodynamic database (.npz), runs Capytaine")
+    p.add_argument("case", help="case file, e.g. config/crane_barge.yaml")
+    p.add_argument("--output", "-o", required=True, help="database file to write (.npz)")
+    p.add_argument("--panel-size", type=float, help="override bem.panel_size [m]")
+    p.add_argument("--omega-min", type=float, help="override bem.omega_min [rad/s]")
+    p.add_argument("--omega-max", type=float, help="override bem.omega_max [rad/s]")
+    p.add_argument("--omega-step", type=float, help="override bem.omega_step [rad/s]")
+    p.add_argument("--heading-step", type=float, help="headings 0..360 by this step [deg]")
+    p.add_argument("--hydro-from", help="re-use the BEM data of this database (same hull and G)")
+    p.add_argument("--formulation", choices=("new", "old"), default="new",
+                   help="hydrostatic restoring: the paper's (new) or without its second terms (old)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(func=_cmd_precompute)
+
+    p = sub.add_parser("rao", help="frequency-domain response amplitude operators")
+    p.add_argument("--database", default=None, help="database .npz (default: the bundled crane barge)")
+    p.add_argument("--heading", type=float, default=90.0, help="wave heading [deg] (90: toward +y)")
+    p.add_argument("--omega-min", type=float, default=0.2)
+    p.add_argument("--omega-max", type=float, default=1.5)
+    p.add_argument("--omega-step", type=float, default=0.02)
+    p.add_argument("--csv", help="CSV file to write (default: standard output)")
+    p.add_argument("--plot", help="PNG of sway and roll with and without the pendulum, both routes")
+    p.add_argument("--fixed-payload", action="store_true", help="the 6-mode vessel, payload fixed")
+    p.add_argument("--extra-damping", action="append", default=[], metavar="MODE=VALUE[,...]",
+                   help="linear damping per mode [N s/m or N m s/rad], e.g. roll=1e8")
+    p.set_defaults(func=_cmd_rao)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``floating-body``."""
+    args = build_parser().parse_args(argv)
+    if getattr(args, "database", "") is None:
+        args.database = _default_database()
+    try:
+        return int(args.func(args) or 0)
+    except FloatingBodyError as exc:
+        print(f"floating-body {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"floating-body {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,210 @@
+"""The case description read by the precompute: hull, mass, payload, BEM settings.
+
+A case file is YAML (see ``config/crane_barge.yaml``).  All quantities are SI,
+in the earth frame of :mod:`floating_body_node.core.conventions`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .errors import CaseError
+
+
+@dataclass(frozen=True)
+class BoxHull:
+    """A box-shaped hull, symmetric about x = 0 and y = 0, floating with its deck out of the water."""
+
+    length: float
+    beam: float
+    draft: float
+
+    @property
+    def displaced_volume(self) -> float:
+        """Submerged volume at rest [m^3]."""
+        return self.length * self.beam * self.draft
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A point-mass payload hanging on a wire from the crane tip."""
+
+    mass: float
+    wire_length: float
+    crane_tip: tuple[float, float, float]
+
+    @property
+    def position(self) -> np.ndarray:
+        """Hanging position at rest, ``T - l k`` [m]."""
+        tip = np.asarray(self.crane_tip, dtype=float)
+        return tip - np.array([0.0, 0.0, self.wire_length])
+
+
+@dataclass(frozen=True)
+class BemSettings:
+    """Settings of the boundary-element run of the precompute."""
+
+    panel_size: float = 1.25
+    lid_depth: float = 0.1
+    lid_inset: float = 0.5
+    omega_min: float = 0.02
+    omega_max: float = 3.0
+    omega_step: float = 0.02
+    headings_deg: tuple[float, ...] = tuple(float(h) for h in range(0, 360, 15))
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Finite wave frequencies of the run [rad/s]."""
+        n = int(round((self.omega_max - self.omega_min) / self.omega_step)) + 1
+        return self.omega_min + self.omega_step * np.arange(n)
+
+
+@dataclass(frozen=True)
+class Case:
+    """Everything the precompute needs to build a database."""
+
+    name: str
+    hull: BoxHull
+    total_mass: float
+    centre_of_gravity: tuple[float, float, float]
+    radii_of_gyration: tuple[float, float, float]
+    payload: Payload | None
+    rho: float = 1025.0
+    g: float = 9.81
+    water_depth: float = math.inf
+    bem: BemSettings = field(default_factory=BemSettings)
+    source: str = ""
+
+    def without_payload_modes(self) -> "Case":
+        """The same case with the payload fixed at its hanging position (no pendulum modes)."""
+        return Case(self.name + "_fixed_payload", self.hull, self.total_mass,
+                    self.centre_of_gravity, self.radii_of_gyration, None,
+                    self.rho, self.g, self.water_depth, self.bem, self.source)
+
+    def metadata(self) -> dict[str, Any]:
+        """Flat dictionary of the case parameters, stored in the database as ``case_*`` keys."""
+        meta: dict[str, Any] = {
+            "case_name": self.name,
+            "case_hull_length": self.hull.length,
+            "case_hull_beam": self.hull.beam,
+            "case_hull_draft": self.hull.draft,
+            "case_total_mass": self.total_mass,
+            "case_centre_of_gravity": np.asarray(self.centre_of_gravity, dtype=float),
+            "case_radii_of_gyration": np.asarray(self.radii_of_gyration, dtype=float),
+        }
+        if self.payload is not None:
+            meta.update({
+                "case_payload_mass": self.payload.mass,
+                "case_wire_length": self.payload.wire_length,
+                "case_crane_tip": np.asarray(self.payload.crane_tip, dtype=float),
+            })
+        return meta
+
+
+def _get(mapping: dict, key: str, where: str) -> Any:
+    if not isinstance(mapping, dict) or key not in mapping:
+        raise CaseError(f"{where}: missing field '{key}'")
+    return mapping[key]
+
+
+def _positive(value: Any, where: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise CaseError(f"{where}: expected a number, found {value!r}") from None
+    if not math.isfinite(x) or x <= 0.0:
+        raise CaseError(f"{where}: expected a finite positive number, found {value!r}")
+    return x
+
+
+def _vector3(value: Any, where: str) -> tuple[float, float, float]:
+    try:
+        v = tuple(float(c) for c in value)
+    except (TypeError, ValueError):
+        raise CaseError(f"{where}: expected a list of 3 numbers [x, y, z], found {value!r}") from None
+    if len(v) != 3 or not all(math.isfinite(c) for c in v):
+        raise CaseError(f"{where}: expected a list of 3 finite numbers [x, y, z], found {value!r}")
+    return v  # type: ignore[return-value]
+
+
+def case_from_dict(data: dict, source: str = "<dict>") -> Case:
+    """Build and check a :class:`Case` from the parsed YAML mapping ``data``."""
+    if not isinstance(data, dict):
+        raise CaseError(f"{source}: the case file must be a YAML mapping, found {type(data).__name__}")
+    env = data.get("environment", {}) or {}
+    hull_data = _get(data, "hull", source)
+    if hull_data.get("type", "box") != "box":
+        raise CaseError(f"{source}: hull.type must be 'box' (the only hull type so far), "
+                        f"found {hull_data.get('type')!r}")
+    hull = BoxHull(_positive(_get(hull_data, "length", f"{source}: hull"), f"{source}: hull.length"),
+                   _positive(_get(hull_data, "beam", f"{source}: hull"), f"{source}: hull.beam"),
+                   _positive(_get(hull_data, "draft", f"{source}: hull"), f"{source}: hull.draft"))
+    mass_data = _get(data, "mass", source)
+    total_mass = _positive(_get(mass_data, "total_mass", f"{source}: mass"), f"{source}: mass.total_mass")
+    cog = _vector3(_get(mass_data, "centre_of_gravity", f"{source}: mass"), f"{source}: mass.centre_of_gravity")
+    radii = _vector3(_get(mass_data, "radii_of_gyration", f"{source}: mass"), f"{source}: mass.radii_of_gyration")
+    if min(radii) <= 0.0:
+        raise CaseError(f"{source}: mass.radii_of_gyration must be positive, found {list(radii)}")
+    payload = None
+    if data.get("payload") is not None:
+        p = data["payload"]
+        payload = Payload(_positive(_get(p, "mass", f"{source}: payload"), f"{source}: payload.mass"),
+                          _positive(_get(p, "wire_length", f"{source}: payload"), f"{source}: payload.wire_length"),
+                          _vector3(_get(p, "crane_tip", f"{source}: payload"), f"{source}: payload.crane_tip"))
+        if payload.mass >= total_mass:
+            raise CaseError(f"{source}: payload.mass ({payload.mass} kg) must be less than mass.total_mass "
+                            f"({total_mass} kg), which includes it")
+    rho = _positive(env.get("rho", 1025.0), f"{source}: environment.rho")
+    g = _positive(env.get("g", 9.81), f"{source}: environment.g")
+    depth = float(env.get("water_depth", math.inf))
+    if not depth > 0.0:
+        raise CaseError(f"{source}: environment.water_depth must be positive or .inf, found {depth}")
+    if math.isfinite(depth):
+        raise CaseError(f"{source}: only deep water (water_depth: .inf) is supported so far, found {depth}")
+    bem_data = data.get("bem", {}) or {}
+    defaults = BemSettings()
+    try:
+        headings = bem_data.get("headings_deg", defaults.headings_deg)
+        if isinstance(headings, dict):
+            headings = np.arange(float(headings["start"]), float(headings["stop"]) + 1e-9,
+                                 float(headings["step"]))
+        bem = BemSettings(
+            panel_size=_positive(bem_data.get("panel_size", defaults.panel_size), f"{source}: bem.panel_size"),
+            lid_depth=_positive(bem_data.get("lid_depth", defaults.lid_depth), f"{source}: bem.lid_depth"),
+            lid_inset=_positive(bem_data.get("lid_inset", defaults.lid_inset), f"{source}: bem.lid_inset"),
+            omega_min=_positive(bem_data.get("omega_min", defaults.omega_min), f"{source}: bem.omega_min"),
+            omega_max=_positive(bem_data.get("omega_max", defaults.omega_max), f"{source}: bem.omega_max"),
+            omega_step=_positive(bem_data.get("omega_step", defaults.omega_step), f"{source}: bem.omega_step"),
+            headings_deg=tuple(float(h) for h in headings),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        if isinstance(exc, CaseError):
+            raise
+        raise CaseError(f"{source}: bad 'bem' section ({exc}); headings_deg is a list of degrees "
+                        "or {start, stop, step}") from None
+    if bem.omega_max <= bem.omega_min:
+        raise CaseError(f"{source}: bem.omega_max ({bem.omega_max}) must exceed bem.omega_min ({bem.omega_min})")
+    if bem.lid_depth >= hull.draft:
+        raise CaseError(f"{source}: bem.lid_depth ({bem.lid_depth} m) must be less than the draft ({hull.draft} m)")
+    return Case(str(data.get("name", Path(source).stem)), hull, total_mass, cog, radii, payload,
+                rho, g, depth, bem, source)
+
+
+def load_case(path: str | Path) -> Case:
+    """Read a case YAML file; raise :class:`CaseError` with the field at fault."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise CaseError(f"cannot read case file {path}: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise CaseError(f"{path}: not valid YAML: {exc}") from None
+    return case_from_dict(data, str(path))

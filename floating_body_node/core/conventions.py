@@ -1,0 +1,73 @@
+"""Conventions used everywhere in :mod:`floating_body_node`.
+
+This is the one place where the frames, the order and the sign of the modes are
+written down; every other module refers here.
+
+Frames and units
+----------------
+SI units throughout (m, kg, s, N, rad) unless a name carries its unit
+(``heading_deg``).  The earth-fixed frame has its origin at the calm waterline,
+midship, on the centreline, with x forward, y to port and z up.  Gravity is
+``-g k``.  The body frame (G, x', y', z') coincides with the earth frame at rest.
+
+Modes (generalized degrees of freedom)
+--------------------------------------
+The state of the vessel is the vector of modal amplitudes ``xi`` of
+Malenica & Bigot, eq. (15): the first six are the rigid modes, the others
+generalized modes (the two payload pendulum rotations; later, flexible hull
+modes).  Each mode ``i`` is a displacement field ``h_i(x)`` with gradient
+``[grad h_i](x)`` (the Jacobian ``d h_a / d x_b``), so that a material point at
+``x`` moves by ``sum_i xi_i h_i(x)``.
+
+==== =============== ================================================ ========
+ #    name            mode shape h_i(x)                                unit
+==== =============== ================================================ ========
+ 0    surge           i (translation of G)                             m
+ 1    sway            j                                                m
+ 2    heave           k                                                m
+ 3    roll            i x (x - G), rotation about G                    rad
+ 4    pitch           j x (x - G)                                      rad
+ 5    yaw             k x (x - G)                                      rad
+ 6    pendulum_alpha  j x (x - T) on the payload, 0 elsewhere: -l i    rad
+ 7    pendulum_gamma  i x (x - T) on the payload, 0 elsewhere: +l j    rad
+==== =============== ================================================ ========
+
+``T`` is the crane tip and ``l`` the wire length; the payload hangs at
+``P = T - l k``.  ``pendulum_alpha`` is the rotation of the wire relative to
+the hull about y' (the paper's ``h_7 = -l i'``, gradient ``[j']``): a positive
+alpha swings the payload toward -x.  ``pendulum_gamma`` is the rotation about
+x' (``h_8 = +l j'``, gradient ``[i']``): a positive gamma swings it toward +y.
+The pendulum angles are relative to the hull, so the absolute swing of the wire
+about x is ``roll + pendulum_gamma`` and about y ``pitch + pendulum_alpha``.
+
+Waves and time dependence
+-------------------------
+Headings as in Capytaine: ``heading_deg = 0`` is a wave travelling toward +x
+(following seas for a vessel heading +x), 90 toward +y (beam seas from
+starboard).  A regular wave of amplitude ``a`` has elevation
+``eta(x, y, t) = Re[a exp(i (k x cos(beta) + k y sin(beta)) - i omega t)]``.
+Complex amplitudes ``X`` mean ``Re[X exp(-i omega t)]``, also as in Capytaine;
+phases are relative to the wave elevation at the origin, and a positive phase
+is a lag: ``x(t) = |X| cos(omega t - phase)``.
+
+Excitation forces are per metre of wave amplitude, the Froude-Krylov plus the
+diffraction part, with their phase referenced to the elevation at the origin.
+"""
+
+from __future__ import annotations
+
+RIGID_DOF_NAMES: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+PENDULUM_DOF_NAMES: tuple[str, ...] = ("pendulum_alpha", "pendulum_gamma")
+N_RIGID = 6
+
+#: Capytaine's names of the rigid dofs, in our order.
+CAPYTAINE_RIGID_DOF_NAMES: tuple[str, ...] = ("Surge", "Sway", "Heave", "Roll", "Pitch", "Yaw")
+
+#: Unit of the modal amplitude, per mode kind, for CSV headers and docs.
+TRANSLATION_UNIT = "m"
+ROTATION_UNIT = "rad"
+
+
+def dof_unit(name: str) -> str:
+    """Return the SI unit of the amplitude of the mode called ``name``."""
+    return TRANSLATION_UNIT if name in ("surge", "sway", "heave") else ROTATION_UNIT

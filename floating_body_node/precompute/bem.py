@@ -1,0 +1,190 @@
+"""Boundary-element run of the rigid modes with Capytaine 3.0 (the only module importing it).
+
+The hull is meshed with its two reflection symmetries (xOz and yOz), and an
+interior lid slightly below the waterline removes the irregular frequencies.
+The lid stays inset from the hull walls: a lid whose edge touches the walls
+shifts the roll damping by up to 13 % depending on where the edge falls.
+
+Arrays returned follow :mod:`floating_body_node.core.conventions`: indices are
+``[..., influenced_dof, radiating_dof]`` for ``A`` and ``B``, forces per metre
+of wave amplitude with their phase referenced to the origin.
+"""
+
+from __future__ import annotations
+
+import logging
+import resource
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..core.case import BemSettings, BoxHull
+from ..core.conventions import CAPYTAINE_RIGID_DOF_NAMES, N_RIGID
+
+LOG = logging.getLogger(__name__)
+
+
+@dataclass
+class BemResult:
+    """Hydrodynamic coefficients of the rigid modes from one BEM run."""
+
+    omega: np.ndarray                 # (n_omega,) [rad/s]
+    heading_deg: np.ndarray           # (n_heading,) [deg]
+    added_mass: np.ndarray            # (n_omega, 6, 6)
+    radiation_damping: np.ndarray     # (n_omega, 6, 6)
+    added_mass_inf: np.ndarray        # (6, 6)
+    excitation: np.ndarray            # (n_omega, n_heading, 6) complex, FK + diffraction
+    froude_krylov: np.ndarray         # (n_omega, n_heading, 6) complex
+    n_hull_panels: int
+    n_lid_panels: int
+    panel_size: float
+    lid_depth: float
+    lid_inset: float
+    capytaine_version: str
+    wall_time_s: float
+    peak_rss_mb: float
+
+    def metadata(self) -> dict:
+        """Mesh and solver metadata stored in the database as ``bem_*`` keys."""
+        return {
+            "bem_n_hull_panels": self.n_hull_panels,
+            "bem_n_lid_panels": self.n_lid_panels,
+            "bem_panel_size": self.panel_size,
+            "bem_lid_depth": self.lid_depth,
+            "bem_lid_inset": self.lid_inset,
+            "capytaine_version": self.capytaine_version,
+            "bem_wall_time_s": self.wall_time_s,
+        }
+
+
+def _even(n: float) -> int:
+    return max(2, 2 * int(np.ceil(n / 2.0)))
+
+
+def box_meshes(hull: BoxHull, panel_size: float, lid_depth: float, lid_inset: float):
+    """Capytaine meshes of the wetted box hull and of its inset lid, both with two symmetries."""
+    import capytaine as cpt
+    from capytaine.meshes.symmetric_meshes import ReflectionSymmetricMesh
+
+    nx = _even(hull.length / panel_size)
+    ny = _even(hull.beam / panel_size)
+    nz = max(1, int(np.ceil(hull.draft / panel_size)))
+    hull_mesh = cpt.mesh_parallelepiped(size=(hull.length, hull.beam, hull.draft),
+                                        center=(0.0, 0.0, -hull.draft / 2.0),
+                                        resolution=(nx, ny, nz), missing_sides={"top"},
+                                        reflection_symmetry=True, name="hull")
+    lid_length = hull.length - 2.0 * lid_inset
+    lid_beam = hull.beam - 2.0 * lid_inset
+    # A quarter of the lid in x<0, y<0, mirrored like the hull so that the
+    # joined mesh keeps both symmetries.  mesh_rectangle takes (y, x) sizes for
+    # a horizontal rectangle (see Mesh.generate_lid).
+    quarter = cpt.mesh_rectangle(size=(lid_beam / 2.0, lid_length / 2.0),
+                                 center=(-lid_length / 4.0, -lid_beam / 4.0, -lid_depth),
+                                 resolution=(ny // 2, nx // 2), normal=(0.0, 0.0, -1.0),
+                                 name="quarter_lid")
+    lid_mesh = ReflectionSymmetricMesh(ReflectionSymmetricMesh(quarter, plane="yOz"), plane="xOz", name="lid")
+    x, y = lid_mesh.vertices[:, 0], lid_mesh.vertices[:, 1]
+    if not (np.isclose(x.max(), lid_length / 2) and np.isclose(y.max(), lid_beam / 2)):
+        raise RuntimeError("lid mesh does not span the expected rectangle; Capytaine's mesh_rectangle "
+                           "axis convention may have changed")
+    return hull_mesh, lid_mesh
+
+
+def _clear_solver_caches(engine) -> None:
+    """Free the influence matrices of the frequency just solved.
+
+    The engine keeps the last matrices, and in Capytaine 3.0.0 the block-
+    circulant matrices of symmetric meshes memoize their conversions in
+    class-level ``functools.lru_cache`` s that hold every matrix ever built:
+    without this, a 150-frequency sweep of the crane barge runs out of 24 GB.
+    """
+    from capytaine.tools import block_circulant_matrices
+
+    engine.last_computed_inputs = None
+    engine.last_computed_matrices = None
+    for cls in vars(block_circulant_matrices).values():
+        if isinstance(cls, type):
+            for attr in vars(cls).values():
+                if hasattr(attr, "cache_clear"):
+                    attr.cache_clear()
+
+
+def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: float, g: float,
+            omega: np.ndarray | None = None, progress: Callable[[int, int, float], None] | None = None
+            ) -> BemResult:
+    """Solve the radiation and diffraction problems of the six rigid modes.
+
+    Parameters
+    ----------
+    hull
+        The box hull.
+    centre_of_gravity
+        Rotation centre of the rigid modes (the total centre of gravity G) [m].
+    settings
+        Mesh, lid, frequency and heading settings.
+    rho, g
+        Water density [kg/m^3] and gravity [m/s^2].
+    omega
+        Finite frequencies [rad/s]; default ``settings.omega``.  The infinite
+        frequency is always added for ``added_mass_inf``.
+    progress
+        Called as ``progress(done, total, elapsed_s)`` after each frequency.
+
+    Returns
+    -------
+    BemResult
+    """
+    import capytaine as cpt
+    from capytaine.bem.airy_waves import froude_krylov_force
+
+    t0 = time.perf_counter()
+    omega = settings.omega if omega is None else np.asarray(omega, dtype=float)
+    headings_deg = np.asarray(settings.headings_deg, dtype=float)
+    hull_mesh, lid_mesh = box_meshes(hull, settings.panel_size, settings.lid_depth, settings.lid_inset)
+    body = cpt.FloatingBody(mesh=hull_mesh, lid_mesh=lid_mesh,
+                            dofs=cpt.rigid_body_dofs(rotation_center=np.asarray(centre_of_gravity, float)),
+                            name="hull")
+    dofs = list(CAPYTAINE_RIGID_DOF_NAMES)
+    engine = cpt.DefaultMatrixEngine()
+    solver = cpt.BEMSolver(engine=engine)
+    n_om, n_hd = len(omega), len(headings_deg)
+    added_mass = np.zeros((n_om, N_RIGID, N_RIGID))
+    damping = np.zeros((n_om, N_RIGID, N_RIGID))
+    excitation = np.zeros((n_om, n_hd, N_RIGID), dtype=complex)
+    froude_krylov = np.zeros((n_om, n_hd, N_RIGID), dtype=complex)
+    common = dict(body=body, water_depth=np.inf, rho=rho, g=g)
+
+    def radiation(w):
+        a = np.zeros((N_RIGID, N_RIGID))
+        b = np.zeros((N_RIGID, N_RIGID))
+        for j, rad in enumerate(dofs):
+            res = solver.solve(cpt.RadiationProblem(omega=w, radiating_dof=rad, **common), keep_details=False)
+            for i, inf in enumerate(dofs):
+                a[i, j] = res.added_mass[inf]
+                b[i, j] = res.radiation_damping[inf]
+        return a, b
+
+    for k, w in enumerate(omega):
+        added_mass[k], damping[k] = radiation(float(w))
+        for h, beta in enumerate(np.deg2rad(headings_deg)):
+            pb = cpt.DiffractionProblem(omega=float(w), wave_direction=float(beta), **common)
+            res = solver.solve(pb, keep_details=False)
+            fk = froude_krylov_force(pb)
+            for i, inf in enumerate(dofs):
+                froude_krylov[k, h, i] = fk[inf]
+                excitation[k, h, i] = res.forces[inf] + fk[inf]
+        _clear_solver_caches(engine)
+        if progress is not None:
+            progress(k + 1, n_om, time.perf_counter() - t0)
+    added_mass_inf, _ = radiation(np.inf)
+    _clear_solver_caches(engine)
+    peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return BemResult(omega=omega, heading_deg=headings_deg, added_mass=added_mass,
+                     radiation_damping=damping, added_mass_inf=added_mass_inf,
+                     excitation=excitation, froude_krylov=froude_krylov,
+                     n_hull_panels=int(hull_mesh.nb_faces), n_lid_panels=int(lid_mesh.nb_faces),
+                     panel_size=settings.panel_size, lid_depth=settings.lid_depth,
+                     lid_inset=settings.lid_inset, capytaine_version=cpt.__version__,
+                     wall_time_s=time.perf_counter() - t0, peak_rss_mb=peak_rss_mb)

@@ -1,0 +1,34 @@
+"""ament_python package setup: ``colcon build`` installs the executables into lib/floating_body_node/."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "floating_body_node"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "bench"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.npz")),
+    ],
+    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "matplotlib", "sympy"],
+    extras_require={
+        "bem": ["capytaine==3.0.0"],
+        "test": ["pytest", "rosbags"],
+    },
+    zip_safe=True,
+    maintainer="Floating Body Engineering",
+    maintainer_email="engineering@floating-body.example.com",
+    description="Real-time motions and crane loads of a floating vessel with generalized modes.",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "floating-body = floating_body_node.cli:main",
+        ],
+    },
+)
