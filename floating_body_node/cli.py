@@ -67,7 +67,9 @@ def _cmd_rao(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``floating-body``."""
-    parser = argparse.ArgumentParser(prog="floating-body", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="floating-body",
+        description="Floating body: precompute a vessel database, RAOs, and (soon) replay wave bags.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("precompute", help="case YAML -> hydrodynamic database (.npz), runs Capytaine")

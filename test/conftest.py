@@ -28,3 +28,32 @@ def bundled_db():
     """The committed database of the reference case."""
     from floating_body_node.core.database import load_database
     return load_database(BUNDLED_DB)
+
+
+def make_synthetic_database(case, n_omega: int = 6, n_heading: int = 4):
+    """A small, physically plausible database of ``case`` without a BEM run (for loader tests)."""
+    import numpy as np
+
+    from floating_body_node.core.database import HydroDatabase
+    from floating_body_node.core.generalized import case_matrices
+
+    names, mass, stiffness = case_matrices(case)
+    n = len(names)
+    omega = np.linspace(0.2, 1.2, n_omega)
+    heading = np.arange(n_heading) * 360.0 / n_heading
+    a_inf = np.zeros((n, n))
+    a_inf[:6, :6] = 0.2 * mass[:6, :6]
+    added = np.repeat(a_inf[None], n_omega, axis=0)
+    damping = np.zeros((n_omega, n, n))
+    damping[:, :6, :6] = 0.05 * mass[:6, :6] * omega[:, None, None]
+    exc = np.zeros((n_omega, n_heading, n), dtype=complex)
+    exc[..., 2] = stiffness[2, 2] * np.exp(-omega[:, None] ** 2 * 3.0 / 9.81)
+    return HydroDatabase(names, omega, heading, mass, stiffness, added, damping, a_inf, exc,
+                         case.rho, case.g, float("inf"), wetted_dof=np.arange(n) < 6,
+                         metadata=case.metadata(), source="<synthetic>")
+
+
+@pytest.fixture()
+def synthetic_db(case):
+    """A small synthetic database of the reference case."""
+    return make_synthetic_database(case)

@@ -226,6 +226,11 @@ def load_database(path: str | Path) -> HydroDatabase:
     if not path.is_file():
         raise DatabaseError(f"{src}: database file not found; run 'floating-body precompute CASE.yaml "
                             f"--output {path.name}' or give the path of an existing database")
+    with open(path, "rb") as stream:
+        magic = stream.read(4)
+    if magic != b"PK\x03\x04":
+        raise DatabaseError(f"{src}: not a readable .npz database (it does not start like a zip archive); "
+                            "give the .npz written by 'floating-body precompute'")
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {key: data[key] for key in data.files}

@@ -1,0 +1,157 @@
+"""Wave excitation from the elevation at the origin: a non-causal impulse response, as a FIR filter.
+
+The excitation per metre of wave amplitude ``F(omega)`` (database, heading
+``beta``) is the transfer function from the elevation at the origin ``eta(t)``
+to the force: with ``eta = Re[exp(-i omega t)]``, ``F_exc = Re[F exp(-i omega t)]``.
+Its impulse response
+
+``h(tau) = (1/pi) Re integral_0^inf W(omega) F(omega) exp(-i omega tau) d omega``,
+``F_exc(t) = integral h(tau) eta(t - tau) d tau``
+
+is non-causal: for this barge in beam seas the force leads the elevation at the
+origin by about two seconds (the crest meets the hull before the origin), and
+1 % of its energy lies earlier than -4 s (heave) to -9 s (sway, roll).
+``W`` tapers ``F`` smoothly to zero at the top of the database (a sharp cut
+would make ``h`` ring), and ``h`` is kept on ``[-lead, lag]`` where all but a
+fraction ``energy_tolerance`` of its energy lies, with a short taper at both
+ends.
+
+What this means for the simulator
+---------------------------------
+The force at step ``n`` needs the elevation up to ``n + n_lead`` steps ahead
+(``lead_time = n_lead dt`` seconds).  Offline (hindcast), the whole record is
+known and the force is exact.  Live, the elevation ahead of now is not known:
+the simulator keeps its exact ("confirmed") state ``lead_time`` behind the last
+sample, and what it reports for *now* is a prediction over ``lead_time`` from
+that state, with the elevation ahead taken from a forecast (a wave radar's, or
+the autoregressive one of :mod:`.forecast`), and its uncertainty.
+
+Discrete taps are ``taps[k] = h((k - n_lead) dt) dt`` for ``k = 0 .. n_taps - 1``,
+so that ``F[n] = sum_k taps[k] eta[n + n_lead - k]``; arrays are (time, mode).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .database import HydroDatabase
+from .errors import FloatingBodyError
+
+
+@dataclass(frozen=True)
+class ExcitationFilter:
+    """FIR filter from elevation at the origin [m] to the generalized excitation forces [N, N m]."""
+
+    dt: float
+    taps: np.ndarray          # (n_taps, N)
+    n_lead: int
+    heading_deg: float
+
+    @property
+    def lead_time(self) -> float:
+        """How far ahead of a step the elevation must be known [s]."""
+        return self.n_lead * self.dt
+
+    @property
+    def n_taps(self) -> int:
+        """Number of taps."""
+        return self.taps.shape[0]
+
+    def frequency_response(self, omega: np.ndarray) -> np.ndarray:
+        """Discrete-time transfer ``sum_k taps[k] exp(i omega (k - n_lead) dt)``, (n_omega, N)."""
+        lags = (np.arange(self.n_taps) - self.n_lead) * self.dt
+        return np.exp(1j * np.outer(np.atleast_1d(omega), lags)) @ self.taps
+
+    def force(self, eta: np.ndarray) -> np.ndarray:
+        """Excitation (n_t, N) of a whole elevation record ``eta`` (n_t,) sampled at ``dt``.
+
+        Every sample sees the elevation ahead of it (hindcast).  Before the first
+        and after the last sample the elevation is taken as zero.
+        """
+        eta = np.asarray(eta, dtype=float)
+        n_t = len(eta)
+        out = np.empty((n_t, self.taps.shape[1]))
+        n_fft = 1 << int(np.ceil(np.log2(n_t + self.n_taps)))
+        spectrum = np.fft.rfft(eta, n_fft)
+        for i in range(self.taps.shape[1]):
+            full = np.fft.irfft(spectrum * np.fft.rfft(self.taps[:, i], n_fft), n_fft)
+            out[:, i] = full[self.n_lead:self.n_lead + n_t]
+        return out
+
+
+def _taper(omega: np.ndarray, omega_start: float, omega_end: float) -> np.ndarray:
+    x = np.clip((omega - omega_start) / (omega_end - omega_start), 0.0, 1.0)
+    return 0.5 * (1.0 + np.cos(np.pi * x))
+
+
+def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, taper_start: float = 0.7
+                     ) -> np.ndarray:
+    """Impulse response ``h(tau)`` (n_tau, N) of the excitation ``force`` (n_omega, N) given on ``omega``.
+
+    ``F`` is extended linearly to ``omega = 0`` and tapered by a raised cosine
+    from ``taper_start * omega_max`` to ``omega_max``; the integral uses a fine
+    uniform grid (trapezoidal rule on the linear interpolant).
+    """
+    omega = np.asarray(omega, dtype=float)
+    d_omega = min(0.25 * np.min(np.diff(omega)), 0.005)
+    grid = np.arange(0.0, omega[-1] + 0.5 * d_omega, d_omega)
+    slope = (force[1] - force[0]) / (omega[1] - omega[0])
+    f0 = force[0] - slope * omega[0]
+    ext_omega = np.concatenate([[0.0], omega])
+    ext_force = np.concatenate([f0[None], force])
+    fine = np.empty((len(grid), force.shape[1]), dtype=complex)
+    for i in range(force.shape[1]):
+        fine[:, i] = (np.interp(grid, ext_omega, ext_force[:, i].real)
+                      + 1j * np.interp(grid, ext_omega, ext_force[:, i].imag))
+    fine *= _taper(grid, taper_start * omega[-1], omega[-1])[:, None]
+    weights = np.full(len(grid), d_omega)
+    weights[0] = weights[-1] = 0.5 * d_omega
+    kernel = np.exp(-1j * np.outer(tau, grid)) * weights
+    return (kernel @ fine).real / np.pi
+
+
+def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, energy_tolerance: float = 1e-4,
+                      max_time: float = 60.0) -> ExcitationFilter:
+    """Design the FIR excitation filter of ``db`` at ``heading_deg`` for the time step ``dt`` [s].
+
+    The support ``[-lead, lag]`` is the smallest that leaves out at most a
+    fraction ``energy_tolerance`` of the energy of every mode's response at
+    each end.
+    """
+    if not (np.isfinite(dt) and dt > 0):
+        raise FloatingBodyError(f"time step must be positive, found {dt}")
+    if np.pi / dt < db.omega[-1]:
+        raise FloatingBodyError(f"time step {dt} s is too coarse for the database (Nyquist {np.pi / dt:.3g} "
+                                f"rad/s below omega_max {db.omega[-1]:.3g} rad/s): use dt <= "
+                                f"{np.pi / db.omega[-1]:.3g} s")
+    force = db.excitation_at_heading(heading_deg)
+    n_max = int(np.ceil(max_time / dt))
+    tau = np.arange(-n_max, n_max + 1) * dt
+    h = impulse_response(db.omega, force, tau)
+    energy = h ** 2
+    total = energy.sum(axis=0)
+    active = total > 0
+    lead_cum = np.cumsum(energy, axis=0)                   # energy at tau <= tau_k
+    lag_cum = np.cumsum(energy[::-1], axis=0)[::-1]        # energy at tau >= tau_k
+    first, last = len(tau) - 1, 0
+    for i in np.nonzero(active)[0]:
+        lo = np.nonzero(lead_cum[:, i] > energy_tolerance * total[i])[0][0]
+        hi = np.nonzero(lag_cum[:, i] > energy_tolerance * total[i])[0][-1]
+        first, last = min(first, lo), max(last, hi)
+    if not active.any():
+        first, last = n_max, n_max
+    first = min(first, n_max)                     # at least tau = 0 in the support
+    last = max(last, n_max)
+    h = h[first:last + 1]
+    # short raised-cosine ends (about 5 % of each side) to avoid truncation ringing
+    n_lead, n_lag = n_max - first, last - n_max
+    window = np.ones(len(h))
+    for n_side, sl in ((n_lead, slice(0, None)), (n_lag, slice(None, None, -1))):
+        n_w = max(1, int(0.05 * n_side))
+        ramp = 0.5 * (1 - np.cos(np.pi * (np.arange(n_w) + 0.5) / n_w))
+        w = window[sl]
+        w[:n_w] = ramp
+    taps = h * window[:, None] * dt
+    return ExcitationFilter(dt=float(dt), taps=taps, n_lead=int(n_lead), heading_deg=float(heading_deg))

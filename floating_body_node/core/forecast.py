@@ -1,0 +1,153 @@
+"""Autoregressive forecast of the wave elevation at the origin, with its error structure.
+
+The elevation is sampled finely (``dt``, 0.05 s) but changes over seconds, so
+the AR(p) model is fitted on a coarse grid of step ``step_s`` (default 0.25 s)
+aligned on the latest sample, by least squares on the last ``window_s``
+seconds.  Forecasts are made on the coarse grid and interpolated linearly to
+the fine one.  A forecast error is a moving sum of the model's innovations,
+``e_c[i] = sum_j psi[i - j] eps[j]`` (``psi`` the AR's impulse response), so a
+unit innovation at coarse step ``j`` leaves on the fine grid a shifted copy of
+one base pattern (:meth:`ArForecaster.error_pattern`): this is what the
+predictor propagates through the vessel to give its uncertainty bands.
+Arrays are (time,); elevations in metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import FloatingBodyError
+
+
+@dataclass(frozen=True)
+class ArFit:
+    """A fitted AR model on the coarse grid: ``eta[i] = sum_k coef[k] eta[i - 1 - k] + eps``."""
+
+    coef: np.ndarray            # (order,)
+    sigma: float                # innovation standard deviation [m]
+    mean: float                 # removed before fitting [m]
+    n_samples: int              # coarse samples used
+
+
+class ArForecaster:
+    """AR(p) elevation forecaster on a coarse grid.
+
+    Parameters
+    ----------
+    dt
+        Fine time step [s] of the elevation samples.
+    order
+        AR order p (coarse steps).
+    step_s
+        Coarse step [s]; rounded to a whole number of fine steps.
+    window_s
+        Length of the history used for a fit [s].
+    """
+
+    def __init__(self, dt: float, order: int = 32, step_s: float = 0.25, window_s: float = 300.0) -> None:
+        if order < 1:
+            raise FloatingBodyError(f"AR order must be >= 1, found {order}")
+        self.dt = float(dt)
+        self.order = int(order)
+        self.k = max(1, int(round(step_s / dt)))
+        self.window_s = float(window_s)
+        if self.window_s < 4 * self.order * self.k * self.dt:
+            raise FloatingBodyError(f"AR fit window {window_s} s is too short for order {order} at step "
+                                    f"{self.k * self.dt} s: give at least {4 * order * self.k * dt:.0f} s")
+        self.fit_result: ArFit | None = None
+
+    @property
+    def n_history(self) -> int:
+        """Fine samples of history a fit uses."""
+        return int(round(self.window_s / self.dt))
+
+    @property
+    def ready(self) -> bool:
+        """True once a model has been fitted."""
+        return self.fit_result is not None
+
+    def _coarse(self, history: np.ndarray) -> np.ndarray:
+        return np.asarray(history, dtype=float)[::-1][::self.k][::-1]
+
+    def fit(self, history: np.ndarray) -> ArFit | None:
+        """Fit on the fine-grid ``history`` ending at now; None (model kept) if too short or degenerate."""
+        coarse = self._coarse(history[-self.n_history:])
+        p = self.order
+        if len(coarse) < 4 * p:
+            return None
+        mean = float(np.mean(coarse))
+        x = coarse - mean
+        lags = np.lib.stride_tricks.sliding_window_view(x, p + 1)
+        target, regressors = lags[:, -1], lags[:, -2::-1]
+        gram = regressors.T @ regressors
+        if not np.isfinite(gram).all() or np.trace(gram) <= 0:
+            return None
+        gram += 1e-8 * np.trace(gram) / p * np.eye(p)
+        coef = np.linalg.solve(gram, regressors.T @ target)
+        resid = target - regressors @ coef
+        dof = max(len(target) - p, 1)
+        sigma = float(np.sqrt(resid @ resid / dof))
+        self.fit_result = ArFit(coef, sigma, mean, len(coarse))
+        return self.fit_result
+
+    def psi(self, n_coarse: int) -> np.ndarray:
+        """Impulse response of the AR model: ``psi[0] = 1``, then the weights of past innovations."""
+        coef = self.fit_result.coef
+        out = np.zeros(n_coarse)
+        out[0] = 1.0
+        for i in range(1, n_coarse):
+            m = min(i, len(coef))
+            out[i] = coef[:m] @ out[i - 1::-1][:m]
+        return out
+
+    def forecast_matrix(self, n_fine: int) -> np.ndarray:
+        """Linear map (n_fine, p k) from the last ``p k`` fine samples (oldest first) to the fine forecast.
+
+        Only every ``k``-th sample, counted back from the latest, enters; the
+        others have zero weight.  The fitted mean is handled by
+        :meth:`forecast`.
+        """
+        coef = self.fit_result.coef
+        p, k = self.order, self.k
+        n_coarse = int(np.ceil(n_fine / k))
+        # coarse state: last p coarse samples, newest first
+        rows = np.zeros((n_coarse + 1, p))      # row i: coarse value at offset i as a combination of state
+        rows[0, 0] = 1.0
+        state = np.eye(p)                       # rows = combinations for the state entries
+        history = [np.eye(p)[j] for j in range(p)]   # history[j] = coarse at offset -j
+        for i in range(1, n_coarse + 1):
+            new = sum(coef[j] * history[j] for j in range(p))
+            rows[i] = new
+            history = [new] + history[:-1]
+        del state
+        fine = np.zeros((n_fine, p))
+        for s in range(1, n_fine + 1):
+            i, r = divmod(s, k)
+            w = r / k
+            fine[s - 1] = rows[i] if r == 0 else (1 - w) * rows[i] + w * rows[i + 1]
+        # map the coarse state (newest first) onto the fine history (oldest first, length p k)
+        out = np.zeros((n_fine, p * k))
+        for j in range(p):
+            out[:, p * k - 1 - j * k] = fine[:, j]
+        return out
+
+    def forecast(self, history: np.ndarray, n_fine: int) -> np.ndarray:
+        """The next ``n_fine`` fine samples after the end of ``history``."""
+        fit = self.fit_result
+        p, k = self.order, self.k
+        recent = np.asarray(history, dtype=float)[-p * k:]
+        if len(recent) < p * k:
+            recent = np.concatenate([np.full(p * k - len(recent), fit.mean), recent])
+        return self.forecast_matrix(n_fine) @ (recent - fit.mean) + fit.mean
+
+    def error_pattern(self, n_fine: int) -> np.ndarray:
+        """Fine-grid forecast error (n_fine,) left by a unit innovation at the first coarse step ahead."""
+        k = self.k
+        n_coarse = int(np.ceil(n_fine / k)) + 1
+        coarse = np.concatenate([[0.0], self.psi(n_coarse)])      # offset 0 is known: no error
+        s = np.arange(1, n_fine + 1)
+        i, r = np.divmod(s, k)
+        w = r / k
+        return (1 - w) * coarse[i] + w * coarse[np.minimum(i + 1, len(coarse) - 1)]

@@ -1,0 +1,214 @@
+"""The continuous linear model of the vessel: the Cummins equation in state-space form.
+
+``(M + A_inf) q'' + mu + B_extra q' + C q = F_exc(t)``, with the radiation
+memory ``mu`` given by the fitted state-space of :mod:`.radiation`
+(``x_r' = Ar x_r + Br q'``, ``mu = Cr x_r``).  State ``x = [q, q', x_r]``
+(``2 N + n_r``), input ``u = F_exc`` (``N`` generalized forces), outputs
+``y = c x + d u + y0`` named by :attr:`ContinuousModel.output_names`:
+
+==================================== ===========================================
+output                               meaning [unit]
+==================================== ===========================================
+``<mode>``                           modal amplitude (m or rad)
+``<mode>_velocity``                  its rate (m/s or rad/s)
+``<mode>_acceleration``              its second derivative (m/s^2 or rad/s^2)
+``payload_x``, ``_y``, ``_z``        payload position, earth frame, linearized [m]
+``wire_angle_x``, ``wire_angle_y``   absolute wire angles from the vertical,
+                                     about x (roll + gamma) and y (pitch + alpha)
+``wire_tension``                     ``m_p (g + a_Pz)``: static plus dynamic [N]
+``tip_force_x``, ``_y``, ``_z``      force of the wire on the crane tip, body
+                                     frame: ``(-m_p g alpha, m_p g gamma, -T)`` [N]
+==================================== ===========================================
+
+The payload outputs exist when the database has the two pendulum modes.  Mode
+order and signs: :mod:`.conventions`.  The payload mass, wire length and crane
+tip can change while running (:func:`crane_matrices`): the total mass, G and
+inertia of the vessel stay those of the database (the payload is taken from, or
+returned to, the deck), and only the generalized matrices are rebuilt.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .case import BoxHull, Case, Payload
+from .conventions import PENDULUM_DOF_NAMES, RIGID_DOF_NAMES
+from .database import HydroDatabase
+from .errors import FloatingBodyError
+from .generalized import case_matrices
+from .modes import PAYLOAD, case_modes
+
+
+@dataclass(frozen=True)
+class Crane:
+    """The hanging payload: point mass [kg], wire length [m] and crane tip in the body frame [m]."""
+
+    payload_mass: float
+    wire_length: float
+    crane_tip: tuple[float, float, float]
+
+    def check(self) -> None:
+        """Raise :class:`FloatingBodyError` on values no crane can have."""
+        if not (np.isfinite(self.payload_mass) and self.payload_mass > 0):
+            raise FloatingBodyError(f"payload mass must be positive [kg], found {self.payload_mass}")
+        if not (np.isfinite(self.wire_length) and self.wire_length > 0):
+            raise FloatingBodyError(f"wire length must be positive [m], found {self.wire_length}")
+        tip = np.asarray(self.crane_tip, dtype=float)
+        if tip.shape != (3,) or not np.all(np.isfinite(tip)):
+            raise FloatingBodyError(f"crane tip must be 3 finite coordinates [m], found {self.crane_tip}")
+
+
+def case_from_database(db: HydroDatabase) -> Case:
+    """The case parameters stored in the database's metadata (hull, mass, payload)."""
+    meta = db.metadata
+    try:
+        payload = None
+        if "case_payload_mass" in meta:
+            payload = Payload(float(meta["case_payload_mass"]), float(meta["case_wire_length"]),
+                              tuple(float(v) for v in meta["case_crane_tip"]))
+        return Case(str(meta.get("case_name", "vessel")),
+                    BoxHull(float(meta["case_hull_length"]), float(meta["case_hull_beam"]),
+                            float(meta["case_hull_draft"])),
+                    float(meta["case_total_mass"]), tuple(float(v) for v in meta["case_centre_of_gravity"]),
+                    tuple(float(v) for v in meta["case_radii_of_gyration"]), payload,
+                    db.rho, db.g, db.water_depth, source=db.source)
+    except KeyError as exc:
+        raise FloatingBodyError(f"{db.source}: metadata key {exc} missing; re-create the database with "
+                                "'floating-body precompute'") from None
+
+
+def crane_of(db: HydroDatabase) -> Crane | None:
+    """The crane of the database's case (None without pendulum modes)."""
+    case = case_from_database(db)
+    if case.payload is None or not set(PENDULUM_DOF_NAMES) <= set(db.dof_names):
+        return None
+    return Crane(case.payload.mass, case.payload.wire_length, tuple(case.payload.crane_tip))
+
+
+def crane_matrices(db: HydroDatabase, crane: Crane) -> tuple[np.ndarray, np.ndarray]:
+    """Generalized mass and restoring of the database's vessel with another payload, wire or tip."""
+    crane.check()
+    case = case_from_database(db)
+    if case.payload is None:
+        raise FloatingBodyError(f"{db.source}: this vessel has no crane payload to change")
+    if crane.payload_mass >= case.total_mass:
+        raise FloatingBodyError(f"payload mass {crane.payload_mass} kg must be less than the vessel's total "
+                                f"mass {case.total_mass} kg")
+    case = dataclasses.replace(case, payload=Payload(crane.payload_mass, crane.wire_length,
+                                                     tuple(float(v) for v in crane.crane_tip)))
+    names, mass, stiffness = case_matrices(case, str(db.metadata.get("restoring_formulation", "new")))
+    if names != db.dof_names:
+        raise FloatingBodyError(f"{db.source}: mode names {db.dof_names} do not match the case's {names}")
+    return mass, stiffness
+
+
+@dataclass(frozen=True)
+class ContinuousModel:
+    """``x' = a x + b u``, ``y = c x + d u + y0``; see the module docstring for states and outputs."""
+
+    dof_names: tuple[str, ...]
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    y0: np.ndarray
+    output_names: tuple[str, ...]
+    n_radiation: int
+
+    @property
+    def n_dof(self) -> int:
+        """Number of modes N."""
+        return len(self.dof_names)
+
+    @property
+    def n_states(self) -> int:
+        """Number of states ``2 N + n_r``."""
+        return self.a.shape[0]
+
+    def output_index(self, name: str) -> int:
+        """Row of the output called ``name``."""
+        try:
+            return self.output_names.index(name)
+        except ValueError:
+            raise FloatingBodyError(f"no output named {name!r}; outputs are {', '.join(self.output_names)}") \
+                from None
+
+
+def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarray,
+                           mass: np.ndarray | None = None, stiffness: np.ndarray | None = None,
+                           crane: Crane | None = None) -> ContinuousModel:
+    """Assemble the continuous model from the database, the radiation fit and the tuning.
+
+    Parameters
+    ----------
+    db
+        The database (``A_inf``, and ``M``, ``C`` unless given).
+    radiation
+        A :class:`.radiation.RadiationStateSpace` (``a``, ``b``, ``c``), or None for no memory.
+    extra_damping
+        Linear damping per mode (N,) [N s/m or N m s/rad].
+    mass, stiffness
+        Generalized ``M`` and ``C`` if not the database's (another crane state).
+    crane
+        The crane whose payload outputs to build (default: the database's).
+    """
+    n = db.n_dof
+    mass = db.mass if mass is None else mass
+    stiffness = db.stiffness if stiffness is None else stiffness
+    inertia = mass + db.added_mass_inf
+    inv = np.linalg.inv(inertia)
+    if radiation is None:
+        ar, br, cr = np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0))
+    else:
+        ar, br, cr = radiation.a, radiation.b, radiation.c
+    nr = ar.shape[0]
+    nx = 2 * n + nr
+    a = np.zeros((nx, nx))
+    a[:n, n:2 * n] = np.eye(n)
+    a[n:2 * n, :n] = -inv @ stiffness
+    a[n:2 * n, n:2 * n] = -inv @ np.diag(extra_damping)
+    a[n:2 * n, 2 * n:] = -inv @ cr
+    a[2 * n:, n:2 * n] = br
+    a[2 * n:, 2 * n:] = ar
+    b = np.zeros((nx, n))
+    b[n:2 * n] = inv
+    # outputs: positions, velocities, accelerations
+    c_rows = [np.eye(nx)[:2 * n], a[n:2 * n]]
+    d_rows = [np.zeros((2 * n, n)), inv]
+    names = list(db.dof_names) + [f"{m}_velocity" for m in db.dof_names] + \
+        [f"{m}_acceleration" for m in db.dof_names]
+    y0 = [np.zeros(3 * n)]
+    crane = crane_of(db) if crane is None else crane
+    if crane is not None:
+        case = case_from_database(db)
+        case = dataclasses.replace(case, payload=Payload(crane.payload_mass, crane.wire_length,
+                                                         tuple(crane.crane_tip)))
+        modes = case_modes(case)
+        p_rest = case.payload.position
+        h_p = np.stack([m.displacement(p_rest[None], PAYLOAD)[0] for m in modes], axis=1)   # (3, N)
+        pos_c = np.zeros((3, nx))
+        pos_c[:, :n] = h_p
+        acc_c, acc_d = h_p @ a[n:2 * n], h_p @ inv          # payload acceleration, earth frame
+        i_roll, i_pitch = db.index(RIGID_DOF_NAMES[3]), db.index(RIGID_DOF_NAMES[4])
+        i_alpha, i_gamma = db.index(PENDULUM_DOF_NAMES[0]), db.index(PENDULUM_DOF_NAMES[1])
+        angle_c = np.zeros((2, nx))
+        angle_c[0, [i_roll, i_gamma]] = 1.0
+        angle_c[1, [i_pitch, i_alpha]] = 1.0
+        m_p, g = crane.payload_mass, db.g
+        tension_c, tension_d = m_p * acc_c[2:3], m_p * acc_d[2:3]
+        tip_c = np.zeros((3, nx))
+        tip_c[0, i_alpha] = -m_p * g
+        tip_c[1, i_gamma] = m_p * g
+        tip_c[2] = -tension_c[0]
+        tip_d = np.zeros((3, n))
+        tip_d[2] = -tension_d[0]
+        c_rows += [pos_c, angle_c, tension_c, tip_c]
+        d_rows += [np.zeros((3, n)), np.zeros((2, n)), tension_d, tip_d]
+        y0 += [p_rest, np.zeros(2), [m_p * g], [0.0, 0.0, -m_p * g]]
+        names += ["payload_x", "payload_y", "payload_z", "wire_angle_x", "wire_angle_y", "wire_tension",
+                  "tip_force_x", "tip_force_y", "tip_force_z"]
+    return ContinuousModel(tuple(db.dof_names), a, b, np.vstack(c_rows), np.vstack(d_rows),
+                           np.concatenate([np.asarray(v, float) for v in y0]), tuple(names), nr)

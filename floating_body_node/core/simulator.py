@@ -1,0 +1,241 @@
+"""Discrete-time simulator of the vessel: one-step and whole-record entry points on the same matrices.
+
+The continuous model of :mod:`.model` is discretized once, exactly, with a
+first-order hold on the excitation force (the force is linear between samples).
+A zero-order hold would lag the response by ``omega dt / 2`` (2 deg at 1.4
+rad/s for dt = 0.05 s); the first-order hold has no such lag.  With ``Phi =
+exp(a dt)``, ``G1 = int_0^dt exp(a s) ds b`` and ``G2 = int_0^dt exp(a s)
+(dt - s)/dt ds b`` (one matrix exponential of an augmented matrix), the exact
+update ``x[n+1] = Phi x[n] + (G1 - G2) u[n] + G2 u[n+1]`` is written with
+``xi = x - G2 u`` as the causal
+
+``xi[n+1] = Phi xi[n] + gamma u[n]``, ``y[n] = c xi[n] + d_d u[n] + y0``,
+``gamma = Phi G2 + G1 - G2``, ``d_d = c G2 + d``.
+
+Arrays are indexed (time, signal); times in seconds, the time step ``dt``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from .database import HydroDatabase
+from .errors import FloatingBodyError
+from .excitation import ExcitationFilter, excitation_filter
+from .frequency_domain import extra_damping_vector
+from .model import ContinuousModel, Crane, build_continuous_model, crane_matrices, crane_of
+
+
+@dataclass(frozen=True)
+class DiscreteSystem:
+    """``xi[n+1] = phi xi + gamma u``, ``y = c xi + d u + y0``; ``g2`` maps ``xi`` back to the state."""
+
+    dt: float
+    phi: np.ndarray
+    gamma: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    y0: np.ndarray
+    g2: np.ndarray
+
+    @property
+    def fused(self) -> np.ndarray:
+        """``[[phi, gamma], [c, d]]``: one product per step gives the next state and the outputs."""
+        return np.block([[self.phi, self.gamma], [self.c, self.d]])
+
+    def frequency_response(self, omega: np.ndarray) -> np.ndarray:
+        """Steady-state output per unit complex force (time dependence exp(-i omega t)), (n_omega, ny, nu)."""
+        out = []
+        nx = self.phi.shape[0]
+        for w in np.atleast_1d(omega):
+            z = np.exp(-1j * w * self.dt)
+            out.append(self.c @ np.linalg.solve(z * np.eye(nx) - self.phi, self.gamma) + self.d)
+        return np.array(out)
+
+
+def discretize(model: ContinuousModel, dt: float) -> DiscreteSystem:
+    """Exact first-order-hold discretization of ``model`` at the time step ``dt`` [s]."""
+    nx, nu = model.b.shape
+    aug = np.zeros((nx + 2 * nu, nx + 2 * nu))
+    aug[:nx, :nx] = model.a * dt
+    aug[:nx, nx:nx + nu] = model.b * dt
+    aug[nx:nx + nu, nx + nu:] = np.eye(nu)
+    e = expm(aug)
+    phi = e[:nx, :nx]
+    g1 = e[:nx, nx:nx + nu]
+    g2 = e[:nx, nx + nu:] / 1.0      # int_0^dt exp(a (dt - s)) b s/dt ds
+    gamma = phi @ g2 + g1 - g2
+    return DiscreteSystem(float(dt), phi, gamma, model.c.copy(), model.c @ g2 + model.d, model.y0.copy(), g2)
+
+
+class Simulator:
+    """The vessel in the time domain: model, discrete system, excitation filter, state.
+
+    Parameters
+    ----------
+    db
+        Hydrodynamic database.
+    radiation
+        The fitted radiation state-space (:func:`.radiation.fit_radiation`), shared
+        between simulators of the same database.
+    dt
+        Time step [s] (default 0.05).
+    heading_deg
+        Wave heading [deg], :mod:`.conventions`.
+    extra_damping
+        Linear damping per mode, mapping or sequence [N s/m, N m s/rad].
+    crane
+        Payload mass, wire length and crane tip (default: the database's).
+    """
+
+    def __init__(self, db: HydroDatabase, radiation, *, dt: float = 0.05, heading_deg: float = 90.0,
+                 extra_damping=None, crane: Crane | None = None) -> None:
+        self.db = db
+        self.radiation = radiation
+        self.dt = float(dt)
+        self.heading_deg = float(heading_deg)
+        self.extra_damping = extra_damping_vector(db, extra_damping)
+        self.crane = crane_of(db) if crane is None else crane
+        self._mass, self._stiffness = (db.mass, db.stiffness) if crane is None else crane_matrices(db, crane)
+        self.rebuild_time_s = 0.0
+        self._build()
+        self.excitation: ExcitationFilter = excitation_filter(db, self.heading_deg, self.dt)
+        self.xi = np.zeros(self.model.n_states)
+        self._pending_g2: np.ndarray | None = None
+
+    # -- construction ---------------------------------------------------------------------------
+    def _build(self) -> None:
+        t0 = time.perf_counter()
+        self.model = build_continuous_model(self.db, self.radiation, self.extra_damping, self._mass,
+                                            self._stiffness, self.crane)
+        self.system = discretize(self.model, self.dt)
+        self._fused = self.system.fused
+        self._nx = self.model.n_states
+        self.rebuild_time_s = time.perf_counter() - t0
+
+    def _rebuild_keeping_state(self) -> None:
+        old_g2 = self.system.g2
+        self._build()
+        # xi = x - g2 u: the physical state x is continuous across the change; the
+        # correction needs the next force, so it is applied at the next step.
+        self._pending_g2 = old_g2 if self._pending_g2 is None else self._pending_g2
+
+    def set_extra_damping(self, extra_damping) -> None:
+        """New per-mode linear damping; the motion state is kept."""
+        self.extra_damping = extra_damping_vector(self.db, extra_damping)
+        self._rebuild_keeping_state()
+
+    def set_crane(self, crane: Crane) -> None:
+        """New payload mass, wire length or crane tip (hoisting, lift-off); the motion state is kept."""
+        self._mass, self._stiffness = crane_matrices(self.db, crane)
+        self.crane = crane
+        self._rebuild_keeping_state()
+
+    def set_heading(self, heading_deg: float) -> None:
+        """New wave heading: a new excitation filter (the motion state is untouched)."""
+        self.excitation = excitation_filter(self.db, heading_deg, self.dt)
+        self.heading_deg = float(heading_deg)
+
+    # -- state ----------------------------------------------------------------------------------
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        """Names of the outputs, :mod:`.model`."""
+        return self.model.output_names
+
+    def physical_state(self, force: np.ndarray | None = None) -> np.ndarray:
+        """The state ``x = [q, q', x_r]`` at the current step, given the force at that step."""
+        u = np.zeros(self.model.n_dof) if force is None else force
+        return self.xi + self.system.g2 @ u
+
+    def reset(self, xi: np.ndarray | None = None) -> None:
+        """Back to rest, or to the given discrete state ``xi``."""
+        self.xi = np.zeros(self._nx) if xi is None else np.array(xi, dtype=float)
+        self._pending_g2 = None
+
+    # -- stepping -------------------------------------------------------------------------------
+    def step(self, force: np.ndarray) -> np.ndarray:
+        """One step with the excitation ``force`` (N,) at the current time; returns the outputs then."""
+        if self._pending_g2 is not None:
+            self.xi = self.xi + (self._pending_g2 - self.system.g2) @ force
+            self._pending_g2 = None
+        z = self._fused @ np.concatenate((self.xi, force))
+        self.xi = z[:self._nx]
+        return z[self._nx:] + self.system.y0
+
+    def simulate_forces(self, forces: np.ndarray, xi0: np.ndarray | None = None) -> np.ndarray:
+        """Whole-record run from ``xi0`` (default rest) with forces (n_t, N); outputs (n_t, ny).
+
+        The same fused matrix as :meth:`step`, step by step: the outputs equal
+        those of :meth:`step` called on each force in turn, to the last bit.
+        The simulator's own state is left unchanged.
+        """
+        forces = np.asarray(forces, dtype=float)
+        n_t = len(forces)
+        xi = np.zeros(self._nx) if xi0 is None else np.array(xi0, dtype=float)
+        out = np.empty((n_t, len(self.system.y0)))
+        fused, nx = self._fused, self._nx
+        buf = np.empty(nx + forces.shape[1])
+        for k in range(n_t):
+            buf[:nx] = xi
+            buf[nx:] = forces[k]
+            z = fused @ buf
+            xi = z[:nx]
+            out[k] = z[nx:]
+        return out + self.system.y0
+
+    def simulate_forces_fast(self, forces: np.ndarray, xi0: np.ndarray | None = None) -> np.ndarray:
+        """Whole-record run in modal coordinates (diagonalized ``phi``): same result to round-off, faster.
+
+        The recursion of each discrete mode ``z[n+1] = lambda z[n] + w[n]`` runs in
+        ``scipy.signal.lfilter``; inputs and outputs are matrix products over the record.
+        """
+        from scipy.signal import lfilter
+
+        forces = np.asarray(forces, dtype=float)
+        lam, vec = self._modal()
+        vinv_gamma, c_vec = self._modal_maps
+        w = forces @ vinv_gamma.T                               # (n_t, nx)
+        z0 = np.zeros(self._nx, dtype=complex) if xi0 is None else np.linalg.solve(vec, xi0)
+        z = np.empty_like(w)
+        for m in range(self._nx):
+            # z[n] = lambda z[n-1] + w[n-1]
+            zi = np.array([lam[m] * z0[m]])
+            shifted = np.concatenate(([0.0], w[:-1, m]))
+            z[:, m], _ = lfilter([1.0], [1.0, -lam[m]], shifted, zi=zi)
+            z[0, m] = z0[m]
+        return (z @ c_vec.T).real + forces @ self.system.d.T + self.system.y0
+
+    def _modal(self):
+        cache = getattr(self, "_modal_cache", None)
+        if cache is not None and cache[0] is self.system:
+            return cache[1], cache[2]
+        lam, vec = np.linalg.eig(self.system.phi)
+        self._modal_maps = (np.linalg.solve(vec, self.system.gamma), self.system.c @ vec)
+        self._modal_cache = (self.system, lam, vec)
+        return lam, vec
+
+    # -- waves ----------------------------------------------------------------------------------
+    def simulate_elevation(self, eta: np.ndarray, xi0: np.ndarray | None = None, fast: bool = False
+                           ) -> np.ndarray:
+        """Hindcast: the exact linear response (n_t, ny) to the whole elevation record ``eta`` at ``dt``."""
+        eta = np.asarray(eta, dtype=float)
+        if eta.ndim != 1 or not np.all(np.isfinite(eta)):
+            raise FloatingBodyError("elevation record must be a 1-D array of finite values [m]")
+        forces = self.excitation.force(eta)
+        return (self.simulate_forces_fast if fast else self.simulate_forces)(forces, xi0)
+
+    def steady_state(self, omega: float, force_amplitude: np.ndarray, t0: float = 0.0) -> np.ndarray:
+        """The discrete state ``xi`` at time ``t0`` of the periodic response to ``Re[F exp(-i omega t)]``.
+
+        Starting there, a regular-wave run has no transient: lightly damped
+        modes (the gamma-roll mode has a damping ratio near 0.001) would
+        otherwise need thousands of seconds to settle.
+        """
+        nx = self._nx
+        z = np.exp(-1j * omega * self.dt)
+        x_amp = np.linalg.solve(z * np.eye(nx) - self.system.phi, self.system.gamma @ force_amplitude)
+        return (x_amp * np.exp(-1j * omega * t0)).real
