@@ -20,7 +20,9 @@ payload:
   crane_tip: [30.0, 12.0, 45.0]           # the payload hangs at (30, 12, 20)
 bem:
   panel_size: 1.25     # hull panel edge [m]; 2.8e3 hull panels
-  lid_depth: 0.1       # the irregular-frequency lid lies this far below the waterline [m]
+  lid_depth: 0.3       # the irregular-frequency lid lies this far below the waterline [m]:
+                       # at 0.1 m it left a spurious negative-damping spike near 2.65 rad/s
+                       # (1.25 m panels); at 0.3 and 0.5 m B(w) is smooth and the two agree
   lid_inset: 0.625     # and this far inside the hull walls [m] (half a panel)
   omega_min: 0.02      # [rad/s]
   omega_max: 3.0

@@ -43,17 +43,19 @@ def pendulum_rao_figure(db: HydroDatabase, omega: np.ndarray, heading_deg: float
 
     extra = dict(extra_damping or {})
     rigid = db.subset(list(RIGID_DOF_NAMES))
-    free_new = rao(db, omega, heading_deg, extra)
+    # the lightly damped pendulum peaks are narrower than the table's step: draw the lines finely
+    dense = np.linspace(omega[0], omega[-1], 10 * len(omega) + 1)
+    free_new = rao(db, dense, heading_deg, extra)
     free_old = rao(two_body_database(db), omega, heading_deg, extra)
-    fixed = rao(rigid, omega, heading_deg, {k: v for k, v in extra.items() if k in RIGID_DOF_NAMES})
+    fixed = rao(rigid, dense, heading_deg, {k: v for k, v in extra.items() if k in RIGID_DOF_NAMES})
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     for ax, name, scale, unit in ((axes[0], "sway", 1.0, "m/m"), (axes[1], "roll", np.degrees(1.0), "deg/m")):
         k = db.index(name)
-        ax.plot(omega, scale * np.abs(fixed[:, k]), color="0.45", lw=1.6, label="payload fixed (6 modes)")
-        ax.plot(omega, scale * np.abs(free_new[:, k]), color="C0", lw=2.2,
+        ax.plot(dense, scale * np.abs(fixed[:, k]), color="0.45", lw=1.6, label="payload fixed (6 modes)")
+        ax.plot(dense, scale * np.abs(free_new[:, k]), color="C0", lw=2.0,
                 label="pendulum, generalized modes (new)")
-        ax.plot(omega, scale * np.abs(free_old[:, k]), color="C3", lw=0, marker="o", ms=3.2,
-                markevery=2, label="pendulum, two-body route (old)")
+        ax.plot(omega, scale * np.abs(free_old[:, k]), color="C3", lw=0, marker="o", ms=3.0,
+                label="pendulum, two-body route (old)")
         ax.set_xlabel("wave frequency ω [rad/s]")
         ax.set_ylabel(f"|{name}| [{unit}]")
         ax.set_title(f"{name.capitalize()}, heading {heading_deg:g}°")

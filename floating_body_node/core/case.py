@@ -51,7 +51,7 @@ class BemSettings:
     """Settings of the boundary-element run of the precompute."""
 
     panel_size: float = 1.25
-    lid_depth: float = 0.1
+    lid_depth: float = 0.3
     lid_inset: float = 0.5
     omega_min: float = 0.02
     omega_max: float = 3.0

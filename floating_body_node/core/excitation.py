@@ -13,8 +13,8 @@ origin by about two seconds (the crest meets the hull before the origin), and
 1 % of its energy lies earlier than -4 s (heave) to -9 s (sway, roll).
 ``W`` tapers ``F`` smoothly to zero at the top of the database (a sharp cut
 would make ``h`` ring), and ``h`` is kept on ``[-lead, lag]`` where all but a
-fraction ``energy_tolerance`` of its energy lies, with a short taper at both
-ends.
+its discrete frequency response matches ``F`` to a tolerance (0.2 % of each
+mode's largest force by default), with a short taper at both ends.
 
 What this means for the simulator
 ---------------------------------
@@ -112,13 +112,22 @@ def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, tape
     return (kernel @ fine).real / np.pi
 
 
-def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, energy_tolerance: float = 1e-4,
+def _window(n_lead: int, n_lag: int) -> np.ndarray:
+    """Raised-cosine ends over about 5 % of each side of a support of ``n_lead + n_lag + 1`` taps."""
+    window = np.ones(n_lead + n_lag + 1)
+    for n_side, sl in ((n_lead, slice(0, None)), (n_lag, slice(None, None, -1))):
+        n_w = max(1, int(0.05 * n_side))
+        window[sl][:n_w] = 0.5 * (1 - np.cos(np.pi * (np.arange(n_w) + 0.5) / n_w))
+    return window
+
+
+def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, tolerance: float = 2e-3,
                       max_time: float = 60.0) -> ExcitationFilter:
     """Design the FIR excitation filter of ``db`` at ``heading_deg`` for the time step ``dt`` [s].
 
-    The support ``[-lead, lag]`` is the smallest that leaves out at most a
-    fraction ``energy_tolerance`` of the energy of every mode's response at
-    each end.
+    The support ``[-lead, lag]`` is the shortest (lead first, then lag) whose
+    frequency response matches ``F(omega)`` on the database frequencies up to
+    the taper to within ``tolerance`` of each mode's largest force.
     """
     if not (np.isfinite(dt) and dt > 0):
         raise FloatingBodyError(f"time step must be positive, found {dt}")
@@ -127,31 +136,34 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, energ
                                 f"rad/s below omega_max {db.omega[-1]:.3g} rad/s): use dt <= "
                                 f"{np.pi / db.omega[-1]:.3g} s")
     force = db.excitation_at_heading(heading_deg)
+    # A mode this heading does not excite (surge of a symmetric hull in beam
+    # seas) carries only BEM round-off; it must not set the support.
+    scale = np.max(np.abs(db.excitation), axis=(0, 1))
+    active = np.max(np.abs(force), axis=0) > 1e-6 * np.where(scale > 0, scale, 1.0)
+    force = np.where(active, force, 0.0)
     n_max = int(np.ceil(max_time / dt))
     tau = np.arange(-n_max, n_max + 1) * dt
     h = impulse_response(db.omega, force, tau)
-    energy = h ** 2
-    total = energy.sum(axis=0)
-    active = total > 0
-    lead_cum = np.cumsum(energy, axis=0)                   # energy at tau <= tau_k
-    lag_cum = np.cumsum(energy[::-1], axis=0)[::-1]        # energy at tau >= tau_k
-    first, last = len(tau) - 1, 0
-    for i in np.nonzero(active)[0]:
-        lo = np.nonzero(lead_cum[:, i] > energy_tolerance * total[i])[0][0]
-        hi = np.nonzero(lag_cum[:, i] > energy_tolerance * total[i])[0][-1]
-        first, last = min(first, lo), max(last, hi)
-    if not active.any():
-        first, last = n_max, n_max
-    first = min(first, n_max)                     # at least tau = 0 in the support
-    last = max(last, n_max)
-    h = h[first:last + 1]
-    # short raised-cosine ends (about 5 % of each side) to avoid truncation ringing
-    n_lead, n_lag = n_max - first, last - n_max
-    window = np.ones(len(h))
-    for n_side, sl in ((n_lead, slice(0, None)), (n_lag, slice(None, None, -1))):
-        n_w = max(1, int(0.05 * n_side))
-        ramp = 0.5 * (1 - np.cos(np.pi * (np.arange(n_w) + 0.5) / n_w))
-        w = window[sl]
-        w[:n_w] = ramp
-    taps = h * window[:, None] * dt
+    band = db.omega <= 0.7 * db.omega[-1]
+    target = force[band]
+    allowed = tolerance * np.maximum(np.max(np.abs(target), axis=0), 1e-300)
+
+    def error(n_lead: int, n_lag: int) -> bool:
+        taps = h[n_max - n_lead:n_max + n_lag + 1] * _window(n_lead, n_lag)[:, None] * dt
+        filt = ExcitationFilter(dt, taps, n_lead, heading_deg)
+        err = np.max(np.abs(filt.frequency_response(db.omega[band]) - target), axis=0)
+        return bool(np.all(err[active] <= allowed[active]))
+
+    def shortest(fits) -> int:
+        lo, hi = 0, n_max
+        if not fits(hi):
+            return hi
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            lo, hi = (lo, mid) if fits(mid) else (mid, hi)
+        return hi
+
+    n_lead = shortest(lambda n: error(n, n_max))
+    n_lag = shortest(lambda n: error(n_lead, n))
+    taps = h[n_max - n_lead:n_max + n_lag + 1] * _window(n_lead, n_lag)[:, None] * dt
     return ExcitationFilter(dt=float(dt), taps=taps, n_lead=int(n_lead), heading_deg=float(heading_deg))

@@ -9,6 +9,15 @@ the fine one.  A forecast error is a moving sum of the model's innovations,
 unit innovation at coarse step ``j`` leaves on the fine grid a shifted copy of
 one base pattern (:meth:`ArForecaster.error_pattern`): this is what the
 predictor propagates through the vessel to give its uncertainty bands.
+
+Why a 1 s grid: on a 0.25 s grid the elevation (band-limited well below that
+grid's Nyquist frequency) is fitted almost exactly, the innovations are tiny,
+and the error bands came out at half the errors measured on JONSWAP records;
+on a 1 s grid with order 24 (24 s of memory) the predicted forecast-error
+standard deviation is within about 10 % of the measured one for Tp = 7 to 10 s
+at horizons of 5 to 40 s.  As a guard, the innovation variance is raised, if
+needed, so that the model's own long-horizon error variance is at least the
+variance of the fitted record (a forecast can not be worse than that).
 Arrays are (time,); elevations in metres.
 """
 
@@ -46,7 +55,7 @@ class ArForecaster:
         Length of the history used for a fit [s].
     """
 
-    def __init__(self, dt: float, order: int = 32, step_s: float = 0.25, window_s: float = 300.0) -> None:
+    def __init__(self, dt: float, order: int = 24, step_s: float = 1.0, window_s: float = 600.0) -> None:
         if order < 1:
             raise FloatingBodyError(f"AR order must be >= 1, found {order}")
         self.dt = float(dt)
@@ -90,6 +99,11 @@ class ArForecaster:
         dof = max(len(target) - p, 1)
         sigma = float(np.sqrt(resid @ resid / dof))
         self.fit_result = ArFit(coef, sigma, mean, len(coarse))
+        psi = self.psi(8 * p + 200)
+        implied = sigma ** 2 * float(psi @ psi)
+        if np.isfinite(implied) and 0 < implied < np.var(x):
+            sigma *= float(np.sqrt(np.var(x) / implied))
+            self.fit_result = ArFit(coef, sigma, mean, len(coarse))
         return self.fit_result
 
     def psi(self, n_coarse: int) -> np.ndarray:
@@ -102,45 +116,39 @@ class ArForecaster:
             out[i] = coef[:m] @ out[i - 1::-1][:m]
         return out
 
-    def forecast_matrix(self, n_fine: int) -> np.ndarray:
-        """Linear map (n_fine, p k) from the last ``p k`` fine samples (oldest first) to the fine forecast.
+    def forecast_weights(self, n_fine: int) -> np.ndarray:
+        """Linear map (n_fine, p) from the coarse state to the next ``n_fine`` fine samples.
 
-        Only every ``k``-th sample, counted back from the latest, enters; the
-        others have zero weight.  The fitted mean is handled by
-        :meth:`forecast`.
+        The coarse state is the last ``p`` coarse samples, newest first
+        (:meth:`coarse_state`), with the fitted mean removed.
         """
         coef = self.fit_result.coef
         p, k = self.order, self.k
         n_coarse = int(np.ceil(n_fine / k))
-        # coarse state: last p coarse samples, newest first
-        rows = np.zeros((n_coarse + 1, p))      # row i: coarse value at offset i as a combination of state
-        rows[0, 0] = 1.0
-        state = np.eye(p)                       # rows = combinations for the state entries
-        history = [np.eye(p)[j] for j in range(p)]   # history[j] = coarse at offset -j
-        for i in range(1, n_coarse + 1):
-            new = sum(coef[j] * history[j] for j in range(p))
+        # rows[i]: the coarse value at offset i as a combination of the state
+        rows = np.zeros((n_coarse + 2, p))
+        window = np.eye(p)                      # window[j]: coarse value at offset -j
+        rows[0] = window[0]
+        for i in range(1, n_coarse + 2):
+            new = coef @ window
             rows[i] = new
-            history = [new] + history[:-1]
-        del state
-        fine = np.zeros((n_fine, p))
-        for s in range(1, n_fine + 1):
-            i, r = divmod(s, k)
-            w = r / k
-            fine[s - 1] = rows[i] if r == 0 else (1 - w) * rows[i] + w * rows[i + 1]
-        # map the coarse state (newest first) onto the fine history (oldest first, length p k)
-        out = np.zeros((n_fine, p * k))
-        for j in range(p):
-            out[:, p * k - 1 - j * k] = fine[:, j]
-        return out
+            window = np.vstack([new, window[:-1]])
+        s = np.arange(1, n_fine + 1)
+        i, r = np.divmod(s, k)
+        w = (r / k)[:, None]
+        return (1 - w) * rows[i] + w * rows[i + 1]
+
+    def coarse_state(self, history: np.ndarray) -> np.ndarray:
+        """The last ``p`` coarse samples of the fine ``history``, newest first, mean removed."""
+        p, k = self.order, self.k
+        recent = np.asarray(history, dtype=float)[::-1][::k][:p]
+        if len(recent) < p:
+            recent = np.concatenate([recent, np.full(p - len(recent), self.fit_result.mean)])
+        return recent - self.fit_result.mean
 
     def forecast(self, history: np.ndarray, n_fine: int) -> np.ndarray:
         """The next ``n_fine`` fine samples after the end of ``history``."""
-        fit = self.fit_result
-        p, k = self.order, self.k
-        recent = np.asarray(history, dtype=float)[-p * k:]
-        if len(recent) < p * k:
-            recent = np.concatenate([np.full(p * k - len(recent), fit.mean), recent])
-        return self.forecast_matrix(n_fine) @ (recent - fit.mean) + fit.mean
+        return self.forecast_weights(n_fine) @ self.coarse_state(history) + self.fit_result.mean
 
     def error_pattern(self, n_fine: int) -> np.ndarray:
         """Fine-grid forecast error (n_fine,) left by a unit innovation at the first coarse step ahead."""

@@ -54,31 +54,42 @@ since ``K(t = 0+) = (2/pi) int B > 0``) in a parametrisation where the pole
 constraints are simple bounds:
 
 * ``zeta_min <= zeta_k <= 1`` and ``omega_k``, ``sigma`` in the pole band
-  (default ``[omega[0], 1.5 omega[-1]]``): stable, no nearly undamped pole just
+  (default ``[omega[0], 1.2 omega[-1]]``): stable, and no nearly undamped pole
   above the data range;
 * the zero at the origin ``P(0) = 0``, i.e. ``K(0) = sum_k b_k / omega_k^2
   [+ r / sigma] = 0``, is a linear equality on the residues.
 
-For fixed poles the residues are the solution of a linear least-squares problem
-(equality constrained); the poles are found by bounded nonlinear least squares
-on the remaining, projected residual (variable projection, Golub & Pereyra),
-from a few deterministic starting points.  The residual is the misfit of ``A``
-and ``B`` each divided by its spread about its mean, so the cost is
-``(1 - R^2_A) + (1 - R^2_B)``.  The unconstrained (Levy / Sanathanan-Koerner)
-linearisation of Perez & Fossen needs a posteriori pole reflection, which is
-exactly what produced nearly undamped poles above the data range on this barge;
-with the bounds these cannot occur.
+For fixed poles the residues solve a linear least-squares problem (equality
+constrained, by a null-space basis); the poles are found by bounded nonlinear
+least squares on the projected residual (variable projection, Golub & Pereyra
+1973, with Kaufman's Jacobian) from four deterministic starting sets.  The
+residual is the misfit of ``B`` and of ``A - A_inf``, each divided by the spread
+of its data about its mean, so the cost is ``(1 - R^2_A) + (1 - R^2_B)``.  The
+unconstrained linearised fit of Perez & Fossen (Levy / Sanathanan-Koerner)
+needs a posteriori pole reflection and, on this barge, put nearly undamped
+poles above the data range; with the bounds these cannot occur.  Poles near
+the ends of the band are still barely seen by the data, so the cost also holds
+pseudo-data beyond the ends (``TAIL_POINTS`` points on each side, out to a
+factor ``TAIL_EXTENT``): above ``omega_max`` the rational model's own
+asymptotics ``B, A - A_inf ~ 1 / omega^2`` started from the last data, below
+``omega_min`` ``B ~ omega^2`` and ``A = A(omega_min)``.  They remove the
+spurious resonances of ``B_fit`` that an unused pole makes just outside the
+data (without them the heave and pitch kernels of the crane barge came out
+with R^2 < 0 although ``A`` and ``B`` were fitted to R^2 > 0.9999 in the band);
+the price is a small bias, e.g. poles of an exactly rational kernel recovered
+to ~0.5 % instead of to round-off.
 
 Passivity is then enforced with the poles fixed, by perturbing the residues
-(Gustavsen & Semlyen 2001 style): on a dense logarithmic grid from
-``omega[0] / 100`` to ``20 omega_max_pole``, and in the two asymptotes
-(``Re K ~ c_0 omega^2`` as omega -> 0 and ``~ c_inf / omega^2`` as omega -> inf),
-the Hermitian part of ``K_fit(i omega)`` restricted to each group of coupled
-modes must be positive semi-definite.  ``v^H Herm K(i omega) v >= 0`` is linear in
-the residues for a fixed ``v``, so the constraint is imposed by cutting planes
-(the eigenvector of the most negative eigenvalue at each local minimum),
-solving each time the quadratic programme "least increase of the fit cost"
-(SLSQP).  For a single mode this is ``B_fit,ii(omega) >= 0``.
+(in the spirit of Gustavsen & Semlyen 2001): on a logarithmic grid from
+``omega_min / 100`` to ``20`` times the top of the band, fine enough for a pole
+of damping ``zeta_min``, and in the two asymptotes (``Re K ~ c_0 omega^2`` as
+omega -> 0 and ``~ c_inf / omega^2`` as omega -> inf), the Hermitian part of
+``K_fit(i omega)`` restricted to each group of coupled modes must be positive
+semi-definite.  ``v^H Herm K(i omega) v >= 0`` is linear in the residues for a
+fixed ``v``, so it is imposed by cutting planes (the eigenvector of the most
+negative eigenvalue at each local minimum, located on the grid and refined by
+a scalar search), solving each time the quadratic programme "least increase of
+the fit cost" (SLSQP).  For a single mode this is ``B_fit,ii(omega) >= 0``.
 
 Reciprocity (``A_ij = A_ji``, ``B_ij = B_ji``) holds for the exact potential
 flow solution; the BEM matrices are only nearly symmetric, and a fit of
@@ -90,20 +101,54 @@ their parameters (each keeps its own block of states, as required for a
 realization with one input and one output per block).  The fit quality of
 each ordered coupling is reported against its own, unsymmetrized data.
 
-Realization: each section is the real, balanced-gain block
-``[[0, omega_k], [-omega_k, -2 zeta_k omega_k]]`` with input ``[0, g]`` and output
-``[b / omega_k, a] / g``, ``g = sqrt(|(b / omega_k, a)|)``, whose eigenvalues are
-the section's poles and whose entries are all of the order of ``omega_k``
-whatever the magnitude of ``K`` (``K_44 ~ 1e9`` and ``K_33 ~ 1e7`` for the crane
-barge).  The blocks are stacked block-diagonally; ``Br`` feeds ``q'_j`` into the
-blocks of coupling ``(i, j)`` and ``Cr`` writes them into row ``i``.
+Data screening
+--------------
+BEM data can be wrong at some frequencies (irregular frequencies that the lid
+does not remove, meshes too coarse for the shortest waves).  Such points are
+not fitted (``screen_data=True``), coupling by coupling:
+
+* physically impossible data: the damping matrix of ``(i, j)`` (``B_ii`` alone
+  for a diagonal coupling, the 2 x 2 block of ``i`` and ``j`` otherwise), scaled
+  to a unit diagonal peak, has an eigenvalue below ``-PSD_TOL``: a negative
+  radiated power;
+* outliers: a misfit of ``A`` or ``B`` above ``OUTLIER_SIGMA`` robust standard
+  deviations and above ``OUTLIER_FLOOR`` of the peak of the data, found after
+  a first fit and refitted without them (up to three times).
+
+:attr:`CouplingFit.omega_excluded` lists the frequencies left out; the R^2
+values are computed on the others, and ``r2_added_mass_all`` /
+``r2_damping_all`` on all of them.  On the first crane-barge database the
+screening removes most frequencies above 2.36 rad/s from the off-diagonal
+couplings (the 2 x 2 damping blocks are indefinite there) and the spikes of
+2.46 - 2.98 rad/s from the diagonal ones.
+
+Fit quality of the kernel
+-------------------------
+``r2_kernel`` compares the fit's impulse response with the cosine transform of
+the (retained) data, tapered to zero over the top 10 % of the band
+(:func:`retardation_kernel`), on :func:`kernel_time_grid`.  Where ``B`` is still
+large at the top frequency (surge, sway and yaw keep 15 - 25 % of their peak at
+3 rad/s) the truncation, not the fit, limits this value;
+``r2_kernel_tail`` compares with the data's transform continued by the
+``1 / omega^2`` tail instead.
+
+Realization
+-----------
+Each section is the real block ``[[0, omega_k], [-omega_k, -2 zeta_k omega_k]]``
+with input ``[0, g]`` and output ``[b / omega_k, a] / g``, ``g = sqrt(|(b /
+omega_k, a)|)``: its eigenvalues are the section's poles, its state matrix
+entries are of the order of ``omega_k`` and its gain is split evenly between
+input and output whatever the magnitude of ``K`` (``K_44 ~ 1e9``, ``K_33 ~ 1e7``
+for the crane barge).  The blocks are stacked block-diagonally; ``Br`` feeds
+``q'_j`` into the blocks of coupling ``(i, j)`` and ``Cr`` writes them into row
+``i``, so the number of states is the sum of the orders.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
@@ -123,9 +168,22 @@ __all__ = [
 ]
 
 #: Default upper end of the pole band, as a multiple of the top data frequency.
-POLE_BAND_TOP_FACTOR = 1.5
+POLE_BAND_TOP_FACTOR = 1.2
 #: Fraction of [0, omega_max] over which :func:`retardation_kernel` tapers B to zero.
 TAPER_FRACTION = 0.1
+#: Data screening (fit_radiation(screen_data=True)): smallest eigenvalue allowed for the
+#: diagonally scaled damping matrix of a group of coupled modes, ...
+PSD_TOL = 1e-3
+#: ... and the outlier test: misfit above this many robust standard deviations ...
+OUTLIER_SIGMA = 6.0
+#: ... and above this fraction of the peak of the data.
+OUTLIER_FLOOR = 0.01
+#: Pseudo-data of the fit beyond the data: this many points from omega_max to TAIL_EXTENT omega_max
+#: and as many from omega_min / TAIL_EXTENT to omega_min, ...
+TAIL_POINTS = 20
+TAIL_EXTENT = 3.0
+#: ... each weighing this much of a data point.
+TAIL_WEIGHT = 1.0
 #: Relative margin kept by the passivity enforcement at its cutting planes.
 _PASSIVITY_MARGIN = 1e-3
 #: Eigenvalues (of the diagonally scaled Hermitian part) below -this count as violations.
@@ -150,15 +208,23 @@ class CouplingFit:
     order : int
         Number of poles (states of the coupling's block).
     r2_kernel : float
-        R^2 of ``K_fit(t)`` against :func:`retardation_kernel` of the data ``B_ij``
-        on :func:`kernel_time_grid`.
+        R^2 of ``K_fit(t)`` against :func:`retardation_kernel` (tapered) of the
+        retained data ``B_ij``, on :func:`kernel_time_grid`.
     r2_added_mass, r2_damping : float
         R^2 of ``A_fit = A_inf + Im K_fit(i omega) / omega`` and of ``B_fit = Re
-        K_fit(i omega)`` against the data on its frequency grid.
+        K_fit(i omega)`` against the data ``A_ij``, ``B_ij`` at the retained
+        frequencies.
     poles : np.ndarray
-        The ``order`` complex poles [rad/s].
+        The ``order`` complex poles [rad/s], by increasing modulus.
     passivity_repaired : bool
         True if the residues were changed by the passivity enforcement.
+    omega_excluded : np.ndarray
+        Frequencies [rad/s] left out of the fit by the data screening.
+    r2_added_mass_all, r2_damping_all : float
+        The same R^2 at all the frequencies of the data.
+    r2_kernel_tail : float
+        R^2 of ``K_fit(t)`` against the transform of the retained data continued
+        by the ``1 / omega^2`` tail (``retardation_kernel(..., taper=False, tail=True)``).
     """
 
     i: int
@@ -169,6 +235,10 @@ class CouplingFit:
     r2_damping: float
     poles: np.ndarray
     passivity_repaired: bool = False
+    omega_excluded: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    r2_added_mass_all: float = math.nan
+    r2_damping_all: float = math.nan
+    r2_kernel_tail: float = math.nan
 
     @property
     def min_damping_ratio(self) -> float:
@@ -263,11 +333,15 @@ class RadiationStateSpace:
         return np.asarray(added_mass_inf)[None] + k.imag / omega[:, None, None], k.real
 
     def summary(self) -> str:
-        """A plain-text table of the couplings, their order, fit quality and pole damping."""
-        lines = [" i  j  order  R2 K(t)   R2 A      R2 B      zeta_min  repaired"]
+        """A plain-text table of the couplings: order, fit quality, smallest pole damping, screening.
+
+        Modes are numbered from 1 here, as in the usual ``K_11 ... K_66`` notation.
+        """
+        lines = [" i  j  order  R2 K(t)   R2 K tail  R2 A      R2 B      zeta_min  excluded  repaired"]
         for f in self.couplings:
-            lines.append(f"{f.i + 1:2d} {f.j + 1:2d}  {f.order:5d}  {f.r2_kernel:.6f}  {f.r2_added_mass:.6f}  "
-                         f"{f.r2_damping:.6f}  {f.min_damping_ratio:.4f}    {'yes' if f.passivity_repaired else 'no'}")
+            lines.append(f"{f.i + 1:2d} {f.j + 1:2d}  {f.order:5d}  {f.r2_kernel:.6f}  {f.r2_kernel_tail:.6f}   "
+                         f"{f.r2_added_mass:.6f}  {f.r2_damping:.6f}  {f.min_damping_ratio:.4f}    "
+                         f"{f.omega_excluded.size:8d}  {'yes' if f.passivity_repaired else 'no'}")
         lines.append(f"{self.n_states} states")
         return "\n".join(lines)
 
@@ -276,17 +350,20 @@ class RadiationStateSpace:
 
 
 def retardation_kernel(omega: np.ndarray, damping: np.ndarray, t: np.ndarray, *, taper: bool = True,
-                       taper_fraction: float = TAPER_FRACTION) -> np.ndarray:
+                       taper_fraction: float = TAPER_FRACTION, tail: bool = False) -> np.ndarray:
     """Retardation kernel ``K(t) = (2/pi) int_0^inf B(omega) cos(omega t) domega`` from tabulated ``B``.
 
     ``B`` is taken piecewise linear between the given frequencies (the integral
-    of each segment is exact, so there is no aliasing whatever ``t``), linear
-    from ``B(0) = 0`` to the first frequency if that is above 0, and zero above
-    the top frequency ``omega_max``.  With ``taper`` the values are multiplied
-    by a half-cosine window falling from 1 to 0 over the top ``taper_fraction``
-    of ``[0, omega_max]`` (from ``0.9 omega_max`` to ``omega_max`` by default), which
-    removes the ``sin(omega_max t) / t`` Gibbs ripple of the cut at the price of
-    the (small) damping in that band.
+    of each segment is exact, so there is no aliasing whatever ``t``) and
+    linear from ``B(0) = 0`` to the first frequency if that is above 0.  Above
+    the top frequency ``omega_max`` it is, by default, zero: the integral is cut
+    there, and with ``taper`` the values are first multiplied by a half-cosine
+    window falling from 1 to 0 over the top ``taper_fraction`` of ``[0,
+    omega_max]`` (from ``0.9 omega_max`` to ``omega_max`` by default), which
+    removes the ``sin(omega_max t) / t`` ripple of the cut at the price of the
+    damping in that band.  With ``tail`` (and ``taper=False``) it continues
+    instead as ``B(omega_max) (omega_max / omega)^2``, the high-frequency law of a
+    strictly proper rational kernel, integrated exactly with the sine integral.
 
     Parameters
     ----------
@@ -295,16 +372,23 @@ def retardation_kernel(omega: np.ndarray, damping: np.ndarray, t: np.ndarray, *,
     damping : np.ndarray
         (n_omega, ...) radiation damping, e.g. (n_omega, N, N) ``[omega, i, j]``.
     t : np.ndarray
-        (n_t,) times [s].
+        (n_t,) times [s], ``>= 0``.
     taper : bool
-        Apply the cosine taper at the top.
+        Apply the cosine taper at the top (not with ``tail``).
     taper_fraction : float
         Width of the taper as a fraction of ``omega_max``.
+    tail : bool
+        Add the ``1 / omega^2`` tail above ``omega_max`` instead of cutting.
 
     Returns
     -------
     np.ndarray
         (n_t, ...) kernel, ``[t, i, j]`` [unit of B per second].
+
+    Raises
+    ------
+    RadiationFitError
+        On bad shapes or options (``taper`` and ``tail`` together).
     """
     omega = np.asarray(omega, dtype=float)
     values = np.asarray(damping, dtype=float)
@@ -315,13 +399,17 @@ def retardation_kernel(omega: np.ndarray, damping: np.ndarray, t: np.ndarray, *,
                                 f"frequencies, omega {omega.size}; index it [omega, i, j]")
     if not 0.0 < taper_fraction < 1.0:
         raise RadiationFitError(f"retardation_kernel: taper_fraction must be in (0, 1), found {taper_fraction}")
+    if taper and tail:
+        raise RadiationFitError("retardation_kernel: choose either the taper or the tail (taper=False, tail=True)")
+    if np.any(t < 0):
+        raise RadiationFitError("retardation_kernel: times must be >= 0")
     trailing = values.shape[1:]
     values = values.reshape(omega.size, -1)
     if omega[0] > 0:
         omega = np.concatenate([[0.0], omega])
         values = np.concatenate([np.zeros((1, values.shape[1])), values])
+    top = omega[-1]
     if taper:
-        top = omega[-1]
         start = (1.0 - taper_fraction) * top
         x = np.clip((omega - start) / (top - start), 0.0, 1.0)
         values = values * (0.5 * (1.0 + np.cos(np.pi * x)))[:, None]
@@ -333,8 +421,12 @@ def retardation_kernel(omega: np.ndarray, damping: np.ndarray, t: np.ndarray, *,
     # int_seg (f_m + s (w - m)) cos(w t) dw = f_m h sinc(theta) cos(m t) - s (h^2 / 2) j1(theta) sin(m t)
     c_mid = h * np.sinc(theta / np.pi) * np.cos(mid * t[:, None])
     c_slope = -0.5 * h ** 2 * special.spherical_jn(1, theta) * np.sin(mid * t[:, None])
-    kernel = (2.0 / np.pi) * (c_mid @ f_mid + c_slope @ slope)
-    return kernel.reshape((t.size,) + trailing)
+    kernel = c_mid @ f_mid + c_slope @ slope
+    if tail:
+        # int_top^inf (top / w)^2 cos(w t) dw = top cos(top t) - top^2 t (pi / 2 - Si(top t))
+        si = special.sici(top * t)[0]
+        kernel = kernel + (top * np.cos(top * t) - top ** 2 * t * (0.5 * np.pi - si))[:, None] * values[-1]
+    return ((2.0 / np.pi) * kernel).reshape((t.size,) + trailing)
 
 
 def kernel_time_grid(omega: np.ndarray) -> np.ndarray:
@@ -481,6 +573,8 @@ class _UnitFit:
     lhs: np.ndarray      # (2 n_omega, n_z) weighted least-squares matrix
     rhs: np.ndarray      # (2 n_omega,)
     z_opt: np.ndarray    # unconstrained optimum
+    used: np.ndarray     # (n_omega,) bool, the frequencies fitted
+    theta: np.ndarray    # the pole parameters (warm start of a refit)
     repaired: bool = False
 
     def set_z(self, z: np.ndarray) -> None:
@@ -501,27 +595,79 @@ class _CouplingProblem:
         a_data = k_data.imag / omega              # A - A_inf
         self.scale_b = _spread(b_data, np.abs(k_data).max())
         self.scale_a = _spread(a_data, np.abs(a_data).max())
-        self.rhs = np.concatenate([b_data / self.scale_b, a_data / self.scale_a])
+        # pseudo-data beyond both ends of the data (module docstring): above the top, B and A - A_inf
+        # decay like 1 / omega^2; below the bottom, B falls like omega^2 and A stays at A(omega_min)
+        top = omega[-3:]
+        omega_high = np.geomspace(omega[-1], TAIL_EXTENT * omega[-1], TAIL_POINTS + 1)[1:]
+        decay = (omega[-1] / omega_high) ** 2
+        b_high = float(np.mean(b_data[-3:] * (top / omega[-1]) ** 2)) * decay
+        a_high = float(np.mean(a_data[-3:] * (top / omega[-1]) ** 2)) * decay
+        omega_low = np.geomspace(omega[0] / TAIL_EXTENT, omega[0], TAIL_POINTS + 1)[:-1]
+        b_low = b_data[0] * (omega_low / omega[0]) ** 2
+        a_low = np.full(TAIL_POINTS, a_data[0])
+        self.omega_rows = np.concatenate([omega, omega_low, omega_high])
+        weight = np.concatenate([np.ones(omega.size), np.full(2 * TAIL_POINTS, math.sqrt(TAIL_WEIGHT))])
+        self.weight_b = weight / self.scale_b
+        self.weight_a = weight / (self.omega_rows * self.scale_a)
+        self.rhs = np.concatenate([np.r_[b_data, b_low, b_high] * self.weight_b,
+                                   np.r_[a_data, a_low, a_high] * self.omega_rows * self.weight_a])
         self.null = _null_space_of_dc(self.m, self.odd)
+        self._cache: tuple | None = None
 
     def unpack(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         m = self.m
         return np.exp(theta[:m]), theta[m:2 * m], np.exp(theta[2 * m:])
 
     def lhs(self, theta: np.ndarray) -> np.ndarray:
-        phi = _basis(self.omega, *self.unpack(theta)) @ self.null
-        return np.concatenate([phi.real / self.scale_b, phi.imag / (self.omega[:, None] * self.scale_a)])
+        return self._real_rows(_basis(self.omega_rows, *self.unpack(theta)) @ self.null)
+
+    def _real_rows(self, values: np.ndarray) -> np.ndarray:
+        """Stack the weighted real and imaginary parts of complex rows (n_rows, ...)."""
+        wb = self.weight_b.reshape((-1,) + (1,) * (values.ndim - 1))
+        wa = self.weight_a.reshape((-1,) + (1,) * (values.ndim - 1))
+        return np.concatenate([values.real * wb, values.imag * wa])
+
+    def _solve(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``z``, the matrix, the residual and the range basis ``U`` of the matrix, for poles ``theta``."""
+        key = theta.tobytes()
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1]
+        lhs = self.lhs(theta)
+        u, sv, vt = np.linalg.svd(lhs, full_matrices=False)
+        keep = sv > 1e-12 * sv[0]
+        u, sv, vt = u[:, keep], sv[keep], vt[keep]
+        z = vt.T @ ((u.T @ self.rhs) / sv)
+        out = (z, lhs, lhs @ z - self.rhs, u)
+        self._cache = (key, out)
+        return out
 
     def solve_linear(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lhs = self.lhs(theta)
-        norms = np.linalg.norm(lhs, axis=0)
-        norms[norms == 0] = 1.0
-        z = np.linalg.lstsq(lhs / norms, self.rhs, rcond=1e-12)[0] / norms
+        z, lhs, _, _ = self._solve(theta)
         return z, lhs
 
     def residual(self, theta: np.ndarray) -> np.ndarray:
-        z, lhs = self.solve_linear(theta)
-        return lhs @ z - self.rhs
+        return self._solve(theta)[2]
+
+    def jacobian(self, theta: np.ndarray) -> np.ndarray:
+        """Kaufman's variable-projection Jacobian ``P_perp (dM / dtheta) z``."""
+        z, _, _, u = self._solve(theta)
+        c = self.null @ z
+        wn, zeta, sigma = self.unpack(theta)
+        m = self.m
+        s = 1j * self.omega_rows[:, None]
+        den = s ** 2 + 2.0 * zeta * wn * s + wn ** 2
+        ca, cb = c[0:2 * m:2], c[1:2 * m:2]
+        num = ca * wn * s + cb * wn ** 2                 # the sections' numerators
+        d_den_dw = 2.0 * zeta * s + 2.0 * wn
+        # d/d(log wn) and d/d zeta of num / den
+        d_logw = wn * ((ca * s + 2.0 * cb * wn) / den - num * d_den_dw / den ** 2)
+        d_zeta = -num * 2.0 * wn * s / den ** 2
+        cols = [d_logw, d_zeta]
+        if self.odd:
+            sg = sigma[0]
+            cols.append((c[-1] * sg * s[:, 0] / (s[:, 0] + sg) ** 2)[:, None])
+        dm_z = self._real_rows(np.concatenate(cols, axis=1))
+        return dm_z - u @ (u.T @ dm_z)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lo_w, hi_w = np.log(self.band[0]), np.log(self.band[1])
@@ -553,12 +699,16 @@ class _CouplingProblem:
             out.append(np.clip(theta, lower + eps, upper - eps))
         return out
 
-    def fit(self, k_data: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def fit(self, k_data: np.ndarray, theta_warm: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         lower, upper = self.bounds()
+        # a refit (a few frequencies dropped) starts from the previous poles only
+        starts = self.starts(k_data) if theta_warm is None else [np.clip(theta_warm, lower, upper)]
         best = None
-        for theta0 in self.starts(k_data):
-            sol = optimize.least_squares(self.residual, theta0, bounds=(lower, upper), method="trf",
-                                         x_scale=1.0, ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=400)
+        for theta0 in starts:
+            sol = optimize.least_squares(self.residual, theta0, jac=self.jacobian, bounds=(lower, upper),
+                                         method="trf", x_scale=1.0, ftol=1e-12, xtol=1e-12, gtol=1e-12,
+                                         max_nfev=400)
             if best is None or sol.cost < best.cost:
                 best = sol
         z, lhs = self.solve_linear(best.x)
@@ -571,13 +721,45 @@ def _spread(values: np.ndarray, scale: float) -> float:
     return max(spread, 1e-12 * scale * math.sqrt(values.size), 1e-300)
 
 
-def _fit_unit(i: int, j: int, omega: np.ndarray, k_data: np.ndarray, order: int, band: tuple[float, float],
-              zeta_min: float) -> _UnitFit:
-    problem = _CouplingProblem(omega, k_data, order, band, zeta_min)
-    theta, z, lhs = problem.fit(k_data)
+def _fit_unit(i: int, j: int, omega: np.ndarray, k_data: np.ndarray, used: np.ndarray, order: int,
+              band: tuple[float, float], zeta_min: float, warm: _UnitFit | None = None) -> _UnitFit:
+    """Fit ``k_data`` (n_omega,) on the frequencies ``used`` (bool mask)."""
+    problem = _CouplingProblem(omega[used], k_data[used], order, band, zeta_min)
+    theta, z, lhs = problem.fit(k_data[used], None if warm is None else warm.theta)
     wn, zeta, sigma = problem.unpack(theta)
     model = _Rational(wn, zeta, sigma, problem.null @ z)
-    return _UnitFit(i, j, model, problem.null, lhs, problem.rhs, z.copy())
+    return _UnitFit(i, j, model, problem.null, lhs, problem.rhs, z.copy(), used.copy(), theta)
+
+
+def _outliers(unit: _UnitFit, omega: np.ndarray, k_data: np.ndarray) -> np.ndarray:
+    """Frequencies where the data of ``unit`` depart from its fit far more than the rest do.
+
+    A point is an outlier if its misfit of B (or of A - A_inf) exceeds both
+    ``OUTLIER_SIGMA`` robust standard deviations (1.4826 x the median absolute
+    misfit over the frequencies used) and ``OUTLIER_FLOOR`` of the peak of that
+    data.
+    """
+    fit = unit.model.response(omega)
+    flags = np.zeros(omega.size, bool)
+    for data, model in ((k_data.real, fit.real), (k_data.imag / omega, fit.imag / omega)):
+        misfit = np.abs(model - data)
+        sigma = 1.4826 * float(np.median(misfit[unit.used]))
+        floor = OUTLIER_FLOOR * float(np.max(np.abs(data[unit.used])))
+        flags |= misfit > max(OUTLIER_SIGMA * sigma, floor)
+    return flags
+
+
+def _physical(group: list[int], damping_sym: np.ndarray, dof_scale: np.ndarray) -> np.ndarray:
+    """Frequencies where the group's damping matrix is positive semi-definite within ``PSD_TOL``.
+
+    The radiated power ``omega^2 xi^H B xi / 2`` cannot be negative, so a
+    damping matrix with an eigenvalue below ``-PSD_TOL`` (after scaling its
+    diagonal to at most 1 over the band) is a BEM failure (irregular
+    frequencies, too coarse a mesh for the wavelength).
+    """
+    scale = 1.0 / np.sqrt(dof_scale[group])
+    block = damping_sym[:, group][:, :, group] * scale[None, :, None] * scale[None, None, :]
+    return np.linalg.eigvalsh(block)[:, 0] >= -PSD_TOL
 
 
 # --------------------------------------------------------------------------- passivity enforcement
@@ -703,7 +885,7 @@ def _enforce_passivity(dofs: list[int], units: list[_UnitFit], grid: np.ndarray,
 def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray, added_mass_inf: np.ndarray,
                   wetted_dof: np.ndarray | None = None, *, order: int | Mapping[tuple[int, int], int] = 8,
                   zeta_min: float = 0.05, threshold: float = 1e-6,
-                  pole_band: tuple[float, float] | None = None) -> RadiationStateSpace:
+                  pole_band: tuple[float, float] | None = None, screen_data: bool = True) -> RadiationStateSpace:
     """Identify a stable, passive state-space model of the radiation memory ``mu(t)``.
 
     See the module docstring for the model, the constraints and the method.
@@ -731,7 +913,10 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
         symmetry, up to BEM round-off).
     pole_band : (float, float) or None
         Bounds of the natural frequencies ``|p|`` of the poles [rad/s]; default
-        ``(omega[0], 1.5 omega[-1])``.
+        ``(omega[0], 1.2 omega[-1])``.
+    screen_data : bool
+        Leave physically impossible data and outliers out of the fit (module
+        docstring, "Data screening").
 
     Returns
     -------
@@ -741,7 +926,14 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
     Raises
     ------
     RadiationFitError
-        On inconsistent shapes, bad frequencies or bad options.
+        On inconsistent shapes, bad frequencies or bad options, or when the
+        screening leaves fewer than a quarter of the frequencies of a coupling.
+
+    Warns
+    -----
+    RuntimeWarning
+        If the passivity enforcement did not converge (then
+        :func:`check_passivity` shows the residual violation).
     """
     omega = np.asarray(omega, dtype=float)
     added_mass = np.asarray(added_mass, dtype=float)
@@ -804,30 +996,58 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
                     max(peak[i, j], peak[j, i]) >= threshold * math.sqrt(peak[i, i] * peak[j, j]):
                 pairs.append((i, j))
 
-    units = {(i, j): _fit_unit(i, j, omega, k_sym[:, i, j], order_of(i, j), band, zeta_min) for i, j in pairs}
-
-    # passivity, per group of coupled modes
     dof_scale = np.array([np.abs(b_sym[:, d, d]).max() if d in kept_diag else 1.0 for d in range(n_dof)])
     dof_scale[dof_scale == 0] = 1.0
     grid = _passivity_grid(omega, band, zeta_min)
+    units: dict[tuple[int, int], _UnitFit] = {}
     for group in _groups(sorted(kept_diag), [p for p in pairs if p[0] != p[1]]):
-        _enforce_passivity(group, [u for (i, j), u in units.items() if i in group], grid, dof_scale)
+        members = [p for p in pairs if p[0] in group]
+        physical = {(i, j): _physical(sorted({i, j}), b_sym, dof_scale) if screen_data
+                    else np.ones(omega.size, bool) for i, j in members}
+        used = dict(physical)
+        fitted: dict[tuple[int, int], _UnitFit] = {}
+        for _ in range(4 if screen_data else 1):
+            for key in members:
+                if used[key].sum() < max(8, omega.size // 4):
+                    raise RadiationFitError(
+                        f"fit_radiation: only {int(used[key].sum())} of {omega.size} frequencies of coupling "
+                        f"{key} pass the data screening (damping matrix positive semi-definite, no "
+                        "outliers); the BEM data are not usable: check the mesh and the irregular-frequency "
+                        "lid, or pass screen_data=False")
+            fitted = {(i, j): _fit_unit(i, j, omega, k_sym[:, i, j], used[(i, j)], order_of(i, j), band,
+                                        zeta_min, fitted.get((i, j))) for i, j in members}
+            if not screen_data:
+                break
+            new_used = {key: physical[key] & ~_outliers(unit, omega, k_sym[:, key[0], key[1]])
+                        for key, unit in fitted.items()}
+            if all(np.array_equal(new_used[key], used[key]) for key in members):
+                break
+            used = new_used
+        _enforce_passivity(group, list(fitted.values()), grid, dof_scale)
+        units.update(fitted)
 
     # report and realization
     t = kernel_time_grid(omega)
-    kernel_data = retardation_kernel(omega, damping, t)
     ordered = sorted(list(pairs) + [(j, i) for i, j in pairs if i != j])
     fits, blocks = [], []
     for i, j in ordered:
         unit = units[(min(i, j), max(i, j))]
-        model = unit.model
+        model, used = unit.model, unit.used
         k_fit = model.response(omega)
+        a_fit = a_inf_sym[i, j] + k_fit.imag / omega
+        kernel_data = retardation_kernel(omega[used], damping[used, i, j], t)
+        kernel_fit = model.kernel(t)
         fits.append(CouplingFit(
             i=i, j=j, order=model.order,
-            r2_kernel=r2_score(kernel_data[:, i, j], model.kernel(t)),
-            r2_added_mass=r2_score(added_mass[:, i, j], a_inf_sym[i, j] + k_fit.imag / omega),
-            r2_damping=r2_score(damping[:, i, j], k_fit.real),
-            poles=model.poles(), passivity_repaired=unit.repaired))
+            r2_kernel=r2_score(kernel_data, kernel_fit),
+            r2_kernel_tail=r2_score(retardation_kernel(omega[used], damping[used, i, j], t, taper=False,
+                                                       tail=True), kernel_fit),
+            r2_added_mass=r2_score(added_mass[used, i, j], a_fit[used]),
+            r2_damping=r2_score(damping[used, i, j], k_fit.real[used]),
+            poles=model.poles(), passivity_repaired=unit.repaired,
+            omega_excluded=omega[~used],
+            r2_added_mass_all=r2_score(added_mass[:, i, j], a_fit),
+            r2_damping_all=r2_score(damping[:, i, j], k_fit.real)))
         blocks.append((i, j, *model.realization()))
     n_r = sum(blk[2].shape[0] for blk in blocks)
     a = np.zeros((n_r, n_r))

@@ -157,11 +157,15 @@ class Simulator:
         self._pending_g2 = None
 
     # -- stepping -------------------------------------------------------------------------------
-    def step(self, force: np.ndarray) -> np.ndarray:
-        """One step with the excitation ``force`` (N,) at the current time; returns the outputs then."""
+    def align(self, force: np.ndarray) -> None:
+        """After a rebuild, carry the state into the new system's ``xi`` with the force of this step."""
         if self._pending_g2 is not None:
             self.xi = self.xi + (self._pending_g2 - self.system.g2) @ force
             self._pending_g2 = None
+
+    def step(self, force: np.ndarray) -> np.ndarray:
+        """One step with the excitation ``force`` (N,) at the current time; returns the outputs then."""
+        self.align(force)
         z = self._fused @ np.concatenate((self.xi, force))
         self.xi = z[:self._nx]
         return z[self._nx:] + self.system.y0

@@ -1,0 +1,304 @@
+"""The state-space radiation model: cosine transform, rational fit, constraints, passivity, the barge.
+
+Synthetic kernels are sums of second-order sections whose ``A(omega)``, ``B(omega)``
+are computed here from the transfer function and whose ``K(t)`` comes from
+:func:`scipy.signal.impulse`, independently of the module under test.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from floating_body_node.core.errors import FloatingBodyError
+from floating_body_node.core.radiation import (
+    RadiationFitError,
+    RadiationStateSpace,
+    check_passivity,
+    fit_radiation,
+    kernel_time_grid,
+    retardation_kernel,
+)
+
+BUNDLED_DB = Path(__file__).resolve().parent.parent / "config" / "crane_barge.npz"
+OMEGA = np.arange(0.02, 3.0 + 1e-9, 0.02)          # the database grid [rad/s]
+
+
+class Sections:
+    """``K(s) = sum_k (a_k s + b_k) / (s^2 + 2 zeta_k w_k s + w_k^2) [+ r / (s + sigma)]``, exp(+i omega t)."""
+
+    def __init__(self, omega_n, zeta, a, b, real_pole=None):
+        self.omega_n, self.zeta = np.asarray(omega_n, float), np.asarray(zeta, float)
+        self.a, self.b = np.asarray(a, float), np.asarray(b, float)
+        self.real_pole = real_pole                          # (r, sigma) or None
+
+    def transfer(self, omega):
+        s = 1j * np.asarray(omega, float)[:, None]
+        k = ((self.a * s + self.b) / (s ** 2 + 2 * self.zeta * self.omega_n * s + self.omega_n ** 2)).sum(1)
+        if self.real_pole is not None:
+            r, sigma = self.real_pole
+            k = k + r / (s[:, 0] + sigma)
+        return k
+
+    def poles(self):
+        root = np.sqrt((self.zeta ** 2 - 1).astype(complex))
+        p = [self.omega_n * (-self.zeta + root), self.omega_n * (-self.zeta - root)]
+        if self.real_pole is not None:
+            p.append([-self.real_pole[1]])
+        return np.sort_complex(np.concatenate(p))
+
+    def impulse(self, t):
+        terms = [(np.array([a, b]), np.array([1.0, 2 * z * wn, wn ** 2]))
+                 for wn, z, a, b in zip(self.omega_n, self.zeta, self.a, self.b)]
+        if self.real_pole is not None:
+            terms.append((np.array([self.real_pole[0]]), np.array([1.0, self.real_pole[1]])))
+        num, den = np.zeros(1), np.ones(1)
+        for n, d in terms:
+            num = np.polyadd(np.polymul(num, d), np.polymul(n, den))
+            den = np.polymul(den, d)
+        return signal.impulse((num, den), T=t)[1]
+
+    def coefficients(self, omega, added_mass_inf):
+        k = self.transfer(omega)
+        return added_mass_inf + k.imag / omega, k.real
+
+
+def passive_kernel(scale=1e7):
+    """Order 6, K(0) = 0 (sum b_k / w_k^2 = 0), Re K >= 0 at all omega (checked by the tests)."""
+    wn = np.array([0.45, 0.9, 1.6])
+    return Sections(wn, [0.35, 0.2, 0.4], scale * np.array([1.0, 0.6, 0.3]) * wn,
+                    scale * np.array([0.3, -0.1, -0.2]) * wn ** 2)
+
+
+def one_mode(kernel, added_mass_inf=5e6, omega=OMEGA):
+    a, b = kernel.coefficients(omega, added_mass_inf)
+    return omega, a[:, None, None], b[:, None, None], np.array([[added_mass_inf]])
+
+
+DENSE = np.geomspace(1e-4, 100.0, 20000)
+
+
+# ----------------------------------------------------------------------------- cosine transform
+
+
+def test_cosine_transform_of_a_gaussian_pair():
+    # (2/pi) int_0^inf w^2 exp(-w^2) cos(w t) dw = (1/2 - t^2/4) exp(-t^2/4) / sqrt(pi)
+    omega = np.arange(0.02, 8.0 + 1e-9, 0.02)
+    t = np.linspace(0.0, 30.0, 301)
+    exact = (0.5 - t ** 2 / 4) * np.exp(-t ** 2 / 4) / np.sqrt(np.pi)
+    kernel = retardation_kernel(omega, (omega ** 2 * np.exp(-omega ** 2))[:, None, None], t)
+    assert kernel.shape == (t.size, 1, 1)
+    assert np.max(np.abs(kernel[:, 0, 0] - exact)) < 2e-4 * exact.max()
+
+
+def test_tail_removes_the_truncation_error():
+    # (2/pi) int_0^inf cos(w t) / (1 + w^2) dw = exp(-t); data cut at 20 rad/s
+    omega = np.arange(0.0, 20.0 + 1e-9, 0.02)
+    t = np.linspace(0.0, 20.0, 201)
+    damping = 1.0 / (1.0 + omega ** 2)
+    cut = retardation_kernel(omega, damping, t, taper=False)
+    tail = retardation_kernel(omega, damping, t, taper=False, tail=True)
+    assert np.max(np.abs(cut - np.exp(-t))) > 2e-2          # the cut loses (2/pi) / 20 at t = 0
+    assert np.max(np.abs(tail - np.exp(-t))) < 2e-4
+    with pytest.raises(RadiationFitError, match="taper or the tail"):
+        retardation_kernel(omega, damping, t, tail=True)
+
+
+def test_cosine_transform_matches_the_impulse_response_of_a_rational_kernel():
+    # also checks the convention K(i w) = B + i w (A - A_inf) <-> K(t) = (2/pi) int B cos
+    kernel = passive_kernel()
+    omega = np.arange(0.0, 100.0, 0.01)
+    t = np.linspace(0.0, 60.0, 301)
+    exact = kernel.impulse(t)
+    numeric = retardation_kernel(omega, kernel.transfer(omega).real, t, taper=False, tail=True)
+    assert np.max(np.abs(numeric - exact)) < 5e-4 * np.abs(exact).max()
+
+
+# ----------------------------------------------------------------------------- fit of one coupling
+
+
+def test_fit_recovers_a_known_rational_kernel():
+    kernel = passive_kernel()
+    assert kernel.transfer(DENSE).real.min() >= 0.0
+    ss = fit_radiation(*one_mode(kernel), order=6)
+    (fit,) = ss.couplings
+    assert (fit.i, fit.j, fit.order, ss.n_states) == (0, 0, 6, 6)
+    assert fit.r2_added_mass > 0.9999 and fit.r2_damping > 0.9999
+    assert fit.omega_excluded.size == 0
+    # the tail pseudo-data bias the fit a little: poles to 1 %, not to round-off
+    np.testing.assert_allclose(np.sort_complex(fit.poles), kernel.poles(), rtol=1e-2)
+    k_true = kernel.transfer(OMEGA)
+    k_fit = ss.transfer(OMEGA)[:, 0, 0]
+    assert np.max(np.abs(k_fit - k_true)) < 2e-3 * np.abs(k_true).max()
+    t = kernel_time_grid(OMEGA)
+    h = kernel.impulse(t)
+    assert np.max(np.abs(ss.kernel(t)[:, 0, 0] - h)) < 1e-2 * np.abs(h).max()
+    a_fit, b_fit = ss.coefficients(OMEGA, np.array([[5e6]]))
+    np.testing.assert_allclose(b_fit[:, 0, 0], k_fit.real)
+    np.testing.assert_allclose(a_fit[:, 0, 0], 5e6 + k_fit.imag / OMEGA)
+    assert abs(ss.transfer(np.array([0.0]))[0, 0, 0]) < 1e-12 * np.abs(k_true).max()
+    assert np.all(np.linalg.eigvals(ss.a).real < 0)
+
+
+def test_fit_is_independent_of_the_magnitude_of_the_kernel():
+    small = fit_radiation(*one_mode(passive_kernel(1.0), added_mass_inf=0.5))
+    large = fit_radiation(*one_mode(passive_kernel(1e9), added_mass_inf=5e8))
+    np.testing.assert_allclose(large.couplings[0].poles, small.couplings[0].poles, rtol=1e-6)
+    np.testing.assert_allclose(large.transfer(OMEGA) / 1e9, small.transfer(OMEGA), rtol=0, atol=1e-8)
+    # balanced realization: the gain is split between b and c
+    assert 1e3 < np.abs(large.b).max() < 1e6 and 1e3 < np.abs(large.c).max() < 1e6
+
+
+def test_pole_constraints_hold_for_a_lightly_damped_kernel():
+    # a nearly undamped resonance in the band and a pole far above it: the fit must stay inside the box
+    wn = np.array([0.6, 1.0, 6.0])
+    kernel = Sections(wn, [0.3, 0.01, 0.2], 1e6 * np.array([1.0, 0.05, 0.5]) * wn,
+                      1e6 * np.array([0.2, 0.0, -0.2]) * wn ** 2)
+    ss = fit_radiation(*one_mode(kernel), order=8, zeta_min=0.08)
+    (fit,) = ss.couplings
+    assert fit.min_damping_ratio >= 0.08 - 1e-9
+    assert np.all(fit.natural_frequencies >= OMEGA[0] * (1 - 1e-9))
+    assert np.all(fit.natural_frequencies <= 1.2 * OMEGA[-1] * (1 + 1e-9))
+    assert np.all(np.linalg.eigvals(ss.a).real < 0)
+    assert check_passivity(ss, DENSE)[0]
+
+
+def test_odd_order_uses_a_real_pole():
+    # 2 sections and a real pole, with K(0) = b_1 / w_1^2 + b_2 / w_2^2 + r / sigma = 0
+    wn = np.array([0.5, 1.1])
+    kernel = Sections(wn, [0.3, 0.25], 1e7 * np.array([1.0, 0.5]) * wn, 1e7 * np.array([0.1, -0.3]) * wn ** 2,
+                      real_pole=(0.2e7 * 1.8, 1.8))
+    assert kernel.transfer(DENSE).real.min() >= 0.0
+    ss = fit_radiation(*one_mode(kernel), order=5)
+    (fit,) = ss.couplings
+    assert fit.order == ss.n_states == 5
+    assert np.sum(np.abs(fit.poles.imag) < 1e-12) == 1
+    assert fit.r2_damping > 0.9999 and fit.r2_added_mass > 0.9999
+    np.testing.assert_allclose(np.sort_complex(fit.poles), kernel.poles(), rtol=2e-2)
+    assert abs(ss.transfer(np.array([0.0]))[0, 0, 0]) < 1e-12 * np.abs(kernel.transfer(OMEGA)).max()
+
+
+def test_non_passive_data_are_repaired():
+    # Re K < 0 around 1.4 rad/s; screening off, so the fit sees the negative damping
+    wn = np.array([0.5, 1.5])
+    kernel = Sections(wn, [0.3, 0.2], 1e7 * np.array([1.0, -0.4]) * wn, 1e7 * np.array([0.2, -0.2]) * wn ** 2)
+    assert kernel.transfer(OMEGA).real.min() < -0.5 * kernel.transfer(OMEGA).real.max()
+    ss = fit_radiation(*one_mode(kernel), order=4, screen_data=False)
+    assert ss.couplings[0].passivity_repaired
+    b_fit = ss.transfer(DENSE)[:, 0, 0].real
+    assert b_fit.min() >= -1e-9 * b_fit.max()
+    assert check_passivity(ss, np.linspace(0.0, 10.0, 5001))[0]
+
+
+def test_matrix_passivity_of_a_coupled_pair_is_enforced():
+    # each diagonal is passive, but B_12 = 1.2 B_11 = 1.2 B_22 makes the 2 x 2 matrix indefinite
+    kernel = passive_kernel()
+    a, b = kernel.coefficients(OMEGA, 5e6)
+    added_mass = np.stack([a, 1.2 * a, 1.2 * a, a], axis=1).reshape(-1, 2, 2)
+    damping = np.stack([b, 1.2 * b, 1.2 * b, b], axis=1).reshape(-1, 2, 2)
+    a_inf = np.array([[5e6, 6e6], [6e6, 5e6]])
+    with pytest.raises(RadiationFitError, match="screening"):       # every frequency is impossible
+        fit_radiation(OMEGA, added_mass, damping, a_inf, order=6)
+    ss = fit_radiation(OMEGA, added_mass, damping, a_inf, order=6, screen_data=False)
+    is_passive, min_eig, _ = check_passivity(ss, np.linspace(0.0, 10.0, 4001))
+    assert is_passive
+    k = ss.transfer(np.array([1.0]))[0].real
+    assert abs(k[0, 1]) <= np.sqrt(k[0, 0] * k[1, 1]) * (1 + 1e-9)
+
+
+def test_threshold_and_dry_modes_select_the_couplings():
+    kernel = passive_kernel()
+    a, b = kernel.coefficients(OMEGA, 5e6)
+    n = 4                                   # 0-1 coupled, 2 with a round-off coupling to 0, 3 dry
+    added_mass = np.zeros((OMEGA.size, n, n))
+    damping = np.zeros((OMEGA.size, n, n))
+    for (i, j), factor in {(0, 0): 1.0, (1, 1): 1.0, (2, 2): 2.0, (0, 1): 0.3, (1, 0): 0.3,
+                           (0, 2): 1e-9, (2, 0): 1e-9}.items():
+        added_mass[:, i, j] = factor * a
+        damping[:, i, j] = factor * b
+    a_inf = added_mass[-1] * 0 + np.diag([5e6, 5e6, 1e7, 0.0])
+    a_inf[0, 1] = a_inf[1, 0] = 1.5e6
+    a_inf[0, 2] = a_inf[2, 0] = 5e-3
+    wetted = np.array([True, True, True, False])
+    ss = fit_radiation(OMEGA, added_mass, damping, a_inf, wetted, order=4)
+    assert [(f.i, f.j) for f in ss.couplings] == [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)]
+    assert ss.n_states == 5 * 4
+    assert ss.b.shape == (20, 4) and ss.c.shape == (4, 20)
+    assert not ss.b[:, 3].any() and not ss.c[3].any()
+    k = ss.transfer(OMEGA)
+    assert not k[:, 0, 2].any() and not k[:, 2, 0].any()
+    np.testing.assert_allclose(k[:, 0, 1], k[:, 1, 0])        # reciprocity: one shared fit
+    # every block feeds from one velocity and writes to one row
+    for start in range(0, ss.n_states, 4):
+        rows = slice(start, start + 4)
+        assert np.count_nonzero(np.any(ss.b[rows] != 0, axis=0)) == 1
+        assert np.count_nonzero(np.any(ss.c[:, rows] != 0, axis=1)) == 1
+    loose = fit_radiation(OMEGA, added_mass, damping, a_inf, wetted, order=4, threshold=1e-12)
+    assert (0, 2) in [(f.i, f.j) for f in loose.couplings]
+
+
+# ----------------------------------------------------------------------------- check_passivity and errors
+
+
+def test_check_passivity_on_first_order_systems():
+    omega = np.linspace(0.0, 10.0, 1001)
+    negative = RadiationStateSpace(a=np.array([[-1.0]]), b=np.array([[1.0]]), c=np.array([[-1.0]]), couplings=())
+    is_passive, min_eig, at = check_passivity(negative, omega)       # K = -1 / (s + 1)
+    assert not is_passive and min_eig == pytest.approx(-1.0) and at == 0.0
+    positive = RadiationStateSpace(a=np.array([[-1.0]]), b=np.array([[1.0]]), c=np.array([[1.0]]), couplings=())
+    is_passive, min_eig, at = check_passivity(positive, omega)       # Re K = 1 / (1 + w^2)
+    assert is_passive and min_eig == pytest.approx(1.0 / 101.0) and at == 10.0
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(order=1), "order"),
+    (dict(zeta_min=0.0), "zeta_min"),
+    (dict(omega=OMEGA[::-1]), "increasing"),
+    (dict(damping=np.zeros((OMEGA.size, 2, 2))), "shape"),
+    (dict(wetted_dof=np.array([True, False])), "wetted_dof"),
+    (dict(pole_band=(2.0, 1.0)), "pole_band"),
+])
+def test_bad_input_raises_a_specific_error(change, message):
+    omega, a, b, a_inf = one_mode(passive_kernel())
+    kwargs = dict(omega=omega, added_mass=a, damping=b, added_mass_inf=a_inf)
+    kwargs.update(change)
+    with pytest.raises(RadiationFitError, match=message) as info:
+        fit_radiation(**kwargs)
+    assert isinstance(info.value, FloatingBodyError)
+
+
+# ----------------------------------------------------------------------------- the crane barge
+
+
+@pytest.fixture(scope="module")
+def barge_fit():
+    if not BUNDLED_DB.is_file():
+        pytest.skip(f"{BUNDLED_DB} not found: run the precompute")
+    from floating_body_node.core.database import load_database
+    db = load_database(BUNDLED_DB)
+    ss = fit_radiation(db.omega, db.added_mass, db.radiation_damping, db.added_mass_inf, db.wetted_dof)
+    return db, ss
+
+
+def test_crane_barge_radiation_model(barge_fit):
+    db, ss = barge_fit
+    kept = {(f.i + 1, f.j + 1) for f in ss.couplings}
+    assert kept == {(1, 1), (2, 2), (3, 3), (4, 4), (5, 5), (6, 6), (1, 5), (5, 1), (2, 4), (4, 2)}
+    assert ss.n_states == sum(f.order for f in ss.couplings) == 80
+    assert np.all(np.linalg.eigvals(ss.a).real < 0)
+    is_passive, min_eig, at = check_passivity(ss, np.linspace(0.0, 10.0, 4001))
+    assert is_passive, f"min eigenvalue {min_eig} at {at} rad/s"
+    for f in ss.couplings:
+        assert f.min_damping_ratio >= 0.05 - 1e-9
+        assert np.all(f.natural_frequencies <= 1.2 * db.omega[-1] * (1 + 1e-9))
+        # the screening only removes the high-frequency band where the BEM data are bad
+        assert np.all(f.omega_excluded > 2.2) and f.omega_excluded.size <= db.omega.size // 4
+        if f.i == f.j:
+            assert f.r2_added_mass > 0.99 and f.r2_damping > 0.99, f
+            assert f.r2_kernel_tail > 0.99, f
+    k_fit = ss.transfer(np.concatenate([[0.0], db.omega]))
+    assert np.abs(k_fit[0]).max() < 1e-12 * np.abs(k_fit).max()
+    assert not k_fit[:, 6:].any() and not k_fit[:, :, 6:].any()     # the dry pendulum modes
