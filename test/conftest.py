@@ -57,3 +57,19 @@ def make_synthetic_database(case, n_omega: int = 6, n_heading: int = 4):
 def synthetic_db(case):
     """A small synthetic database of the reference case."""
     return make_synthetic_database(case)
+
+
+@pytest.fixture(scope="session")
+def radiation(bundled_db):
+    """The radiation state-space fit of the bundled database (a few seconds, once)."""
+    from floating_body_node.core.radiation import fit_radiation
+    db = bundled_db
+    return fit_radiation(db.omega, db.added_mass, db.radiation_damping, db.added_mass_inf, db.wetted_dof)
+
+
+@pytest.fixture(scope="session")
+def fitted_db(bundled_db, radiation):
+    """The bundled database with A(omega), B(omega) replaced by the radiation fit's own."""
+    db = bundled_db.subset(bundled_db.dof_names)
+    db.added_mass, db.radiation_damping = radiation.coefficients(db.omega, db.added_mass_inf)
+    return db

@@ -192,35 +192,53 @@ class Simulator:
         return out + self.system.y0
 
     def simulate_forces_fast(self, forces: np.ndarray, xi0: np.ndarray | None = None) -> np.ndarray:
-        """Whole-record run in modal coordinates (diagonalized ``phi``): same result to round-off, faster.
+        """Whole-record run in modal coordinates: the result of :meth:`simulate_forces` to round-off, faster.
 
-        The recursion of each discrete mode ``z[n+1] = lambda z[n] + w[n]`` runs in
-        ``scipy.signal.lfilter``; inputs and outputs are matrix products over the record.
+        The positions of modes without restoring (surge, sway, yaw of a free
+        vessel) feed back into nothing: they are pure integrators, whose
+        Jordan blocks would make a modal basis singular, so they are summed
+        (``cumsum``) from the other states.  The others are diagonalized, and
+        the recursion of each discrete mode ``z[n+1] = lambda z[n] + w[n]`` runs
+        in ``scipy.signal.lfilter``; inputs and outputs are matrix products
+        over the record.
         """
         from scipy.signal import lfilter
 
         forces = np.asarray(forces, dtype=float)
-        lam, vec = self._modal()
-        vinv_gamma, c_vec = self._modal_maps
-        w = forces @ vinv_gamma.T                               # (n_t, nx)
-        z0 = np.zeros(self._nx, dtype=complex) if xi0 is None else np.linalg.solve(vec, xi0)
+        n_t = len(forces)
+        xi0 = np.zeros(self._nx) if xi0 is None else np.asarray(xi0, dtype=float)
+        free, rest, lam, vec, vinv_gamma, c_vec = self._modal()
+        phi, gamma = self.system.phi, self.system.gamma
+        w = forces @ vinv_gamma.T                                   # (n_t, n_rest) modal forcing
         z = np.empty_like(w)
-        for m in range(self._nx):
-            # z[n] = lambda z[n-1] + w[n-1]
-            zi = np.array([lam[m] * z0[m]])
-            shifted = np.concatenate(([0.0], w[:-1, m]))
-            z[:, m], _ = lfilter([1.0], [1.0, -lam[m]], shifted, zi=zi)
-            z[0, m] = z0[m]
-        return (z @ c_vec.T).real + forces @ self.system.d.T + self.system.y0
+        z[0] = np.linalg.solve(vec, xi0[rest])
+        for m in range(len(lam)):
+            # z[n+1] = lambda z[n] + w[n]: lfilter's y[n] = lambda y[n-1] + w[n] with y[-1] = z[0]
+            y, _ = lfilter([1.0], [1.0, -lam[m]], w[:-1, m], zi=np.array([lam[m] * z[0, m]]))
+            z[1:, m] = y
+        x_rest = (z @ vec.T).real                                   # (n_t, n_rest)
+        xi = np.empty((n_t, self._nx))
+        xi[:, rest] = x_rest
+        if len(free):
+            # xi_free[n+1] = xi_free[n] + phi[free, rest] x_rest[n] + gamma[free] u[n]
+            incr = x_rest[:-1] @ phi[np.ix_(free, rest)].T + forces[:-1] @ gamma[free].T
+            xi[0, free] = xi0[free]
+            xi[1:, free] = xi0[free] + np.cumsum(incr, axis=0)
+        return xi @ self.system.c.T + forces @ self.system.d.T + self.system.y0
 
     def _modal(self):
         cache = getattr(self, "_modal_cache", None)
         if cache is not None and cache[0] is self.system:
-            return cache[1], cache[2]
-        lam, vec = np.linalg.eig(self.system.phi)
-        self._modal_maps = (np.linalg.solve(vec, self.system.gamma), self.system.c @ vec)
-        self._modal_cache = (self.system, lam, vec)
-        return lam, vec
+            return cache[1]
+        a = self.model.a
+        free = np.nonzero(~np.any(a != 0.0, axis=0))[0]             # states nothing depends on
+        rest = np.setdiff1d(np.arange(self._nx), free)
+        lam, vec = np.linalg.eig(self.system.phi[np.ix_(rest, rest)])
+        vinv_gamma = np.linalg.solve(vec, self.system.gamma[rest])
+        c_vec = self.system.c[:, rest] @ vec
+        out = (free, rest, lam, vec, vinv_gamma, c_vec)
+        self._modal_cache = (self.system, out)
+        return out
 
     # -- waves ----------------------------------------------------------------------------------
     def simulate_elevation(self, eta: np.ndarray, xi0: np.ndarray | None = None, fast: bool = False
@@ -232,14 +250,21 @@ class Simulator:
         forces = self.excitation.force(eta)
         return (self.simulate_forces_fast if fast else self.simulate_forces)(forces, xi0)
 
-    def steady_state(self, omega: float, force_amplitude: np.ndarray, t0: float = 0.0) -> np.ndarray:
-        """The discrete state ``xi`` at time ``t0`` of the periodic response to ``Re[F exp(-i omega t)]``.
+    def steady_state(self, omega, force_amplitude, t0: float = 0.0) -> np.ndarray:
+        """The discrete state ``xi`` at time ``t0`` of the periodic response to ``sum Re[F_k exp(-i w_k t)]``.
 
-        Starting there, a regular-wave run has no transient: lightly damped
-        modes (the gamma-roll mode has a damping ratio near 0.001) would
-        otherwise need thousands of seconds to settle.
+        ``omega`` is a frequency or an array (n,) [rad/s], ``force_amplitude`` the
+        complex force (N,) or (n, N) at each.  Starting there, a wave run has no
+        transient: lightly damped modes (the gamma-roll mode has a damping ratio
+        near 0.001) would otherwise need thousands of seconds to settle.
         """
+        omega = np.atleast_1d(np.asarray(omega, dtype=float))
+        force = np.asarray(force_amplitude, dtype=complex).reshape(len(omega), -1)
         nx = self._nx
         z = np.exp(-1j * omega * self.dt)
-        x_amp = np.linalg.solve(z * np.eye(nx) - self.system.phi, self.system.gamma @ force_amplitude)
-        return (x_amp * np.exp(-1j * omega * t0)).real
+        out = np.zeros(nx, dtype=complex)
+        eye = np.eye(nx)
+        rhs = self.system.gamma @ force.T                                   # (nx, n)
+        for k in range(len(omega)):
+            out += np.linalg.solve(z[k] * eye - self.system.phi, rhs[:, k]) * np.exp(-1j * omega[k] * t0)
+        return out.real

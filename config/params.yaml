@@ -1,0 +1,26 @@
+# Parameters of the floating_body node (ros2 run floating_body_node floating_body_node
+# --ros-args --params-file config/params.yaml) and of the replay.  SI units.
+floating_body:
+  ros__parameters:
+    database: ""                 # .npz database; empty: the bundled crane barge (package share)
+    heading_deg: 90.0            # wave heading, Capytaine convention (90: toward +y, beam seas)
+    time_step: 0.05              # simulator step [s]; the input is resampled to it
+    horizon: 20.0                # prediction horizon [s]
+    prediction_rate: 2.0         # predictions published per second [Hz]
+    prediction_stride: 2         # simulator steps between published prediction points
+    # linear damping added per mode, in the database's mode order
+    # (surge, sway, heave, roll, pitch, yaw, pendulum_alpha, pendulum_gamma) [N s/m, N m s/rad]:
+    # roll about 2 % of critical (bilge and skin friction that potential flow misses),
+    # the pendulum about 1 % of critical (wire and air)
+    extra_damping: [0.0, 0.0, 0.0, 1.0e8, 0.0, 0.0, 3.0e6, 3.0e6]
+    payload_mass: 400000.0       # [kg]
+    wire_length: 25.0            # [m]
+    crane_tip: [30.0, 12.0, 45.0]  # body frame [m]
+    ar_order: 24                 # autoregressive wave forecast: order
+    ar_step: 1.0                 # its time step [s]
+    ar_window: 600.0             # its fit window [s]
+    ar_refit_interval: 10.0      # [s]
+    lift_max_wire_angle_deg: 1.0      # lift window: wire angle from the vertical, each axis [deg]
+    lift_max_dynamic_tension: 200000.0  # |tension - m g| [N]
+    lift_min_duration: 5.0       # [s]
+    lift_confidence: 0.9
