@@ -201,6 +201,7 @@ class Predictor:
         for r in range(k):
             var[r::k] = np.cumsum(dy[r::k] ** 2, axis=0)
         self._std_table = fc.fit_result.sigma * np.sqrt(var)
+        self._std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
 
     # -- live stepping --------------------------------------------------------------------------
     def push(self, eta: float) -> np.ndarray:
@@ -263,9 +264,10 @@ class Predictor:
         ny = len(self.sim.system.y0)
         if self._std_table is None:
             return np.full((len(m), ny), np.nan)
+        # y[c + m] needs the elevation up to n + m: it is uncertain once m passes the known samples
         shifted = m - n_forecast
         out = np.zeros((len(m), ny))
-        ok = shifted >= 0
+        ok = shifted >= 1
         out[ok] = self._std_table[np.minimum(shifted[ok], len(self._std_table) - 1)]
         return out
 

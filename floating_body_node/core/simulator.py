@@ -191,16 +191,17 @@ class Simulator:
             out[k] = z[nx:]
         return out + self.system.y0
 
-    def simulate_forces_fast(self, forces: np.ndarray, xi0: np.ndarray | None = None) -> np.ndarray:
-        """Whole-record run in modal coordinates: the result of :meth:`simulate_forces` to round-off, faster.
+    def simulate_forces_fast(self, forces: np.ndarray, xi0: np.ndarray | None = None,
+                             chunk: int = 20000) -> np.ndarray:
+        """Whole-record run in modal coordinates: the result of :meth:`simulate_forces` to round-off.
 
         The positions of modes without restoring (surge, sway, yaw of a free
         vessel) feed back into nothing: they are pure integrators, whose
         Jordan blocks would make a modal basis singular, so they are summed
-        (``cumsum``) from the other states.  The others are diagonalized, and
-        the recursion of each discrete mode ``z[n+1] = lambda z[n] + w[n]`` runs
-        in ``scipy.signal.lfilter``; inputs and outputs are matrix products
-        over the record.
+        (``cumsum``) from the other states.  The others are diagonalized; the
+        recursion of each discrete mode ``z[n+1] = lambda z[n] + w[n]`` runs in
+        ``scipy.signal.lfilter``, and inputs and outputs are matrix products,
+        ``chunk`` steps at a time so that the memory stays bounded.
         """
         from scipy.signal import lfilter
 
@@ -209,22 +210,32 @@ class Simulator:
         xi0 = np.zeros(self._nx) if xi0 is None else np.asarray(xi0, dtype=float)
         free, rest, lam, vec, vinv_gamma, c_vec = self._modal()
         phi, gamma = self.system.phi, self.system.gamma
-        w = forces @ vinv_gamma.T                                   # (n_t, n_rest) modal forcing
-        z = np.empty_like(w)
-        z[0] = np.linalg.solve(vec, xi0[rest])
-        for m in range(len(lam)):
-            # z[n+1] = lambda z[n] + w[n]: lfilter's y[n] = lambda y[n-1] + w[n] with y[-1] = z[0]
-            y, _ = lfilter([1.0], [1.0, -lam[m]], w[:-1, m], zi=np.array([lam[m] * z[0, m]]))
-            z[1:, m] = y
-        x_rest = (z @ vec.T).real                                   # (n_t, n_rest)
-        xi = np.empty((n_t, self._nx))
-        xi[:, rest] = x_rest
-        if len(free):
-            # xi_free[n+1] = xi_free[n] + phi[free, rest] x_rest[n] + gamma[free] u[n]
-            incr = x_rest[:-1] @ phi[np.ix_(free, rest)].T + forces[:-1] @ gamma[free].T
-            xi[0, free] = xi0[free]
-            xi[1:, free] = xi0[free] + np.cumsum(incr, axis=0)
-        return xi @ self.system.c.T + forces @ self.system.d.T + self.system.y0
+        c_free = self.system.c[:, free]
+        free_from_modal = phi[np.ix_(free, rest)] @ vec                  # (n_free, n_rest)
+        out = np.empty((n_t, len(self.system.y0)))
+        z = np.linalg.solve(vec, xi0[rest]).astype(complex)              # modal state at the chunk start
+        q_free = xi0[free].copy()
+        for lo in range(0, n_t, chunk):
+            f = forces[lo:lo + chunk]
+            m = len(f)
+            w = f @ vinv_gamma.T                                         # (m, n_rest) modal forcing
+            zz = np.empty((m, len(lam)), dtype=complex)
+            zz[0] = z
+            if m > 1:
+                for k in range(len(lam)):
+                    # z[n+1] = lambda z[n] + w[n]: lfilter's y[n] = lambda y[n-1] + w[n], y[-1] = z[0]
+                    zz[1:, k] = lfilter([1.0], [1.0, -lam[k]], w[:-1, k], zi=np.array([lam[k] * z[k]]))[0]
+            z = lam * zz[-1] + w[-1]
+            y = (zz @ c_vec.T).real + f @ self.system.d.T
+            if len(free):
+                incr = (zz @ free_from_modal.T).real + f @ gamma[free].T  # xi_free[n+1] - xi_free[n]
+                qf = np.empty((m, len(free)))
+                qf[0] = q_free
+                qf[1:] = q_free + np.cumsum(incr[:-1], axis=0)
+                q_free = qf[-1] + incr[-1]
+                y += qf @ c_free.T
+            out[lo:lo + m] = y + self.system.y0
+        return out
 
     def _modal(self):
         cache = getattr(self, "_modal_cache", None)

@@ -1,0 +1,202 @@
+"""Acceptance figures of the time-domain simulator against the frequency domain (prints a report).
+
+    .venv/bin/python bench/acceptance_simulator.py [--quick]
+
+1. Regular waves at 90 and 135 deg, omega 0.3..1.4 rad/s: steady-state amplitude and phase of
+   every mode and of the wire tension from a time-domain run, against ``floating-body rao``
+   (the database's A, B, F), with the default tuning of config/params.yaml and with none.
+2. Free decay of heave, roll, pitch and both pendulum modes: periods against the
+   frequency-domain natural periods.
+3. JONSWAP Hs 2 m, Tp 9 s, beam seas, 3 hours: std of sway, roll, both pendulum angles and
+   the tension against the spectral values, several seeds.
+4. Prediction skill 1 - RMSE / std(truth) at 5, 10, 20 s for roll, both pendulum angles and
+   the tension, Tp 7 s and 10 s, measured elevation only; +-2 sigma band coverage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from floating_body_node.core.database import load_database  # noqa: E402
+from floating_body_node.core.frequency_domain import natural_modes, rao  # noqa: E402
+from floating_body_node.core.predictor import Predictor  # noqa: E402
+from floating_body_node.core.radiation import fit_radiation  # noqa: E402
+from floating_body_node.core.simulator import Simulator  # noqa: E402
+from floating_body_node.core.waves import jonswap_components, jonswap_spectrum, regular_wave, sample  # noqa: E402
+
+
+def default_tuning(db) -> dict[str, float]:
+    params = yaml.safe_load((ROOT / "config" / "params.yaml").read_text())["floating_body"]["ros__parameters"]
+    return {name: float(v) for name, v in zip(db.dof_names, params["extra_damping"]) if v}
+
+
+def tension_rao(db, x, omega, crane):
+    """m_p a_Pz: the dynamic tension per metre of wave amplitude from the mode RAOs (first order)."""
+    p = np.asarray(crane.crane_tip, dtype=float)
+    g_pos = np.asarray(db.metadata["case_centre_of_gravity"], dtype=float)
+    r = p - g_pos
+    return crane.payload_mass * (-omega ** 2) * (x[:, 2] + x[:, 3] * r[1] - x[:, 4] * r[0])
+
+
+def regular_waves(db, radiation, tuning, heading, omega, periods=8):
+    sim = Simulator(db, radiation, heading_deg=heading, extra_damping=tuning)
+    x_fd = rao(db, omega, heading, tuning)
+    t_fd = tension_rao(db, x_fd, omega, sim.crane)
+    names = list(db.dof_names) + ["wire_tension"]
+    amp_err = np.zeros((len(omega), len(names)))
+    ph_err = np.zeros_like(amp_err)
+    td = np.zeros((len(omega), len(names)), dtype=complex)
+    for k, w in enumerate(omega):
+        n = int(round(periods * 2 * np.pi / w / sim.dt))
+        pad = sim.excitation.n_taps
+        comp = regular_wave(1.0, w, heading)
+        eta = comp.elevation(np.arange(-pad, n + pad) * sim.dt)
+        force = sim.excitation.force(eta)[pad:pad + n]
+        f_amp = sim.excitation.frequency_response([w])[0]
+        y = sim.simulate_forces(force, sim.steady_state(w, f_amp))
+        t = np.arange(n) * sim.dt
+        basis = np.column_stack([np.cos(w * t), np.sin(w * t), np.ones(n)])
+        for j, name in enumerate(names):
+            c = np.linalg.lstsq(basis, y[:, sim.output_names.index(name)], rcond=None)[0]
+            td[k, j] = complex(c[0], c[1])
+    fd = np.column_stack([x_fd, t_fd])
+    amp = np.abs(fd)
+    mask = amp > 0.1 * amp.max(axis=0)
+    amp_err = np.where(mask, np.abs(np.abs(td) / np.where(amp > 0, amp, 1) - 1), 0)
+    ph_err = np.where(mask, np.abs(np.degrees(np.angle(td / np.where(amp > 0, fd, 1)))), 0)
+    return names, amp_err.max(axis=0), ph_err.max(axis=0)
+
+
+def free_decay(db, radiation):
+    """Release each natural mode shape from rest; fit a damped cosine to the first three periods."""
+    from scipy.optimize import curve_fit
+
+    sim = Simulator(db, radiation)
+    out = []
+    for mode in natural_modes(db):
+        x0 = np.zeros(sim.model.n_states)
+        shape = mode.shape.real / np.abs(mode.shape).max()
+        x0[:db.n_dof] = 0.01 * shape
+        n = int(round(3 * mode.period / sim.dt))
+        y = sim.simulate_forces(np.zeros((n, db.n_dof)), x0)
+        t = np.arange(n) * sim.dt
+        sig = y[:, db.index(mode.label)]
+        model = lambda t, a, z, w, ph, c: a * np.exp(-z * w * t) * np.cos(w * t + ph) + c  # noqa: E731
+        p0 = (sig[0], 0.05, mode.omega, 0.0, 0.0)
+        (a, zeta, w_d, ph, c), _ = curve_fit(model, t, sig, p0=p0, maxfev=20000)
+        # the frequency-domain damped estimate: modal damping ratio from B(omega_n) and the extra damping
+        i = int(np.argmin(np.abs(db.omega - mode.omega)))
+        v = mode.shape.real
+        inertia = v @ (db.mass + db.added_mass[i]) @ v
+        zeta_fd = (v @ db.radiation_damping[i] @ v) / (2 * mode.omega * inertia)
+        period_damped = 2 * np.pi / (mode.omega * np.sqrt(max(1 - zeta_fd ** 2, 1e-9)))
+        out.append((mode.label, mode.period, period_damped, 2 * np.pi / abs(w_d), zeta_fd, abs(zeta)))
+    return out
+
+
+def jonswap_stats(db, radiation, tuning, seeds):
+    sim = Simulator(db, radiation, extra_damping=tuning)
+    omega = np.linspace(0.2, 2.5, 4601)
+    x = rao(db, omega, 90.0, tuning)
+    s = jonswap_spectrum(omega, 2.0, 9.0, 3.3)
+    signals = {"sway": x[:, 1], "roll": x[:, 3], "pendulum_alpha": x[:, 6], "pendulum_gamma": x[:, 7],
+               "wire_tension": tension_rao(db, x, omega, sim.crane)}
+    spectral = {k: np.sqrt(np.trapezoid(np.abs(v) ** 2 * s, omega)) for k, v in signals.items()}
+    ratios = {k: [] for k in signals}
+    for seed in seeds:
+        comp = jonswap_components(2.0, 9.0, 3.3, 90.0, seed=seed, duration_hint=3 * 3600.0)
+        n, pad = int(3 * 3600 / sim.dt), sim.excitation.n_taps
+        eta = comp.elevation(np.arange(-pad, n + pad) * sim.dt)
+        force = sim.excitation.force(eta)[pad:pad + n]
+        f_amp = sim.excitation.frequency_response(comp.omega) * comp.complex_amplitudes[:, None]
+        y = sim.simulate_forces_fast(force, sim.steady_state(comp.omega, f_amp))
+        for k in signals:
+            ratios[k].append(np.std(y[:, sim.output_names.index(k)]) / spectral[k])
+    return spectral, ratios
+
+
+def prediction_skill(db, radiation, tuning, tp, duration, seed=21):
+    t, eta = sample(jonswap_components(2.0, tp, 3.3, 90.0, seed=seed), 20.0, duration)
+    truth = Simulator(db, radiation, extra_damping=tuning).simulate_elevation(eta)
+    sim = Simulator(db, radiation, extra_damping=tuning)
+    pred = Predictor(sim)
+    names = ("roll", "pendulum_alpha", "pendulum_gamma", "wire_tension")
+    horizons = (0.0, 5.0, 10.0, 20.0)
+    err = {(n, h): [] for n in names for h in horizons}
+    hit = {(n, h): [] for n in names for h in horizons}
+    worst_perfect = 0.0
+    start = int(700 / sim.dt)
+    for n in range(len(eta)):
+        pred.push(eta[n])
+        if n >= start and n % 20 == 0 and n + pred.m_total < len(eta):
+            p = pred.predict()
+            for name in names:
+                i = sim.output_names.index(name)
+                for h in horizons:
+                    j = int(np.argmin(np.abs(p.time_offsets - h)))
+                    k = n + int(round(p.time_offsets[j] / sim.dt))
+                    e = truth[k, i] - p.mean[j, i]
+                    err[(name, h)].append(e)
+                    hit[(name, h)].append(abs(e) <= 2 * p.std[j, i])
+            if n % 2000 == 0:
+                pf = pred.predict(forecast=eta[n + 1:n + pred.m_total])
+                idx = n + np.round(pf.time_offsets / sim.dt).astype(int)
+                scale = np.abs(truth - sim.system.y0).max(axis=0)
+                worst_perfect = max(worst_perfect, float(np.max(np.abs(pf.mean - truth[idx]) / scale)))
+    std = {name: np.std(truth[start:, sim.output_names.index(name)]) for name in names}
+    skill = {key: 1 - np.sqrt(np.mean(np.square(v))) / std[key[0]] for key, v in err.items()}
+    coverage = {key: float(np.mean(v)) for key, v in hit.items()}
+    return skill, coverage, worst_perfect
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer frequencies, seeds and a shorter record")
+    args = parser.parse_args(argv)
+    db = load_database(ROOT / "config" / "crane_barge.npz")
+    t0 = time.perf_counter()
+    radiation = fit_radiation(db.omega, db.added_mass, db.radiation_damping, db.added_mass_inf, db.wetted_dof)
+    print(f"radiation fit: {radiation.n_states} states in {time.perf_counter() - t0:.1f} s")
+    tuning = default_tuning(db)
+    omega = np.arange(0.30, 1.4001, 0.1 if args.quick else 0.02)
+    print("\n1. regular waves, worst |TD/FD - 1| [%] and phase [deg] where |FD| > 10 % of the mode's max")
+    for label, damp in (("default tuning", tuning), ("no extra damping", {})):
+        for heading in (90.0, 135.0):
+            names, amp, ph = regular_waves(db, radiation, damp, heading, omega)
+            print(f"  {label:16s} {heading:5.0f} deg: " + ", ".join(
+                f"{n} {100 * a:.2f}%/{p:.2f}deg" for n, a, p in zip(names, amp, ph)))
+    print("\n2. free decay (no extra damping): FD natural period (undamped; damped with the modal damping"
+          " ratio from B at resonance) vs a damped cosine fitted to three periods of the time-domain decay")
+    for label, fd, fd_damped, td, zeta_fd, zeta_td in free_decay(db, radiation):
+        print(f"  {label:15s} FD {fd:7.3f} s, damped {fd_damped:7.3f} s (zeta {zeta_fd:.4f})   TD {td:7.3f} s "
+              f"(zeta {zeta_td:.4f})   TD/FD undamped {100 * (td / fd - 1):+.2f}%, damped "
+              f"{100 * (td / fd_damped - 1):+.2f}%")
+    seeds = (11, 12) if args.quick else (11, 12, 13, 14, 15)
+    spectral, ratios = jonswap_stats(db, radiation, tuning, seeds)
+    print(f"\n3. JONSWAP Hs 2 m Tp 9 s beam, 3 h, default tuning: std / spectral value, seeds {seeds}")
+    for k, r in ratios.items():
+        print(f"  {k:15s} spectral {spectral[k]:.4g}  ratios " + " ".join(f"{v:.3f}" for v in r)
+              + f"  mean {np.mean(r):.3f}")
+    duration = 1800.0 if args.quick else 3 * 3600.0
+    print(f"\n4. prediction skill 1 - RMSE/std and +-2 sigma coverage, measured elevation only, {duration:.0f} s")
+    for tp in (7.0, 10.0):
+        skill, coverage, perfect = prediction_skill(db, radiation, tuning, tp, duration)
+        print(f"  Tp {tp:4.1f} s (perfect-forecast max relative error {perfect:.1e})")
+        for name in ("roll", "pendulum_alpha", "pendulum_gamma", "wire_tension"):
+            print(f"    {name:15s} " + "  ".join(
+                f"{h:4.0f}s: skill {skill[(name, h)]:+.2f} cover {100 * coverage[(name, h)]:.0f}%"
+                for h in (0.0, 5.0, 10.0, 20.0)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

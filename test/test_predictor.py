@@ -1,0 +1,113 @@
+"""Live prediction: the confirmed state equals the hindcast, a perfect forecast gives the truth, bands cover."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from floating_body_node.core.errors import FloatingBodyError
+from floating_body_node.core.predictor import LiftThresholds, Predictor
+from floating_body_node.core.simulator import Simulator
+from floating_body_node.core.waves import jonswap_components, sample
+
+TUNED = {"roll": 1.0e8, "pendulum_alpha": 3.0e6, "pendulum_gamma": 3.0e6}
+
+
+@pytest.fixture(scope="module")
+def sea():
+    t, eta = sample(jonswap_components(2.0, 9.0, 3.3, 90.0, seed=5), 20.0, 1500.0)
+    return eta
+
+
+@pytest.fixture(scope="module")
+def truth(bundled_db, radiation, sea):
+    return Simulator(bundled_db, radiation, extra_damping=TUNED).simulate_elevation(sea)
+
+
+def test_live_run_equals_the_hindcast_and_perfect_forecast_equals_truth(bundled_db, radiation, sea, truth):
+    sim = Simulator(bundled_db, radiation, extra_damping=TUNED)
+    pred = Predictor(sim, horizon_s=20.0)
+    checked = 0
+    for n, eta in enumerate(sea):
+        y = pred.push(eta)
+        c = n - pred.n_lead
+        if c >= 0 and n % 997 == 0:
+            np.testing.assert_allclose(y, truth[c], rtol=1e-12, atol=1e-9 * np.abs(truth[c]).max())
+        if n in (14000, 21000) and pred.ready:
+            future = sea[n + 1:n + pred.m_total]
+            p = pred.predict(forecast=future)
+            idx = n + np.round(p.time_offsets / sim.dt).astype(int)
+            scale = np.abs(truth - sim.system.y0).max(axis=0)
+            assert np.max(np.abs(p.mean - truth[idx]) / scale) < 1e-9
+            assert np.all(p.std == 0.0)                     # nothing left unknown
+            mean, std = pred.nowcast(forecast=future)
+            assert np.max(np.abs(mean - truth[n]) / scale) < 1e-9
+            checked += 1
+    assert checked == 2
+    assert pred.n_lead > 0 and p.time_offsets[0] == 0.0 and p.time_offsets[-1] == pytest.approx(20.0)
+
+
+def test_nowcast_fast_path_equals_the_full_prediction(bundled_db, radiation, sea):
+    sim = Simulator(bundled_db, radiation, extra_damping=TUNED)
+    pred = Predictor(sim)
+    for eta in sea[:14000]:
+        pred.push(eta)
+    assert pred.ready
+    mean, std = pred.nowcast()
+    p = pred.predict()
+    np.testing.assert_allclose(mean, p.mean[0], rtol=1e-9, atol=1e-9 * np.abs(p.mean[0]).max())
+    np.testing.assert_allclose(std, p.std[0], rtol=1e-12)
+    # the bands widen ahead (compared one AR step apart: innovations enter on the AR grid)
+    per_ar_step = int(round(pred.forecaster.k * sim.dt / (p.time_offsets[1] - p.time_offsets[0])))
+    assert np.all(np.diff(p.std[::per_ar_step, sim.output_names.index("roll")]) >= 0)
+
+
+def test_bands_cover_the_truth(bundled_db, radiation, sea, truth):
+    """Over 25 minutes of irregular sea (a short version of the acceptance run), the +-2 sigma band holds
+    the truth about 95 % of the time at 0, 5, 10 and 20 s for roll and the tension."""
+    sim = Simulator(bundled_db, radiation, extra_damping=TUNED)
+    pred = Predictor(sim)
+    inside = {k: [] for k in ("roll", "wire_tension")}
+    horizons = (0.0, 5.0, 10.0, 20.0)
+    for n, eta in enumerate(sea):
+        pred.push(eta)
+        if n >= 12000 and n % 20 == 0 and n + 400 < len(sea):
+            p = pred.predict()
+            for name in inside:
+                i = sim.output_names.index(name)
+                for h in horizons:
+                    j = int(np.argmin(np.abs(p.time_offsets - h)))
+                    k = n + int(round(p.time_offsets[j] / sim.dt))
+                    inside[name].append(abs(truth[k, i] - p.mean[j, i]) <= 2 * p.std[j, i])
+    for name, hits in inside.items():
+        assert 0.85 <= np.mean(hits) <= 0.995, (name, np.mean(hits))
+
+
+def test_lift_window_on_a_calm_and_a_rough_sea(bundled_db, radiation):
+    sim = Simulator(bundled_db, radiation, extra_damping=TUNED)
+    pred = Predictor(sim, lift=LiftThresholds(wire_angle=np.radians(1.0), dynamic_tension=2e5,
+                                             min_duration=5.0, confidence=0.9))
+    t, calm = sample(jonswap_components(0.05, 9.0, 3.3, 90.0, seed=1), 20.0, 700.0)
+    for eta in calm:
+        pred.push(eta)
+    window = pred.predict().lift_window
+    assert window.found and window.start == 0.0 and window.open_ended and window.confidence > 0.9
+    sim2 = Simulator(bundled_db, radiation, extra_damping=TUNED)
+    pred2 = Predictor(sim2, lift=LiftThresholds(wire_angle=np.radians(0.05), dynamic_tension=1e3))
+    t, rough = sample(jonswap_components(3.0, 9.0, 3.3, 90.0, seed=1), 20.0, 700.0)
+    for eta in rough:
+        pred2.push(eta)
+    assert not pred2.predict().lift_window.found
+
+
+def test_bad_samples_are_refused_without_touching_the_state(bundled_db, radiation):
+    sim = Simulator(bundled_db, radiation)
+    pred = Predictor(sim)
+    for eta in np.sin(np.arange(1000) * 0.05):
+        pred.push(eta)
+    xi = sim.xi.copy()
+    count = pred.history.count
+    for bad in (np.nan, np.inf, -np.inf):
+        with pytest.raises(FloatingBodyError, match="finite"):
+            pred.push(bad)
+    assert np.array_equal(sim.xi, xi) and pred.history.count == count
