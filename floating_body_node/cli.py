@@ -32,6 +32,25 @@ def _key_values(items: Sequence[str], what: str) -> dict[str, float]:
     return out
 
 
+def _params_damping(path: str, dof_names: Sequence[str]) -> dict[str, float]:
+    """The ``extra_damping`` list of a node parameter file, as {mode: value}."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+        params = data["floating_body"]["ros__parameters"]
+        values = [float(v) for v in params["extra_damping"]]
+    except OSError as exc:
+        raise FloatingBodyError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    except (yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
+        raise FloatingBodyError(f"{path}: expected floating_body: ros__parameters: extra_damping: [one number per "
+                                f"mode] ({type(exc).__name__}: {exc})") from None
+    if len(values) != len(dof_names):
+        raise FloatingBodyError(f"{path}: extra_damping has {len(values)} values, the database has "
+                                f"{len(dof_names)} modes ({', '.join(dof_names)})")
+    return {name: v for name, v in zip(dof_names, values) if v}
+
+
 def _cmd_precompute(args: argparse.Namespace) -> int:
     from .precompute.run import precompute
     precompute(args.case, args.output, panel_size=args.panel_size, omega_min=args.omega_min,
@@ -51,7 +70,8 @@ def _cmd_rao(args: argparse.Namespace) -> int:
     if args.omega_step <= 0 or args.omega_max < args.omega_min:
         raise FloatingBodyError("--omega-step must be > 0 and --omega-max >= --omega-min")
     omega = np.arange(args.omega_min, args.omega_max + 0.5 * args.omega_step, args.omega_step)
-    extra = _key_values(args.extra_damping, "--extra-damping")
+    extra = _params_damping(args.params, db.dof_names) if args.params else {}
+    extra.update(_key_values(args.extra_damping, "--extra-damping"))
     table = rao_table(db, omega, args.heading, extra, fixed_payload=args.fixed_payload)
     if args.csv:
         write_rao_csv(table, args.csv)
@@ -95,8 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", help="CSV file to write (default: standard output)")
     p.add_argument("--plot", help="PNG of sway and roll with and without the pendulum, both routes")
     p.add_argument("--fixed-payload", action="store_true", help="the 6-mode vessel, payload fixed")
+    p.add_argument("--params", help="take the extra damping of a node parameter file (config/params.yaml)")
     p.add_argument("--extra-damping", action="append", default=[], metavar="MODE=VALUE[,...]",
-                   help="linear damping per mode [N s/m or N m s/rad], e.g. roll=1e8")
+                   help="linear damping per mode [N s/m or N m s/rad], e.g. roll=1e8 (after --params)")
     p.set_defaults(func=_cmd_rao)
     return parser
 

@@ -102,3 +102,14 @@ def test_bad_case_file_gives_one_clear_line(tmp_path, edit, message):
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "x.npz").exists()
+
+
+@pytest.mark.slow
+def test_full_precompute_reproduces_the_bundled_database(tmp_path):
+    """The full reference precompute (about 14 minutes on 2 cores): run with ``pytest -m slow``."""
+    out = tmp_path / "crane_barge.npz"
+    run_cli("precompute", str(CASE_FILE), "--output", str(out), "--quiet")
+    new, bundled = load_database(out), load_database(ROOT / "config" / "crane_barge.npz")
+    for key in ("mass", "stiffness", "added_mass", "radiation_damping", "added_mass_inf", "excitation"):
+        ref = getattr(bundled, key)
+        np.testing.assert_allclose(getattr(new, key), ref, rtol=1e-6, atol=1e-9 * np.abs(ref).max())

@@ -169,3 +169,19 @@ def test_rao_command_fixed_payload_and_bad_damping(tmp_path):
     proc = subprocess.run(base + ["--extra-damping", "roll=big"], env=env, capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 2 and "not a number" in proc.stderr
+
+
+def test_rao_command_takes_the_damping_of_the_parameter_file(tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    base = [sys.executable, "-m", "floating_body_node.cli", "rao", "--omega-min", "0.5", "--omega-max", "0.52",
+            "--omega-step", "0.02"]
+    plain = subprocess.run(base, env=env, capture_output=True, text=True, timeout=120)
+    tuned = subprocess.run(base + ["--params", str(ROOT / "config" / "params.yaml")], env=env,
+                           capture_output=True, text=True, timeout=120)
+    same = subprocess.run(base + ["--extra-damping", "roll=1e8,pendulum_alpha=3e6,pendulum_gamma=3e6"], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert tuned.returncode == 0 and tuned.stdout == same.stdout != plain.stdout
+    bad = tmp_path / "params.yaml"
+    bad.write_text("floating_body:\n  ros__parameters:\n    extra_damping: [1.0, 2.0]\n")
+    proc = subprocess.run(base + ["--params", str(bad)], env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "extra_damping has 2 values" in proc.stderr

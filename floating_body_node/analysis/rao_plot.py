@@ -63,8 +63,9 @@ def pendulum_rao_figure(db: HydroDatabase, omega: np.ndarray, heading_deg: float
         ax.set_xlim(omega[0], omega[-1])
         ax.set_ylim(bottom=0)
     axes[0].legend(loc="upper right", fontsize=8.5)
-    damp = ", ".join(f"{k} {v:.3g}" for k, v in extra.items()) or "none"
-    fig.suptitle(f"Crane barge with hanging payload — RAOs per metre of wave amplitude "
-                 f"(extra damping: {damp})", fontsize=10.5)
+    units = {"surge": "N s/m", "sway": "N s/m", "heave": "N s/m"}
+    damp = ", ".join(f"{k} {v:.2g} {units.get(k, 'N m s/rad')}" for k, v in extra.items()) or "none"
+    fig.suptitle(f"Crane barge with hanging payload: RAOs per metre of wave amplitude\n"
+                 f"extra linear damping: {damp}", fontsize=10)
     fig.savefig(output, dpi=130)
     plt.close(fig)

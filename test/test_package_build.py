@@ -1,0 +1,53 @@
+"""The ament_python package: colcon sees it as ROS, builds it, and the installed command finds the share."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+COLCON = Path(sys.executable).with_name("colcon")
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory):
+    if not COLCON.exists():
+        pytest.skip("colcon is not installed in this environment (scripts/setup.sh installs it)")
+    ws = tmp_path_factory.mktemp("ws")
+    shutil.copytree(ROOT, ws / "src" / "floating_body_node",
+                    ignore=shutil.ignore_patterns(".git", ".venv", "out", "build", "install", "log",
+                                                  "__pycache__", "*.egg-info", ".pytest_cache"))
+    env = dict(os.environ, PATH=f"{COLCON.parent}:{os.environ.get('PATH', '')}")
+    return ws, env
+
+
+def test_colcon_lists_an_ament_python_package(workspace):
+    ws, env = workspace
+    out = subprocess.run([str(COLCON), "list"], cwd=ws, env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "floating_body_node" in out.stdout and "(ros.ament_python)" in out.stdout
+
+
+def test_colcon_build_installs_the_command_and_the_share(workspace):
+    ws, env = workspace
+    build = subprocess.run([str(COLCON), "build"], cwd=ws, env=env, capture_output=True, text=True, timeout=300)
+    assert build.returncode == 0, build.stdout + build.stderr
+    prefix = ws / "install" / "floating_body_node"
+    exe = prefix / "lib" / "floating_body_node" / "floating-body"
+    assert exe.is_file()
+    assert (prefix / "share" / "floating_body_node" / "config" / "crane_barge.npz").is_file()
+    site = next(prefix.glob("lib/python3*/site-packages"))
+    run_env = dict(env, PYTHONPATH=str(site),
+                   AMENT_PREFIX_PATH=f"{prefix}{os.pathsep}{sys.prefix}")
+    # from outside the source tree, the bundled database comes from the package share
+    out = subprocess.run([sys.executable, str(exe), "rao", "--omega-min", "0.5", "--omega-max", "0.52"],
+                         cwd=ws, env=run_env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("omega_rad_s,heading_deg,surge_amp")
+    assert len(out.stdout.strip().splitlines()) == 3
