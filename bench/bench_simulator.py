@@ -1,6 +1,6 @@
 """Speed and memory of the simulator and predictor on the reference case (prints medians).
 
-    .venv/bin/python bench/bench_simulator.py [--repeats 5] [--naive-seconds 300]
+    .venv/bin/python bench/bench_simulator.py [--repeats 5] [--naive-seconds 300] [--blas-threads 1]
 
 - one whole step (excitation FIR from the last elevation samples, state update, all outputs),
   as the live node calls it (Predictor.push), and the nowcast;
@@ -16,10 +16,21 @@
 
 from __future__ import annotations
 
+import os
+import sys
+
+# Small matrix-vector products run best on one BLAS thread (a second thread only adds
+# synchronisation, and on this 2-core machine it fights the other work): the node runs this way.
+# Pass --blas-threads N to measure otherwise.
+if "--blas-threads" in sys.argv:
+    os.environ["OPENBLAS_NUM_THREADS"] = os.environ["OMP_NUM_THREADS"] = sys.argv[sys.argv.index("--blas-threads") + 1]
+else:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import argparse
 import resource
 import statistics
-import sys
 import time
 import tracemalloc
 from pathlib import Path
@@ -30,11 +41,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from floating_body_node.core.database import load_database  # noqa: E402
-from floating_body_node.core.frequency_domain import rao  # noqa: E402
 from floating_body_node.core.predictor import Predictor  # noqa: E402
 from floating_body_node.core.radiation import fit_radiation, retardation_kernel  # noqa: E402
 from floating_body_node.core.simulator import Simulator  # noqa: E402
-from floating_body_node.core.waves import jonswap_components, regular_wave, sample  # noqa: E402
+from floating_body_node.core.waves import jonswap_components, sample  # noqa: E402
 
 TUNED = {"roll": 1.0e8, "pendulum_alpha": 3.0e6, "pendulum_gamma": 3.0e6}
 
@@ -89,6 +99,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--naive-seconds", type=float, default=300.0)
+    parser.add_argument("--blas-threads", type=int, default=1, help="BLAS threads (default 1)")
     args = parser.parse_args(argv)
     db = load_database(ROOT / "config" / "crane_barge.npz")
     radiation = fit_radiation(db.omega, db.added_mass, db.radiation_damping, db.added_mass_inf, db.wetted_dof)
@@ -122,31 +133,36 @@ def main(argv=None) -> int:
     t_pred = median_time(lambda: [pred.predict() for _ in range(20)], args.repeats) / 20
     print(f"one {pred.horizon_steps * sim.dt:.0f} s prediction with bands and lift window: median {t_pred * 1e3:.2f} ms")
 
+    from floating_body_node.core.model import Crane
+    lengths = iter(np.linspace(20.0, 30.0, 1000))
+    t_sim = median_time(lambda: sim.set_crane(Crane(400000.0, float(next(lengths)), (30.0, 12.0, 45.0))),
+                        args.repeats)
+    t_pred_rebuild = median_time(pred.rebuild, args.repeats)
+    print(f"hoisting (new wire length): M, C and the discrete system rebuilt in {t_sim * 1e3:.1f} ms; "
+          f"the predictor's horizon matrices in {t_pred_rebuild * 1e3:.0f} ms (median)")
+
     sim_h = Simulator(db, radiation, extra_damping=TUNED)
     t_fast = median_time(lambda: sim_h.simulate_elevation(eta, fast=True), max(3, args.repeats // 2))
     print(f"3-hour whole record, modal path: median {t_fast:.2f} s, real-time factor {3 * 3600 / t_fast:,.0f}")
     t_direct = median_time(lambda: sim_h.simulate_elevation(eta), 1)
     print(f"3-hour whole record, step-by-step path: {t_direct:.2f} s, real-time factor {3 * 3600 / t_direct:,.0f}")
 
-    # naive baseline, accuracy first: regular wave at the gamma-roll peak region, amplitude vs FD
-    w = 0.7
-    n_reg = int(round(args.naive_seconds / sim.dt))
-    t = np.arange(n_reg) * sim.dt
-    eta_reg = regular_wave(1.0, w, 90.0).elevation(t) * np.clip(t / 60.0, 0, 1)
+    # naive baseline on the same irregular record: the same equation, the convolution done directly
+    n_naive = int(round(args.naive_seconds / sim.dt))
     t0 = time.perf_counter()
-    y_naive = naive_run(db, eta_reg, sim.dt, 90.0)
+    y_naive = naive_run(db, eta[:n_naive], sim.dt, 90.0)
     t_naive = time.perf_counter() - t0
-    y_ss = sim_h.simulate_elevation(eta_reg)
-    fd = np.abs(rao(db, [w], 90.0, TUNED)[0])
-    tail = t > args.naive_seconds - 60.0
-    basis = np.column_stack([np.cos(w * t[tail]), np.sin(w * t[tail])])
-    i = db.index("sway")
-    amp = lambda s: abs(complex(*np.linalg.lstsq(basis, s[tail], rcond=None)[0]))  # noqa: E731
+    y_ss = sim_h.simulate_elevation(eta[:n_naive])
+    diffs = []
+    for name in ("sway", "roll", "pendulum_gamma"):
+        i = db.index(name)
+        diffs.append(f"{name} {np.abs(y_naive[:, i] - y_ss[:, i]).max() / np.abs(y_ss[:, i]).max():.2%}")
     print(f"naive solve_ivp + direct convolution, {args.naive_seconds:.0f} s record: {t_naive:.1f} s, "
-          f"real-time factor {args.naive_seconds / t_naive:.2f}; sway amplitude after the ramp: naive "
-          f"{amp(y_naive[:, i]):.4f}, state-space {amp(y_ss[:, i]):.4f}, FD {fd[i]:.4f} m/m "
-          "(the ramp-up transient has not fully decayed in either)")
-    print(f"speed-up of the modal whole-record path over the naive one: {(t_naive / args.naive_seconds) / (t_fast / (3 * 3600)):,.0f}x")
+          f"real-time factor {args.naive_seconds / t_naive:.1f}; largest difference to the state-space run "
+          f"(relative to the signal's max): {', '.join(diffs)}")
+    print(f"speed-up of the modal whole-record path over the naive one: "
+          f"{(t_naive / args.naive_seconds) / (t_fast / (3 * 3600)):,.0f}x; of the step-by-step path: "
+          f"{(t_naive / args.naive_seconds) / (t_direct / (3 * 3600)):,.0f}x")
 
     _, eta24 = sample(jonswap_components(2.0, 9.0, 3.3, 90.0, seed=3), 1 / sim.dt, 24 * 3600.0)
     tracemalloc.start()

@@ -133,7 +133,10 @@ class Predictor:
         sysd = sim.system
         ny, nx = sysd.c.shape
         n_u = sysd.gamma.shape[1]
-        self._taps_rev = exc.taps[::-1].copy()                  # F[c] = last(n_taps) @ taps_rev
+        # F[c] = last(n_taps) @ taps_rev, on the modes this heading excites only
+        self._active = np.nonzero(np.any(exc.taps != 0.0, axis=0))[0]
+        self._taps_rev = exc.taps[::-1][:, self._active].copy()
+        self._force = np.zeros(exc.taps.shape[1])
         m = self.m_total
         # Markov parameters h[0] = d, h[i] = c phi^(i-1) gamma, and free responses c phi^i
         h = np.empty((m, ny, n_u))
@@ -218,7 +221,8 @@ class Predictor:
             # the confirmed time n - n_lead is before the first sample: the vessel is
             # at rest there, as in a whole-record run that starts with this sample
             return np.full(len(self.sim.system.y0), np.nan)
-        force = self.history.last(self.n_taps) @ self._taps_rev
+        force = self._force.copy()
+        force[self._active] = self.history.last(self.n_taps) @ self._taps_rev
         self.sim.align(force)
         self._xi_confirmed = self.sim.xi.copy()       # xi_c, before the force at c is applied
         self._force_confirmed = force
