@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 from floating_body_node.core.database import load_database  # noqa: E402
 from floating_body_node.core.frequency_domain import natural_modes, rao  # noqa: E402
 from floating_body_node.core.predictor import Predictor  # noqa: E402
-from floating_body_node.core.radiation import fit_radiation  # noqa: E402
+from floating_body_node.core.radiation import fit_database  # noqa: E402
 from floating_body_node.core.simulator import Simulator  # noqa: E402
 from floating_body_node.core.waves import jonswap_components, jonswap_spectrum, regular_wave, sample  # noqa: E402
 
@@ -164,7 +164,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     db = load_database(ROOT / "config" / "crane_barge.npz")
     t0 = time.perf_counter()
-    radiation = fit_radiation(db.omega, db.added_mass, db.radiation_damping, db.added_mass_inf, db.wetted_dof)
+    radiation = fit_database(db)
     print(f"radiation fit: {radiation.n_states} states in {time.perf_counter() - t0:.1f} s")
     tuning = default_tuning(db)
     omega = np.arange(0.30, 1.4001, 0.1 if args.quick else 0.02)

@@ -42,7 +42,7 @@ sys.path.insert(0, str(ROOT))
 
 from floating_body_node.core.database import load_database  # noqa: E402
 from floating_body_node.core.predictor import Predictor  # noqa: E402
-from floating_body_node.core.radiation import fit_radiation, retardation_kernel  # noqa: E402
+from floating_body_node.core.radiation import fit_database, retardation_kernel  # noqa: E402
 from floating_body_node.core.simulator import Simulator  # noqa: E402
 from floating_body_node.core.waves import jonswap_components, sample  # noqa: E402
 
@@ -102,7 +102,7 @@ def main(argv=None) -> int:
     parser.add_argument("--blas-threads", type=int, default=1, help="BLAS threads (default 1)")
     args = parser.parse_args(argv)
     db = load_database(ROOT / "config" / "crane_barge.npz")
-    radiation = fit_radiation(db.omega, db.added_mass, db.radiation_damping, db.added_mass_inf, db.wetted_dof)
+    radiation = fit_database(db)
     sim = Simulator(db, radiation, extra_damping=TUNED)
     print(f"reference case: {sim.model.n_states} states ({radiation.n_states} radiation), "
           f"{len(sim.output_names)} outputs, dt {sim.dt} s, excitation FIR {sim.excitation.n_taps} taps "

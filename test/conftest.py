@@ -62,9 +62,9 @@ def synthetic_db(case):
 @pytest.fixture(scope="session")
 def radiation(bundled_db):
     """The radiation state-space fit of the bundled database (a few seconds, once)."""
-    from floating_body_node.core.radiation import fit_radiation
+    from floating_body_node.core.radiation import fit_database
     db = bundled_db
-    return fit_radiation(db.omega, db.added_mass, db.radiation_damping, db.added_mass_inf, db.wetted_dof)
+    return fit_database(db)
 
 
 @pytest.fixture(scope="session")

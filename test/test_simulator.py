@@ -184,3 +184,16 @@ def test_bad_parameters_are_refused(bundled_db, radiation):
         sim.set_crane(Crane(400000.0, -1.0, (30.0, 12.0, 45.0)))
     with pytest.raises(FloatingBodyError, match="finite"):
         sim.simulate_elevation(np.array([0.0, np.nan]))
+
+
+def test_the_closed_model_is_stable_and_the_radiation_passive(sim, radiation):
+    """The vessel with its fitted radiation memory has no growing mode (only the free drift at zero)."""
+    from floating_body_node.core.radiation import check_passivity
+    eig = np.linalg.eigvals(sim.model.a)
+    assert np.max(eig.real) < 1e-9
+    assert np.sum(np.abs(eig) < 1e-9) >= 3          # surge, sway, yaw drift: no restoring
+    passive, min_eig, _ = check_passivity(radiation, np.linspace(0.0, 10.0, 2001))
+    scale = np.abs(radiation.transfer(np.linspace(0.01, 3.0, 300))).max()
+    assert passive or min_eig > -1e-9 * scale
+    # the discrete system: every mode inside or on the unit circle
+    assert np.max(np.abs(np.linalg.eigvals(sim.system.phi))) < 1 + 1e-9

@@ -63,43 +63,83 @@ For fixed poles the residues solve a linear least-squares problem (equality
 constrained, by a null-space basis); the poles are found by bounded nonlinear
 least squares on the projected residual (variable projection, Golub & Pereyra
 1973, with Kaufman's Jacobian) from four deterministic starting sets.  The
-residual is the misfit of ``B`` and of ``A - A_inf``, each divided by the spread
-of its data about its mean, so the cost is ``(1 - R^2_A) + (1 - R^2_B)``.  The
-unconstrained linearised fit of Perez & Fossen (Levy / Sanathanan-Koerner)
-needs a posteriori pole reflection and, on this barge, put nearly undamped
-poles above the data range; with the bounds these cannot occur.  Poles near
-the ends of the band are still barely seen by the data, so the cost also holds
-pseudo-data beyond the ends (``TAIL_POINTS`` points on each side, out to a
-factor ``TAIL_EXTENT``): above ``omega_max`` the rational model's own
-asymptotics ``B, A - A_inf ~ 1 / omega^2`` started from the last data, below
-``omega_min`` ``B ~ omega^2`` and ``A = A(omega_min)``.  They remove the
-spurious resonances of ``B_fit`` that an unused pole makes just outside the
-data (without them the heave and pitch kernels of the crane barge came out
-with R^2 < 0 although ``A`` and ``B`` were fitted to R^2 > 0.9999 in the band);
-the price is a small bias, e.g. poles of an exactly rational kernel recovered
-to ~0.5 % instead of to round-off.
+residual is the complex misfit ``K_fit(i omega) - K_data(i omega)`` times a
+weight ("Weighting" below) at the data frequencies up to ``omega_fit_max``
+(default 2.4 rad/s; above it the crane-barge mesh of 1.25 m panels is
+marginal).  No pseudo-data are added beyond the data: the unconstrained
+linearised fit of Perez & Fossen (Levy / Sanathanan-Koerner) needs a
+posteriori pole reflection and, on this barge, put nearly undamped poles above
+the data range, and an unconstrained fit uses the poles that the data barely
+see to bend the added mass inside the band at the price of a negative damping
+outside it; both are excluded by the pole bounds and by fitting the poles with
+passive residues ("Passivity").
 
-Passivity is then enforced with the poles fixed, by perturbing the residues
-(in the spirit of Gustavsen & Semlyen 2001): on a logarithmic grid from
-``omega_min / 100`` to ``20`` times the top of the band, fine enough for a pole
-of damping ``zeta_min``, and in the two asymptotes (``Re K ~ c_0 omega^2`` as
-omega -> 0 and ``~ c_inf / omega^2`` as omega -> inf), the Hermitian part of
-``K_fit(i omega)`` restricted to each group of coupled modes must be positive
-semi-definite.  ``v^H Herm K(i omega) v >= 0`` is linear in the residues for a
-fixed ``v``, so it is imposed by cutting planes (the eigenvector of the most
-negative eigenvalue at each local minimum, located on the grid and refined by
-a scalar search), solving each time the quadratic programme "least increase of
-the fit cost" (SLSQP).  For a single mode this is ``B_fit,ii(omega) >= 0``.
+Weighting
+---------
+The fit is meant to reproduce the motions.  A misfit ``dK`` changes the
+dynamic stiffness by ``dZ = -i omega conj(dK)`` (time convention of the
+database), hence the motions by ``-H dZ xi`` with ``H = Z^-1``, ``Z = -omega^2
+(M + A) - i omega B + C``.  With ``mass`` and ``stiffness`` given, the misfit of
+``K_ij`` is weighted by ``omega sqrt(|H_ii| |H_jj|)`` (the relative change of
+the motions, to first order; ``H`` of the coupled system, so that a lightly
+damped coupled mode, e.g. the payload pendulum coupled to roll, is seen), plus
+``SENSITIVITY_FLOOR`` times the relative misfit ``|dK| / sqrt(|K_ii| |K_jj|)``
+so that the kernel stays close to the data where the motions do not care.
+For a group of coupled modes the passivity enforcement minimises the sum over
+the group of ``|omega Shat^-1 H D Shat|^2`` (``D`` the misfit matrix, ``Shat =
+diag(sqrt(|H_ii|))``): the misfits of ``K_22``, ``K_24``, ``K_44`` may cancel in
+the motions.  Without ``mass`` and ``stiffness`` the weight is the relative
+misfit, 1 in ``motion_band`` (default 0.3 - 1.4 rad/s) and
+``OUT_OF_BAND_WEIGHT`` elsewhere.
 
-Reciprocity (``A_ij = A_ji``, ``B_ij = B_ji``) holds for the exact potential
-flow solution; the BEM matrices are only nearly symmetric, and a fit of
-``K_ij`` and ``K_ji`` from their own slightly different data cannot be passive at
-the ends of the frequency axis (the antisymmetric part of ``i omega (A_ij -
-A_ji)`` decays like ``1/omega`` while the diagonal decays like ``1/omega^2``).
-The data are therefore symmetrized before fitting and ``K_ji = K_ij`` share
-their parameters (each keeps its own block of states, as required for a
-realization with one input and one output per block).  The fit quality of
-each ordered coupling is reported against its own, unsymmetrized data.
+A passive causal kernel satisfies the Kramers-Kronig relation ``A(omega) -
+A_inf = (2/pi) PV int B(nu) / (nu^2 - omega^2) dnu``.  Where the database's
+``A_inf`` does not (on the crane-barge database the added masses at finite
+frequency imply ``A_inf`` lower by 0.8 % in heave, 0.5 % in pitch, 0.1 % in
+roll), no passive fit reproduces ``A(omega)`` exactly: the response weighting
+puts the unavoidable misfit where the motions do not feel it (the heave
+motions then keep an error of about 0.55 %, against 1.6 % for a fit exact in
+``B`` and consistent in ``A``).
+
+Passivity
+---------
+The Hermitian part of ``K_fit(i omega)`` restricted to each group of coupled
+modes must be positive semi-definite at all frequencies, including the two
+asymptotes (``Re K ~ c_0 omega^2`` as omega -> 0 and ``~ c_inf / omega^2`` as
+omega -> inf).  For a single mode this is ``B_fit,ii(omega) >= 0``.
+
+1. The poles of each diagonal coupling are refitted with residues constrained
+   by ``Re K(i omega_g) >= 0`` on a log grid of ``FIT_PASSIVITY_POINTS``
+   points (from ``omega_min / 10`` to 20 times the top of the band) and at
+   both asymptotes: for fixed poles this is a least-squares problem with linear
+   inequalities (Lawson & Hanson 1974, ch. 23, solved by NNLS); its active
+   constraints enter Kaufman's Jacobian as equalities.
+2. Then, poles fixed, the residues are perturbed (in the spirit of Gustavsen &
+   Semlyen 2001) on a logarithmic grid from ``omega_min / 100`` to ``20`` times
+   the top of the band, fine enough for a pole of damping ``zeta_min``:
+   ``v^H Herm K(i omega) v >= 0`` is linear in the residues for a fixed ``v``,
+   so it is imposed by cutting planes (the eigenvector of the most negative
+   eigenvalue at each local minimum, located on the grid and refined by a
+   scalar search), solving each time the quadratic programme "least increase
+   of the weighted fit cost" (a least-distance problem, by NNLS).  This is
+   done for each diagonal coupling, then for each group with its off-diagonal
+   couplings.
+
+Reciprocity
+-----------
+``A_ij = A_ji``, ``B_ij = B_ji`` hold for the exact potential flow solution; the
+BEM matrices are only nearly symmetric (on the crane barge ``A_inf,24`` and
+``A_inf,42`` differ by 20 %), and the time-domain model uses the database's
+``A_inf``.  Symmetrizing the data would cost up to 0.5 deg of sway phase near
+the pendulum-roll mode, so each ordered coupling is fitted to its own data
+``K_ij = B_ij + i omega (A_ij - A_inf,ij)``; ``K_ij`` and ``K_ji`` share their
+poles (each keeps its own block of states, as required for a realization
+with one input and one output per block) and obey two more linear equalities:
+equal ``lim s K(s) = K(t = 0+)`` and equal ``K'(0)``.  Their antisymmetric part,
+which enters ``Herm K`` as ``i (Im K_ij - Im K_ji) / 2``, then vanishes like
+``omega^3`` at 0 and ``1 / omega^3`` at infinity, faster than the diagonal
+``omega^2`` and ``1 / omega^2``: without these two equalities no fit of both
+from their own data can be passive at the ends of the frequency axis.
 
 Data screening
 --------------
@@ -111,21 +151,23 @@ not fitted (``screen_data=True``), coupling by coupling:
   for a diagonal coupling, the 2 x 2 block of ``i`` and ``j`` otherwise), scaled
   to a unit diagonal peak, has an eigenvalue below ``-PSD_TOL``: a negative
   radiated power;
-* outliers: a misfit of ``A`` or ``B`` above ``OUTLIER_SIGMA`` robust standard
-  deviations and above ``OUTLIER_FLOOR`` of the peak of the data, found after
-  a first fit and refitted without them (up to three times).
+* outliers: a weighted misfit of ``K`` above ``OUTLIER_SIGMA`` robust standard
+  deviations and a misfit above ``OUTLIER_FLOOR`` of the peak of ``|K|``,
+  found after a first fit (up to ``omega_fit_max``) and refitted without them
+  (up to three times).
 
-:attr:`CouplingFit.omega_excluded` lists the frequencies left out; the R^2
-values are computed on the others, and ``r2_added_mass_all`` /
-``r2_damping_all`` on all of them.  On the first crane-barge database the
-screening removes most frequencies above 2.36 rad/s from the off-diagonal
-couplings (the 2 x 2 damping blocks are indefinite there) and the spikes of
-2.46 - 2.98 rad/s from the diagonal ones.
+:attr:`CouplingFit.omega_excluded` lists the frequencies not fitted (above
+``omega_fit_max`` or screened out); the R^2 values are computed on those that
+pass the screening (also above ``omega_fit_max``, where the fit extrapolates),
+and ``r2_added_mass_all`` / ``r2_damping_all`` on all of them.  On the
+crane-barge database the screening removes most frequencies above 2.3 rad/s
+from the off-diagonal couplings (the 2 x 2 damping blocks are slightly
+indefinite there, by up to 0.4 % of the scaled damping).
 
 Fit quality of the kernel
 -------------------------
 ``r2_kernel`` compares the fit's impulse response with the cosine transform of
-the (retained) data, tapered to zero over the top 10 % of the band
+the screened data, tapered to zero over the top 10 % of the band
 (:func:`retardation_kernel`), on :func:`kernel_time_grid`.  Where ``B`` is still
 large at the top frequency (surge, sway and yaw keep 15 - 25 % of their peak at
 3 rad/s) the truncation, not the fit, limits this value;
@@ -178,12 +220,24 @@ PSD_TOL = 1e-3
 OUTLIER_SIGMA = 6.0
 #: ... and above this fraction of the peak of the data.
 OUTLIER_FLOOR = 0.01
-#: Pseudo-data of the fit beyond the data: this many points from omega_max to TAIL_EXTENT omega_max
-#: and as many from omega_min / TAIL_EXTENT to omega_min, ...
-TAIL_POINTS = 20
-TAIL_EXTENT = 3.0
-#: ... each weighing this much of a data point.
-TAIL_WEIGHT = 1.0
+#: Weighting of the fit (module docstring, "Weighting").  Without mass and stiffness: the band
+#: where the relative misfit counts fully [rad/s] (the default of fit_radiation(motion_band=...)),
+#: its weight outside, and the floor of its reference magnitude as a fraction of the peak.
+MOTION_BAND = (0.3, 1.4)
+OUT_OF_BAND_WEIGHT = 0.1
+REFERENCE_FLOOR = 0.05
+#: With mass and stiffness: the weight of the relative misfit added to the response sensitivity,
+#: the band where it counts fully [rad/s], its weight outside, and its reference floor.
+SENSITIVITY_FLOOR = 0.01
+SENSITIVITY_BAND = (0.2, 1.6)
+SENSITIVITY_OUT_OF_BAND = 0.3
+SENSITIVITY_REFERENCE_FLOOR = 0.02
+#: Top of the fitted data [rad/s] (the default of fit_radiation(omega_fit_max=...)).
+OMEGA_FIT_MAX = 2.4
+#: Points of the log grid of the passivity rows of the pole fit.
+FIT_PASSIVITY_POINTS = 150
+#: Function evaluations allowed per start of the pole optimisation.
+FIT_MAX_NFEV = 400
 #: Relative margin kept by the passivity enforcement at its cutting planes.
 _PASSIVITY_MARGIN = 1e-3
 #: Eigenvalues (of the diagonally scaled Hermitian part) below -this count as violations.
@@ -209,21 +263,23 @@ class CouplingFit:
         Number of poles (states of the coupling's block).
     r2_kernel : float
         R^2 of ``K_fit(t)`` against :func:`retardation_kernel` (tapered) of the
-        retained data ``B_ij``, on :func:`kernel_time_grid`.
+        screened data ``B_ij``, on :func:`kernel_time_grid`.
     r2_added_mass, r2_damping : float
         R^2 of ``A_fit = A_inf + Im K_fit(i omega) / omega`` and of ``B_fit = Re
-        K_fit(i omega)`` against the data ``A_ij``, ``B_ij`` at the retained
-        frequencies.
+        K_fit(i omega)`` against the data ``A_ij``, ``B_ij`` at the frequencies
+        that pass the data screening (also those above ``omega_fit_max``).
     poles : np.ndarray
         The ``order`` complex poles [rad/s], by increasing modulus.
     passivity_repaired : bool
-        True if the residues were changed by the passivity enforcement.
+        True if the passivity constraints moved the residues away from the
+        unconstrained least-squares optimum for the final poles.
     omega_excluded : np.ndarray
-        Frequencies [rad/s] left out of the fit by the data screening.
+        Frequencies [rad/s] not fitted: above ``omega_fit_max`` or left out by
+        the data screening.
     r2_added_mass_all, r2_damping_all : float
         The same R^2 at all the frequencies of the data.
     r2_kernel_tail : float
-        R^2 of ``K_fit(t)`` against the transform of the retained data continued
+        R^2 of ``K_fit(t)`` against the transform of the screened data continued
         by the ``1 / omega^2`` tail (``retardation_kernel(..., taper=False, tail=True)``).
     """
 
@@ -481,20 +537,9 @@ class _Rational:
     def response(self, omega: np.ndarray) -> np.ndarray:
         return self.basis(omega) @ self.coef
 
-    def asymptote_rows(self) -> tuple[np.ndarray, np.ndarray]:
-        """Rows ``l0``, ``linf`` with ``Re K(i omega) ~ (l0 @ coef) omega^2`` as omega -> 0 (given K(0) = 0)
-        and ``~ (linf @ coef) / omega^2`` as omega -> inf."""
-        wn, z = self.omega_n, self.zeta
-        low = np.zeros(self.coef.size)
-        high = np.zeros(self.coef.size)
-        low[0:2 * wn.size:2] = 2.0 * z / wn ** 2
-        low[1:2 * wn.size:2] = (1.0 - 4.0 * z ** 2) / wn ** 2
-        high[0:2 * wn.size:2] = 2.0 * z * wn ** 2
-        high[1:2 * wn.size:2] = -wn ** 2
-        if self.sigma.size:
-            low[-1] = -1.0 / self.sigma[0] ** 2
-            high[-1] = self.sigma[0] ** 2
-        return low, high
+    def asymptote_rows(self) -> np.ndarray:
+        """(2, n_coef), see :func:`_asymptote_rows`."""
+        return _asymptote_rows(self.omega_n, self.zeta, self.sigma)
 
     def kernel(self, t: np.ndarray) -> np.ndarray:
         """Impulse response ``K(t)`` (n_t,), exact."""
@@ -553,120 +598,283 @@ def _basis(omega: np.ndarray, omega_n: np.ndarray, zeta: np.ndarray, sigma: np.n
     return out
 
 
-def _null_space_of_dc(m: int, odd: bool) -> np.ndarray:
-    """Orthonormal basis of the residues with ``K(0) = sum beta_k [+ rho] = 0``: (n_coef, n_coef - 1)."""
-    row = np.zeros(2 * m + int(odd))
-    row[1:2 * m:2] = 1.0
-    if odd:
-        row[-1] = 1.0
-    return linalg.null_space(row[None, :])
+def _basis_derivative(omega: np.ndarray, omega_n: np.ndarray, zeta: np.ndarray, sigma: np.ndarray,
+                      coef: np.ndarray) -> np.ndarray:
+    """(n_omega, n_theta) complex: derivatives of ``basis @ coef`` with respect to the pole parameters
+    ``theta = (log omega_k, zeta_k, log sigma)`` at fixed residues."""
+    m = omega_n.size
+    s = 1j * omega[:, None]
+    den = s ** 2 + 2.0 * zeta * omega_n * s + omega_n ** 2
+    ca, cb = coef[0:2 * m:2], coef[1:2 * m:2]
+    num = ca * omega_n * s + cb * omega_n ** 2
+    d_den_dw = 2.0 * zeta * s + 2.0 * omega_n
+    cols = [omega_n * ((ca * s + 2.0 * cb * omega_n) / den - num * d_den_dw / den ** 2),
+            -num * 2.0 * omega_n * s / den ** 2]
+    if sigma.size:
+        sg = sigma[0]
+        cols.append((coef[-1] * sg * s[:, 0] / (s[:, 0] + sg) ** 2)[:, None])
+    return np.concatenate(cols, axis=1)
+
+
+def _asymptote_rows(omega_n: np.ndarray, zeta: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Rows (2, n_coef): ``Re K(i omega) ~ (row_0 @ coef) omega^2`` as omega -> 0 (given ``K(0) = 0``)
+    and ``~ (row_1 @ coef) / omega^2`` as omega -> inf."""
+    m = omega_n.size
+    out = np.zeros((2, 2 * m + sigma.size))
+    out[0, 0:2 * m:2] = 2.0 * zeta / omega_n ** 2
+    out[0, 1:2 * m:2] = (1.0 - 4.0 * zeta ** 2) / omega_n ** 2
+    out[1, 0:2 * m:2] = 2.0 * zeta * omega_n ** 2
+    out[1, 1:2 * m:2] = -omega_n ** 2
+    if sigma.size:
+        out[:, -1] = [-1.0 / sigma[0] ** 2, sigma[0] ** 2]
+    return out
+
+
+def _asymptote_derivative(omega_n: np.ndarray, zeta: np.ndarray, sigma: np.ndarray,
+                          coef: np.ndarray) -> np.ndarray:
+    """(2, n_theta): derivatives of ``_asymptote_rows(...) @ coef`` with respect to ``theta``."""
+    m = omega_n.size
+    alpha, beta = coef[0:2 * m:2], coef[1:2 * m:2]
+    out = np.zeros((2, 2 * m + sigma.size))
+    out[0, :m] = -2.0 * (2.0 * zeta * alpha + (1.0 - 4.0 * zeta ** 2) * beta) / omega_n ** 2
+    out[0, m:2 * m] = (2.0 * alpha - 8.0 * zeta * beta) / omega_n ** 2
+    out[1, :m] = 2.0 * (2.0 * zeta * alpha - beta) * omega_n ** 2
+    out[1, m:2 * m] = 2.0 * alpha * omega_n ** 2
+    if sigma.size:
+        out[:, -1] = [2.0 * coef[-1] / sigma[0] ** 2, 2.0 * coef[-1] * sigma[0] ** 2]
+    return out
+
+
+def _moment_rows(omega_n: np.ndarray, zeta: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Rows (3, n_coef) giving, from the scaled residues, ``K(0)``, ``lim s K(s)`` and ``K'(0)``.
+
+    A section ``omega_k (alpha_k s + beta_k omega_k) / (s^2 + 2 zeta_k omega_k s + omega_k^2)``
+    contributes ``beta_k``, ``omega_k alpha_k`` and ``(alpha_k - 2 zeta_k beta_k) / omega_k``; the
+    real pole ``rho sigma / (s + sigma)`` contributes ``rho``, ``rho sigma`` and ``-rho / sigma``.
+    """
+    m = omega_n.size
+    rows = np.zeros((3, 2 * m + sigma.size))
+    rows[0, 1:2 * m:2] = 1.0
+    rows[1, 0:2 * m:2] = omega_n
+    rows[2, 0:2 * m:2] = 1.0 / omega_n
+    rows[2, 1:2 * m:2] = -2.0 * zeta / omega_n
+    if sigma.size:
+        rows[:, -1] = [1.0, sigma[0], -1.0 / sigma[0]]
+    return rows
+
+
+def _moment_derivative(omega_n: np.ndarray, zeta: np.ndarray, sigma: np.ndarray, coef: np.ndarray) -> np.ndarray:
+    """(3, n_theta): derivatives of ``_moment_rows(...) @ coef`` with respect to ``theta``."""
+    m = omega_n.size
+    alpha, beta = coef[0:2 * m:2], coef[1:2 * m:2]
+    out = np.zeros((3, 2 * m + sigma.size))
+    out[1, :m] = omega_n * alpha
+    out[2, :m] = -(alpha - 2.0 * zeta * beta) / omega_n
+    out[2, m:2 * m] = -2.0 * beta / omega_n
+    if sigma.size:
+        out[1, -1] = coef[-1] * sigma[0]
+        out[2, -1] = coef[-1] / sigma[0]
+    return out
+
+
+def _lsi(lhs: np.ndarray, rhs: np.ndarray, g: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``argmin |lhs z - rhs|`` subject to ``g z >= h``, and the indices of the active constraints.
+
+    Lawson & Hanson (1974), ch. 23: the problem is turned into a least-distance
+    problem and solved by non-negative least squares.  The constraints must be
+    feasible (``z = 0`` is, for the passivity rows of the pole fit; if they are
+    not, the unconstrained solution is returned); they are scaled to unit norm
+    first.
+    """
+    u, sv, vt = np.linalg.svd(lhs, full_matrices=False)
+    keep = sv > 1e-12 * sv[0]
+    u, sv, vt = u[:, keep], sv[keep], vt[keep]
+    z_of_y = vt.T / sv                        # z = z_of_y @ (y + u^T rhs)
+    y0 = u.T @ rhs
+    e = g @ z_of_y
+    norm = np.linalg.norm(e, axis=1)
+    rows = np.flatnonzero(norm > 1e-300)
+    e = e[rows] / norm[rows, None]
+    f = (h[rows] - g[rows] @ (z_of_y @ y0)) / norm[rows]
+    if np.all(f <= 0.0):                      # the unconstrained solution is feasible
+        return z_of_y @ y0, np.zeros(0, int)
+    mat = np.vstack([e.T, f[None]])
+    target = np.zeros(mat.shape[0])
+    target[-1] = 1.0
+    x, _ = optimize.nnls(mat, target, maxiter=20 * mat.shape[1])
+    r = mat @ x - target
+    if abs(r[-1]) < 1e-14:                    # numerically infeasible: keep the unconstrained solution
+        return z_of_y @ y0, np.zeros(0, int)
+    return z_of_y @ (y0 - r[:-1] / r[-1]), rows[x > 0.0]
+
+
+class _PassivityRows:
+    """Linear inequalities ``G(theta) coef >= 0`` that keep a diagonal unit passive while its poles are
+    fitted: ``Re K(i omega_g) >= 0`` on ``grid`` and at both asymptotes."""
+
+    def __init__(self, grid: np.ndarray) -> None:
+        self.grid = grid
+
+    def rows(self, omega_n: np.ndarray, zeta: np.ndarray, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g = np.vstack([_basis(self.grid, omega_n, zeta, sigma).real, _asymptote_rows(omega_n, zeta, sigma)])
+        return g, np.zeros(g.shape[0])
+
+    def derivative(self, omega_n: np.ndarray, zeta: np.ndarray, sigma: np.ndarray, coef: np.ndarray,
+                   which: np.ndarray) -> np.ndarray:
+        """(which.size, n_theta): derivatives of ``(G coef)[which]`` with respect to ``theta``."""
+        full = np.vstack([_basis_derivative(self.grid, omega_n, zeta, sigma, coef).real,
+                          _asymptote_derivative(omega_n, zeta, sigma, coef)])
+        return full[which]
 
 
 @dataclass
 class _UnitFit:
-    """A fitted coupling (shared by (i, j) and (j, i)) with what the passivity step needs."""
+    """A fitted unit, with what the passivity step needs: a diagonal coupling ``(i, i)``, or the pair
+    ``(i, j)``, ``(j, i)`` (``i < j``) whose two models share their poles."""
 
     i: int
     j: int
-    model: _Rational
-    null: np.ndarray     # (n_coef, n_z): coef = null @ z
-    lhs: np.ndarray      # (2 n_omega, n_z) weighted least-squares matrix
-    rhs: np.ndarray      # (2 n_omega,)
-    z_opt: np.ndarray    # unconstrained optimum
-    used: np.ndarray     # (n_omega,) bool, the frequencies fitted
-    theta: np.ndarray    # the pole parameters (warm start of a refit)
+    models: list[_Rational]   # one per output: [(i, i)] or [(i, j), (j, i)]
+    null: np.ndarray          # (n_out n_coef, n_z): stacked residues = null @ z
+    lhs: np.ndarray           # (n_rows, n_z) weighted least-squares matrix
+    rhs: np.ndarray           # (n_rows,)
+    z_opt: np.ndarray         # unconstrained optimum for these poles
+    z_fit: np.ndarray         # the residues of the fit (constrained on the coarse grid)
+    used: np.ndarray          # (n_omega,) bool, the frequencies fitted
+    theta: np.ndarray         # the pole parameters (warm start of a refit)
     repaired: bool = False
 
+    @property
+    def outputs(self) -> list[tuple[int, int]]:
+        return [(self.i, self.j)] if self.i == self.j else [(self.i, self.j), (self.j, self.i)]
+
+    def model(self, i: int, j: int) -> _Rational:
+        return self.models[self.outputs.index((i, j))]
+
     def set_z(self, z: np.ndarray) -> None:
-        self.model.coef = self.null @ z
+        coef = self.null @ z
+        n = self.models[0].coef.size
+        for k, model in enumerate(self.models):
+            model.coef = coef[k * n:(k + 1) * n]
 
 
 class _CouplingProblem:
-    """Variable-projection least squares for one coupling."""
+    """Variable-projection least squares for one unit (:class:`_UnitFit`).
 
-    def __init__(self, omega: np.ndarray, k_data: np.ndarray, order: int, band: tuple[float, float],
-                 zeta_min: float) -> None:
+    ``k_data`` and ``weight`` are (n_out, n_rows): the complex data of each
+    output and the weight of its misfit ``|K_fit - K_data|`` at each row.  The
+    stacked residues of the outputs obey ``E(theta) coef = 0`` (``constraints``)
+    and, if ``passivity`` is set, ``G(theta) coef >= 0``; for fixed poles they
+    solve that (in)equality-constrained linear least-squares problem.
+    """
+
+    def __init__(self, omega: np.ndarray, k_data: np.ndarray, weight: np.ndarray, order: int,
+                 band: tuple[float, float], zeta_min: float) -> None:
         self.omega = omega
+        self.n_out = k_data.shape[0]
         self.m = order // 2
         self.odd = bool(order % 2)
+        self.n_coef = order
         self.band = band
         self.zeta_min = zeta_min
-        b_data = k_data.real
-        a_data = k_data.imag / omega              # A - A_inf
-        self.scale_b = _spread(b_data, np.abs(k_data).max())
-        self.scale_a = _spread(a_data, np.abs(a_data).max())
-        # pseudo-data beyond both ends of the data (module docstring): above the top, B and A - A_inf
-        # decay like 1 / omega^2; below the bottom, B falls like omega^2 and A stays at A(omega_min)
-        top = omega[-3:]
-        omega_high = np.geomspace(omega[-1], TAIL_EXTENT * omega[-1], TAIL_POINTS + 1)[1:]
-        decay = (omega[-1] / omega_high) ** 2
-        b_high = float(np.mean(b_data[-3:] * (top / omega[-1]) ** 2)) * decay
-        a_high = float(np.mean(a_data[-3:] * (top / omega[-1]) ** 2)) * decay
-        omega_low = np.geomspace(omega[0] / TAIL_EXTENT, omega[0], TAIL_POINTS + 1)[:-1]
-        b_low = b_data[0] * (omega_low / omega[0]) ** 2
-        a_low = np.full(TAIL_POINTS, a_data[0])
-        self.omega_rows = np.concatenate([omega, omega_low, omega_high])
-        weight = np.concatenate([np.ones(omega.size), np.full(2 * TAIL_POINTS, math.sqrt(TAIL_WEIGHT))])
-        self.weight_b = weight / self.scale_b
-        self.weight_a = weight / (self.omega_rows * self.scale_a)
-        self.rhs = np.concatenate([np.r_[b_data, b_low, b_high] * self.weight_b,
-                                   np.r_[a_data, a_low, a_high] * self.omega_rows * self.weight_a])
-        self.null = _null_space_of_dc(self.m, self.odd)
+        self.weight = weight
+        self.rhs = np.concatenate([np.concatenate([k.real * w, k.imag * w]) for k, w in zip(k_data, weight)])
+        self.passivity: _PassivityRows | None = None
         self._cache: tuple | None = None
 
     def unpack(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         m = self.m
         return np.exp(theta[:m]), theta[m:2 * m], np.exp(theta[2 * m:])
 
-    def lhs(self, theta: np.ndarray) -> np.ndarray:
-        return self._real_rows(_basis(self.omega_rows, *self.unpack(theta)) @ self.null)
+    def constraints(self, theta: np.ndarray) -> np.ndarray:
+        """``E`` (n_con, n_out n_coef): ``K(0) = 0`` for each output and, for a pair, equal
+        ``lim s K(s)`` and equal ``K'(0)`` (module docstring, "Reciprocity")."""
+        rows = _moment_rows(*self.unpack(theta))
+        if self.n_out == 1:
+            return rows[:1]
+        zero = np.zeros_like(rows[0])
+        return np.array([np.r_[rows[0], zero], np.r_[zero, rows[0]], np.r_[rows[1], -rows[1]],
+                         np.r_[rows[2], -rows[2]]])
 
-    def _real_rows(self, values: np.ndarray) -> np.ndarray:
-        """Stack the weighted real and imaginary parts of complex rows (n_rows, ...)."""
-        wb = self.weight_b.reshape((-1,) + (1,) * (values.ndim - 1))
-        wa = self.weight_a.reshape((-1,) + (1,) * (values.ndim - 1))
-        return np.concatenate([values.real * wb, values.imag * wa])
+    def _constraint_derivative(self, theta: np.ndarray, coef: np.ndarray) -> np.ndarray | None:
+        """``d(E coef) / d theta`` (n_con, n_theta), or None where ``E`` does not depend on ``theta``."""
+        if self.n_out == 1:
+            return None
+        poles = self.unpack(theta)
+        d = [_moment_derivative(*poles, coef[k * self.n_coef:(k + 1) * self.n_coef]) for k in range(2)]
+        zero = np.zeros(theta.size)
+        return np.array([zero, zero, d[0][1] - d[1][1], d[0][2] - d[1][2]])
 
-    def _solve(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``z``, the matrix, the residual and the range basis ``U`` of the matrix, for poles ``theta``."""
+    def _weighted(self, values: list[np.ndarray]) -> np.ndarray:
+        """Weighted real rows of per-output complex values [(n_rows, p)] * n_out: (2 n_out n_rows, n_out p),
+        block diagonal."""
+        n, p = self.omega.size, values[0].shape[1]
+        out = np.zeros((2 * self.n_out * n, self.n_out * p))
+        for k, (v, w) in enumerate(zip(values, self.weight)):
+            out[2 * k * n:(2 * k + 1) * n, k * p:(k + 1) * p] = v.real * w[:, None]
+            out[(2 * k + 1) * n:(2 * k + 2) * n, k * p:(k + 1) * p] = v.imag * w[:, None]
+        return out
+
+    def _solve(self, theta: np.ndarray) -> tuple:
+        """For poles ``theta``: ``z``, the matrix in ``z``, the residual, the range basis ``U`` of the
+        matrix restricted to the active constraints, the matrix in the stacked residues, the null basis,
+        the stacked residues, and the active constraint matrix with its ``theta``-derivative."""
         key = theta.tobytes()
         if self._cache is not None and self._cache[0] == key:
             return self._cache[1]
-        lhs = self.lhs(theta)
-        u, sv, vt = np.linalg.svd(lhs, full_matrices=False)
-        keep = sv > 1e-12 * sv[0]
-        u, sv, vt = u[:, keep], sv[keep], vt[keep]
-        z = vt.T @ ((u.T @ self.rhs) / sv)
-        out = (z, lhs, lhs @ z - self.rhs, u)
+        poles = self.unpack(theta)
+        basis = _basis(self.omega, *poles)
+        full = self._weighted([basis] * self.n_out)
+        e = self.constraints(theta)
+        null = linalg.null_space(e)
+        lhs = full @ null
+        if self.passivity is None:
+            u, sv, vt = np.linalg.svd(lhs, full_matrices=False)
+            keep = sv > 1e-12 * sv[0]
+            z = vt[keep].T @ ((u[:, keep].T @ self.rhs) / sv[keep])
+            active = np.zeros(0, int)
+        else:
+            g, h = self.passivity.rows(*poles)
+            z, active = _lsi(lhs, self.rhs, g @ null, h)
+        coef = null @ z
+        d_e = self._constraint_derivative(theta, coef)
+        if active.size:
+            e = np.vstack([e, g[active]])
+            d_active = self.passivity.derivative(*poles, coef, active)
+            d_e = np.vstack([np.zeros((e.shape[0] - active.size, theta.size)) if d_e is None else d_e, d_active])
+            free = linalg.null_space(e)
+            u = linalg.orth(full @ free) if free.shape[1] else np.zeros((lhs.shape[0], 0))
+        else:
+            u = linalg.orth(lhs)
+        out = (z, lhs, lhs @ z - self.rhs, u, full, null, coef, e, d_e)
         self._cache = (key, out)
         return out
 
-    def solve_linear(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        z, lhs, _, _ = self._solve(theta)
-        return z, lhs
+    def solve_linear(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        z, lhs, _, _, _, null, *_ = self._solve(theta)
+        return z, lhs, null
 
     def residual(self, theta: np.ndarray) -> np.ndarray:
         return self._solve(theta)[2]
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """Kaufman's variable-projection Jacobian ``P_perp (dM / dtheta) z``."""
-        z, _, _, u = self._solve(theta)
-        c = self.null @ z
-        wn, zeta, sigma = self.unpack(theta)
-        m = self.m
-        s = 1j * self.omega_rows[:, None]
-        den = s ** 2 + 2.0 * zeta * wn * s + wn ** 2
-        ca, cb = c[0:2 * m:2], c[1:2 * m:2]
-        num = ca * wn * s + cb * wn ** 2                 # the sections' numerators
-        d_den_dw = 2.0 * zeta * s + 2.0 * wn
-        # d/d(log wn) and d/d zeta of num / den
-        d_logw = wn * ((ca * s + 2.0 * cb * wn) / den - num * d_den_dw / den ** 2)
-        d_zeta = -num * 2.0 * wn * s / den ** 2
-        cols = [d_logw, d_zeta]
-        if self.odd:
-            sg = sigma[0]
-            cols.append((c[-1] * sg * s[:, 0] / (s[:, 0] + sg) ** 2)[:, None])
-        dm_z = self._real_rows(np.concatenate(cols, axis=1))
+        """Kaufman's variable-projection Jacobian ``P_perp (d Phi / d theta) z``, ``Phi = M null(E)``.
+
+        ``E`` holds the equality constraints and, with passivity rows, the active
+        inequalities.  Where ``E`` depends on the poles, the null basis moves as
+        ``d null = -pinv(E) dE null`` (the projection of the current basis on the
+        new null space), which adds ``-M pinv(E) (dE coef)`` to the derivative
+        ``(dM) coef`` at fixed residues; the same holds for the particular
+        solution of active inequalities with a non-zero bound.
+        """
+        _, _, _, u, full, _, coef, e, d_e = self._solve(theta)
+        poles = self.unpack(theta)
+        d = [_basis_derivative(self.omega, *poles, coef[k * self.n_coef:(k + 1) * self.n_coef])
+             for k in range(self.n_out)]
+        dm_z = self._weighted(d)
+        dm_z = dm_z.reshape(dm_z.shape[0], self.n_out, theta.size).sum(axis=1)
+        if d_e is not None:
+            dm_z = dm_z - full @ (np.linalg.pinv(e) @ d_e)
         return dm_z - u @ (u.T @ dm_z)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -676,9 +884,10 @@ class _CouplingProblem:
         upper = np.concatenate([np.full(m, hi_w), np.full(m, 1.0), np.full(n_real, hi_w)])
         return lower, upper
 
-    def starts(self, k_data: np.ndarray) -> list[np.ndarray]:
-        """Deterministic starting poles: spread over where |K| lives, and over the whole band."""
-        weight = np.cumsum(np.abs(k_data))
+    def starts(self, magnitude: np.ndarray) -> list[np.ndarray]:
+        """Deterministic starting poles: spread over where ``magnitude`` (|K| at the rows) lives,
+        and over the whole band."""
+        weight = np.cumsum(magnitude)
         weight = weight / weight[-1]
         w_lo = float(np.interp(0.02, weight, self.omega))
         w_hi = float(np.interp(0.98, weight, self.omega))
@@ -699,54 +908,115 @@ class _CouplingProblem:
             out.append(np.clip(theta, lower + eps, upper - eps))
         return out
 
-    def fit(self, k_data: np.ndarray, theta_warm: np.ndarray | None = None
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def fit(self, starts: list[np.ndarray]) -> tuple[np.ndarray, float]:
+        """The best pole parameters, and their cost, from the starting sets ``starts``."""
         lower, upper = self.bounds()
-        # a refit (a few frequencies dropped) starts from the previous poles only
-        starts = self.starts(k_data) if theta_warm is None else [np.clip(theta_warm, lower, upper)]
         best = None
         for theta0 in starts:
-            sol = optimize.least_squares(self.residual, theta0, jac=self.jacobian, bounds=(lower, upper),
-                                         method="trf", x_scale=1.0, ftol=1e-12, xtol=1e-12, gtol=1e-12,
-                                         max_nfev=400)
+            sol = optimize.least_squares(self.residual, np.clip(theta0, lower, upper), jac=self.jacobian,
+                                         bounds=(lower, upper), method="trf", x_scale=1.0, ftol=1e-12,
+                                         xtol=1e-12, gtol=1e-12, max_nfev=FIT_MAX_NFEV)
             if best is None or sol.cost < best.cost:
                 best = sol
-        z, lhs = self.solve_linear(best.x)
-        return best.x, z, lhs
+        return best.x, float(best.cost)
 
 
-def _spread(values: np.ndarray, scale: float) -> float:
-    """sqrt(sum (v - mean)^2): the R^2 denominator, floored for (nearly) constant data."""
-    spread = float(np.sqrt(np.sum((values - values.mean()) ** 2)))
-    return max(spread, 1e-12 * scale * math.sqrt(values.size), 1e-300)
+def _fit_unit(i: int, j: int, omega: np.ndarray, k_data: np.ndarray, weight: np.ndarray, used: np.ndarray,
+              order: int, band: tuple[float, float], zeta_min: float, warm: _UnitFit | None = None,
+              passivity: _PassivityRows | None = None) -> _UnitFit:
+    """Fit the outputs ``k_data`` (n_out, n_omega) with weights (n_out, n_omega) on the frequencies ``used``.
 
-
-def _fit_unit(i: int, j: int, omega: np.ndarray, k_data: np.ndarray, used: np.ndarray, order: int,
-              band: tuple[float, float], zeta_min: float, warm: _UnitFit | None = None) -> _UnitFit:
-    """Fit ``k_data`` (n_omega,) on the frequencies ``used`` (bool mask)."""
-    problem = _CouplingProblem(omega[used], k_data[used], order, band, zeta_min)
-    theta, z, lhs = problem.fit(k_data[used], None if warm is None else warm.theta)
-    wn, zeta, sigma = problem.unpack(theta)
-    model = _Rational(wn, zeta, sigma, problem.null @ z)
-    return _UnitFit(i, j, model, problem.null, lhs, problem.rhs, z.copy(), used.copy(), theta)
-
-
-def _outliers(unit: _UnitFit, omega: np.ndarray, k_data: np.ndarray) -> np.ndarray:
-    """Frequencies where the data of ``unit`` depart from its fit far more than the rest do.
-
-    A point is an outlier if its misfit of B (or of A - A_inf) exceeds both
-    ``OUTLIER_SIGMA`` robust standard deviations (1.4826 x the median absolute
-    misfit over the frequencies used) and ``OUTLIER_FLOOR`` of the peak of that
-    data.
+    Without ``warm``, from the deterministic starting sets; with it, from its
+    poles (a refit after the screening dropped a few frequencies).  With
+    ``passivity``, the residues are constrained by it and the starts are those
+    of the unconstrained fit plus ``warm``'s poles.
     """
-    fit = unit.model.response(omega)
+    problem = _CouplingProblem(omega[used], k_data[:, used], weight[:, used], order, band, zeta_min)
+    starts = problem.starts(np.abs(k_data[:, used]).sum(axis=0))
+    if warm is not None and passivity is None:
+        starts = [warm.theta]
+    elif warm is not None:
+        starts = starts + [warm.theta]
+    problem.passivity = passivity
+    theta, _ = problem.fit(starts)
+    z_fit = problem.solve_linear(theta)[0].copy()
+    problem.passivity = None
+    z, lhs, null = problem.solve_linear(theta)
+    wn, zeta, sigma = problem.unpack(theta)
+    coef = null @ z_fit
+    models = [_Rational(wn, zeta, sigma, coef[k * order:(k + 1) * order]) for k in range(k_data.shape[0])]
+    return _UnitFit(i, j, models, null, lhs, problem.rhs, z.copy(), z_fit, used.copy(), theta)
+
+
+def _outliers(unit: _UnitFit, omega: np.ndarray, k_data: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """Frequencies where the data of ``unit`` (n_out, n_omega) depart from its fit far more than the rest do.
+
+    A point is an outlier if, for one output, its weighted misfit ``weight |K_fit -
+    K_data|`` (weights (n_out, n_omega), those of the fit) exceeds
+    ``OUTLIER_SIGMA`` robust standard deviations (1.4826 x the median over the
+    frequencies used) and its misfit exceeds ``OUTLIER_FLOOR`` of the peak of
+    ``|K_data|``.
+    """
     flags = np.zeros(omega.size, bool)
-    for data, model in ((k_data.real, fit.real), (k_data.imag / omega, fit.imag / omega)):
-        misfit = np.abs(model - data)
-        sigma = 1.4826 * float(np.median(misfit[unit.used]))
-        floor = OUTLIER_FLOOR * float(np.max(np.abs(data[unit.used])))
-        flags |= misfit > max(OUTLIER_SIGMA * sigma, floor)
+    for model, k, w in zip(unit.models, k_data, weight):
+        misfit = np.abs(model.response(omega) - k)
+        sigma = 1.4826 * float(np.median((w * misfit)[unit.used]))
+        floor = OUTLIER_FLOOR * float(np.max(np.abs(k[unit.used])))
+        flags |= (w * misfit > OUTLIER_SIGMA * sigma) & (misfit > floor)
     return flags
+
+
+def _inverse_impedance(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray, mass: np.ndarray,
+                       stiffness: np.ndarray) -> np.ndarray:
+    """(n_omega, N, N): ``H = Z^-1``, ``Z = -omega^2 (M + A) - i omega B + C``.
+
+    A misfit ``dK_ii`` changes the motion of mode ``i`` by the relative amount
+    ``omega |H_ii| |dK_ii|`` to first order (``dZ = -i omega conj(dK)`` in the
+    database's time convention); ``H`` holds the coupled modes (e.g. a lightly
+    damped pendulum mode), which the diagonal impedance alone would miss.
+    """
+    w = omega[:, None, None]
+    z = -w ** 2 * (mass[None] + added_mass) - 1j * w * damping + stiffness[None]
+    try:
+        h = np.linalg.inv(z)
+    except np.linalg.LinAlgError:
+        raise RadiationFitError("fit_radiation: the impedance -omega^2 (M + A) - i omega B + C is singular at "
+                                "some frequency; check mass and stiffness") from None
+    return h
+
+
+def _relative_weights(omega: np.ndarray, k_own: np.ndarray, outputs: list[tuple[int, int]],
+                      band: tuple[float, float], out_of_band: float, floor: float) -> np.ndarray:
+    """(n_out, n_omega): ``w / max(ref, floor max(ref))``, ``ref = sqrt(|K_ii| |K_jj|)``, ``w = 1`` in
+    ``band`` and ``out_of_band`` elsewhere: the weights of the relative misfit of each output."""
+    in_band = (omega >= band[0]) & (omega <= band[1])
+    weight = np.where(in_band, 1.0, out_of_band)
+    out = []
+    for i, j in outputs:
+        ref = np.sqrt(np.abs(k_own[:, i, i]) * np.abs(k_own[:, j, j]))
+        out.append(weight / np.maximum(ref, floor * ref.max()))
+    return np.array(out)
+
+
+def _fit_weights(omega: np.ndarray, k_own: np.ndarray, outputs: list[tuple[int, int]],
+                 motion_band: tuple[float, float], sensitivity: np.ndarray | None) -> np.ndarray:
+    """(n_out, n_omega) weights of the misfit ``|K_fit - K_data|`` of each output (module docstring).
+
+    With ``sensitivity`` (n_omega, N), ``sqrt(s_i s_j)`` (the relative change of
+    the motions, to first order) plus ``SENSITIVITY_FLOOR`` times the relative
+    misfit (:func:`_sensitivity_floor`); without, the relative misfit weighing 1
+    in ``motion_band`` and ``OUT_OF_BAND_WEIGHT`` outside.
+    """
+    if sensitivity is None:
+        return _relative_weights(omega, k_own, outputs, motion_band, OUT_OF_BAND_WEIGHT, REFERENCE_FLOOR)
+    response = np.array([np.sqrt(sensitivity[:, i] * sensitivity[:, j]) for i, j in outputs])
+    return np.hypot(response, _sensitivity_floor(omega, k_own, outputs))
+
+
+def _sensitivity_floor(omega: np.ndarray, k_own: np.ndarray, outputs: list[tuple[int, int]]) -> np.ndarray:
+    """(n_out, n_omega): the relative-misfit part of the response weighting (module docstring)."""
+    return SENSITIVITY_FLOOR * _relative_weights(omega, k_own, outputs, SENSITIVITY_BAND, SENSITIVITY_OUT_OF_BAND,
+                                                 SENSITIVITY_REFERENCE_FLOOR)
 
 
 def _physical(group: list[int], damping_sym: np.ndarray, dof_scale: np.ndarray) -> np.ndarray:
@@ -766,73 +1036,113 @@ def _physical(group: list[int], damping_sym: np.ndarray, dof_scale: np.ndarray) 
 
 
 def _passivity_grid(omega: np.ndarray, band: tuple[float, float], zeta_min: float) -> np.ndarray:
-    """Log grid fine enough to resolve a pole of damping ``zeta_min`` (8 points per half-power width)."""
+    """Log grid with 128 points per half-power width of a pole of damping ``zeta_min`` (the smallest
+    eigenvalue of a nearly singular group, e.g. sway and roll, has much sharper dips than one pole)."""
     lo = min(omega[0], band[0]) / 100.0
     hi = 20.0 * max(omega[-1], band[1])
-    ratio = 1.0 + zeta_min / 8.0
+    ratio = 1.0 + zeta_min / 128.0
     n = int(math.ceil(math.log(hi / lo) / math.log(ratio))) + 1
     return np.unique(np.concatenate([np.geomspace(lo, hi, n), omega]))
 
 
+def _fit_grid(omega: np.ndarray, band: tuple[float, float]) -> np.ndarray:
+    """The coarse log grid of the passivity rows of the pole fit (``FIT_PASSIVITY_POINTS`` points)."""
+    return np.geomspace(min(omega[0], band[0]) / 10.0, 20.0 * max(omega[-1], band[1]), FIT_PASSIVITY_POINTS)
+
+
 def _enforce_passivity(dofs: list[int], units: list[_UnitFit], grid: np.ndarray, dof_scale: np.ndarray,
-                       max_iter: int = 40) -> None:
-    """Perturb the residues of ``units`` (poles fixed) so that Re K over ``dofs`` is PSD; in place.
+                       cost: tuple[np.ndarray, np.ndarray] | None = None, max_iter: int = 40) -> None:
+    """Perturb the residues of ``units`` (poles fixed) so that Herm K over ``dofs`` is PSD; in place.
 
     Cutting planes: at each local minimum of the smallest eigenvalue (located
     on ``grid``, then refined by a bounded scalar search) and at the two
-    asymptotes, a violated ``v^T Re K v >= margin`` is added, and the least
-    increase of the fit cost under all cuts so far is solved for (SLSQP).
+    asymptotes, a violated ``v^H Herm K v >= margin`` is added, and the least
+    increase of the fit cost under all cuts so far is solved for (a
+    least-distance problem, by NNLS as in :func:`_lsi`), the first cuts being
+    those of the residues of the fit.  The cost is ``|lhs z - rhs|^2`` in
+    the stacked ``z`` of the units: ``cost`` if given (:func:`_group_cost`),
+    else the sum of the units' own costs.  For a pair ``(i, j)``, ``(j, i)``,
+    ``Herm K_ij = (Re K_ij + Re K_ji) / 2 + i (Im K_ij - Im K_ji) / 2``; the
+    imaginary part vanishes faster than the real parts at both asymptotes (the
+    constraints of :class:`_CouplingProblem`), so the asymptotic cuts hold the
+    real parts only.
     """
     pos = {d: k for k, d in enumerate(dofs)}
     n = len(dofs)
     scale = 1.0 / np.sqrt(dof_scale[dofs])
-    # whitening: the fit cost of unit u is |w_u - w_u*|^2 + const with w_u = S V^T z_u
-    to_z, w_parts, offsets = [], [], [0]
-    for u in units:
-        _, sv, vt = np.linalg.svd(u.lhs, full_matrices=False)
+    sizes = [u.z_fit.size for u in units]
+    starts = np.cumsum([0] + sizes)
+    # whitening: the cost is |w - w*|^2 + const with w = S V^T z, per unit (block diagonal) or for the
+    # group's cost
+    blocks = [(u.lhs, u.rhs) for u in units] if cost is None else [cost]
+    to_z, of_z, w_opt = [], [], []
+    for lhs, rhs in blocks:
+        u_, sv, vt = np.linalg.svd(lhs, full_matrices=False)
+        keep = sv > 1e-12 * sv[0]
+        w_opt.append(np.where(keep, u_.T @ rhs, 0.0))         # = S V^T z*, z* the least-squares optimum
         sv = np.maximum(sv, 1e-8 * sv[0])
         to_z.append(vt.T / sv)
-        w_parts.append(sv * (vt @ u.z_opt))
-        offsets.append(offsets[-1] + sv.size)
-    w_opt = np.concatenate(w_parts)
-    slices = [slice(a, b) for a, b in zip(offsets[:-1], offsets[1:])]
-    asymptotes = [np.vstack(u.model.asymptote_rows()) @ u.null @ tz for u, tz in zip(units, to_z)]
+        of_z.append(sv[:, None] * vt)
+    to_z, of_z, w_opt = linalg.block_diag(*to_z), linalg.block_diag(*of_z), np.concatenate(w_opt)
+    z_fit = np.concatenate([u.z_fit for u in units])
+    to_coef = []                              # per unit, per output: (n_coef, n_w)
+    for u, a, b in zip(units, starts[:-1], starts[1:]):
+        full = u.null @ to_z[a:b]
+        n_coef = u.models[0].coef.size
+        to_coef.append([full[k * n_coef:(k + 1) * n_coef] for k in range(len(u.models))])
 
-    def rows(omegas: np.ndarray) -> list[np.ndarray]:
-        """Per unit, (n_eval, n_w) rows with Re K_u = rows @ w_u."""
-        return [u.model.basis(omegas).real @ u.null @ tz for u, tz in zip(units, to_z)]
+    def unit_rows(maps: list[np.ndarray], values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rows (n_eval, n_w) of the real and of the imaginary part of the Hermitian entry of a unit."""
+        if len(maps) == 1:
+            return (values @ maps[0]).real, np.zeros((values.shape[0], maps[0].shape[1]))
+        k_ij, k_ji = values @ maps[0], values @ maps[1]
+        return 0.5 * (k_ij.real + k_ji.real), 0.5 * (k_ij.imag - k_ji.imag)
+
+    def rows(omegas: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        return [unit_rows(maps, u.models[0].basis(omegas)) for u, maps in zip(units, to_coef)]
+
+    def asymptote_rows(k: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        out = []
+        for u, maps in zip(units, to_coef):
+            re = sum(m.asymptote_rows()[k:k + 1] @ t for m, t in zip(u.models, maps)) / len(maps)
+            out.append((re, np.zeros_like(re)))
+        return out
 
     grid_rows = rows(grid)
 
-    def hermitian(w: np.ndarray, unit_rows: list[np.ndarray]) -> np.ndarray:
-        """Diagonally scaled Re K (n_eval, n, n)."""
-        h = np.zeros((unit_rows[0].shape[0], n, n))
-        for u, r, s in zip(units, unit_rows, slices):
-            val = r @ w[s]
+    def hermitian(w: np.ndarray, u_rows: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        """Diagonally scaled Herm K (n_eval, n, n), complex."""
+        h = np.zeros((u_rows[0][0].shape[0], n, n), dtype=complex)
+        for u, (re, im) in zip(units, u_rows):
+            val = re @ w + 1j * (im @ w)
             p, q = pos[u.i], pos[u.j]
             h[:, p, q] = val
-            h[:, q, p] = val
+            h[:, q, p] = np.conj(val)
         return h * scale[None, :, None] * scale[None, None, :]
 
-    def smallest(w: np.ndarray, unit_rows: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        h = hermitian(w, unit_rows)
+    def smallest(w: np.ndarray, u_rows: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        h = hermitian(w, u_rows)
         lam, vec = np.linalg.eigh(h)
         return lam[:, 0], vec[:, :, 0], h
 
-    def cut(w: np.ndarray, unit_rows: list[np.ndarray]) -> tuple[np.ndarray, float] | None:
+    def cut(w: np.ndarray, u_rows: list) -> tuple[np.ndarray, float] | None:
         """The cut ``g @ w >= margin`` at one evaluation point, if it is violated."""
-        lam, vec, h = smallest(w, unit_rows)
+        lam, vec, h = smallest(w, u_rows)
         if lam[0] >= -_PASSIVITY_TOL:
             return None
         v = vec[0] * scale
         g = np.zeros(w.size)
-        for u, r, s in zip(units, unit_rows, slices):
+        for u, (re, im) in zip(units, u_rows):
             p, q = pos[u.i], pos[u.j]
-            g[s] += (v[p] ** 2 if p == q else 2.0 * v[p] * v[q]) * r[0]
+            if p == q:
+                g += abs(v[p]) ** 2 * re[0]
+            else:
+                x = np.conj(v[p]) * v[q]
+                g += 2.0 * (x.real * re[0] - x.imag * im[0])
         norm = float(np.linalg.norm(g))
         if norm == 0.0:
             return None
-        margin = _PASSIVITY_MARGIN * float(np.sum(vec[0] ** 2 * np.abs(np.diagonal(h[0]))))
+        margin = _PASSIVITY_MARGIN * float(np.sum(np.abs(vec[0]) ** 2 * np.abs(np.diagonal(h[0]).real)))
         return g / norm, margin / norm
 
     def new_cuts(w: np.ndarray) -> list[tuple[np.ndarray, float]]:
@@ -849,10 +1159,10 @@ def _enforce_passivity(dofs: list[int], units: list[_UnitFit], grid: np.ndarray,
             x = res.x if res.fun < lam[e] else np.log(grid[e])
             found.append(cut(w, rows(np.array([np.exp(x)]))))
         for k in range(2):
-            found.append(cut(w, [a[k:k + 1] for a in asymptotes]))
+            found.append(cut(w, asymptote_rows(k)))
         return [c for c in found if c is not None]
 
-    w = w_opt.copy()
+    w = of_z @ z_fit
     cuts_g: list[np.ndarray] = []
     cuts_h: list[float] = []
     for _ in range(max_iter):
@@ -861,22 +1171,62 @@ def _enforce_passivity(dofs: list[int], units: list[_UnitFit], grid: np.ndarray,
             break
         cuts_g += [g for g, _ in cuts]
         cuts_h += [h for _, h in cuts]
-        g_mat, h_vec = np.array(cuts_g), np.array(cuts_h)
-        sol = optimize.minimize(lambda x: (float(np.sum((x - w_opt) ** 2)), 2.0 * (x - w_opt)), w, jac=True,
-                                method="SLSQP",
-                                constraints=[{"type": "ineq", "fun": lambda x: g_mat @ x - h_vec,
-                                              "jac": lambda x: g_mat}],
-                                options={"ftol": 1e-15, "maxiter": 500})
-        w = sol.x
+        # the nearest point to w* that satisfies all the cuts so far (a least-distance problem)
+        w = _lsi(np.eye(w.size), w_opt, np.array(cuts_g), np.array(cuts_h))[0]
     else:
         if new_cuts(w):
             warnings.warn(f"fit_radiation: passivity enforcement of modes {dofs} did not converge in "
                           f"{max_iter} iterations; check_passivity reports the residual violation",
                           RuntimeWarning, stacklevel=3)
-    if cuts_g:
-        for u, tz, s in zip(units, to_z, slices):
-            u.repaired = True
-            u.set_z(tz @ w[s])
+    z = to_z @ w
+    for u, a, b in zip(units, starts[:-1], starts[1:]):
+        u.repaired = u.repaired or bool(cuts_g) or not np.allclose(u.z_fit, u.z_opt)
+        u.set_z(z[a:b])
+        u.z_fit = z[a:b]
+
+
+def _group_cost(units: list[_UnitFit], omega: np.ndarray, data: dict, floor: dict,
+                response: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The response-weighted cost of a group of coupled modes, ``|lhs z - rhs|^2`` in the stacked ``z``.
+
+    ``D(omega)``, the misfit matrix of the group's couplings, moves the motions
+    by ``omega H D xi`` to first order, ``H`` (n_omega, n, n) being the group's
+    block of the inverse impedance.  With the motions scaled as
+    ``Shat = diag(sqrt(|H_ii|))`` (the scaling of the units' own weights), the
+    cost sums ``|omega Shat^-1 H D Shat|^2`` and the relative misfits of
+    :func:`_sensitivity_floor` (``floor``), on the frequencies all the units
+    used.  Unlike the sum of the units' own costs, it sees that the misfits of
+    ``K_ii``, ``K_ij``, ``K_jj`` add up or cancel in the motions (e.g. along the
+    non-radiating combination of sway and roll).
+    """
+    used = np.logical_and.reduce([u.used for u in units])
+    w = omega[used]
+    sizes = [u.z_fit.size for u in units]
+    starts = np.cumsum([0] + sizes)
+    dofs = sorted({u.i for u in units} | {u.j for u in units})
+    pos = {d: k for k, d in enumerate(dofs)}
+    maps, values, rel = {}, {}, {}
+    for u, a, b in zip(units, starts[:-1], starts[1:]):
+        basis = u.models[0].basis(w)
+        n_coef = basis.shape[1]
+        for k, key in enumerate(u.outputs):
+            m = np.zeros((w.size, starts[-1]), dtype=complex)
+            m[:, a:b] = basis @ u.null[k * n_coef:(k + 1) * n_coef]
+            maps[key] = m
+            values[key] = data[(u.i, u.j)][k, used]
+            rel[key] = floor[(u.i, u.j)][k, used]
+    blocks, targets = [], []
+    size = np.abs(np.diagonal(response[used], axis1=1, axis2=2))      # (n_used, n): |H_dd|
+    for (p, q) in maps:
+        # omega (H D)_pq sqrt(|H_qq| / |H_pp|), (H D)_pq = sum_c H_pc D_cq over the fitted couplings (c, q)
+        f = w * np.sqrt(size[:, pos[q]] / size[:, pos[p]])
+        m = sum((f * response[used, pos[p], pos[c]])[:, None] * maps[(c, q2)] for (c, q2) in maps if q2 == q)
+        y = sum(f * response[used, pos[p], pos[c]] * values[(c, q2)] for (c, q2) in maps if q2 == q)
+        blocks += [m, rel[(p, q)][:, None] * maps[(p, q)]]
+        targets += [y, rel[(p, q)] * values[(p, q)]]
+    m = np.concatenate(blocks)
+    y = np.concatenate(targets)
+    return np.concatenate([m.real, m.imag]), np.concatenate([y.real, y.imag])
 
 
 # --------------------------------------------------------------------------- the fit
@@ -885,7 +1235,10 @@ def _enforce_passivity(dofs: list[int], units: list[_UnitFit], grid: np.ndarray,
 def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray, added_mass_inf: np.ndarray,
                   wetted_dof: np.ndarray | None = None, *, order: int | Mapping[tuple[int, int], int] = 8,
                   zeta_min: float = 0.05, threshold: float = 1e-6,
-                  pole_band: tuple[float, float] | None = None, screen_data: bool = True) -> RadiationStateSpace:
+                  pole_band: tuple[float, float] | None = None, screen_data: bool = True,
+                  mass: np.ndarray | None = None, stiffness: np.ndarray | None = None,
+                  motion_band: tuple[float, float] = MOTION_BAND,
+                  omega_fit_max: float | None = OMEGA_FIT_MAX) -> RadiationStateSpace:
     """Identify a stable, passive state-space model of the radiation memory ``mu(t)``.
 
     See the module docstring for the model, the constraints and the method.
@@ -903,8 +1256,8 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
         None means all.  The other rows and columns are not fitted.
     order : int or mapping
         Number of poles per coupling (>= 2), or ``{(i, j): order}`` with a
-        default of 8 for the couplings not listed (``(i, j)`` and ``(j, i)`` are
-        the same fit; a value given for either is used).
+        default of 8 for the couplings not listed (``(i, j)`` and ``(j, i)`` share
+        their poles; a value given for either is used).
     zeta_min : float
         Lower bound of the damping ratio of every pole, in (0, 1).
     threshold : float
@@ -917,6 +1270,18 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
     screen_data : bool
         Leave physically impossible data and outliers out of the fit (module
         docstring, "Data screening").
+    mass, stiffness : np.ndarray or None
+        (N, N) generalized mass ``M`` and restoring ``C`` (the database's), both
+        or neither.  With them the misfit is weighted by the sensitivity of the
+        motions to it (module docstring, "Weighting"), which is what makes the
+        fit reproduce the RAOs; without, by the relative misfit in
+        ``motion_band``.
+    motion_band : (float, float)
+        Without ``mass`` and ``stiffness``: the frequencies [rad/s] where the
+        relative misfit weighs 1 (elsewhere ``OUT_OF_BAND_WEIGHT``).
+    omega_fit_max : float or None
+        Data above this frequency [rad/s] are not fitted (None: all are); the
+        passivity enforcement still covers all frequencies.
 
     Returns
     -------
@@ -966,6 +1331,24 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
         (float(pole_band[0]), float(pole_band[1]))
     if not 0.0 < band[0] < band[1] or not np.all(np.isfinite(band)):
         raise RadiationFitError(f"fit_radiation: pole_band must be 0 < low < high [rad/s], found {pole_band}")
+    motion_band = (float(motion_band[0]), float(motion_band[1]))
+    if not 0.0 <= motion_band[0] < motion_band[1]:
+        raise RadiationFitError(f"fit_radiation: motion_band must be 0 <= low < high [rad/s], found {motion_band}")
+    in_fit = np.ones(omega.size, bool) if omega_fit_max is None else omega <= omega_fit_max
+    if (mass is None) != (stiffness is None):
+        raise RadiationFitError("fit_radiation: give both mass and stiffness (for the response weighting) "
+                                "or neither")
+    sensitivity = None
+    if mass is not None:
+        mass = np.asarray(mass, dtype=float)
+        stiffness = np.asarray(stiffness, dtype=float)
+        if mass.shape != (n_dof, n_dof) or stiffness.shape != (n_dof, n_dof):
+            raise RadiationFitError(f"fit_radiation: mass and stiffness must be ({n_dof}, {n_dof}), "
+                                    f"found {mass.shape} and {stiffness.shape}")
+        if not (np.all(np.isfinite(mass)) and np.all(np.isfinite(stiffness))):
+            raise RadiationFitError("fit_radiation: mass and stiffness must be finite")
+        inverse_impedance = _inverse_impedance(omega, added_mass, damping, mass, stiffness)
+        sensitivity = omega[:, None] * np.abs(np.diagonal(inverse_impedance, axis1=1, axis2=2))
 
     def order_of(i: int, j: int) -> int:
         if isinstance(order, Mapping):
@@ -977,13 +1360,10 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
                                     f"found {value}")
         return int(value)
 
-    # reciprocity: fit the symmetric part (module docstring)
-    a_sym = 0.5 * (added_mass + np.swapaxes(added_mass, 1, 2))
-    b_sym = 0.5 * (damping + np.swapaxes(damping, 1, 2))
-    a_inf_sym = 0.5 * (added_mass_inf + added_mass_inf.T)
-    k_sym = b_sym + 1j * omega[:, None, None] * (a_sym - a_inf_sym[None])
+    # each ordered coupling is fitted to its own data (module docstring, "Reciprocity")
     k_own = damping + 1j * omega[:, None, None] * (added_mass - added_mass_inf[None])
-    peak = np.abs(np.concatenate([k_sym, k_own], axis=0)).max(axis=0)     # (N, N)
+    b_sym = 0.5 * (damping + np.swapaxes(damping, 1, 2))
+    peak = np.abs(k_own).max(axis=0)     # (N, N)
 
     pairs = []
     for i in range(n_dof):
@@ -1000,31 +1380,52 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
     dof_scale[dof_scale == 0] = 1.0
     grid = _passivity_grid(omega, band, zeta_min)
     units: dict[tuple[int, int], _UnitFit] = {}
+    screened: dict[tuple[int, int], np.ndarray] = {}
     for group in _groups(sorted(kept_diag), [p for p in pairs if p[0] != p[1]]):
         members = [p for p in pairs if p[0] in group]
+        outputs = {(i, j): [(i, j)] if i == j else [(i, j), (j, i)] for i, j in members}
+        data = {key: np.array([k_own[:, p, q] for p, q in outputs[key]]) for key in members}
+        weights = {key: _fit_weights(omega, k_own, outputs[key], motion_band, sensitivity) for key in members}
+        floor = {key: _sensitivity_floor(omega, k_own, outputs[key]) for key in members}
         physical = {(i, j): _physical(sorted({i, j}), b_sym, dof_scale) if screen_data
                     else np.ones(omega.size, bool) for i, j in members}
-        used = dict(physical)
+        valid = dict(physical)            # the screened data, also above omega_fit_max (for the report)
         fitted: dict[tuple[int, int], _UnitFit] = {}
         for _ in range(4 if screen_data else 1):
+            used = {key: valid[key] & in_fit for key in members}
             for key in members:
                 if used[key].sum() < max(8, omega.size // 4):
                     raise RadiationFitError(
                         f"fit_radiation: only {int(used[key].sum())} of {omega.size} frequencies of coupling "
                         f"{key} pass the data screening (damping matrix positive semi-definite, no "
-                        "outliers); the BEM data are not usable: check the mesh and the irregular-frequency "
-                        "lid, or pass screen_data=False")
-            fitted = {(i, j): _fit_unit(i, j, omega, k_sym[:, i, j], used[(i, j)], order_of(i, j), band,
-                                        zeta_min, fitted.get((i, j))) for i, j in members}
+                        "outliers) and omega_fit_max; the BEM data are not usable: check the mesh and the "
+                        "irregular-frequency lid, or pass screen_data=False")
+            fitted = {(i, j): _fit_unit(i, j, omega, data[(i, j)], weights[(i, j)], used[(i, j)], order_of(i, j),
+                                        band, zeta_min, fitted.get((i, j))) for i, j in members}
             if not screen_data:
                 break
-            new_used = {key: physical[key] & ~_outliers(unit, omega, k_sym[:, key[0], key[1]])
-                        for key, unit in fitted.items()}
-            if all(np.array_equal(new_used[key], used[key]) for key in members):
+            # outliers are looked for where the fit has data, not where it extrapolates
+            new_valid = {key: physical[key] & ~(_outliers(unit, omega, data[key], weights[key]) & in_fit)
+                         for key, unit in fitted.items()}
+            if all(np.array_equal(new_valid[key], valid[key]) for key in members):
                 break
-            used = new_used
-        _enforce_passivity(group, list(fitted.values()), grid, dof_scale)
+            valid = new_valid
+        # passivity (module docstring, "Passivity"): the poles of the diagonal couplings are refitted
+        # with passive residues, each is made exactly passive, then the group with its pairs
+        fit_grid = _fit_grid(omega, band)
+        for i, j in members:
+            if i == j:
+                fitted[(i, i)] = _fit_unit(i, i, omega, data[(i, i)], weights[(i, i)], fitted[(i, i)].used,
+                                           order_of(i, i), band, zeta_min, fitted[(i, i)],
+                                           _PassivityRows(fit_grid))
+                _enforce_passivity([i], [fitted[(i, i)]], grid, dof_scale)
+        if len(members) > 1:
+            group_units = [fitted[key] for key in members]
+            cost = None if sensitivity is None else \
+                _group_cost(group_units, omega, data, floor, inverse_impedance[:, group][:, :, group])
+            _enforce_passivity(group, group_units, grid, dof_scale, cost)
         units.update(fitted)
+        screened.update(valid)
 
     # report and realization
     t = kernel_time_grid(omega)
@@ -1032,9 +1433,9 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
     fits, blocks = [], []
     for i, j in ordered:
         unit = units[(min(i, j), max(i, j))]
-        model, used = unit.model, unit.used
+        model, used = unit.model(i, j), screened[(min(i, j), max(i, j))]
         k_fit = model.response(omega)
-        a_fit = a_inf_sym[i, j] + k_fit.imag / omega
+        a_fit = added_mass_inf[i, j] + k_fit.imag / omega
         kernel_data = retardation_kernel(omega[used], damping[used, i, j], t)
         kernel_fit = model.kernel(t)
         fits.append(CouplingFit(
@@ -1045,7 +1446,7 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
             r2_added_mass=r2_score(added_mass[used, i, j], a_fit[used]),
             r2_damping=r2_score(damping[used, i, j], k_fit.real[used]),
             poles=model.poles(), passivity_repaired=unit.repaired,
-            omega_excluded=omega[~used],
+            omega_excluded=omega[~unit.used],
             r2_added_mass_all=r2_score(added_mass[:, i, j], a_fit),
             r2_damping_all=r2_score(damping[:, i, j], k_fit.real)))
         blocks.append((i, j, *model.realization()))
@@ -1144,3 +1545,13 @@ def _diagonal_blocks(a: np.ndarray) -> list[np.ndarray]:
     nodes = list(range(n))
     rows, cols = np.nonzero(a)
     return [np.array(g) for g in _groups(nodes, list(zip(rows.tolist(), cols.tolist())))]
+
+
+def fit_database(db, *, order: int = 8) -> RadiationStateSpace:
+    """The radiation fit of a :class:`~floating_body_node.core.database.HydroDatabase`, weighted by its motions.
+
+    The database's generalized mass and restoring weight the misfit of each
+    coupling by how much it moves the vessel (see :func:`fit_radiation`).
+    """
+    return fit_radiation(db.omega, db.added_mass, db.radiation_damping, db.added_mass_inf, db.wetted_dof,
+                         order=order, mass=db.mass, stiffness=db.stiffness)
