@@ -148,8 +148,6 @@ class Predictor:
             if i + 1 < m:
                 h[i + 1] = free[i] @ sysd.gamma
             power = sysd.phi @ power
-        self._h = h
-        self._free = free
         self._points = np.unique(np.concatenate([
             np.arange(self.n_lead, m, self.stride), [self.n_lead, m - 1]]))
         self._free_points = free[self._points].reshape(-1, nx)
