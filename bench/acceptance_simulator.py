@@ -28,6 +28,7 @@ sys.path.insert(0, str(ROOT))
 
 from floating_body_node.core.database import load_database  # noqa: E402
 from floating_body_node.core.frequency_domain import natural_modes, rao  # noqa: E402
+from floating_body_node.core.model import load_raos  # noqa: E402
 from floating_body_node.core.predictor import Predictor  # noqa: E402
 from floating_body_node.core.radiation import fit_database  # noqa: E402
 from floating_body_node.core.simulator import Simulator  # noqa: E402
@@ -40,11 +41,9 @@ def default_tuning(db) -> dict[str, float]:
 
 
 def tension_rao(db, x, omega, crane):
-    """m_p a_Pz: the dynamic tension per metre of wave amplitude from the mode RAOs (first order)."""
-    p = np.asarray(crane.crane_tip, dtype=float)
-    g_pos = np.asarray(db.metadata["case_centre_of_gravity"], dtype=float)
-    r = p - g_pos
-    return crane.payload_mass * (-omega ** 2) * (x[:, 2] + x[:, 3] * r[1] - x[:, 4] * r[0])
+    """The dynamic wire tension per metre of wave amplitude from the mode RAOs (:func:`load_raos`)."""
+    names, loads = load_raos(db, x, omega, crane)
+    return loads[:, names.index("wire_tension")]
 
 
 def regular_waves(db, radiation, tuning, heading, omega, periods=8):

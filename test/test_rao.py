@@ -153,7 +153,12 @@ def test_rao_command_writes_the_documented_columns(tmp_path):
     header = rows[0]
     assert header[:2] == ["omega_rad_s", "heading_deg"]
     names = ["surge", "sway", "heave", "roll", "pitch", "yaw", "pendulum_alpha", "pendulum_gamma"]
-    assert header[2:] == [f"{n}_{s}" for n in names for s in ("amp", "phase_deg")]
+    loads = ["payload_x", "payload_y", "payload_z", "wire_angle_x", "wire_angle_y", "wire_tension",
+             "tip_force_x", "tip_force_y", "tip_force_z"]
+    assert header[2:] == [f"{n}_{s}" for n in names + loads for s in ("amp", "phase_deg")]
+    # in long waves the payload moves with the barge: its vertical motion is the heave, its tension static
+    first = dict(zip(header, map(float, rows[1])))
+    assert first["payload_z_amp"] == pytest.approx(first["heave_amp"], rel=0.1)
     assert len(rows) == 1 + 66
     assert png.stat().st_size > 10000 and png.read_bytes()[:4] == b"\x89PNG"
 

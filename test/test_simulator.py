@@ -7,7 +7,7 @@ import pytest
 
 from floating_body_node.core.errors import FloatingBodyError
 from floating_body_node.core.frequency_domain import rao
-from floating_body_node.core.model import ContinuousModel, Crane
+from floating_body_node.core.model import ContinuousModel, Crane, load_raos
 from floating_body_node.core.simulator import Simulator, discretize
 from floating_body_node.core.waves import jonswap_components, regular_wave, sample
 
@@ -149,9 +149,8 @@ def test_jonswap_statistics_match_the_spectral_values(bundled_db, radiation):
     omega = np.linspace(0.2, 2.5, 4601)
     x = rao(bundled_db, omega, 90.0, TUNED)
     spectrum = jonswap_spectrum(omega, 2.0, 9.0, 3.3)
-    m = sim.crane.payload_mass
-    p = sim.crane.crane_tip
-    tension_rao = m * (-omega ** 2) * (x[:, 2] + x[:, 3] * p[1] - x[:, 4] * p[0])      # m_p a_Pz at P
+    load_names, loads = load_raos(bundled_db, x, omega)
+    tension_rao = loads[:, load_names.index("wire_tension")]
     signals = {"sway": (x[:, 1], 0.03), "roll": (x[:, 3], 0.03), "pendulum_alpha": (x[:, 6], 0.10),
                "pendulum_gamma": (x[:, 7], 0.03), "wire_tension": (tension_rao, 0.03)}
     _, _, y = _jonswap_run(sim, 12)
@@ -197,3 +196,15 @@ def test_the_closed_model_is_stable_and_the_radiation_passive(sim, radiation):
     assert passive or min_eig > -1e-9 * scale
     # the discrete system: every mode inside or on the unit circle
     assert np.max(np.abs(np.linalg.eigvals(sim.system.phi))) < 1 + 1e-9
+
+
+def test_payload_loads_equal_the_frequency_domain_loads(sim, fitted_db):
+    """Tension, tip force, payload motion and wire angles: the simulator's outputs vs load_raos of the FD RAOs."""
+    omega = np.arange(0.3, 1.41, 0.1)
+    names, expected = load_raos(fitted_db, rao(fitted_db, omega, 90.0), omega)
+    for k, w in enumerate(omega):
+        response = sim.system.frequency_response([w])[0] @ sim.excitation.frequency_response([w])[0]
+        for j, name in enumerate(names):
+            value = response[sim.output_names.index(name)]
+            scale = np.abs(expected[:, j]).max()
+            assert abs(value - expected[k, j]) < 4e-3 * scale, (w, name)

@@ -2,7 +2,10 @@
 
 Columns: ``omega_rad_s, heading_deg``, then for each mode in the database's
 order ``<name>_amp`` (m/m or rad/m) and ``<name>_phase_deg`` (relative to the
-wave elevation at the origin, positive = lag; see :mod:`..core.conventions`).
+wave elevation at the origin, positive = lag; see :mod:`..core.conventions`),
+then, for a vessel with a crane payload, its loads and motions (dynamic part,
+per metre of wave amplitude, :mod:`..core.model`): ``payload_x/y/z`` (m/m),
+``wire_angle_x/y`` (rad/m), ``wire_tension`` and ``tip_force_x/y/z`` (N/m).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import numpy as np
 from ..core.conventions import RIGID_DOF_NAMES
 from ..core.database import HydroDatabase
 from ..core.frequency_domain import amplitude_phase_deg, rao
+from ..core.model import load_raos
 
 
 def rao_table(db: HydroDatabase, omega: np.ndarray, heading_deg: float,
@@ -32,6 +36,12 @@ def rao_table(db: HydroDatabase, omega: np.ndarray, heading_deg: float,
     for k, name in enumerate(db.dof_names):
         table[f"{name}_amp"] = amp[:, k]
         table[f"{name}_phase_deg"] = phase[:, k]
+    if not fixed_payload:
+        names, loads = load_raos(db, xi, omega)
+        load_amp, load_phase = amplitude_phase_deg(loads)
+        for k, name in enumerate(names):
+            table[f"{name}_amp"] = load_amp[:, k]
+            table[f"{name}_phase_deg"] = load_phase[:, k]
     return table
 
 

@@ -106,6 +106,56 @@ def crane_matrices(db: HydroDatabase, crane: Crane) -> tuple[np.ndarray, np.ndar
 
 
 @dataclass(frozen=True)
+class PayloadMaps:
+    """Payload outputs as ``on_q q + on_acc q'' + static`` (first order), one row per name."""
+
+    names: tuple[str, ...]
+    on_q: np.ndarray        # (n_out, N)
+    on_acc: np.ndarray      # (n_out, N)
+    static: np.ndarray      # (n_out,)
+
+
+def payload_maps(db: HydroDatabase, crane: Crane) -> PayloadMaps:
+    """The payload outputs of the module docstring (position, wire angles, tension, tip force)."""
+    case = case_from_database(db)
+    case = dataclasses.replace(case, payload=Payload(crane.payload_mass, crane.wire_length,
+                                                     tuple(crane.crane_tip)))
+    n = db.n_dof
+    p_rest = case.payload.position
+    h_p = np.stack([m.displacement(p_rest[None], PAYLOAD)[0] for m in case_modes(case)], axis=1)   # (3, N)
+    i_roll, i_pitch = db.index(RIGID_DOF_NAMES[3]), db.index(RIGID_DOF_NAMES[4])
+    i_alpha, i_gamma = db.index(PENDULUM_DOF_NAMES[0]), db.index(PENDULUM_DOF_NAMES[1])
+    m_p, g = crane.payload_mass, db.g
+    on_q = np.zeros((9, n))
+    on_acc = np.zeros((9, n))
+    on_q[0:3] = h_p                                   # payload position, earth frame
+    on_q[3, [i_roll, i_gamma]] = 1.0                  # wire angle about x
+    on_q[4, [i_pitch, i_alpha]] = 1.0                 # wire angle about y
+    on_acc[5] = m_p * h_p[2]                          # tension m_p (g + a_Pz)
+    on_q[6, i_alpha] = -m_p * g                       # tip force, body frame
+    on_q[7, i_gamma] = m_p * g
+    on_acc[8] = -m_p * h_p[2]
+    static = np.concatenate([p_rest, [0.0, 0.0, m_p * g, 0.0, 0.0, -m_p * g]])
+    return PayloadMaps(("payload_x", "payload_y", "payload_z", "wire_angle_x", "wire_angle_y", "wire_tension",
+                        "tip_force_x", "tip_force_y", "tip_force_z"), on_q, on_acc, static)
+
+
+def load_raos(db: HydroDatabase, xi: np.ndarray, omega: np.ndarray, crane: Crane | None = None
+              ) -> tuple[tuple[str, ...], np.ndarray]:
+    """Dynamic payload outputs per metre of wave amplitude (n_omega, 9) from mode RAOs ``xi`` (n_omega, N).
+
+    Returns the names and the complex amplitudes (the static parts, such as
+    ``m_p g``, left out); empty when the database has no crane.
+    """
+    crane = crane_of(db) if crane is None else crane
+    if crane is None:
+        return (), np.zeros((len(xi), 0), dtype=complex)
+    maps = payload_maps(db, crane)
+    omega = np.asarray(omega, dtype=float)
+    return maps.names, xi @ maps.on_q.T + (-omega[:, None] ** 2 * xi) @ maps.on_acc.T
+
+
+@dataclass(frozen=True)
 class ContinuousModel:
     """``x' = a x + b u``, ``y = c x + d u + y0``; see the module docstring for states and outputs."""
 
@@ -183,32 +233,13 @@ def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarr
     y0 = [np.zeros(3 * n)]
     crane = crane_of(db) if crane is None else crane
     if crane is not None:
-        case = case_from_database(db)
-        case = dataclasses.replace(case, payload=Payload(crane.payload_mass, crane.wire_length,
-                                                         tuple(crane.crane_tip)))
-        modes = case_modes(case)
-        p_rest = case.payload.position
-        h_p = np.stack([m.displacement(p_rest[None], PAYLOAD)[0] for m in modes], axis=1)   # (3, N)
-        pos_c = np.zeros((3, nx))
-        pos_c[:, :n] = h_p
-        acc_c, acc_d = h_p @ a[n:2 * n], h_p @ inv          # payload acceleration, earth frame
-        i_roll, i_pitch = db.index(RIGID_DOF_NAMES[3]), db.index(RIGID_DOF_NAMES[4])
-        i_alpha, i_gamma = db.index(PENDULUM_DOF_NAMES[0]), db.index(PENDULUM_DOF_NAMES[1])
-        angle_c = np.zeros((2, nx))
-        angle_c[0, [i_roll, i_gamma]] = 1.0
-        angle_c[1, [i_pitch, i_alpha]] = 1.0
-        m_p, g = crane.payload_mass, db.g
-        tension_c, tension_d = m_p * acc_c[2:3], m_p * acc_d[2:3]
-        tip_c = np.zeros((3, nx))
-        tip_c[0, i_alpha] = -m_p * g
-        tip_c[1, i_gamma] = m_p * g
-        tip_c[2] = -tension_c[0]
-        tip_d = np.zeros((3, n))
-        tip_d[2] = -tension_d[0]
-        c_rows += [pos_c, angle_c, tension_c, tip_c]
-        d_rows += [np.zeros((3, n)), np.zeros((2, n)), tension_d, tip_d]
-        y0 += [p_rest, np.zeros(2), [m_p * g], [0.0, 0.0, -m_p * g]]
-        names += ["payload_x", "payload_y", "payload_z", "wire_angle_x", "wire_angle_y", "wire_tension",
-                  "tip_force_x", "tip_force_y", "tip_force_z"]
+        maps = payload_maps(db, crane)
+        # each payload output is on_q q + on_acc q'' + static, and q'' = a[n:2n] x + inv u
+        on_state = np.zeros((len(maps.names), nx))
+        on_state[:, :n] = maps.on_q
+        c_rows.append(on_state + maps.on_acc @ a[n:2 * n])
+        d_rows.append(maps.on_acc @ inv)
+        y0.append(maps.static)
+        names += list(maps.names)
     return ContinuousModel(tuple(db.dof_names), a, b, np.vstack(c_rows), np.vstack(d_rows),
                            np.concatenate([np.asarray(v, float) for v in y0]), tuple(names), nr)
