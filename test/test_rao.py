@@ -21,23 +21,16 @@ def idx(db, name):
     return db.index(name)
 
 
-def test_long_wave_limits_beam_seas(bundled_db):
-    """Long waves: the barge follows the surface (heave 1, sway 1 in beam seas, roll = wave slope)."""
+@pytest.mark.parametrize("heading, translation, rotation", [(90.0, "sway", "roll"), (0.0, "surge", "pitch")])
+def test_long_wave_limits(bundled_db, heading, translation, rotation):
+    """Long waves: the barge follows the surface (heave 1, the horizontal motion along the waves 1,
+    the rotation about the crests = the wave slope)."""
     omega = np.array([0.02, 0.04])
-    x = np.abs(rao(bundled_db, omega, 90.0))
+    x = np.abs(rao(bundled_db, omega, heading))
     k = omega ** 2 / bundled_db.g
     np.testing.assert_allclose(x[:, idx(bundled_db, "heave")], 1.0, rtol=2e-3)
-    np.testing.assert_allclose(x[:, idx(bundled_db, "sway")], 1.0, rtol=2e-3)
-    np.testing.assert_allclose(x[:, idx(bundled_db, "roll")] / k, 1.0, rtol=5e-3)
-
-
-def test_long_wave_limits_head_seas(bundled_db):
-    omega = np.array([0.02, 0.04])
-    x = np.abs(rao(bundled_db, omega, 0.0))
-    k = omega ** 2 / bundled_db.g
-    np.testing.assert_allclose(x[:, idx(bundled_db, "surge")], 1.0, rtol=2e-3)
-    np.testing.assert_allclose(x[:, idx(bundled_db, "heave")], 1.0, rtol=2e-3)
-    np.testing.assert_allclose(x[:, idx(bundled_db, "pitch")] / k, 1.0, rtol=5e-3)
+    np.testing.assert_allclose(x[:, idx(bundled_db, translation)], 1.0, rtol=2e-3)
+    np.testing.assert_allclose(x[:, idx(bundled_db, rotation)] / k, 1.0, rtol=5e-3)
 
 
 def test_long_wave_phases(bundled_db):

@@ -1,7 +1,7 @@
 """Autoregressive forecast of the wave elevation at the origin, with its error structure.
 
 The elevation is sampled finely (``dt``, 0.05 s) but changes over seconds, so
-the AR(p) model is fitted on a coarse grid of step ``step_s`` (default 0.25 s)
+the AR(p) model is fitted on a coarse grid of step ``step_s`` (default 1 s)
 aligned on the latest sample, by least squares on the last ``window_s``
 seconds.  Forecasts are made on the coarse grid and interpolated linearly to
 the fine one.  A forecast error is a moving sum of the model's innovations,

@@ -223,11 +223,10 @@ class Predictor:
         force[self._active] = self.history.last(self.n_taps) @ self._taps_rev
         self.sim.align(force)
         self._xi_confirmed = self.sim.xi.copy()       # xi_c, before the force at c is applied
-        self._force_confirmed = force
         y = self.sim.step(force)
         self._since_refit += 1
-        if (self._since_refit >= self.refit_steps and self.history.count >= self.forecaster.n_history // 2) \
-                or (not self.forecaster.ready and self.history.count >= self.forecaster.n_history // 2):
+        enough_history = self.history.count >= self.forecaster.n_history // 2
+        if enough_history and (self._since_refit >= self.refit_steps or not self.forecaster.ready):
             self._since_refit = 0
             self._refit()
         return y

@@ -67,7 +67,7 @@ def discretize(model: ContinuousModel, dt: float) -> DiscreteSystem:
     e = expm(aug)
     phi = e[:nx, :nx]
     g1 = e[:nx, nx:nx + nu]
-    g2 = e[:nx, nx + nu:] / 1.0      # int_0^dt exp(a (dt - s)) b s/dt ds
+    g2 = e[:nx, nx + nu:]            # int_0^dt exp(a (dt - s)) b s/dt ds
     gamma = phi @ g2 + g1 - g2
     return DiscreteSystem(float(dt), phi, gamma, model.c.copy(), model.c @ g2 + model.d, model.y0.copy(), g2)
 
