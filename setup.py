@@ -29,6 +29,7 @@ setup(
     entry_points={
         "console_scripts": [
             "floating-body = floating_body_node.cli:main",
+            "floating_body_node = floating_body_node.node.ros_node:run",
         ],
     },
 )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -10,6 +11,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+
+# the message packages' share directories (ros2msg schemas) are found through the ament index
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 from floating_body_node.core.case import load_case  # noqa: E402
 

@@ -1,0 +1,190 @@
+"""Messages in and out: ROS message objects <-> the simulator's numbers.
+
+Only message classes are used here (no rclpy node or context), so the replay
+builds exactly the messages the live node publishes.  Units are SI; angles in
+radians; stamps integer nanoseconds.  The topics and the layout of each
+message are listed in the README ("The node").
+"""
+
+from __future__ import annotations
+
+import array
+import math
+from typing import Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+FORECAST_JOINT = "wave_elevation"
+PAYLOAD_OUTPUTS = ("payload_x", "payload_y", "payload_z", "wire_angle_x", "wire_angle_y")
+LOAD_OUTPUTS = ("wire_tension", "tip_force_x", "tip_force_y", "tip_force_z")
+
+
+def to_time(t_ns: int) -> Time:
+    """``builtin_interfaces/Time`` of a stamp in nanoseconds."""
+    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def from_time(stamp: Time) -> int:
+    """Nanoseconds of a ``builtin_interfaces/Time``."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def to_duration(dt_ns: int) -> Duration:
+    """``builtin_interfaces/Duration`` of an interval in nanoseconds (>= 0)."""
+    sec, nanosec = divmod(int(dt_ns), 1_000_000_000)
+    return Duration(sec=sec, nanosec=nanosec)
+
+
+def header(t_ns: int, frame_id: str) -> Header:
+    """A header with a stamp [ns] and a frame."""
+    return Header(stamp=to_time(t_ns), frame_id=frame_id)
+
+
+# -- in ---------------------------------------------------------------------------------------------
+def elevation_of(msg: PointStamped) -> tuple[int, float, str]:
+    """(stamp [ns], elevation [m], frame id) of a ``wave_elevation`` sample: ``point.z``."""
+    return from_time(msg.header.stamp), float(msg.point.z), msg.header.frame_id
+
+
+def elevation_message(t_ns: int, elevation_m: float, frame_id: str = "") -> PointStamped:
+    """A ``wave_elevation`` sample (as the ``waves`` command and the tests write them)."""
+    msg = PointStamped(header=header(t_ns, frame_id))
+    msg.point.z = float(elevation_m)
+    return msg
+
+
+def forecast_of(msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
+    """(times [ns], elevations [m]) of a ``wave_forecast``: the joint ``wave_elevation`` of every point.
+
+    Raises ValueError with what is wrong (no such joint, non-finite value,
+    times not increasing).
+    """
+    try:
+        j = list(msg.joint_names).index(FORECAST_JOINT)
+    except ValueError:
+        raise ValueError(f"wave_forecast has no joint '{FORECAST_JOINT}' (joint_names: "
+                         f"{list(msg.joint_names)})") from None
+    t0 = from_time(msg.header.stamp)
+    times, values = [], []
+    for i, point in enumerate(msg.points):
+        if len(point.positions) <= j:
+            raise ValueError(f"wave_forecast point {i} has {len(point.positions)} positions, needs {j + 1}")
+        z = float(point.positions[j])
+        if not math.isfinite(z):
+            raise ValueError(f"wave_forecast point {i}: elevation is {z}")
+        times.append(t0 + from_time(point.time_from_start))
+        values.append(z)
+    times_a = np.array(times, dtype=np.int64)
+    if len(times_a) > 1 and np.any(np.diff(times_a) <= 0):
+        raise ValueError("wave_forecast point times must increase")
+    return times_a, np.array(values)
+
+
+def forecast_message(t0_ns: int, offsets_ns: Sequence[int], elevations: Sequence[float],
+                     frame_id: str = "") -> JointTrajectory:
+    """A ``wave_forecast`` message (for tests and tools)."""
+    msg = JointTrajectory(header=header(t0_ns, frame_id), joint_names=[FORECAST_JOINT])
+    msg.points = [JointTrajectoryPoint(positions=[float(z)], time_from_start=to_duration(int(dt)))
+                  for dt, z in zip(offsets_ns, elevations)]
+    return msg
+
+
+# -- out --------------------------------------------------------------------------------------------
+def doubles(values) -> array.array:
+    """A ``float64[]`` field value: ``array.array('d')`` is the fast path of rclpy's message setters."""
+    out = array.array("d")
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return out
+
+
+def joint_state(t_ns: int, frame_id: str, names: Sequence[str], position=None, velocity=None,
+                effort=None) -> JointState:
+    """A ``sensor_msgs/JointState``."""
+    msg = JointState(header=header(t_ns, frame_id), name=list(names))
+    if position is not None:
+        msg.position = doubles(position)
+    if velocity is not None:
+        msg.velocity = doubles(velocity)
+    if effort is not None:
+        msg.effort = doubles(effort)
+    return msg
+
+
+def wrench(t_ns: int, frame_id: str, force) -> WrenchStamped:
+    """A ``geometry_msgs/WrenchStamped`` of a force [N] (no moment: it acts at the frame's origin)."""
+    msg = WrenchStamped(header=header(t_ns, frame_id))
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(v) for v in force)
+    return msg
+
+
+def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of the rotation R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy)
+
+
+def vessel_pose(t_ns: int, frame_id: str, q_rigid: Sequence[float], centre_of_gravity: Sequence[float]
+                ) -> PoseStamped:
+    """Pose of the body frame in the earth frame from the rigid modes (translations of G, rotations about G).
+
+    The body-frame origin O sits at ``-G`` from G, so it moves by
+    ``t + theta x (O - G)`` (first order, as the model); the orientation is
+    the rotation of the three angles.
+    """
+    t = np.asarray(q_rigid[:3], dtype=float)
+    theta = np.asarray(q_rigid[3:6], dtype=float)
+    origin = t + np.cross(theta, -np.asarray(centre_of_gravity, dtype=float))
+    msg = PoseStamped(header=header(t_ns, frame_id))
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in origin)
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = quaternion_from_euler(*theta)
+    return msg
+
+
+def trajectory(t_ns: int, frame_id: str, names: Sequence[str], offsets_s: np.ndarray, positions: np.ndarray,
+               velocities: np.ndarray | None = None, accelerations: np.ndarray | None = None
+               ) -> JointTrajectory:
+    """A ``JointTrajectory`` from now (``header.stamp``) at ``offsets_s``; arrays are (point, name)."""
+    msg = JointTrajectory(header=header(t_ns, frame_id), joint_names=list(names))
+    points = []
+    offsets_ns = np.round(np.asarray(offsets_s) * 1e9).astype(np.int64)
+    for i, offset_ns in enumerate(offsets_ns):
+        p = JointTrajectoryPoint(time_from_start=to_duration(int(offset_ns)))
+        p.positions = doubles(positions[i])
+        if velocities is not None:
+            p.velocities = doubles(velocities[i])
+        if accelerations is not None:
+            p.accelerations = doubles(accelerations[i])
+        points.append(p)
+    msg.points = points
+    return msg
+
+
+def key_values(values: dict) -> list[KeyValue]:
+    """``KeyValue`` pairs, floats with 6 significant digits."""
+    def fmt(v) -> str:
+        if isinstance(v, float):
+            return f"{v:.6g}"
+        return str(v)
+    return [KeyValue(key=str(k), value=fmt(v)) for k, v in values.items()]
+
+
+def status(name: str, level: int, message: str, values: dict, hardware_id: str = "") -> DiagnosticStatus:
+    """A ``DiagnosticStatus`` (level OK=0, WARN=1, ERROR=2, STALE=3)."""
+    return DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=hardware_id,
+                            values=key_values(values))
+
+
+def diagnostic_array(t_ns: int, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:
+    """A ``DiagnosticArray``."""
+    return DiagnosticArray(header=header(t_ns, ""), status=list(statuses))

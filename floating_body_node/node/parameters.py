@@ -1,0 +1,233 @@
+"""The node's parameters: one table serves the ROS node (declarations with descriptors) and the replay.
+
+Each parameter has a default, a description with its unit, a range where one
+applies, and whether it can change while the node runs (``read_only`` ones
+need a restart: they size the simulator's matrices or the recording).  The
+replay reads the same ``ros__parameters`` block of a YAML file and checks it
+with the same :func:`check_value`, so a value the node would refuse is refused
+there too, with the same message.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+from ..core.errors import FloatingBodyError
+
+NODE_NAME = "floating_body"
+
+
+class ParameterError(FloatingBodyError):
+    """A parameter value that the node cannot use."""
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One parameter: ``default`` fixes its type (float, int, str, bool or a list of floats)."""
+
+    name: str
+    default: Any
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    read_only: bool = False
+    length: int | None = None        # for lists of fixed length
+    kind_if_unset: str = ""          # the type of a parameter whose default is None (not set)
+
+    @property
+    def kind(self) -> str:
+        """'float', 'int', 'str', 'bool' or 'float_list'."""
+        if self.default is None:
+            return self.kind_if_unset
+        if isinstance(self.default, bool):
+            return "bool"
+        if isinstance(self.default, (list, tuple)):
+            return "float_list"
+        return type(self.default).__name__
+
+
+SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec("database", "", "hydrodynamic database (.npz from 'floating-body precompute'); empty: the "
+                  "bundled crane barge from the package share", read_only=True),
+    ParameterSpec("heading_deg", 90.0, "wave heading [deg], Capytaine convention: 0 toward +x (head seas "
+                  "from astern), 90 toward +y (beam seas)", -360.0, 360.0),
+    ParameterSpec("time_step", 0.05, "simulator time step [s]; the input is resampled to it", 0.005, 0.5,
+                  read_only=True),
+    ParameterSpec("horizon", 20.0, "prediction horizon after now [s]", 1.0, 120.0, read_only=True),
+    ParameterSpec("prediction_rate", 2.0, "predictions published per second of input time [Hz]; 0: none",
+                  0.0, 20.0),
+    ParameterSpec("prediction_stride", 2, "simulator steps between published prediction points", 1, 100,
+                  read_only=True),
+    ParameterSpec("extra_damping", None, "linear damping added per mode, in the database's mode order "
+                  "[N s/m for translations, N m s/rad for rotations]; one value per mode; not set: none",
+                  0.0, None, kind_if_unset="float_list"),
+    ParameterSpec("payload_mass", None, "crane payload mass [kg]; not set: the database's", 1.0, None,
+                  kind_if_unset="float"),
+    ParameterSpec("wire_length", None, "crane wire length from the tip to the payload [m]; not set: the "
+                  "database's", 0.1, 500.0, kind_if_unset="float"),
+    ParameterSpec("crane_tip", None, "crane tip in the body frame [m] (x forward, y to port, z up from the "
+                  "calm waterline); not set: the database's", length=3, kind_if_unset="float_list"),
+    ParameterSpec("ar_order", 24, "autoregressive wave forecast: order", 1, 200, read_only=True),
+    ParameterSpec("ar_step", 1.0, "autoregressive wave forecast: its time step [s]", 0.05, 10.0,
+                  read_only=True),
+    ParameterSpec("ar_window", 600.0, "autoregressive wave forecast: fit window [s]", 30.0, 7200.0,
+                  read_only=True),
+    ParameterSpec("ar_refit_interval", 10.0, "autoregressive wave forecast: refit interval [s]", 0.5, 3600.0,
+                  read_only=True),
+    ParameterSpec("lift_max_wire_angle_deg", 1.0, "lift window: largest wire angle from the vertical, each "
+                  "axis [deg]", 0.0, 90.0),
+    ParameterSpec("lift_max_dynamic_tension", 200000.0, "lift window: largest |tension - m g| [N]", 0.0, None),
+    ParameterSpec("lift_min_duration", 5.0, "lift window: shortest useful window [s]", 0.0, 120.0),
+    ParameterSpec("lift_confidence", 0.9, "lift window: least probability that every limit holds", 0.0, 1.0),
+    ParameterSpec("input_gap_bridge", 2.0, "longest hole in the elevation input bridged by interpolation [s]; "
+                  "a longer gap re-initialises the simulator", 0.01, 60.0),
+    ParameterSpec("max_elevation", 20.0, "largest plausible |wave elevation| [m]; larger samples are refused",
+                  0.1, 100.0),
+    ParameterSpec("elevation_frame", "", "frame id the elevation samples must carry (empty: any); samples "
+                  "in another frame are refused", read_only=True),
+    ParameterSpec("earth_frame", "world", "earth-fixed frame of the pose and the payload position",
+                  read_only=True),
+    ParameterSpec("body_frame", "vessel", "body frame of the vessel (the motions)", read_only=True),
+    ParameterSpec("crane_tip_frame", "crane_tip", "frame of the crane-tip wrench (body axes at the tip)",
+                  read_only=True),
+    ParameterSpec("record", True, "record inputs and outputs to an MCAP bag", read_only=True),
+    ParameterSpec("record_path", "", "bag directory to create; empty: floating_body_<UTC date-time> in the "
+                  "working directory", read_only=True),
+    ParameterSpec("record_compression", "zstd", "chunk compression: zstd or none", read_only=True),
+    ParameterSpec("record_max_file_size", 0, "start a new .mcap file after this many bytes; 0: never",
+                  0, None, read_only=True),
+    ParameterSpec("record_max_duration", 0.0, "start a new .mcap file after this many seconds; 0: never",
+                  0.0, None, read_only=True),
+    ParameterSpec("record_flush_interval", 1.0, "longest time between flushes of the bag to disk [s]",
+                  0.05, 10.0, read_only=True),
+    ParameterSpec("diagnostics_period", 1.0, "period of the /diagnostics messages [s]", 0.1, 60.0,
+                  read_only=True),
+)
+
+SPEC_BY_NAME = {spec.name: spec for spec in SPECS}
+RUNTIME_NAMES = tuple(spec.name for spec in SPECS if not spec.read_only)
+
+
+def check_value(name: str, value: Any) -> Any:
+    """The value converted to the parameter's type, or :class:`ParameterError` saying what is wrong."""
+    spec = SPEC_BY_NAME.get(name)
+    if spec is None:
+        raise ParameterError(f"unknown parameter {name!r}; known: {', '.join(SPEC_BY_NAME)}")
+    kind = spec.kind
+    where = f"parameter {name!r}"
+    if value is None and spec.default is None:
+        return None
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ParameterError(f"{where} must be true or false, found {value!r}")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ParameterError(f"{where} must be a string, found {value!r}")
+        return value
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{where} must be an integer, found {value!r}")
+        _check_range(spec, value, where)
+        return int(value)
+    if kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"{where} must be a number ({spec.description}), found {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ParameterError(f"{where} must be finite, found {value}")
+        _check_range(spec, value, where)
+        return value
+    # float list
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise ParameterError(f"{where} must be a list of numbers, found {value!r}")
+    out = []
+    for i, item in enumerate(value):
+        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(float(item)):
+            raise ParameterError(f"{where}[{i}] must be a finite number, found {item!r}")
+        _check_range(spec, float(item), f"{where}[{i}]")
+        out.append(float(item))
+    if spec.length is not None and len(out) != spec.length:
+        raise ParameterError(f"{where} must have {spec.length} values, found {len(out)}")
+    return out
+
+
+def _check_range(spec: ParameterSpec, value: float, where: str) -> None:
+    if spec.minimum is not None and value < spec.minimum:
+        raise ParameterError(f"{where} = {value} is below its minimum {spec.minimum} ({spec.description})")
+    if spec.maximum is not None and value > spec.maximum:
+        raise ParameterError(f"{where} = {value} is above its maximum {spec.maximum} ({spec.description})")
+
+
+def defaults() -> dict[str, Any]:
+    """Every parameter at its default."""
+    return {spec.name: (list(spec.default) if isinstance(spec.default, (list, tuple)) else spec.default)
+            for spec in SPECS}
+
+
+def _yaml_loader():
+    """A safe YAML loader that reads ``1e8`` and ``1.0e8`` as numbers, as ROS 2's parameter parser does.
+
+    (PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent.)
+    """
+    import re
+
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"^[-+]?(?:[0-9][0-9_]*)?(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)$|^[-+]?[0-9][0-9_]*\.[0-9_]*$|"
+                   r"^[-+]?\.[0-9_]+$|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"),
+        list("-+0123456789."))
+    return Loader
+
+
+def load_parameter_file(path: str | Path, node_name: str = NODE_NAME) -> dict[str, Any]:
+    """The checked parameters of ``node_name`` in a ROS 2 parameter file, over the defaults.
+
+    Accepts ``node_name:``, ``/node_name:`` and ``/**:`` blocks, as ``--params-file`` does.
+    """
+    import yaml
+
+    try:
+        data = yaml.load(Path(path).read_text(), Loader=_yaml_loader())  # noqa: S506 - a SafeLoader
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path} is not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ParameterError(f"{path}: expected '{node_name}: ros__parameters: ...'")
+    values = defaults()
+    found = False
+    for key in ("/**", node_name, "/" + node_name):
+        block = data.get(key)
+        if block is None:
+            continue
+        params = block.get("ros__parameters") if isinstance(block, dict) else None
+        if not isinstance(params, dict):
+            raise ParameterError(f"{path}: '{key}' must hold a 'ros__parameters' mapping")
+        found = True
+        for name, value in params.items():
+            if name in ("use_sim_time",):
+                continue
+            try:
+                values[name] = check_value(name, value)
+            except ParameterError as exc:
+                raise ParameterError(f"{path}: {exc}") from None
+    if not found:
+        raise ParameterError(f"{path}: no '{node_name}: ros__parameters:' block")
+    return values
+
+
+def merge(values: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """``values`` with checked ``overrides``."""
+    out = dict(values)
+    for name, value in overrides.items():
+        out[name] = check_value(name, value)
+    return out

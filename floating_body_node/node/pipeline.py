@@ -1,0 +1,407 @@
+"""The node's work, without the node: elevation messages in, output messages out.
+
+The live node (:mod:`.ros_node`) and the replay both call this class, so a
+replayed bag goes through exactly the conversions, checks, simulator and
+predictor that run on the vessel.  Everything is driven by the stamps of the
+input (not the wall clock): the same input gives the same output.
+
+Per simulator step ``t_k`` (the grid of :mod:`..core.elevation_stream`):
+
+- ``motions``: the modes now (the nowcast: prediction from the confirmed state
+  over the excitation's lead time), position and velocity;
+- ``motions/confirmed``: the exact response ``lead_time`` behind now, stamped
+  with its own time (equal to a whole-record run on the same input);
+- ``loads``, ``payload``, ``crane_tip_wrench``, ``vessel_pose``: the payload
+  and the loads now, and the vessel's pose (for RViz, Foxglove).
+
+Every ``1 / prediction_rate`` seconds of input time: ``prediction`` (modes
+over the horizon: positions, velocities, accelerations), ``prediction/std``
+(their standard deviations, same layout), ``prediction/loads`` and
+``prediction/loads_std`` (payload and loads), and ``lift_window``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from ..core.database import HydroDatabase, load_database
+from ..core.elevation_stream import ElevationStream
+from ..core.errors import FloatingBodyError
+from ..core.model import Crane, case_from_database, crane_matrices, crane_of
+from ..core.predictor import LiftThresholds, Predictor
+from ..core.radiation import fit_database
+from ..core.simulator import Simulator
+from . import conversions as cv
+from .parameters import SPEC_BY_NAME, ParameterError, check_value
+
+INPUT_TOPICS = {
+    "wave_elevation": "geometry_msgs/msg/PointStamped",
+    "wave_forecast": "trajectory_msgs/msg/JointTrajectory",
+}
+OUTPUT_TOPICS = {
+    "motions": "sensor_msgs/msg/JointState",
+    "motions/confirmed": "sensor_msgs/msg/JointState",
+    "loads": "sensor_msgs/msg/JointState",
+    "payload": "sensor_msgs/msg/JointState",
+    "crane_tip_wrench": "geometry_msgs/msg/WrenchStamped",
+    "vessel_pose": "geometry_msgs/msg/PoseStamped",
+    "prediction": "trajectory_msgs/msg/JointTrajectory",
+    "prediction/std": "trajectory_msgs/msg/JointTrajectory",
+    "prediction/loads": "trajectory_msgs/msg/JointTrajectory",
+    "prediction/loads_std": "trajectory_msgs/msg/JointTrajectory",
+    "lift_window": "diagnostic_msgs/msg/DiagnosticArray",
+}
+DIAGNOSTICS_TOPIC = "/diagnostics"
+
+Outgoing = tuple[str, Any]          # (relative topic, message)
+
+
+@dataclass
+class Timing:
+    """Recent processing times [s] of one kind of work."""
+
+    name: str
+    recent: deque
+
+    @classmethod
+    def new(cls, name: str, length: int = 2000) -> "Timing":
+        return cls(name, deque(maxlen=length))
+
+    def add(self, seconds: float) -> None:
+        self.recent.append(seconds)
+
+    def summary(self, scale: float, unit: str) -> dict[str, float]:
+        if not self.recent:
+            return {}
+        a = np.fromiter(self.recent, float) * scale
+        return {f"{self.name}_p50_{unit}": float(np.median(a)), f"{self.name}_p99_{unit}": float(np.quantile(a, 0.99)),
+                f"{self.name}_max_{unit}": float(a.max())}
+
+
+def resolve_database(path: str) -> str:
+    """The database file of the ``database`` parameter (empty: the bundled one)."""
+    if path:
+        return path
+    from ..resources import bundled_database
+    return str(bundled_database())
+
+
+class VesselPipeline:
+    """Simulator, predictor and input checks behind the node, configured by the node's parameters.
+
+    Parameters
+    ----------
+    params
+        Checked parameter values (:mod:`.parameters`), every name present.
+    database
+        An already loaded database (default: load ``params['database']``).
+    radiation
+        An already fitted radiation model of that database (default: fit it, a few seconds).
+    log
+        Called with (level, message) for warnings at run time.
+    """
+
+    def __init__(self, params: dict[str, Any], database: HydroDatabase | None = None, radiation=None,
+                 log: Callable[[str, str], None] | None = None) -> None:
+        self.params = dict(params)
+        self.log = log or (lambda level, message: None)
+        self.db = database if database is not None else load_database(resolve_database(params["database"]))
+        self.radiation = radiation if radiation is not None else fit_database(self.db)
+        self.dof_names = tuple(self.db.dof_names)
+        self.case = case_from_database(self.db)
+        crane = self._crane_from(self.params)
+        extra = self._extra_damping_from(self.params)
+        self.sim = Simulator(self.db, self.radiation, dt=params["time_step"], heading_deg=params["heading_deg"],
+                             extra_damping=extra, crane=crane)
+        self.stream = ElevationStream(params["time_step"], gap_bridge_s=params["input_gap_bridge"],
+                                      max_elevation_m=params["max_elevation"],
+                                      expected_frame=params["elevation_frame"])
+        self.predictor = self._new_predictor()
+        self.names = self.sim.output_names
+        idx = {n: i for i, n in enumerate(self.names)}
+        n = len(self.dof_names)
+        self._q = np.arange(n)
+        self._qd = np.arange(n, 2 * n)
+        self._qdd = np.arange(2 * n, 3 * n)
+        self.has_crane = all(name in idx for name in cv.LOAD_OUTPUTS + cv.PAYLOAD_OUTPUTS)
+        self._loads = np.array([idx[k] for k in cv.LOAD_OUTPUTS]) if self.has_crane else np.zeros(0, int)
+        self._payload = np.array([idx[k] for k in cv.PAYLOAD_OUTPUTS]) if self.has_crane else np.zeros(0, int)
+        self._forecast: tuple[np.ndarray, np.ndarray] | None = None
+        self._next_prediction_ns: int | None = None
+        self._prediction_due: int | None = None
+        self.step_timing = Timing.new("step")
+        self.sample_timing = Timing.new("sample")
+        self.prediction_timing = Timing.new("prediction")
+        self.rebuild_timing = Timing.new("rebuild", 100)
+        self.forecasts_received = 0
+        self.forecasts_rejected = 0
+        self.reinitialisations = 0
+        self.last_event = ""
+        self.last_lift_window = None
+
+    # -- configuration ---------------------------------------------------------------------------
+    def _crane_from(self, params: dict[str, Any]) -> Crane | None:
+        base = crane_of(self.db)
+        if base is None:
+            return None
+        crane = Crane(base.payload_mass if params["payload_mass"] is None else params["payload_mass"],
+                      base.wire_length if params["wire_length"] is None else params["wire_length"],
+                      tuple(base.crane_tip if params["crane_tip"] is None else params["crane_tip"]))
+        crane_matrices(self.db, crane)           # raises with the reason if this crane cannot be
+        return crane
+
+    def _extra_damping_from(self, params: dict[str, Any]) -> np.ndarray:
+        values = params["extra_damping"]
+        if values is None:
+            return np.zeros(len(self.dof_names))
+        if len(values) != len(self.dof_names):
+            raise ParameterError(f"parameter 'extra_damping' has {len(values)} values; the database has "
+                                 f"{len(self.dof_names)} modes ({', '.join(self.dof_names)}): give one per mode")
+        return np.asarray(values, dtype=float)
+
+    def _lift(self) -> LiftThresholds | None:
+        p = self.params
+        if crane_of(self.db) is None:
+            return None
+        return LiftThresholds(np.radians(p["lift_max_wire_angle_deg"]), p["lift_max_dynamic_tension"],
+                              p["lift_min_duration"], p["lift_confidence"])
+
+    def _new_predictor(self) -> Predictor:
+        p = self.params
+        return Predictor(self.sim, horizon_s=p["horizon"], ar_order=p["ar_order"], ar_step_s=p["ar_step"],
+                         ar_window_s=p["ar_window"], refit_interval_s=p["ar_refit_interval"],
+                         stride=p["prediction_stride"], lift=self._lift())
+
+    def set_parameters(self, changes: dict[str, Any]) -> None:
+        """Apply run-time changes, all or none; raises :class:`ParameterError` saying why one is refused."""
+        checked = {}
+        for name, value in changes.items():
+            spec = SPEC_BY_NAME.get(name)
+            if spec is not None and spec.read_only:
+                if check_value(name, value) == self.params.get(name):
+                    continue
+                raise ParameterError(f"parameter {name!r} is read-only while the node runs (it sizes the "
+                                     "simulator or the recording): set it in the parameter file and restart")
+            checked[name] = check_value(name, value)
+        if not checked:
+            return
+        new = dict(self.params, **checked)
+        crane_keys = {"payload_mass", "wire_length", "crane_tip"} & checked.keys()
+        if crane_keys and crane_of(self.db) is None:
+            raise ParameterError(f"this vessel ({self.db.source}) has no crane payload: "
+                                 f"{', '.join(sorted(crane_keys))} cannot be set")
+        try:
+            crane = self._crane_from(new) if crane_keys else None
+        except FloatingBodyError as exc:
+            raise ParameterError(str(exc)) from None
+        extra = self._extra_damping_from(new) if "extra_damping" in checked else None
+        t0 = time.perf_counter()
+        self.params = new
+        if crane is not None:
+            self.sim.set_crane(crane)
+        if extra is not None:
+            self.sim.set_extra_damping(extra)
+        if "heading_deg" in checked:
+            self.sim.set_heading(new["heading_deg"])
+        if crane is not None or extra is not None or "heading_deg" in checked:
+            self.predictor.rebuild()
+        if {"lift_max_wire_angle_deg", "lift_max_dynamic_tension", "lift_min_duration",
+                "lift_confidence"} & checked.keys():
+            self.predictor.lift = self._lift()
+        self.stream.gap_bridge_s = new["input_gap_bridge"]
+        self.stream.max_elevation_m = new["max_elevation"]
+        self.rebuild_timing.add(time.perf_counter() - t0)
+        self.last_event = f"parameters set: {', '.join(sorted(checked))}"
+
+    # -- input -----------------------------------------------------------------------------------
+    def on_forecast(self, msg) -> None:
+        """Keep a ``wave_forecast`` for the next steps; raises ValueError saying what is wrong with it."""
+        self.forecasts_received += 1
+        try:
+            times, values = cv.forecast_of(msg)
+            if np.any(np.abs(values) > self.stream.max_elevation_m):
+                raise ValueError(f"wave_forecast elevation beyond max_elevation = {self.stream.max_elevation_m} m")
+        except ValueError:
+            self.forecasts_rejected += 1
+            raise
+        self._forecast = (times, values) if len(times) else None
+
+    def _forecast_after(self, t_ns: int) -> np.ndarray | None:
+        """Forecast elevation at ``t + j dt`` (j = 1, 2, ...) while the stored forecast covers it.
+
+        The forecast's points after the last measured sample are joined to that
+        sample and interpolated linearly onto the grid, as the measured
+        samples are; a forecast that starts more than ``input_gap_bridge``
+        after the last sample, or ends before the next step, is not used.
+        """
+        if self._forecast is None or self.stream.last_time_ns is None:
+            return None
+        times, values = self._forecast
+        t_last, z_last = self.stream.last_time_ns, self.stream.last_elevation
+        ahead = times > t_last
+        if not np.any(ahead):
+            return None
+        times, values = times[ahead], values[ahead]
+        dt = self.stream.dt_ns
+        if times[0] - t_last > self.stream.gap_bridge_s * 1e9 or times[-1] < t_ns + dt:
+            return None
+        n = min(int((times[-1] - t_ns) // dt), self.predictor.m_total)
+        grid = t_ns + dt * np.arange(1, n + 1, dtype=np.int64)
+        knots_t = np.concatenate([[t_last], times]).astype(float)
+        return np.interp(grid.astype(float), knots_t, np.concatenate([[z_last], values]))
+
+    def on_elevation(self, msg, arrival_ns: int | None = None) -> list[Outgoing]:
+        """One ``wave_elevation`` sample: the messages to publish (none if it was refused)."""
+        t_start = time.perf_counter()
+        t_ns, z, frame = cv.elevation_of(msg)
+        update = self.stream.add(t_ns, z, frame, arrival_ns)
+        if update.rejected is not None:
+            return []
+        if update.restarted and update.gap_s > 0:
+            self._reinitialise(update.gap_s)
+        out: list[Outgoing] = []
+        for tk, zk in zip(update.times_ns, update.elevations):
+            out.extend(self._step(tk, zk))
+        rate = self.params["prediction_rate"]
+        if update.times_ns and rate > 0:
+            t_now = update.times_ns[-1]
+            if self._next_prediction_ns is None or t_now >= self._next_prediction_ns:
+                self._next_prediction_ns = t_now + int(round(1e9 / rate))
+                self._prediction_due = t_now
+        self.sample_timing.add(time.perf_counter() - t_start)
+        return out
+
+    @property
+    def prediction_due(self) -> bool:
+        """True when :meth:`take_prediction` has a prediction to make."""
+        return self._prediction_due is not None
+
+    def take_prediction(self) -> list[Outgoing]:
+        """The prediction messages due after the last sample (none if none is due).
+
+        Kept apart from :meth:`on_elevation` so that the node publishes the
+        motions of a sample before it spends milliseconds on the horizon.
+        """
+        if self._prediction_due is None:
+            return []
+        t_ns, self._prediction_due = self._prediction_due, None
+        return self._predict(t_ns, self._forecast_after(t_ns))
+
+    def process(self, msg, arrival_ns: int | None = None) -> list[Outgoing]:
+        """:meth:`on_elevation` then :meth:`take_prediction`: every message one sample gives, in order."""
+        return self.on_elevation(msg, arrival_ns) + self.take_prediction()
+
+    def _reinitialise(self, gap_s: float) -> None:
+        self.reinitialisations += 1
+        self.sim.reset()
+        self.predictor = self._new_predictor()
+        self._next_prediction_ns = None
+        self._prediction_due = None
+        self.last_event = (f"re-initialised after a {gap_s:.3g} s gap in wave_elevation (longer than "
+                           f"input_gap_bridge = {self.stream.gap_bridge_s} s): the motions restart from rest")
+        self.log("warn", self.last_event)
+
+    # -- one step --------------------------------------------------------------------------------
+    def _step(self, t_ns: int, elevation: float) -> list[Outgoing]:
+        t0 = time.perf_counter()
+        p = self.params
+        pred = self.predictor
+        confirmed = pred.push(elevation)
+        forecast = self._forecast_after(t_ns)
+        now, _ = pred.nowcast(forecast)
+        body, earth = p["body_frame"], p["earth_frame"]
+        out: list[Outgoing] = [
+            ("motions", cv.joint_state(t_ns, body, self.dof_names, now[self._q], now[self._qd])),
+        ]
+        if np.all(np.isfinite(confirmed)):
+            t_c = t_ns - pred.n_lead * self.stream.dt_ns
+            out.append(("motions/confirmed", cv.joint_state(t_c, body, self.dof_names, confirmed[self._q],
+                                                           confirmed[self._qd])))
+        if self.has_crane:
+            loads = now[self._loads]
+            out.append(("loads", cv.joint_state(t_ns, body, cv.LOAD_OUTPUTS, effort=loads)))
+            out.append(("payload", cv.joint_state(t_ns, earth, cv.PAYLOAD_OUTPUTS, position=now[self._payload])))
+            out.append(("crane_tip_wrench", cv.wrench(t_ns, p["crane_tip_frame"], loads[1:4])))
+        out.append(("vessel_pose", cv.vessel_pose(t_ns, earth, now[self._q][:6], self.case.centre_of_gravity)))
+        self.step_timing.add(time.perf_counter() - t0)
+        return out
+
+    def _predict(self, t_ns: int, forecast: np.ndarray | None) -> list[Outgoing]:
+        t0 = time.perf_counter()
+        prediction = self.predictor.predict(forecast)
+        mean, std, offsets = prediction.mean, prediction.std, prediction.time_offsets
+        body = self.params["body_frame"]
+        q, qd, qdd = self._q, self._qd, self._qdd
+        out: list[Outgoing] = [
+            ("prediction", cv.trajectory(t_ns, body, self.dof_names, offsets, mean[:, q], mean[:, qd],
+                                         mean[:, qdd])),
+            ("prediction/std", cv.trajectory(t_ns, body, self.dof_names, offsets, std[:, q], std[:, qd],
+                                             std[:, qdd])),
+        ]
+        if self.has_crane:
+            cols = np.concatenate([self._loads, self._payload])
+            names = cv.LOAD_OUTPUTS + cv.PAYLOAD_OUTPUTS
+            out.append(("prediction/loads", cv.trajectory(t_ns, body, names, offsets, mean[:, cols])))
+            out.append(("prediction/loads_std", cv.trajectory(t_ns, body, names, offsets, std[:, cols])))
+        window = prediction.lift_window
+        if window is not None:
+            self.last_lift_window = window
+            values = {"found": window.found, "start_s": window.start, "end_s": window.end,
+                      "confidence": window.confidence, "open_ended": window.open_ended,
+                      "bands_ready": self.predictor.ready}
+            if window.found:
+                level, message = 0, (f"lift window in {window.start:.1f} s for "
+                                     f"{window.end - window.start:.1f} s{'+' if window.open_ended else ''}")
+            else:
+                level, message = 1, f"no lift window within {self.params['horizon']:.0f} s"
+            out.append(("lift_window", cv.diagnostic_array(t_ns, [cv.status("floating_body: lift window", level,
+                                                                           message, values)])))
+        self.prediction_timing.add(time.perf_counter() - t0)
+        return out
+
+    # -- diagnostics -----------------------------------------------------------------------------
+    def statuses(self, now_ns: int) -> list:
+        """Diagnostic statuses of the input and of the simulator."""
+        st = self.stream.stats
+        rejected = sum(st.rejected.values())
+        values: dict[str, Any] = {"accepted": st.accepted, "rejected": rejected}
+        values.update({f"rejected_{k}": v for k, v in sorted(st.rejected.items())})
+        last = self.stream.last_time_ns
+        values.update({"gaps_reinitialised": st.gaps, "holes_bridged": st.bridged,
+                       "longest_gap_s": st.longest_gap_s, "input_rate_hz": self.stream.arrival_rate_hz(now_ns),
+                       "typical_interval_s": self.stream.typical_interval_s(),
+                       "last_stamp_s": float("nan") if last is None else last * 1e-9,
+                       "forecasts_received": self.forecasts_received, "forecasts_rejected": self.forecasts_rejected})
+        if not self.stream.started:
+            input_status = cv.status("floating_body: input", 1, "waiting for wave_elevation", values)
+        elif rejected or st.gaps:
+            input_status = cv.status("floating_body: input", 1,
+                                     f"{rejected} samples refused, {st.gaps} gaps, {st.bridged} holes bridged",
+                                     values)
+        else:
+            input_status = cv.status("floating_body: input", 0, "ok", values)
+        sim = self.sim
+        values = {"modes": " ".join(self.dof_names), "states": sim.model.n_states, "time_step_s": sim.dt,
+                  "lead_time_s": self.predictor.n_lead * sim.dt, "heading_deg": sim.heading_deg,
+                  "horizon_s": self.params["horizon"], "ar_ready": self.predictor.ready,
+                  "ar_refits": self.predictor.refit_count, "reinitialisations": self.reinitialisations,
+                  "database": self.db.source}
+        values.update(self.sample_timing.summary(1e6, "us"))
+        values.update(self.step_timing.summary(1e6, "us"))
+        values.update(self.prediction_timing.summary(1e3, "ms"))
+        values.update(self.rebuild_timing.summary(1e3, "ms"))
+        if self.last_event:
+            values["last_event"] = self.last_event
+        if self.sim.crane is not None:
+            c = self.sim.crane
+            values.update({"payload_mass_kg": c.payload_mass, "wire_length_m": c.wire_length,
+                           "crane_tip_m": " ".join(f"{v:g}" for v in c.crane_tip)})
+        level, message = 0, "running"
+        if not self.predictor.ready:
+            level, message = 1, "wave forecast warming up: bands not available yet"
+        return [input_status, cv.status("floating_body: simulator", level, message, values)]

@@ -1,0 +1,221 @@
+"""The ``floating_body`` ROS 2 node: wave elevation in, motions, loads and predictions out, recorded.
+
+``ros2 run floating_body_node floating_body_node --ros-args --params-file config/params.yaml``
+(or ``.venv/bin/floating_body_node ...``).  The work is :class:`.pipeline.VesselPipeline`;
+this module wires it to topics, parameters, /diagnostics and the recorder.
+
+Subscriptions take raw CDR bytes (``raw=True``): the recorder stores exactly
+what arrived, and the node deserializes it once.  The input QoS is best
+effort, which matches both sensor-data (best-effort) and reliable publishers.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_system_default)
+from rclpy.serialization import deserialize_message
+
+from ..core.errors import FloatingBodyError
+from . import conversions as cv
+from .parameters import NODE_NAME, SPECS, ParameterError, ParameterSpec, check_value
+from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, VesselPipeline
+from .recorder import BEST_EFFORT, RELIABLE, Recorder, default_bag_path
+
+INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE)
+OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+_ROS_TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
+              "str": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
+              "float_list": ParameterType.PARAMETER_DOUBLE_ARRAY}
+_UNSET = {"float": Parameter.Type.DOUBLE, "float_list": Parameter.Type.DOUBLE_ARRAY}
+
+
+def _message_class(type_name: str):
+    package, _, name = type_name.split("/")
+    module = __import__(f"{package}.msg", fromlist=[name])
+    return getattr(module, name)
+
+
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    """The ROS parameter descriptor of a spec: description, type, range, read-only."""
+    d = ParameterDescriptor(name=spec.name, type=_ROS_TYPES[spec.kind], description=spec.description,
+                            read_only=spec.read_only)
+    if spec.kind == "float" and (spec.minimum is not None or spec.maximum is not None):
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.minimum if spec.minimum is not None else -sys.float_info.max),
+            to_value=float(spec.maximum if spec.maximum is not None else sys.float_info.max), step=0.0)]
+    if spec.kind == "int" and (spec.minimum is not None or spec.maximum is not None):
+        d.integer_range = [IntegerRange(from_value=int(spec.minimum if spec.minimum is not None else -2**63),
+                                        to_value=int(spec.maximum if spec.maximum is not None else 2**63 - 1),
+                                        step=1)]
+    if spec.kind == "float_list" and spec.minimum is not None:
+        d.additional_constraints = f"each value >= {spec.minimum}"
+    return d
+
+
+class FloatingBodyNode(Node):
+    """Node ``floating_body``: see the module docstring and the README."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        values = self._declare_parameters()
+        self.pipeline = VesselPipeline(values, log=self._log)
+        self._publishers = {topic: self.create_publisher(_message_class(type_name), topic, OUTPUT_QOS)
+                            for topic, type_name in OUTPUT_TOPICS.items()}
+        self._diagnostics = self.create_publisher(_message_class("diagnostic_msgs/msg/DiagnosticArray"),
+                                                  DIAGNOSTICS_TOPIC, qos_profile_system_default)
+        self._input_types = {topic: _message_class(type_name) for topic, type_name in INPUT_TOPICS.items()}
+        self.recorder: Recorder | None = None
+        self._resolved = {topic: self.resolve_topic_name(topic)
+                          for topic in list(INPUT_TOPICS) + list(OUTPUT_TOPICS) + [DIAGNOSTICS_TOPIC]}
+        if values["record"]:
+            topics = {self._resolved[t]: ty for t, ty in {**INPUT_TOPICS, **OUTPUT_TOPICS}.items()}
+            topics[self._resolved[DIAGNOSTICS_TOPIC]] = "diagnostic_msgs/msg/DiagnosticArray"
+            qos = {self._resolved[t]: BEST_EFFORT for t in INPUT_TOPICS}
+            self.recorder = Recorder(values["record_path"] or default_bag_path(), topics,
+                                     compression=values["record_compression"],
+                                     max_file_size_bytes=values["record_max_file_size"],
+                                     max_duration_s=values["record_max_duration"],
+                                     flush_interval_s=values["record_flush_interval"], log=self._log, qos=qos)
+        self.create_subscription(self._input_types["wave_elevation"], "wave_elevation", self._on_elevation,
+                                 INPUT_QOS, raw=True)
+        self.create_subscription(self._input_types["wave_forecast"], "wave_forecast", self._on_forecast,
+                                 INPUT_QOS, raw=True)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_timer(values["diagnostics_period"], self._publish_diagnostics)
+        sim = self.pipeline.sim
+        self.get_logger().info(
+            f"floating_body: {len(self.pipeline.dof_names)} modes, {sim.model.n_states} states, dt {sim.dt} s, "
+            f"lead {self.pipeline.predictor.n_lead * sim.dt:.2f} s, heading {sim.heading_deg} deg, database "
+            f"{self.pipeline.db.source}; recording: {self.recorder.path if self.recorder else 'off'}")
+
+    # -- parameters ------------------------------------------------------------------------------
+    def _declare_parameters(self) -> dict[str, Any]:
+        values: dict[str, Any] = {}
+        for spec in SPECS:
+            default = spec.default if spec.default is not None else _UNSET[spec.kind]
+            param = self.declare_parameter(spec.name, default, descriptor(spec))
+            values[spec.name] = check_value(spec.name, param.value)
+        return values
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        changes = {p.name: p.value for p in parameters if p.name != "use_sim_time"}
+        try:
+            self.pipeline.set_parameters(changes)
+        except FloatingBodyError as exc:
+            self.get_logger().warning(f"parameter change refused: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        if changes:
+            self.get_logger().info(self.pipeline.last_event)
+        return SetParametersResult(successful=True)
+
+    # -- callbacks -------------------------------------------------------------------------------
+    def _log(self, level: str, message: str) -> None:
+        {"warn": self.get_logger().warning, "error": self.get_logger().error}.get(
+            level, self.get_logger().info)(message)
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _on_elevation(self, data: bytes) -> None:
+        now = self._now_ns()
+        if self.recorder is not None:
+            self.recorder.write_raw(self._resolved["wave_elevation"], data, now)
+        try:
+            msg = deserialize_message(data, self._input_types["wave_elevation"])
+        except Exception as exc:  # noqa: BLE001 - a malformed message must not stop the node
+            self.get_logger().warning(f"wave_elevation: cannot deserialize a message: {exc}")
+            return
+        update_count = self.pipeline.stream.stats.rejected.copy()
+        outgoing = self.pipeline.on_elevation(msg, arrival_ns=now)
+        if self.pipeline.stream.stats.rejected != update_count:
+            reason = (self.pipeline.stream.stats.rejected - update_count).most_common(1)[0][0]
+            self.get_logger().warning(f"wave_elevation sample refused ({reason}): stamp "
+                                      f"{msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d}, z = {msg.point.z}, "
+                                      f"frame '{msg.header.frame_id}'", throttle_duration_sec=5.0)
+        self._publish(outgoing, now)
+        if self.pipeline.prediction_due:
+            self._publish(self.pipeline.take_prediction(), now)
+
+    def _on_forecast(self, data: bytes) -> None:
+        now = self._now_ns()
+        if self.recorder is not None:
+            self.recorder.write_raw(self._resolved["wave_forecast"], data, now)
+        try:
+            self.pipeline.on_forecast(deserialize_message(data, self._input_types["wave_forecast"]))
+        except Exception as exc:  # noqa: BLE001 - a bad forecast is ignored, said, counted
+            self.get_logger().warning(f"wave_forecast ignored: {exc}", throttle_duration_sec=5.0)
+
+    def _publish(self, outgoing, now_ns: int) -> None:
+        for topic, msg in outgoing:
+            self._publishers[topic].publish(msg)
+        if self.recorder is not None:
+            for topic, msg in outgoing:
+                self.recorder.write(self._resolved[topic], msg, now_ns)
+
+    def _publish_diagnostics(self) -> None:
+        now = self._now_ns()
+        statuses = self.pipeline.statuses(now)
+        statuses.append(self.recorder.status() if self.recorder is not None
+                        else cv.status("floating_body: recorder", 0, "off", {"state": "off"}))
+        msg = cv.diagnostic_array(now, statuses)
+        self._diagnostics.publish(msg)
+        if self.recorder is not None:
+            self.recorder.write(self._resolved[DIAGNOSTICS_TOPIC], msg, now)
+
+    def close(self) -> None:
+        """Finalize the recording."""
+        if self.recorder is not None:
+            self.recorder.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of the ``floating_body_node`` executable."""
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # noqa: BLE001 - e.g. an unreadable --params-file: one line, exit 2
+        print(f"floating_body_node: error: cannot start ROS: {exc}", file=sys.stderr)
+        return 2
+    node = None
+    code = 0
+    try:
+        try:
+            node = FloatingBodyNode()
+        except (FloatingBodyError, FileNotFoundError) as exc:
+            print(f"floating_body_node: error: {exc}", file=sys.stderr)
+            return 2
+        except Exception as exc:  # noqa: BLE001 - rclpy's own parameter exceptions (wrong type, range)
+            if type(exc).__module__.startswith("rclpy"):
+                print(f"floating_body_node: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+                return 2
+            raise
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def run() -> None:
+    """Console-script wrapper."""
+    sys.exit(main(sys.argv))
+
+
+if __name__ == "__main__":
+    run()

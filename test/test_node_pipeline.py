@@ -1,0 +1,207 @@
+"""The node's pipeline (shared by the live node and the replay): outputs, bad input, run-time parameters."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from floating_body_node.core.simulator import Simulator
+from floating_body_node.node import conversions as cv
+from floating_body_node.node.parameters import (ParameterError, check_value, defaults,
+                                                load_parameter_file)
+from floating_body_node.node.pipeline import OUTPUT_TOPICS, VesselPipeline
+
+NS = 1_000_000_000
+ROOT_PARAMS = "config/params.yaml"
+
+
+@pytest.fixture(scope="module")
+def params():
+    from pathlib import Path
+    return load_parameter_file(Path(__file__).resolve().parent.parent / ROOT_PARAMS)
+
+
+def make(params, bundled_db, radiation, **overrides):
+    return VesselPipeline(dict(params, **overrides), database=bundled_db, radiation=radiation)
+
+
+def wave(n, rate_hz=10.0, t0_s=100.0, seed=0):
+    rng = np.random.default_rng(seed)
+    t = (t0_s * NS + np.arange(n) * int(NS / rate_hz)).astype(np.int64)
+    w = np.array([0.55, 0.62, 0.8, 1.1])
+    a = np.array([0.5, 0.4, 0.3, 0.1])
+    ph = rng.uniform(0, 2 * np.pi, 4)
+    z = (a * np.cos(np.outer(t / NS, w) + ph)).sum(axis=1)
+    return t, z
+
+
+def run(pipe, t, z, frames=None):
+    by_topic: dict[str, list] = {}
+    for i, (ti, zi) in enumerate(zip(t, z)):
+        for topic, msg in pipe.process(cv.elevation_message(int(ti), float(zi), "" if frames is None else frames[i])):
+            by_topic.setdefault(topic, []).append(msg)
+    return by_topic
+
+
+def positions(msgs):
+    return np.array([list(m.position) for m in msgs])
+
+
+def test_confirmed_motions_equal_the_whole_record_run(params, bundled_db, radiation):
+    t, z = wave(1200)                                                # 2 min at 10 Hz
+    pipe = make(params, bundled_db, radiation)
+    out = run(pipe, t, z)
+    # the same record on the 20 Hz grid (linear interpolation) through the whole-record API
+    grid = t[0] + np.arange(2 * len(t) - 1) * (NS // 20)
+    eta = np.interp(grid, t, z)
+    sim = Simulator(bundled_db, radiation, dt=0.05, heading_deg=90.0, extra_damping=params["extra_damping"],
+                    crane=pipe.sim.crane)
+    whole = sim.simulate_elevation(eta)
+    confirmed = out["motions/confirmed"]
+    stamps = np.array([cv.from_time(m.header.stamp) for m in confirmed])
+    k = (stamps - grid[0]) // (NS // 20)
+    assert np.array_equal(stamps, grid[k])
+    n = len(bundled_db.dof_names)
+    ref = whole[k, :n]
+    got = positions(confirmed)
+    assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref), axis=0).max()
+    assert [m.name for m in confirmed[:1]][0] == list(bundled_db.dof_names)
+    # now-time outputs: one per grid step, stamped with it
+    assert len(out["motions"]) == len(grid)
+    assert cv.from_time(out["motions"][-1].header.stamp) == grid[-1]
+    for topic in ("loads", "payload", "crane_tip_wrench", "vessel_pose"):
+        assert len(out[topic]) == len(grid)
+    assert set(out) <= set(OUTPUT_TOPICS)
+
+
+def test_perfect_forecast_makes_the_motions_now_exact(params, bundled_db, radiation):
+    t, z = wave(1200, t0_s=0.0)
+    ahead = int(round(40 * 10))                                        # 40 s of true future at 10 Hz
+    t_full, z_full = wave(1200 + ahead, t0_s=0.0)
+    pipe = make(params, bundled_db, radiation, prediction_rate=0.0)
+    motions = []
+    for i in range(len(t)):
+        # the forecast at each sample: the true elevation over the next 40 s
+        pipe.on_forecast(cv.forecast_message(int(t_full[i]), (t_full[i + 1:i + 1 + ahead] - t_full[i]).tolist(),
+                                             z_full[i + 1:i + 1 + ahead]))
+        out = pipe.process(cv.elevation_message(int(t[i]), float(z[i])))
+        motions.extend(m for topic, m in out if topic == "motions")
+    grid = np.arange(2 * len(t) + 2 * ahead - 1) * (NS // 20)
+    eta = np.interp(grid, t_full, z_full)
+    sim = Simulator(bundled_db, radiation, dt=0.05, heading_deg=90.0, extra_damping=params["extra_damping"],
+                    crane=pipe.sim.crane)
+    whole = sim.simulate_elevation(eta)[:2 * len(t) - 1, :8]
+    got = positions(motions)
+    late = slice(len(got) // 2, None)      # after the warm-up at the start of the record
+    err = np.max(np.abs(got[late] - whole[late]))
+    assert err <= 1e-8 * np.max(np.abs(whole[late]))
+
+
+def test_bad_samples_change_nothing(params, bundled_db, radiation):
+    t, z = wave(400)
+    clean = run(make(params, bundled_db, radiation), t, z)
+    pipe = make(params, bundled_db, radiation)
+    out: dict[str, list] = {}
+    bad = [(math.nan, 0), (math.inf, 0), (-math.inf, 0), (80.0, 0), (0.3, -NS // 10), (0.3, -3 * NS)]
+    for i, (ti, zi) in enumerate(zip(t, z)):
+        if i % 37 == 5:
+            value, shift = bad[(i // 37) % len(bad)]
+            assert pipe.process(cv.elevation_message(int(ti) + shift - (NS // 10 if shift == 0 else 0), value)) == []
+        for topic, msg in pipe.process(cv.elevation_message(int(ti), float(zi))):
+            out.setdefault(topic, []).append(msg)
+    assert pipe.stream.stats.rejected.total() >= 10
+    assert np.array_equal(positions(clean["motions"]), positions(out["motions"]))
+
+
+def test_wrong_frame_is_refused_when_a_frame_is_set(params, bundled_db, radiation):
+    pipe = make(params, bundled_db, radiation, elevation_frame="world")
+    assert pipe.process(cv.elevation_message(0, 0.1, "world"))
+    assert pipe.process(cv.elevation_message(NS // 10, 0.1, "base_link")) == []
+    assert pipe.stream.stats.rejected["wrong_frame"] == 1
+
+
+def test_a_gap_reinitialises_and_the_node_goes_on(params, bundled_db, radiation):
+    t, z = wave(300)
+    pipe = make(params, bundled_db, radiation)
+    run(pipe, t, z)
+    t2 = t + (t[-1] - t[0]) + 60 * NS                                 # a minute of silence
+    out = run(pipe, t2, z)
+    assert pipe.reinitialisations == 1 and pipe.stream.stats.gaps == 1
+    assert len(out["motions"]) == 2 * len(t2) - 1
+    fresh = run(make(params, bundled_db, radiation), t2, z)
+    assert np.allclose(positions(fresh["motions"]), positions(out["motions"]), rtol=0, atol=1e-12)
+    status = pipe.statuses(0)[0]
+    assert status.level == b"\x01" and "1 gaps" in status.message
+
+
+def test_predictions_come_at_the_prediction_rate_of_input_time(params, bundled_db, radiation):
+    t, z = wave(1200)                                                  # 2 min; AR fitted after 30 s
+    out = run(make(params, bundled_db, radiation, ar_window=60.0), t, z)
+    preds = out["prediction"]
+    stamps = np.array([cv.from_time(m.header.stamp) for m in preds])
+    assert np.all(np.diff(stamps) == NS // 2)
+    last = preds[-1]
+    assert len(last.points) == 201 and cv.from_time(last.points[-1].time_from_start) == 20 * NS
+    assert len(last.points[0].accelerations) == 8
+    std = out["prediction/std"][-1]
+    s = np.array([list(p.positions) for p in std.points])
+    assert np.all(np.isfinite(s)) and s[0].max() < s[-1].max()
+    assert list(out["prediction/loads"][-1].joint_names)[0] == "wire_tension"
+    window = out["lift_window"][-1].status[0]
+    keys = {kv.key for kv in window.values}
+    assert {"found", "start_s", "end_s", "confidence"} <= keys
+
+
+def test_run_time_parameters(params, bundled_db, radiation):
+    t, z = wave(600)
+    pipe = make(params, bundled_db, radiation)
+    run(pipe, t[:300], z[:300])
+    pipe.set_parameters({"heading_deg": 135.0})
+    assert pipe.sim.heading_deg == 135.0 and pipe.sim.excitation.heading_deg == 135.0
+    pipe.set_parameters({"wire_length": 30.0, "payload_mass": 200000.0})
+    assert pipe.sim.crane.wire_length == 30.0 and pipe.sim.crane.payload_mass == 200000.0
+    damping = list(params["extra_damping"])
+    damping[3] = 2e8
+    pipe.set_parameters({"extra_damping": damping})
+    assert pipe.sim.extra_damping[3] == 2e8
+    with pytest.raises(ParameterError, match="one per mode"):
+        pipe.set_parameters({"extra_damping": [1.0, 2.0]})
+    with pytest.raises(ParameterError, match="read-only"):
+        pipe.set_parameters({"time_step": 0.1})
+    with pytest.raises(ParameterError, match="less than the vessel"):
+        pipe.set_parameters({"payload_mass": 1e9})
+    with pytest.raises(ParameterError, match="minimum"):
+        pipe.set_parameters({"wire_length": -3.0})
+    # a refused set changes nothing, not even its valid parts
+    with pytest.raises(ParameterError):
+        pipe.set_parameters({"heading_deg": 45.0, "wire_length": -3.0})
+    assert pipe.sim.heading_deg == 135.0 and pipe.sim.crane.wire_length == 30.0
+    out = run(pipe, t[300:], z[300:])
+    assert np.all(np.isfinite(positions(out["motions"])))
+
+
+def test_parameter_file_errors_say_what_to_fix(tmp_path):
+    good = load_parameter_file("config/params.yaml")
+    assert good["extra_damping"][3] == 1e8 and good["heading_deg"] == 90.0
+    bad = tmp_path / "p.yaml"
+    bad.write_text("floating_body:\n  ros__parameters:\n    time_step: fast\n")
+    with pytest.raises(ParameterError, match="time_step.*number"):
+        load_parameter_file(bad)
+    bad.write_text("floating_body:\n  ros__parameters:\n    horizon: 1000.0\n")
+    with pytest.raises(ParameterError, match="above its maximum"):
+        load_parameter_file(bad)
+    bad.write_text("floating_body:\n  ros__parameters:\n    heading: 90.0\n")
+    with pytest.raises(ParameterError, match="unknown parameter 'heading'"):
+        load_parameter_file(bad)
+    bad.write_text("floating_body: [\n")
+    with pytest.raises(ParameterError, match="not valid YAML"):
+        load_parameter_file(bad)
+    bad.write_text("other_node:\n  ros__parameters: {}\n")
+    with pytest.raises(ParameterError, match="no 'floating_body"):
+        load_parameter_file(bad)
+    assert check_value("crane_tip", [1, 2, 3]) == [1.0, 2.0, 3.0]
+    with pytest.raises(ParameterError, match="3 values"):
+        check_value("crane_tip", [1.0, 2.0])
+    assert defaults()["payload_mass"] is None
