@@ -137,8 +137,8 @@ def test_a_gap_reinitialises_and_the_node_goes_on(params, bundled_db, radiation)
 
 
 def test_predictions_come_at_the_prediction_rate_of_input_time(params, bundled_db, radiation):
-    t, z = wave(1200)                                                  # 2 min; AR fitted after 30 s
-    out = run(make(params, bundled_db, radiation, ar_window=60.0), t, z)
+    t, z = wave(1500)                                                  # 150 s; AR fitted after 60 s
+    out = run(make(params, bundled_db, radiation, ar_window=120.0), t, z)
     preds = out["prediction"]
     stamps = np.array([cv.from_time(m.header.stamp) for m in preds])
     assert np.all(np.diff(stamps) == NS // 2)
