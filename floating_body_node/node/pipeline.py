@@ -309,27 +309,43 @@ class VesselPipeline:
     # -- one step --------------------------------------------------------------------------------
     def _step(self, t_ns: int, elevation: float) -> list[Outgoing]:
         t0 = time.perf_counter()
-        p = self.params
         pred = self.predictor
         confirmed = pred.push(elevation)
-        forecast = self._forecast_after(t_ns)
-        now, _ = pred.nowcast(forecast)
-        body, earth = p["body_frame"], p["earth_frame"]
-        out: list[Outgoing] = [
-            ("motions", cv.joint_state(t_ns, body, self.dof_names, now[self._q], now[self._qd])),
-        ]
+        now, _ = pred.nowcast(self._forecast_after(t_ns))
+        out = self.now_messages(t_ns, now)
         if np.all(np.isfinite(confirmed)):
             t_c = t_ns - pred.n_lead * self.stream.dt_ns
-            out.append(("motions/confirmed", cv.joint_state(t_c, body, self.dof_names, confirmed[self._q],
-                                                           confirmed[self._qd])))
-        if self.has_crane:
-            loads = now[self._loads]
-            out.append(("loads", cv.joint_state(t_ns, body, cv.LOAD_OUTPUTS, effort=loads)))
-            out.append(("payload", cv.joint_state(t_ns, earth, cv.PAYLOAD_OUTPUTS, position=now[self._payload])))
-            out.append(("crane_tip_wrench", cv.wrench(t_ns, p["crane_tip_frame"], loads[1:4])))
-        out.append(("vessel_pose", cv.vessel_pose(t_ns, earth, now[self._q][:6], self.case.centre_of_gravity)))
+            out.insert(1, ("motions/confirmed", cv.joint_state(t_c, self.params["body_frame"], self.dof_names,
+                                                               confirmed[self._q], confirmed[self._qd])))
         self.step_timing.add(time.perf_counter() - t0)
         return out
+
+    def now_messages(self, t_ns: int, outputs: np.ndarray) -> list[Outgoing]:
+        """The per-step messages of one row of outputs (:mod:`..core.model` order) at ``t_ns``."""
+        p = self.params
+        body, earth = p["body_frame"], p["earth_frame"]
+        out: list[Outgoing] = [
+            ("motions", cv.joint_state(t_ns, body, self.dof_names, outputs[self._q], outputs[self._qd])),
+        ]
+        if self.has_crane:
+            loads = outputs[self._loads]
+            out.append(("loads", cv.joint_state(t_ns, body, cv.LOAD_OUTPUTS, effort=loads)))
+            out.append(("payload", cv.joint_state(t_ns, earth, cv.PAYLOAD_OUTPUTS,
+                                                  position=outputs[self._payload])))
+            out.append(("crane_tip_wrench", cv.wrench(t_ns, p["crane_tip_frame"], loads[1:4])))
+        out.append(("vessel_pose", cv.vessel_pose(t_ns, earth, outputs[self._q][:6],
+                                                  self.case.centre_of_gravity)))
+        return out
+
+    def hindcast(self, times_ns: np.ndarray, elevations: np.ndarray) -> np.ndarray:
+        """The exact linear response (n_t, n_outputs) to a whole resampled record, from rest.
+
+        The excitation at each step uses the elevation ahead of it too (the
+        record is known), so this is the yardstick for the live predictions.
+        """
+        sim = Simulator(self.db, self.radiation, dt=self.sim.dt, heading_deg=self.sim.heading_deg,
+                        extra_damping=self.sim.extra_damping, crane=self.sim.crane)
+        return sim.simulate_elevation(np.asarray(elevations, dtype=float), fast=True)
 
     def _predict(self, t_ns: int, forecast: np.ndarray | None) -> list[Outgoing]:
         t0 = time.perf_counter()
