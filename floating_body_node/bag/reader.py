@@ -1,0 +1,252 @@
+"""Read rosbag2-layout MCAP bags (a directory, or a single ``.mcap`` file), also unfinished ones.
+
+A file with a summary is read through its chunk indexes, in log-time order.
+A file without one (the last file of a bag whose recorder was SIGKILLed, or
+cut back after a full disk) is read with the ``mcap`` library's streaming
+reader, record by record, up to the first incomplete record; what was
+recovered is in :attr:`BagReader.recovery`.  Messages of all files are merged
+in log-time order.  Times are integer nanoseconds.
+"""
+
+from __future__ import annotations
+
+import heapq
+import importlib
+import os
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+import yaml
+
+from floating_body_node.bag.errors import BagError
+from floating_body_node.bag.schema import split_type_name
+
+__all__ = ["BagReader", "FileRecovery"]
+
+Message = tuple[str, str, bytes, int]
+
+
+@dataclass
+class FileRecovery:
+    """What was read from a file that has no summary (an unfinished recording).
+
+    Attributes
+    ----------
+    path
+        The ``.mcap`` file.
+    message_count
+        Complete messages recovered.
+    truncated
+        True if the file ended inside a record (the bytes after the last
+        complete record are ignored).
+    error
+        The reader's message at the point it stopped, if it did.
+    """
+
+    path: Path
+    message_count: int = 0
+    truncated: bool = False
+    error: str = ""
+
+
+@dataclass
+class _McapFile:
+    path: Path
+    has_summary: bool
+    channels: dict[int, tuple[str, str]] = field(default_factory=dict)  # id -> (topic, type)
+
+
+class BagReader:
+    """A rosbag2 bag (directory with ``metadata.yaml``, or one ``.mcap`` file).
+
+    Parameters
+    ----------
+    path
+        The bag directory or an ``.mcap`` file.
+
+    Raises
+    ------
+    BagError
+        If the path holds no ``.mcap`` file, or a file is not MCAP at all.
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+        self.metadata: dict[str, Any] | None = None
+        if self.path.is_dir():
+            meta = self.path / "metadata.yaml"
+            if meta.is_file():
+                with open(meta, encoding="utf-8") as fh:
+                    self.metadata = (yaml.safe_load(fh) or {}).get("rosbag2_bagfile_information")
+            names = (self.metadata or {}).get("relative_file_paths") or sorted(
+                p.name for p in self.path.glob("*.mcap"))
+            paths = [self.path / n for n in names]
+            # Files a crashed writer created after its last metadata.yaml.
+            extra = sorted(set(self.path.glob("*.mcap")) - set(paths), key=_file_index)
+            paths = [p for p in paths if p.is_file()] + extra
+        elif self.path.is_file():
+            paths = [self.path]
+        else:
+            raise BagError(f"bag {self.path} does not exist")
+        if not paths:
+            raise BagError(f"bag {self.path} holds no .mcap file")
+        self.recovery: list[FileRecovery] = []
+        self._files = [self._scan(p) for p in paths]
+
+    # ------------------------------------------------------------------ public API
+
+    def topics(self) -> dict[str, str]:
+        """Topics and their types, ``{name: 'pkg/msg/Type'}``, over all files."""
+        out: dict[str, str] = {}
+        for f in self._files:
+            for topic, type_name in f.channels.values():
+                out.setdefault(topic, type_name)
+        return out
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[Message]:
+        """Iterate ``(topic, type_name, data, log_time_ns)`` in log-time order across files.
+
+        Parameters
+        ----------
+        topics
+            Only these topics (default: all).
+
+        Yields
+        ------
+        tuple
+            Topic name, ``pkg/msg/Type``, CDR bytes, log time [ns].
+        """
+        wanted = None if topics is None else set(topics)
+        streams = [self._iter_file(i, f, wanted) for i, f in enumerate(self._files)]
+        for _, _, item in heapq.merge(*streams, key=lambda x: (x[0], x[1])):
+            yield item
+
+    @staticmethod
+    def deserialize(type_name: str, data: bytes) -> Any:
+        """Turn CDR bytes into an rclpy message with ``rclpy.serialization``.
+
+        Parameters
+        ----------
+        type_name
+            ``pkg/msg/Type``.
+        data
+            CDR bytes with the encapsulation header.
+
+        Returns
+        -------
+        object
+            An instance of the rclpy message class.
+        """
+        from rclpy.serialization import deserialize_message
+        return deserialize_message(data, message_class(type_name))
+
+    # ------------------------------------------------------------------ internals
+
+    def _scan(self, path: Path) -> _McapFile:
+        from mcap.exceptions import McapError
+        from mcap.reader import SeekingReader
+
+        with open(path, "rb") as fh:
+            try:
+                summary = SeekingReader(fh).get_summary()
+            except (McapError, struct.error, ValueError, EOFError, OSError):
+                summary = None
+            if summary is not None:
+                mf = _McapFile(path, True)
+                for cid, ch in summary.channels.items():
+                    schema = summary.schemas.get(ch.schema_id)
+                    mf.channels[cid] = (ch.topic, schema.name if schema else "")
+                return mf
+        mf = _McapFile(path, False)
+        rec = FileRecovery(path)
+        for _ in self._stream(mf, rec, None, collect_channels=True):
+            rec.message_count += 1
+        self.recovery.append(rec)
+        return mf
+
+    def _stream(self, mf: _McapFile, rec: FileRecovery | None, wanted: set[str] | None,
+                collect_channels: bool = False) -> Iterator[tuple[int, Message]]:
+        from mcap.exceptions import McapError
+        from mcap.records import Channel, Footer, Message as McapMessage, Schema
+        from mcap.stream_reader import StreamReader
+
+        schemas: dict[int, str] = {}
+        with open(mf.path, "rb") as fh:
+            reader = StreamReader(fh, skip_magic=False)
+            try:
+                for record in reader.records:
+                    if isinstance(record, Schema):
+                        schemas[record.id] = record.name
+                    elif isinstance(record, Channel):
+                        entry = (record.topic, schemas.get(record.schema_id, ""))
+                        if collect_channels:
+                            mf.channels.setdefault(record.id, entry)
+                    elif isinstance(record, McapMessage):
+                        topic, type_name = mf.channels.get(record.channel_id, ("", ""))
+                        if wanted is None or topic in wanted:
+                            yield record.log_time, (topic, type_name, bytes(record.data),
+                                                    record.log_time)
+                    elif isinstance(record, Footer):
+                        break
+            except (McapError, struct.error, ValueError, EOFError) as exc:
+                # The streaming reader stops at the first incomplete record.
+                if rec is not None:
+                    rec.truncated = True
+                    rec.error = f"{type(exc).__name__}: {exc}"
+            except Exception as exc:  # zstd/lz4 errors on a cut chunk have their own types
+                if rec is not None:
+                    rec.truncated = True
+                    rec.error = f"{type(exc).__name__}: {exc}"
+
+    def _iter_file(self, index: int, mf: _McapFile, wanted: set[str] | None
+                   ) -> Iterator[tuple[int, int, Message]]:
+        if mf.has_summary:
+            from mcap.reader import make_reader
+            with open(mf.path, "rb") as fh:
+                reader = make_reader(fh)
+                for schema, channel, message in reader.iter_messages(
+                        topics=None if wanted is None else list(wanted), log_time_order=True):
+                    yield message.log_time, index, (
+                        channel.topic, schema.name if schema else "", bytes(message.data),
+                        message.log_time)
+        else:
+            # An unfinished file has no index to order by: sort what was recovered.
+            items = sorted(self._stream(mf, None, wanted), key=lambda x: x[0])
+            for log_time, msg in items:
+                yield log_time, index, msg
+
+
+def _file_index(path: Path) -> tuple[int, str]:
+    stem = path.stem
+    tail = stem.rsplit("_", 1)[-1]
+    return (int(tail) if tail.isdigit() else 1 << 30, path.name)
+
+
+def message_class(type_name: str) -> type:
+    """The rclpy message class of ``pkg/msg/Type``.
+
+    Uses ``rosidl_runtime_py.utilities.get_message`` when installed, otherwise
+    imports ``pkg.msg`` directly (the same thing it does).
+
+    Raises
+    ------
+    BagError
+        If the package's Python messages are not importable.
+    """
+    try:
+        from rosidl_runtime_py.utilities import get_message
+    except ImportError:
+        get_message = None
+    if get_message is not None:
+        try:
+            return get_message(type_name)
+        except (ValueError, ModuleNotFoundError, AttributeError) as exc:
+            raise BagError(f"cannot load message type {type_name}: {exc}") from None
+    package, namespace, name = split_type_name(type_name)
+    try:
+        return getattr(importlib.import_module(f"{package}.{namespace}"), name)
+    except (ImportError, AttributeError) as exc:
+        raise BagError(f"cannot import {package}.{namespace}.{name} ({exc}); install or "
+                       "source the package that defines it") from None

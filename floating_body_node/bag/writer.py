@@ -1,0 +1,641 @@
+"""A rosbag2-layout MCAP bag writer that survives a SIGKILL and a full disk.
+
+On disk, as ``ros2 bag record -s mcap`` in Jazzy lays a bag out::
+
+    <directory>/
+        metadata.yaml              rosbag2_bagfile_information, version 9
+        <dirname>_0.mcap           profile ros2; schemas ros2msg; channels cdr
+        <dirname>_1.mcap ...       after a size or duration rollover
+
+Sources the formats were matched against (ros2/rosbag2, jazzy):
+
+* ``rosbag2_storage/include/rosbag2_storage/yaml.hpp`` and ``bag_metadata.hpp``:
+  the keys of ``metadata.yaml`` (``version``, ``storage_identifier``,
+  ``duration.nanoseconds``, ``starting_time.nanoseconds_since_epoch``,
+  ``message_count``, ``topics_with_message_count[].topic_metadata`` with
+  ``name``/``type``/``serialization_format``/``offered_qos_profiles``/
+  ``type_description_hash``, ``compression_format``, ``compression_mode``,
+  ``relative_file_paths``, ``files[]``, ``custom_data``, ``ros_distro``);
+* ``rosbag2_storage/src/rosbag2_storage/qos.cpp``: version 9 writes
+  ``offered_qos_profiles`` as a YAML list with policy *names* (``keep_last``,
+  ``reliable``, ``volatile``, ``automatic``) and ``{sec, nsec}`` durations;
+  the MCAP channel metadata holds the same list dumped as a YAML string;
+* ``rosbag2_storage_mcap/src/mcap_storage.cpp``: profile ``ros2``, one schema
+  per type (encoding ``ros2msg``, see :mod:`.schema`), one channel per topic
+  (encoding ``cdr``, metadata ``offered_qos_profiles`` and ``topic_type_hash``),
+  ``log_time`` = ``publish_time`` = the receive time, and a ``rosbag2``
+  metadata record ``{ROS_DISTRO: jazzy}`` at the end of each file.
+
+MCAP's chunk zstd is a storage option in rosbag2, not rosbag2 compression, so
+``compression_format`` and ``compression_mode`` stay empty, as there.
+
+Crash safety: the open chunk is closed, written and ``fsync``-ed at least every
+``flush_interval_s`` (also by a background thread when no message arrives) and
+whenever it reaches ``chunk_size`` bytes, and ``metadata.yaml`` is rewritten
+atomically (temporary file, ``fsync``, ``rename``) then, at open and at each
+rollover.  After a SIGKILL the last file has no summary or footer, but every
+chunk up to the last flush is complete; :class:`.reader.BagReader` reads it.
+On a write error (e.g. ``ENOSPC``) the file is cut back to the end of the last
+complete chunk, so what was already flushed stays readable, and
+:class:`~.errors.BagError` says what to do.
+
+Times are integer nanoseconds (``log_time_ns``), in any order (MCAP allows it).
+"""
+
+from __future__ import annotations
+
+import errno
+import io
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import yaml
+
+from floating_body_node import __version__
+from floating_body_node.bag.errors import BagError
+from floating_body_node.bag.schema import message_definition, type_description_hash
+
+__all__ = ["BagWriter", "default_qos_profiles", "METADATA_VERSION"]
+
+#: The ``metadata.yaml`` version rosbag2 Jazzy writes.
+METADATA_VERSION = 9
+ROS_DISTRO = "jazzy"
+# RMW_DURATION_INFINITE as a Fast DDS endpoint reports it in Jazzy.
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}
+_COMPRESSIONS = ("zstd", "lz4", "none")
+
+
+def default_qos_profiles() -> list[dict[str, Any]]:
+    """The offered QoS recorded when none is given: rclpy's default publisher profile.
+
+    Returns
+    -------
+    list of dict
+        One profile (keep_last 10, reliable, volatile, automatic liveliness,
+        infinite deadline/lifespan/lease) in rosbag2's version 9 form.
+    """
+    return [{
+        "history": "keep_last",
+        "depth": 10,
+        "reliability": "reliable",
+        "durability": "volatile",
+        "deadline": dict(_INFINITE),
+        "lifespan": dict(_INFINITE),
+        "liveliness": "automatic",
+        "liveliness_lease_duration": dict(_INFINITE),
+        "avoid_ros_namespace_conventions": False,
+    }]
+
+
+def _qos_to_dict(profile: Any) -> dict[str, Any]:
+    """One QoS profile (a dict in rosbag2 v9 form or an rclpy ``QoSProfile``) as a dict."""
+    if isinstance(profile, Mapping):
+        return dict(profile)
+
+    def duration(value: Any) -> dict[str, int]:
+        ns = int(value.nanoseconds)
+        if ns == 0:
+            return {"sec": 0, "nsec": 0}
+        return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+    def name(policy: Any) -> str:
+        return str(policy.name).lower()
+
+    try:
+        return {
+            "history": name(profile.history),
+            "depth": int(profile.depth),
+            "reliability": name(profile.reliability),
+            "durability": name(profile.durability),
+            "deadline": duration(profile.deadline),
+            "lifespan": duration(profile.lifespan),
+            "liveliness": name(profile.liveliness),
+            "liveliness_lease_duration": duration(profile.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions),
+        }
+    except AttributeError:
+        raise BagError(f"offered QoS profile {profile!r} is neither a dict in rosbag2 form "
+                       "nor an rclpy.qos.QoSProfile") from None
+
+
+class _File:
+    """An unbuffered output file that knows its size and its last durable offset."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.raw = _open_raw(path)
+        self.position = 0
+        self.durable = 0
+
+    def write(self, data: bytes) -> int:
+        view = memoryview(data)
+        while view:
+            n = self.raw.write(view)
+            if n is None or n <= 0:
+                raise OSError(errno.EIO, "short write", str(self.path))
+            self.position += n
+            view = view[n:]
+        return len(data)
+
+    def tell(self) -> int:
+        return self.position
+
+    def sync(self) -> None:
+        self.raw.flush()
+        os.fsync(self.raw.fileno())
+        self.durable = self.position
+
+    def rollback(self) -> None:
+        """Cut the file back to the end of the last durable record."""
+        try:
+            os.ftruncate(self.raw.fileno(), self.durable)
+            os.lseek(self.raw.fileno(), self.durable, os.SEEK_SET)
+            os.fsync(self.raw.fileno())
+        except OSError:
+            pass
+        self.position = self.durable
+
+    def close(self) -> None:
+        self.raw.close()
+
+
+def _open_raw(path: Path) -> io.RawIOBase:
+    # A seam for tests that need a file which fails like a full disk.
+    return open(path, "xb", buffering=0)
+
+
+class _Topic:
+    def __init__(self, name: str, type_name: str, qos: list[dict[str, Any]]) -> None:
+        self.name = name
+        self.type_name = type_name
+        self.qos = qos
+        self.qos_yaml = yaml.safe_dump(qos, sort_keys=False, default_flow_style=False)
+        self.type_hash = type_description_hash(type_name)
+        self.count = 0          # messages in complete, flushed chunks (all files)
+        self.pending = 0        # messages in the open chunk
+        self.channel_id = 0     # in the current file
+
+
+class _FileStats:
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.count = 0
+        self.start = None
+        self.end = None
+        self.pending = 0
+        self.pending_start = None
+        self.pending_end = None
+
+    def commit(self) -> None:
+        if self.pending:
+            self.count += self.pending
+            self.start = self.pending_start if self.start is None else min(
+                self.start, self.pending_start)
+            self.end = self.pending_end if self.end is None else max(self.end, self.pending_end)
+        self.pending = 0
+        self.pending_start = self.pending_end = None
+
+
+class BagWriter:
+    """Write a rosbag2 (Jazzy, MCAP storage) bag directory from serialized CDR messages.
+
+    Parameters
+    ----------
+    directory
+        The bag directory to create; it must not exist or be empty.
+    storage_id
+        Only ``'mcap'``.
+    compression
+        Chunk compression: ``'zstd'`` (default), ``'lz4'`` or ``'none'``.
+    max_file_size_bytes
+        Start a new ``.mcap`` file once the current one holds at least this
+        many bytes (0: never).  Checked after each complete chunk, so files
+        overshoot by up to one compressed chunk, as with rosbag2.
+    max_duration_s
+        Start a new file once a message's log time is this far past the first
+        log time of the current file (0: never).
+    flush_interval_s
+        Close the open chunk, write and ``fsync`` it and rewrite
+        ``metadata.yaml`` at least this often (0: only at ``chunk_size`` and
+        at :meth:`close`).  A SIGKILL loses at most about this much data.
+    chunk_size
+        Uncompressed size at which a chunk is closed early [bytes].
+
+    Raises
+    ------
+    BagError
+        If the directory exists and is not empty, cannot be created or
+        written, or an option is out of range.
+
+    Examples
+    --------
+    >>> with BagWriter("run_01") as bag:                     # doctest: +SKIP
+    ...     bag.add_topic("/vessel/point", "geometry_msgs/msg/PointStamped")
+    ...     bag.write_message("/vessel/point", msg, log_time_ns=t_ns)
+    """
+
+    def __init__(self, directory: str | os.PathLike, *, storage_id: str = "mcap",
+                 compression: str = "zstd", max_file_size_bytes: int = 0,
+                 max_duration_s: float = 0.0, flush_interval_s: float = 1.0,
+                 chunk_size: int = 1024 * 1024) -> None:
+        if storage_id != "mcap":
+            raise BagError(f"storage_id {storage_id!r} is not supported; use 'mcap'")
+        if compression not in _COMPRESSIONS:
+            raise BagError(f"compression {compression!r} is not one of {_COMPRESSIONS}")
+        if max_file_size_bytes < 0 or max_duration_s < 0 or flush_interval_s < 0:
+            raise BagError("max_file_size_bytes, max_duration_s and flush_interval_s must be "
+                           ">= 0 (0 disables)")
+        if chunk_size <= 0:
+            raise BagError(f"chunk_size must be positive, got {chunk_size}")
+        self.directory = Path(directory)
+        self.compression = compression
+        self.max_file_size_bytes = int(max_file_size_bytes)
+        self.max_duration_ns = int(round(max_duration_s * 1e9))
+        self.flush_interval_s = float(flush_interval_s)
+        self.chunk_size = int(chunk_size)
+        self._topics: dict[str, _Topic] = {}
+        self._schema_ids: dict[str, int] = {}
+        self._files: list[_FileStats] = []
+        self._lock = threading.RLock()
+        self._failed: BagError | None = None
+        self._closed = False
+        self._last_flush = time.monotonic()
+        self._prepare_directory()
+        self._file: _File | None = None
+        self._mcap: Any = None
+        self._open_file()
+        self._write_metadata()
+        self._stop = threading.Event()
+        self._flusher = None
+        if self.flush_interval_s > 0:
+            self._flusher = threading.Thread(target=self._flush_loop, daemon=True,
+                                             name=f"bag-flush:{self.directory.name}")
+            self._flusher.start()
+
+    # ------------------------------------------------------------------ public API
+
+    def add_topic(self, name: str, type_name: str,
+                  offered_qos_profiles: Sequence[Any] | None = None) -> None:
+        """Register a topic (a channel, and its type's schema if new).
+
+        Parameters
+        ----------
+        name
+            Topic name, e.g. ``/vessel/joint_states``.
+        type_name
+            ``pkg/msg/Type``, e.g. ``sensor_msgs/msg/JointState``.
+        offered_qos_profiles
+            The publishers' QoS: dicts in rosbag2 version 9 form or rclpy
+            ``QoSProfile`` objects; default :func:`default_qos_profiles`.
+
+        Raises
+        ------
+        BagError
+            If the topic exists with another type, or the type's ``.msg``
+            files cannot be found.
+        """
+        with self._lock:
+            self._check_open()
+            if name in self._topics:
+                if self._topics[name].type_name != type_name:
+                    raise BagError(f"topic {name!r} was added as {self._topics[name].type_name}, "
+                                   f"not {type_name}; use another topic name")
+                return
+            qos = ([_qos_to_dict(p) for p in offered_qos_profiles]
+                   if offered_qos_profiles is not None else default_qos_profiles())
+            message_definition(type_name)  # fail here, not at the next rollover
+            topic = _Topic(name, type_name, qos)
+            self._guarded(lambda: self._register(topic))
+            self._topics[name] = topic
+            self._write_metadata()
+
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
+        """Write one serialized (CDR, with encapsulation header) message.
+
+        Parameters
+        ----------
+        topic
+            A topic registered with :meth:`add_topic`.
+        data
+            The message bytes, e.g. from :func:`.cdr.serialize` or a ``raw=True``
+            subscription.
+        log_time_ns
+            Receive time [ns since the epoch]; any order is allowed.
+        publish_time_ns
+            Publish time [ns]; defaults to ``log_time_ns`` (as rosbag2 writes).
+
+        Raises
+        ------
+        BagError
+            For an unknown topic, a negative time, a write error (disk full),
+            or a writer that is closed or failed earlier.
+        """
+        with self._lock:
+            self._check_open()
+            info = self._topics.get(topic)
+            if info is None:
+                raise BagError(f"topic {topic!r} was not added; call add_topic({topic!r}, "
+                               "'pkg/msg/Type') before writing to it")
+            log_time_ns = int(log_time_ns)
+            publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
+            if log_time_ns < 0 or publish_time_ns < 0:
+                raise BagError(f"times must be >= 0 ns, got log {log_time_ns}, "
+                               f"publish {publish_time_ns}")
+            stats = self._files[-1]
+            if (self.max_duration_ns and stats.count + stats.pending > 0 and
+                    log_time_ns - self._file_start() >= self.max_duration_ns):
+                self._guarded(self._rollover)
+                stats = self._files[-1]
+            self._guarded(lambda: self._mcap.add_message(
+                info.channel_id, log_time_ns, bytes(data), publish_time_ns))
+            info.pending += 1
+            stats.pending += 1
+            stats.pending_start = (log_time_ns if stats.pending_start is None
+                                   else min(stats.pending_start, log_time_ns))
+            stats.pending_end = (log_time_ns if stats.pending_end is None
+                                 else max(stats.pending_end, log_time_ns))
+            if self._chunk_bytes() >= self.chunk_size:
+                self._guarded(self._commit_chunk)
+            elif (self.flush_interval_s > 0 and
+                  time.monotonic() - self._last_flush >= self.flush_interval_s):
+                self._guarded(self._commit_chunk)
+
+    def write_message(self, topic: str, msg: Any, log_time_ns: int) -> None:
+        """Serialize an rclpy message with :func:`.cdr.serialize` and write it.
+
+        Parameters
+        ----------
+        topic
+            A registered topic.
+        msg
+            An rclpy message of the topic's type.
+        log_time_ns
+            Receive time [ns].
+        """
+        from floating_body_node.bag.cdr import serialize
+        self.write(topic, serialize(msg), log_time_ns)
+
+    def flush(self) -> None:
+        """Close the open chunk, ``fsync`` it and rewrite ``metadata.yaml`` now."""
+        with self._lock:
+            self._check_open()
+            self._guarded(self._commit_chunk)
+
+    def close(self) -> None:
+        """Finish the current file (summary, footer), write ``metadata.yaml``, stop.
+
+        After a failure the last file is left as it was cut back (no footer,
+        every flushed chunk intact) and only ``metadata.yaml`` is rewritten.
+        """
+        if self._flusher is not None:
+            self._stop.set()
+            self._flusher.join()
+            self._flusher = None
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            try:
+                if self._failed is None:
+                    self._guarded(self._finish_file)
+            finally:
+                if self._file is not None:
+                    self._file.close()
+                    self._file = None
+                self._write_metadata()
+            if self._failed is not None:
+                raise self._failed
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far (flushed or in the open chunk)."""
+        with self._lock:
+            return sum(t.count + t.pending for t in self._topics.values())
+
+    @property
+    def relative_file_paths(self) -> list[str]:
+        """The ``.mcap`` files of the bag so far, relative to its directory."""
+        return [f.path for f in self._files]
+
+    def __enter__(self) -> "BagWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            self.close()
+        except BagError:
+            if exc_type is None:
+                raise
+
+    # ------------------------------------------------------------------ internals
+
+    def _check_open(self) -> None:
+        if self._failed is not None:
+            raise BagError(f"the bag writer of {self.directory} failed earlier and writes no "
+                           f"more ({self._failed}); data flushed before that is intact")
+        if self._closed:
+            raise BagError(f"the bag {self.directory} is closed; open a new BagWriter")
+
+    def _guarded(self, action) -> Any:
+        try:
+            return action()
+        except OSError as exc:
+            if self._file is not None:
+                self._file.rollback()
+            self._discard_pending()
+            if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+                what = (f"the disk holding {self.directory} is full ({exc.strerror}); free "
+                        "space or record to another disk, and/or set max_file_size_bytes")
+            else:
+                what = f"writing {self.directory} failed: {exc}"
+            self._failed = BagError(
+                f"{what}. The bag was cut back to its last complete chunk; "
+                f"{sum(t.count for t in self._topics.values())} messages flushed before "
+                "the error stay readable")
+            try:
+                self._write_metadata()
+            except BagError:
+                pass
+            raise self._failed from exc
+
+    def _discard_pending(self) -> None:
+        for topic in self._topics.values():
+            topic.pending = 0
+        if self._files:
+            stats = self._files[-1]
+            stats.pending = 0
+            stats.pending_start = stats.pending_end = None
+
+    def _prepare_directory(self) -> None:
+        path = self.directory
+        if path.exists():
+            if not path.is_dir():
+                raise BagError(f"bag output {path} exists and is a file; choose a directory "
+                               "path that does not exist")
+            if any(path.iterdir()):
+                raise BagError(f"bag output directory {path} exists and is not empty; choose "
+                               "a new directory (rosbag2 refuses to overwrite too) or remove it")
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            probe = path / ".write_test"
+            with open(probe, "wb") as fh:
+                fh.write(b"\0")
+            probe.unlink()
+        except OSError as exc:
+            raise BagError(f"cannot create or write the bag directory {path} ({exc}); choose "
+                           "a writable location or fix its permissions") from None
+
+    def _file_start(self) -> int:
+        stats = self._files[-1]
+        starts = [t for t in (stats.start, stats.pending_start) if t is not None]
+        return min(starts)
+
+    def _chunk_bytes(self) -> int:
+        return self._mcap._Writer__chunk_builder.count
+
+    def _open_file(self) -> None:
+        import mcap
+        from mcap.writer import CompressionType, Writer
+
+        name = f"{self.directory.name}_{len(self._files)}.mcap"
+        try:
+            self._file = _File(self.directory / name)
+        except OSError as exc:
+            raise BagError(f"cannot create {self.directory / name} ({exc}); check the "
+                           "directory and free space") from None
+        compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                       "none": CompressionType.NONE}[self.compression]
+        # Chunks are closed here (size or time), never by the mcap Writer itself:
+        # its threshold is set out of reach so that counts stay exact.
+        writer = Writer(self._file, chunk_size=2**62, compression=compression)
+        if not hasattr(writer, "_Writer__finalize_chunk") or not hasattr(
+                writer, "_Writer__chunk_builder"):
+            raise BagError(f"mcap {mcap.__version__} has no Writer.__finalize_chunk; "
+                           "install the mcap version in requirements (1.x)")
+        self._mcap = writer
+        self._files.append(_FileStats(name))
+        self._schema_ids = {}
+        writer.start(profile="ros2",
+                     library=f"floating_body_node {__version__} (mcap-python {mcap.__version__})")
+        for topic in self._topics.values():
+            self._register(topic)
+        self._file.sync()
+
+    def _register(self, topic: _Topic) -> None:
+        schema_id = self._schema_ids.get(topic.type_name)
+        if schema_id is None:
+            schema_id = self._mcap.register_schema(
+                name=topic.type_name, encoding="ros2msg",
+                data=message_definition(topic.type_name).encode("utf-8"))
+            self._schema_ids[topic.type_name] = schema_id
+        topic.channel_id = self._mcap.register_channel(
+            topic=topic.name, message_encoding="cdr", schema_id=schema_id,
+            metadata={"offered_qos_profiles": topic.qos_yaml,
+                      "topic_type_hash": topic.type_hash})
+
+    def _commit_chunk(self) -> None:
+        """Write the open chunk, fsync, count it, rewrite metadata.yaml; maybe roll over."""
+        self._last_flush = time.monotonic()
+        self._mcap._Writer__finalize_chunk()
+        self._file.sync()
+        for topic in self._topics.values():
+            topic.count += topic.pending
+            topic.pending = 0
+        self._files[-1].commit()
+        if self.max_file_size_bytes and self._file.position >= self.max_file_size_bytes:
+            self._rollover()
+        else:
+            self._write_metadata()
+
+    def _finish_file(self) -> None:
+        self._mcap._Writer__finalize_chunk()
+        self._file.sync()
+        for topic in self._topics.values():
+            topic.count += topic.pending
+            topic.pending = 0
+        self._files[-1].commit()
+        self._mcap.add_metadata("rosbag2", {"ROS_DISTRO": ROS_DISTRO})
+        self._mcap.finish()
+        self._file.sync()
+
+    def _rollover(self) -> None:
+        self._finish_file()
+        self._file.close()
+        self._file = None
+        self._open_file()
+        self._write_metadata()
+
+    def _flush_loop(self) -> None:
+        while not self._stop.wait(self.flush_interval_s / 4):
+            with self._lock:
+                if self._closed or self._failed is not None:
+                    return
+                due = time.monotonic() - self._last_flush >= self.flush_interval_s
+                if due and self._files and self._files[-1].pending:
+                    try:
+                        self._guarded(self._commit_chunk)
+                    except BagError:
+                        return
+
+    def _metadata(self) -> dict[str, Any]:
+        files = []
+        for f in self._files:
+            start = f.start if f.start is not None else 0
+            end = f.end if f.end is not None else start
+            files.append({"path": f.path,
+                          "starting_time": {"nanoseconds_since_epoch": start},
+                          "duration": {"nanoseconds": end - start},
+                          "message_count": f.count})
+        starts = [f.start for f in self._files if f.start is not None]
+        ends = [f.end for f in self._files if f.end is not None]
+        start = min(starts) if starts else 0
+        end = max(ends) if ends else start
+        return {"rosbag2_bagfile_information": {
+            "version": METADATA_VERSION,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": end - start},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": sum(t.count for t in self._topics.values()),
+            "topics_with_message_count": [
+                {"topic_metadata": {"name": t.name, "type": t.type_name,
+                                    "serialization_format": "cdr",
+                                    "offered_qos_profiles": t.qos,
+                                    "type_description_hash": t.type_hash},
+                 "message_count": t.count}
+                for t in self._topics.values()],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [f.path for f in self._files],
+            "files": files,
+            "custom_data": None,
+            "ros_distro": ROS_DISTRO,
+        }}
+
+    def _write_metadata(self) -> None:
+        """Atomically replace metadata.yaml (temporary file, fsync, rename, fsync dir)."""
+        text = yaml.safe_dump(self._metadata(), sort_keys=False, default_flow_style=False)
+        final = self.directory / "metadata.yaml"
+        tmp = self.directory / ".metadata.yaml.tmp"
+        try:
+            with open(tmp, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, final)
+            fd = os.open(self.directory, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        except OSError as exc:
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+            raise BagError(f"cannot write {final} ({exc}); free space on that disk — the "
+                           "previous metadata.yaml is left in place") from exc
+
