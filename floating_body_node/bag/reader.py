@@ -173,10 +173,13 @@ class BagReader:
         from mcap.stream_reader import StreamReader
 
         schemas: dict[int, str] = {}
+        size = mf.path.stat().st_size
         with open(mf.path, "rb") as fh:
             reader = StreamReader(fh, skip_magic=False)
+            complete = 0  # end of the last complete top-level record
             try:
                 for record in reader.records:
+                    complete = fh.tell()
                     if isinstance(record, Schema):
                         schemas[record.id] = record.name
                     elif isinstance(record, Channel):
@@ -191,14 +194,18 @@ class BagReader:
                     elif isinstance(record, Footer):
                         break
             except (McapError, struct.error, ValueError, EOFError) as exc:
-                # The streaming reader stops at the first incomplete record.
-                if rec is not None:
-                    rec.truncated = True
-                    rec.error = f"{type(exc).__name__}: {exc}"
+                # The streaming reader stops at the end of an unfinished file.
+                self._note_stop(rec, exc, complete, size)
             except Exception as exc:  # zstd/lz4 errors on a cut chunk have their own types
-                if rec is not None:
-                    rec.truncated = True
-                    rec.error = f"{type(exc).__name__}: {exc}"
+                self._note_stop(rec, exc, complete, size)
+
+    @staticmethod
+    def _note_stop(rec: FileRecovery | None, exc: Exception, complete: int, size: int) -> None:
+        if rec is None:
+            return
+        # Ending exactly after a complete record is a clean (if footerless) end.
+        rec.truncated = complete < size
+        rec.error = f"{type(exc).__name__}: {exc}".rstrip(": ")
 
     def _iter_file(self, index: int, mf: _McapFile, wanted: set[str] | None
                    ) -> Iterator[tuple[int, int, Message]]:
