@@ -15,7 +15,8 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.npz")),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "matplotlib", "sympy"],
+    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "matplotlib", "sympy",
+                      "mcap>=1.1,<2", "zstandard"],
     extras_require={
         "bem": ["capytaine==3.0.0"],
         "test": ["pytest", "rosbags"],
