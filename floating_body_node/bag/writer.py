@@ -223,6 +223,8 @@ class BagWriter:
         at :meth:`close`).  A SIGKILL loses at most about this much data.
     chunk_size
         Uncompressed size at which a chunk is closed early [bytes].
+    custom_data
+        String pairs for ``metadata.yaml``'s ``custom_data`` (e.g. the wave heading of a wave bag).
 
     Raises
     ------
@@ -240,7 +242,7 @@ class BagWriter:
     def __init__(self, directory: str | os.PathLike, *, storage_id: str = "mcap",
                  compression: str = "zstd", max_file_size_bytes: int = 0,
                  max_duration_s: float = 0.0, flush_interval_s: float = 1.0,
-                 chunk_size: int = 1024 * 1024) -> None:
+                 chunk_size: int = 1024 * 1024, custom_data: Mapping[str, str] | None = None) -> None:
         if storage_id != "mcap":
             raise BagError(f"storage_id {storage_id!r} is not supported; use 'mcap'")
         if compression not in _COMPRESSIONS:
@@ -256,6 +258,7 @@ class BagWriter:
         self.max_duration_ns = int(round(max_duration_s * 1e9))
         self.flush_interval_s = float(flush_interval_s)
         self.chunk_size = int(chunk_size)
+        self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()} or None
         self._topics: dict[str, _Topic] = {}
         self._schema_ids: dict[str, int] = {}
         self._files: list[_FileStats] = []
@@ -611,7 +614,7 @@ class BagWriter:
             "compression_mode": "",
             "relative_file_paths": [f.path for f in self._files],
             "files": files,
-            "custom_data": None,
+            "custom_data": self.custom_data,
             "ros_distro": ROS_DISTRO,
         }}
 

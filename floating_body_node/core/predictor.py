@@ -19,6 +19,7 @@ Arrays are (horizon step, output); outputs as :mod:`.model`; times in seconds.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -169,6 +170,21 @@ class Predictor:
         self._xi_confirmed = self.sim.xi.copy()
         self._std_table = None
         self._g_ar = None
+
+    def snapshot(self) -> "Predictor":
+        """A copy that predicts from the current state while this one steps on (e.g. in a worker thread).
+
+        The matrices are shared (they are replaced, never changed in place, on
+        a rebuild or a refit); the state, the history and the simulator's
+        current system are copied or pinned.
+        """
+        snap = copy.copy(self)
+        snap.history = copy.copy(self.history)
+        snap.history._buf = self.history._buf.copy()
+        snap._xi_confirmed = self._xi_confirmed.copy()
+        snap.forecaster = copy.copy(self.forecaster)
+        snap.sim = copy.copy(self.sim)
+        return snap
 
     def rebuild(self) -> None:
         """Recompute after the simulator changed (damping, crane, heading); the history is kept."""

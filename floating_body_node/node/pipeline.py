@@ -281,16 +281,27 @@ class VesselPipeline:
         """True when :meth:`take_prediction` has a prediction to make."""
         return self._prediction_due is not None
 
+    def prediction_job(self) -> Callable[[], list[Outgoing]] | None:
+        """The prediction due after the last sample, as a job that may run in another thread.
+
+        The job predicts from a snapshot of the predictor taken now, so the
+        samples that arrive meanwhile do not change it; None if none is due.
+        """
+        if self._prediction_due is None:
+            return None
+        t_ns, self._prediction_due = self._prediction_due, None
+        snapshot = self.predictor.snapshot()
+        forecast = self._forecast_after(t_ns)
+        return lambda: self._predict(snapshot, t_ns, forecast)
+
     def take_prediction(self) -> list[Outgoing]:
-        """The prediction messages due after the last sample (none if none is due).
+        """The prediction messages due after the last sample (none if none is due), computed now.
 
         Kept apart from :meth:`on_elevation` so that the node publishes the
         motions of a sample before it spends milliseconds on the horizon.
         """
-        if self._prediction_due is None:
-            return []
-        t_ns, self._prediction_due = self._prediction_due, None
-        return self._predict(t_ns, self._forecast_after(t_ns))
+        job = self.prediction_job()
+        return [] if job is None else job()
 
     def process(self, msg, arrival_ns: int | None = None) -> list[Outgoing]:
         """:meth:`on_elevation` then :meth:`take_prediction`: every message one sample gives, in order."""
@@ -347,9 +358,9 @@ class VesselPipeline:
                         extra_damping=self.sim.extra_damping, crane=self.sim.crane)
         return sim.simulate_elevation(np.asarray(elevations, dtype=float), fast=True)
 
-    def _predict(self, t_ns: int, forecast: np.ndarray | None) -> list[Outgoing]:
+    def _predict(self, predictor: Predictor, t_ns: int, forecast: np.ndarray | None) -> list[Outgoing]:
         t0 = time.perf_counter()
-        prediction = self.predictor.predict(forecast)
+        prediction = predictor.predict(forecast)
         mean, std, offsets = prediction.mean, prediction.std, prediction.time_offsets
         body = self.params["body_frame"]
         q, qd, qdd = self._q, self._qd, self._qdd
@@ -369,7 +380,7 @@ class VesselPipeline:
             self.last_lift_window = window
             values = {"found": window.found, "start_s": window.start, "end_s": window.end,
                       "confidence": window.confidence, "open_ended": window.open_ended,
-                      "bands_ready": self.predictor.ready}
+                      "bands_ready": predictor.ready}
             if window.found:
                 level, message = 0, (f"lift window in {window.start:.1f} s for "
                                      f"{window.end - window.start:.1f} s{'+' if window.open_ended else ''}")

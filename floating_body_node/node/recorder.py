@@ -3,21 +3,31 @@
 A thin guard over :class:`..bag.writer.BagWriter`: a failure (unwritable
 directory, full disk) stops the recording, says why on /diagnostics and in the
 log, and never stops the node; what was flushed before stays readable.
+
+Live (``threaded=True``) the callbacks only queue what they record; one
+thread serializes and writes it, in order, so the disk's flushes (every
+second, with ``fsync``) never sit on the path from a sample to its motions.
+The replay writes in its own thread (``threaded=False``).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import queue
+import threading
 from pathlib import Path
 from typing import Any, Callable
 
 from ..bag import cdr
-from ..bag.writer import BagError, BagWriter
+from ..bag.errors import BagError
+from ..bag.writer import BagWriter, default_qos_profiles
 from . import conversions as cv
 
-# as rosbag2 records them: reliable, volatile, keep-last 10 (publisher side)
-RELIABLE = {"history": 1, "depth": 10, "reliability": 1, "durability": 2}
-BEST_EFFORT = {"history": 1, "depth": 100, "reliability": 2, "durability": 2}
+
+def best_effort_profiles(depth: int = 100) -> list[dict]:
+    """The offered QoS of a sensor-data publisher (best effort, keep last ``depth``), rosbag2 form."""
+    profile = dict(default_qos_profiles()[0], reliability="best_effort", depth=depth)
+    return [profile]
 
 
 def default_bag_path(now: _dt.datetime | None = None) -> str:
@@ -39,26 +49,39 @@ class Recorder:
         As :class:`..bag.writer.BagWriter`.
     log
         Called with (level, message) on a failure.
+    qos
+        Offered QoS profiles per topic (default: reliable, keep last 10).
+    custom_data
+        String pairs for the bag's ``metadata.yaml``.
     """
 
     def __init__(self, path: str, topics: dict[str, str], *, compression: str = "zstd",
                  max_file_size_bytes: int = 0, max_duration_s: float = 0.0, flush_interval_s: float = 1.0,
-                 log: Callable[[str, str], None] | None = None, qos: dict[str, dict] | None = None) -> None:
+                 log: Callable[[str, str], None] | None = None, qos: dict[str, list] | None = None,
+                 custom_data: dict[str, str] | None = None, threaded: bool = False,
+                 queue_length: int = 200_000) -> None:
         self.path = str(Path(path))
         self.log = log or (lambda level, message: None)
         self.messages = 0
         self.errors = 0
+        self.dropped = 0
         self.state = "off"
         self._writer: BagWriter | None = None
+        self._queue: queue.Queue | None = None
+        self._thread: threading.Thread | None = None
         try:
             self._writer = BagWriter(self.path, compression=compression, max_file_size_bytes=max_file_size_bytes,
-                                     max_duration_s=max_duration_s, flush_interval_s=flush_interval_s)
+                                     max_duration_s=max_duration_s, flush_interval_s=flush_interval_s,
+                                     custom_data=custom_data)
             for name, type_name in topics.items():
-                profile = (qos or {}).get(name, RELIABLE)
-                self._writer.add_topic(name, type_name, offered_qos_profiles=[profile])
+                self._writer.add_topic(name, type_name, offered_qos_profiles=(qos or {}).get(name))
             self.state = "recording"
         except (BagError, OSError) as exc:
             self._fail(exc)
+        if threaded and self._writer is not None:
+            self._queue = queue.Queue(maxsize=queue_length)
+            self._thread = threading.Thread(target=self._drain, daemon=True, name="recorder")
+            self._thread.start()
 
     @property
     def recording(self) -> bool:
@@ -76,8 +99,31 @@ class Recorder:
                 pass
             self._writer = None
 
+    def _drain(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            topic, payload, log_time_ns = item
+            if isinstance(payload, (bytes, bytearray, memoryview)):
+                self._write_now(topic, payload, log_time_ns)
+            elif self._writer is not None:
+                self._write_now(topic, cdr.serialize(payload), log_time_ns)
+
+    def _put(self, topic: str, payload: Any, log_time_ns: int) -> None:
+        try:
+            self._queue.put_nowait((topic, payload, log_time_ns))
+        except queue.Full:
+            self.dropped += 1
+
     def write_raw(self, topic: str, data: bytes, log_time_ns: int) -> None:
         """Record serialized CDR bytes (as received)."""
+        if self._queue is not None:
+            self._put(topic, bytes(data), log_time_ns)
+        else:
+            self._write_now(topic, data, log_time_ns)
+
+    def _write_now(self, topic: str, data: bytes, log_time_ns: int) -> None:
         if self._writer is None:
             return
         try:
@@ -88,12 +134,18 @@ class Recorder:
 
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
         """Record a message object (serialized exactly, :mod:`..bag.cdr`)."""
-        if self._writer is None:
-            return
-        self.write_raw(topic, cdr.serialize(msg), log_time_ns)
+        if self._queue is not None:
+            self._put(topic, msg, log_time_ns)
+        elif self._writer is not None:
+            self._write_now(topic, cdr.serialize(msg), log_time_ns)
 
     def close(self) -> None:
-        """Finalize the bag (footer, metadata.yaml)."""
+        """Write what is queued, then finalize the bag (footer, metadata.yaml)."""
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
+            self._thread = None
+            self._queue = None
         if self._writer is not None:
             try:
                 self._writer.close()
@@ -104,7 +156,9 @@ class Recorder:
 
     def status(self):
         """A ``DiagnosticStatus`` of the recording."""
-        values = {"path": self.path, "state": self.state, "messages": self.messages, "errors": self.errors}
+        values = {"path": self.path, "state": self.state, "messages": self.messages, "errors": self.errors,
+                  "dropped_queue_full": self.dropped,
+                  "queued": 0 if self._queue is None else self._queue.qsize()}
         if self.state == "recording":
             return cv.status("floating_body: recorder", 0, f"recording to {self.path}", values)
         if self.state.startswith("stopped"):

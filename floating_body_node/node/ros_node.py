@@ -11,8 +11,10 @@ effort, which matches both sensor-data (best-effort) and reliable publishers.
 
 from __future__ import annotations
 
+import signal
 import sys
-import time
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import rclpy
@@ -29,7 +31,7 @@ from ..core.errors import FloatingBodyError
 from . import conversions as cv
 from .parameters import NODE_NAME, SPECS, ParameterError, ParameterSpec, check_value
 from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, VesselPipeline
-from .recorder import BEST_EFFORT, RELIABLE, Recorder, default_bag_path
+from .recorder import Recorder, default_bag_path
 
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
@@ -72,7 +74,7 @@ class FloatingBodyNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         values = self._declare_parameters()
         self.pipeline = VesselPipeline(values, log=self._log)
-        self._publishers = {topic: self.create_publisher(_message_class(type_name), topic, OUTPUT_QOS)
+        self._output_publishers = {topic: self.create_publisher(_message_class(type_name), topic, OUTPUT_QOS)
                             for topic, type_name in OUTPUT_TOPICS.items()}
         self._diagnostics = self.create_publisher(_message_class("diagnostic_msgs/msg/DiagnosticArray"),
                                                   DIAGNOSTICS_TOPIC, qos_profile_system_default)
@@ -83,12 +85,17 @@ class FloatingBodyNode(Node):
         if values["record"]:
             topics = {self._resolved[t]: ty for t, ty in {**INPUT_TOPICS, **OUTPUT_TOPICS}.items()}
             topics[self._resolved[DIAGNOSTICS_TOPIC]] = "diagnostic_msgs/msg/DiagnosticArray"
-            qos = {self._resolved[t]: BEST_EFFORT for t in INPUT_TOPICS}
+            qos = {self._resolved[t]: [INPUT_QOS] for t in INPUT_TOPICS}
             self.recorder = Recorder(values["record_path"] or default_bag_path(), topics,
                                      compression=values["record_compression"],
                                      max_file_size_bytes=values["record_max_file_size"],
                                      max_duration_s=values["record_max_duration"],
-                                     flush_interval_s=values["record_flush_interval"], log=self._log, qos=qos)
+                                     flush_interval_s=values["record_flush_interval"], log=self._log, qos=qos,
+                                     threaded=True)
+        # the horizon (milliseconds) runs beside the samples, from a snapshot of the predictor
+        self._prediction_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="prediction")
+        self._prediction_busy = threading.Event()
+        self.predictions_skipped = 0
         self.create_subscription(self._input_types["wave_elevation"], "wave_elevation", self._on_elevation,
                                  INPUT_QOS, raw=True)
         self.create_subscription(self._input_types["wave_forecast"], "wave_forecast", self._on_forecast,
@@ -147,7 +154,20 @@ class FloatingBodyNode(Node):
                                       f"frame '{msg.header.frame_id}'", throttle_duration_sec=5.0)
         self._publish(outgoing, now)
         if self.pipeline.prediction_due:
-            self._publish(self.pipeline.take_prediction(), now)
+            job = self.pipeline.prediction_job()
+            if self._prediction_busy.is_set():
+                self.predictions_skipped += 1          # the last one is still running: skip, say so
+            else:
+                self._prediction_busy.set()
+                self._prediction_worker.submit(self._run_prediction, job, now)
+
+    def _run_prediction(self, job, now_ns: int) -> None:
+        try:
+            self._publish(job(), now_ns)
+        except Exception as exc:  # noqa: BLE001 - a failed prediction is logged; the node goes on
+            self.get_logger().error(f"prediction failed: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
+        finally:
+            self._prediction_busy.clear()
 
     def _on_forecast(self, data: bytes) -> None:
         now = self._now_ns()
@@ -160,7 +180,7 @@ class FloatingBodyNode(Node):
 
     def _publish(self, outgoing, now_ns: int) -> None:
         for topic, msg in outgoing:
-            self._publishers[topic].publish(msg)
+            self._output_publishers[topic].publish(msg)
         if self.recorder is not None:
             for topic, msg in outgoing:
                 self.recorder.write(self._resolved[topic], msg, now_ns)
@@ -168,6 +188,8 @@ class FloatingBodyNode(Node):
     def _publish_diagnostics(self) -> None:
         now = self._now_ns()
         statuses = self.pipeline.statuses(now)
+        for kv in cv.key_values({"predictions_skipped": self.predictions_skipped}):
+            statuses[1].values.append(kv)
         statuses.append(self.recorder.status() if self.recorder is not None
                         else cv.status("floating_body: recorder", 0, "off", {"state": "off"}))
         msg = cv.diagnostic_array(now, statuses)
@@ -176,13 +198,16 @@ class FloatingBodyNode(Node):
             self.recorder.write(self._resolved[DIAGNOSTICS_TOPIC], msg, now)
 
     def close(self) -> None:
-        """Finalize the recording."""
+        """Finish the running prediction, then finalize the recording."""
+        self._prediction_worker.shutdown(wait=True)
         if self.recorder is not None:
             self.recorder.close()
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``floating_body_node`` executable."""
+    # the sample callback must not wait long for the GIL while a prediction runs in its thread
+    sys.setswitchinterval(0.0005)
     try:
         rclpy.init(args=args)
     except Exception as exc:  # noqa: BLE001 - e.g. an unreadable --params-file: one line, exit 2
@@ -205,6 +230,9 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # finalize the bag even if a second Ctrl-C or a SIGTERM arrives meanwhile
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:
             node.close()
             node.destroy_node()
