@@ -75,30 +75,118 @@ def regular_waves(db, radiation, tuning, heading, omega, periods=8):
     return names, amp_err.max(axis=0), ph_err.max(axis=0)
 
 
-def free_decay(db, radiation):
-    """Release each natural mode shape from rest; fit a damped cosine to the first three periods."""
+def _damped_cosine_period(t, sig, omega0):
+    """Period [s] and damping ratio of a damped cosine (plus offset) fitted to ``sig``."""
     from scipy.optimize import curve_fit
 
-    sim = Simulator(db, radiation)
+    model = lambda t, a, z, w, ph, c: a * np.exp(-z * w * t) * np.cos(w * t + ph) + c  # noqa: E731
+    a0 = np.abs(sig).max()
+    (a, zeta, w_d, ph, c), _ = curve_fit(model, t, sig, p0=(a0, 0.05, omega0, -np.pi / 2, 0.0), maxfev=20000)
+    return 2 * np.pi / abs(w_d), abs(zeta)
+
+
+def fd_impulse_response(db, impulse, t, dense_around=()):
+    """Impulse response ``(2/pi) int_0^inf Re[H(w) J] cos(w t) dw`` (n_t, N) from the database's A, B directly.
+
+    ``H = [-w^2 (M + A) - i w B + C]^-1``, A and B interpolated linearly on a fine grid (refined near
+    the lightly damped roots ``dense_around``) to 3 rad/s, and above it the tail ``Re H J ~ -(M + A_top)^-1
+    J / w^2``, integrated exactly.
+    """
+    from scipy.special import sici
+
+    from floating_body_node.core.frequency_domain import interpolate_coefficients
+
+    top = db.omega[-1]
+    grid = [np.arange(5e-4, top, 5e-4), [top]]
+    for w in dense_around:
+        grid.append(np.arange(max(w - 0.03, 5e-4), min(w + 0.03, top), 2e-5))
+    omega = np.unique(np.concatenate(grid))
+    a, b, _ = interpolate_coefficients(db, np.clip(omega, db.omega[0], top), 90.0)   # held below 0.02 rad/s
+    z = -omega[:, None, None] ** 2 * (db.mass + a) - 1j * omega[:, None, None] * b + db.stiffness
+    x = np.linalg.solve(z, np.broadcast_to(impulse, (len(omega), len(impulse)))[..., None])[..., 0].real
+    weights = np.zeros(len(omega))                                   # trapezoid on the non-uniform grid
+    h = np.diff(omega)
+    weights[:-1] += 0.5 * h
+    weights[1:] += 0.5 * h
+    out = np.cos(np.outer(t, omega)) @ (weights[:, None] * x)
+    tail = np.linalg.solve(db.mass + a[-1], impulse)
+    si = sici(top * t)[0]
+    out -= (np.cos(top * t) / top - t * (0.5 * np.pi - si))[:, None] * tail
+    return 2.0 / np.pi * out
+
+
+def complex_roots_fd(db, modes, tol=1e-12, max_iter=200):
+    """Roots ``lambda = -i w`` of det(-w^2 (M + A) - i w B + C) = 0, one per natural mode.
+
+    A and B are taken at Re w (the database knows them on the real axis only; exact for small damping).
+    The branch starts at the root within 10 % of the undamped frequency whose kinetic energy the mode's
+    label holds most of, and is followed by continuity; roll (0.831 rad/s) and pitch (0.833 rad/s) are
+    too close for a choice by frequency.
+    """
+    from floating_body_node.core.frequency_domain import interpolate_coefficients
+
+    n = db.n_dof
+
+    def roots(w):
+        a, b, _ = interpolate_coefficients(db, np.array([w]), 90.0)
+        inertia = db.mass + a[0]
+        lin = np.block([[np.zeros((n, n)), np.eye(n)],
+                        [-np.linalg.solve(inertia, db.stiffness), -np.linalg.solve(inertia, b[0])]])
+        return np.linalg.eig(lin)
+
     out = []
-    for mode in natural_modes(db):
-        x0 = np.zeros(sim.model.n_states)
-        shape = mode.shape.real / np.abs(mode.shape).max()
-        x0[:db.n_dof] = 0.01 * shape
+    for mode in modes:
+        lam, vec = roots(mode.omega)
+        up = lam.imag > 0
+        lam, vec = lam[up], vec[:n, up]
+        # the root whose kinetic energy the mode's label holds most of, among those near the mode
+        energy = np.abs(vec) ** 2 * np.diag(db.mass + db.added_mass_inf)[:, None]
+        share = energy[db.index(mode.label)] / energy.sum(axis=0)
+        near = np.abs(lam.imag / mode.omega - 1) < 0.1
+        lam = lam[int(np.argmax(np.where(near, share, -1)))]
+        for _ in range(max_iter):
+            lam_new = roots(lam.imag)[0]
+            lam_new = lam_new[np.argmin(np.abs(lam_new - lam))]
+            done = abs(lam_new - lam) < tol * abs(lam)
+            lam = lam_new
+            if done:
+                break
+        out.append(lam)
+    return np.array(out)
+
+
+def free_decay(db, radiation):
+    """Free decay of each natural mode, three references.
+
+    (a) the complex root of the frequency domain (database A, B at the real part of the root) against
+    the nearest eigenvalue of the full time-domain model (radiation states included); (b) the same
+    free decay, an impulse ``J = (M + A(w_n)) v`` along the mode shape ``v``, simulated in the time
+    domain and synthesized from the frequency domain (:func:`fd_impulse_response`), each fitted with the
+    same damped cosine over three periods of the mode's own signal: the fitting method's bias (other
+    modes the kick excites, the radiation transient) is then the same on both sides.
+    """
+    sim = Simulator(db, radiation)
+    modes = natural_modes(db)
+    roots = complex_roots_fd(db, modes)
+    eig = np.linalg.eigvals(sim.model.a)
+    out = []
+    for mode, lam_fd in zip(modes, roots):
+        lam_td = eig[np.argmin(np.abs(eig - lam_fd))]
+        i_om = int(np.argmin(np.abs(db.omega - mode.omega)))
+        impulse = (db.mass + db.added_mass[i_om]) @ mode.shape.real
+        impulse = impulse / np.abs(impulse).max()
         n = int(round(3 * mode.period / sim.dt))
-        y = sim.simulate_forces(np.zeros((n, db.n_dof)), x0)
         t = np.arange(n) * sim.dt
-        sig = y[:, db.index(mode.label)]
-        model = lambda t, a, z, w, ph, c: a * np.exp(-z * w * t) * np.cos(w * t + ph) + c  # noqa: E731
-        p0 = (sig[0], 0.05, mode.omega, 0.0, 0.0)
-        (a, zeta, w_d, ph, c), _ = curve_fit(model, t, sig, p0=p0, maxfev=20000)
-        # the frequency-domain damped estimate: modal damping ratio from B(omega_n) and the extra damping
-        i = int(np.argmin(np.abs(db.omega - mode.omega)))
-        v = mode.shape.real
-        inertia = v @ (db.mass + db.added_mass[i]) @ v
-        zeta_fd = (v @ db.radiation_damping[i] @ v) / (2 * mode.omega * inertia)
-        period_damped = 2 * np.pi / (mode.omega * np.sqrt(max(1 - zeta_fd ** 2, 1e-9)))
-        out.append((mode.label, mode.period, period_damped, 2 * np.pi / abs(w_d), zeta_fd, abs(zeta)))
+        x0 = np.zeros(sim.model.n_states)
+        x0[db.n_dof:2 * db.n_dof] = sim.model.b[db.n_dof:2 * db.n_dof] @ impulse     # (M + A_inf)^-1 J
+        i = db.index(mode.label)
+        y_td = sim.simulate_forces(np.zeros((n, db.n_dof)), x0)[:, i]
+        y_fd = fd_impulse_response(db, impulse, t, [r.imag for r in roots])[:, i]
+        p_td, z_td = _damped_cosine_period(t, y_td, mode.omega)
+        p_fd, z_fd = _damped_cosine_period(t, y_fd, mode.omega)
+        mismatch = np.abs(y_td - y_fd).max() / np.abs(y_fd).max()
+        out.append(dict(label=mode.label, undamped=mode.period, root_fd=lam_fd, eig_td=lam_td, decay_td=p_td,
+                        decay_fd=p_fd, zeta_td=z_td, zeta_fd=z_fd, mismatch=mismatch))
     return out
 
 
@@ -173,12 +261,16 @@ def main(argv=None) -> int:
             names, amp, ph = regular_waves(db, radiation, damp, heading, omega)
             print(f"  {label:16s} {heading:5.0f} deg: " + ", ".join(
                 f"{n} {100 * a:.2f}%/{p:.2f}deg" for n, a, p in zip(names, amp, ph)))
-    print("\n2. free decay (no extra damping): FD natural period (undamped; damped with the modal damping"
-          " ratio from B at resonance) vs a damped cosine fitted to three periods of the time-domain decay")
-    for label, fd, fd_damped, td, zeta_fd, zeta_td in free_decay(db, radiation):
-        print(f"  {label:15s} FD {fd:7.3f} s, damped {fd_damped:7.3f} s (zeta {zeta_fd:.4f})   TD {td:7.3f} s "
-              f"(zeta {zeta_td:.4f})   TD/FD undamped {100 * (td / fd - 1):+.2f}%, damped "
-              f"{100 * (td / fd_damped - 1):+.2f}%")
+    print("\n2. free decay (no extra damping). (a) complex root: FD det(-w^2 (M+A) - i w B + C) = 0 (A, B at Re w)"
+          " vs the nearest eigenvalue of the time-domain model; (b) the same impulse along the mode shape,"
+          " time domain vs synthesized from the FD, each fitted with a damped cosine over three periods")
+    for r in free_decay(db, radiation):
+        p_fd, p_td = 2 * np.pi / r["root_fd"].imag, 2 * np.pi / r["eig_td"].imag
+        z_fd, z_td = -r["root_fd"].real / abs(r["root_fd"]), -r["eig_td"].real / abs(r["eig_td"])
+        print(f"  {r['label']:15s} undamped FD {r['undamped']:7.3f} s | (a) root FD {p_fd:7.3f} s (zeta {z_fd:.4f}), "
+              f"TD eig {p_td:7.3f} s (zeta {z_td:.4f}): {100 * (p_td / p_fd - 1):+.2f}% | (b) decay FD "
+              f"{r['decay_fd']:7.3f} s (zeta {r['zeta_fd']:.4f}), TD {r['decay_td']:7.3f} s (zeta {r['zeta_td']:.4f}): "
+              f"{100 * (r['decay_td'] / r['decay_fd'] - 1):+.2f}%, max |TD - FD| {100 * r['mismatch']:.2f}% of peak")
     seeds = (11, 12) if args.quick else (11, 12, 13, 14, 15)
     spectral, ratios = jonswap_stats(db, radiation, tuning, seeds)
     print(f"\n3. JONSWAP Hs 2 m Tp 9 s beam, 3 h, default tuning: std / spectral value, seeds {seeds}")

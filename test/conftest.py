@@ -71,5 +71,6 @@ def radiation(bundled_db):
 def fitted_db(bundled_db, radiation):
     """The bundled database with A(omega), B(omega) replaced by the radiation fit's own."""
     db = bundled_db.subset(bundled_db.dof_names)
-    db.added_mass, db.radiation_damping = radiation.coefficients(db.omega, db.added_mass_inf)
+    db.added_mass, db.radiation_damping = radiation.coefficients(db.omega)
+    db.added_mass_inf = radiation.added_mass_inf
     return db

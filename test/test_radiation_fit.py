@@ -20,8 +20,10 @@ from floating_body_node.core.radiation import (
     RadiationFitError,
     RadiationStateSpace,
     check_passivity,
+    fit_database,
     fit_radiation,
     kernel_time_grid,
+    kramers_kronig_added_mass_inf,
     retardation_kernel,
 )
 
@@ -279,6 +281,37 @@ def test_response_weighting_reproduces_the_motions():
     assert errors[1] < 0.6 * errors[0] and errors[1] < 0.006, errors
 
 
+def test_kramers_kronig_added_mass_inf_of_a_known_kernel():
+    # the exact kernel's A_inf from its A(omega), B(omega) alone, to a small fraction of the spread of A;
+    # the estimates agree over the band (a consistent database)
+    kernel = passive_kernel()
+    for omega, tol in ((OMEGA, 1e-3), (np.arange(0.02, 10.0, 0.02), 1e-5)):
+        a, b = kernel.coefficients(omega, 5e6)
+        a_inf, spread = kramers_kronig_added_mass_inf(omega, a, b, (0.02, 2.4))
+        assert abs(a_inf - 5e6) < tol * np.ptp(a), (omega[-1], a_inf)
+        assert spread < 1e-3 * np.ptp(a)
+
+
+def test_consistent_added_mass_inf_repairs_a_wrong_one():
+    # A_inf 1 % (of the spread of A) off: made consistent, it comes back to the exact kernel's and the
+    # motions follow the data to 0.01 %; the system carries the A_inf it goes with
+    kernel = passive_kernel()
+    omega = np.arange(0.02, 6.0, 0.02)
+    _, a, b, a_inf = one_mode(kernel, omega=omega)
+    a_inf_db = a_inf + 0.01 * np.ptp(a)
+    mass, stiffness = np.array([[2e7]]), np.array([[0.64 * 3.3e7]])
+    ss = fit_radiation(omega, a, b, a_inf_db, mass=mass, stiffness=stiffness, order=6, omega_fit_max=None,
+                       consistent_added_mass_inf=True)
+    assert abs(ss.added_mass_inf[0, 0] - a_inf[0, 0]) < 1e-4 * np.ptp(a)
+    assert check_passivity(ss, DENSE)[0]
+    a_fit, b_fit = ss.coefficients(omega)
+    exact = one_mode_motion(omega, a[:, 0, 0], b[:, 0, 0], mass[0, 0], stiffness[0, 0])
+    motion = one_mode_motion(omega, a_fit[:, 0, 0], b_fit[:, 0, 0], mass[0, 0], stiffness[0, 0])
+    assert np.max(np.abs(motion / exact - 1.0)) < 1e-4
+    fixed = fit_radiation(omega, a, b, a_inf_db, mass=mass, stiffness=stiffness, order=6, omega_fit_max=None)
+    np.testing.assert_array_equal(fixed.added_mass_inf, a_inf_db)
+
+
 def test_threshold_and_dry_modes_select_the_couplings():
     kernel = passive_kernel()
     a, b = kernel.coefficients(OMEGA, 5e6)
@@ -352,12 +385,20 @@ RAO_HEADINGS_DEG = (90.0, 135.0)
 RAO_TUNINGS = (None, {"roll": 1.0e8, "pendulum_alpha": 2.0e6, "pendulum_gamma": 2.0e6})
 #: ... wherever a mode moves more than this fraction of its maximum over the band, ...
 RAO_SHOWN = 0.1
-#: ... to within these.  The target was 0.5 % and 0.5 deg; order 8 reaches 0.82 % (sway, 135 deg)
-#: and 0.48 deg.  The amplitude is limited by the database: its A_inf is 0.8 % (heave) and 0.5 %
-#: (pitch) above the value that A(omega), B(omega) imply (Kramers-Kronig), which no passive kernel
-#: can reproduce (heave alone keeps 0.55 %; module docstring of radiation.py, "Weighting").
+#: ... to within these, modes and the wire tension (the payload's vertical acceleration, the most
+#: sensitive output).  The database's A_inf is 0.8 % (heave) and 0.5 % (pitch) above the value that
+#: A(omega), B(omega) imply (Kramers-Kronig), which no passive kernel can reproduce; fit_database
+#: fits A_inf with the kernel (module docstring of radiation.py), which brings heave from 0.55 % to
+#: 0.05 % and the tension from 1.6 % to 0.65 %; the largest error left is sway's, 0.9 % at 90 deg.
 RAO_AMPLITUDE_TOL = 0.010
 RAO_PHASE_TOL_DEG = 0.6
+
+
+def with_tension(db, omega, x):
+    """The mode RAOs (n_omega, N) and the wire tension's, from the frequency-domain load map."""
+    from floating_body_node.core.model import load_raos
+    names, loads = load_raos(db, x, omega)
+    return np.column_stack([x, loads[:, names.index("wire_tension")]])
 
 
 @pytest.fixture(scope="module")
@@ -366,9 +407,7 @@ def barge_fit():
         pytest.skip(f"{BUNDLED_DB} not found: run the precompute")
     from floating_body_node.core.database import load_database
     db = load_database(BUNDLED_DB)
-    ss = fit_radiation(db.omega, db.added_mass, db.radiation_damping, db.added_mass_inf, db.wetted_dof,
-                       mass=db.mass, stiffness=db.stiffness)
-    return db, ss
+    return db, fit_database(db)
 
 
 def test_crane_barge_radiation_model(barge_fit):
@@ -390,8 +429,11 @@ def test_crane_barge_radiation_model(barge_fit):
         if f.i == f.j:
             # B and the kernel follow the data; A does not everywhere (its A_inf is inconsistent), the
             # RAO test checks it where it matters
-            assert f.r2_damping > 0.97, f
-            assert f.r2_kernel_tail > 0.98, f
+            # roll: with its Kramers-Kronig A_inf (-0.13 %) the fit gives up some damping above the
+            # fitted band (2.4 - 3 rad/s), 0.96 / 0.956 where the database's A_inf gave > 0.97 / 0.98
+            low = 0.95 if db.dof_names[f.i] == "roll" else 0.97
+            assert f.r2_damping > low, f
+            assert f.r2_kernel_tail > low + 0.005 if low < 0.97 else f.r2_kernel_tail > 0.98, f
     k_fit = ss.transfer(np.concatenate([[0.0], db.omega]))
     assert np.abs(k_fit[0]).max() < 1e-12 * np.abs(k_fit).max()
     assert not k_fit[:, 6:].any() and not k_fit[:, :, 6:].any()     # the dry pendulum modes
@@ -401,20 +443,21 @@ def test_crane_barge_raos_of_the_fit(barge_fit):
     from floating_body_node.core.frequency_domain import rao
     db, ss = barge_fit
     fitted = db.subset(db.dof_names)
-    fitted.added_mass, fitted.radiation_damping = ss.coefficients(db.omega, db.added_mass_inf)
+    fitted.added_mass, fitted.radiation_damping = ss.coefficients(db.omega)
     omega = db.omega[(db.omega >= RAO_BAND[0] - 1e-9) & (db.omega <= RAO_BAND[1] + 1e-9)]
-    amplitude_error = np.zeros(db.n_dof)
-    phase_error = np.zeros(db.n_dof)
+    names = tuple(db.dof_names) + ("wire_tension",)
+    amplitude_error = np.zeros(len(names))
+    phase_error = np.zeros(len(names))
     for tuning in RAO_TUNINGS:
         for heading in RAO_HEADINGS_DEG:
-            reference = rao(db, omega, heading, tuning)
-            fit = rao(fitted, omega, heading, tuning)
+            reference = with_tension(db, omega, rao(db, omega, heading, tuning))
+            fit = with_tension(db, omega, rao(fitted, omega, heading, tuning))
             shown = np.abs(reference) > RAO_SHOWN * np.abs(reference).max(axis=0)
             amplitude = np.abs(np.abs(fit) / np.abs(reference) - 1.0)
             phase = np.abs(np.degrees(np.angle(fit / reference)))
             amplitude_error = np.maximum(amplitude_error, np.where(shown, amplitude, 0.0).max(axis=0))
             phase_error = np.maximum(phase_error, np.where(shown, phase, 0.0).max(axis=0))
     report = ", ".join(f"{name} {100 * a:.2f} % {p:.2f} deg"
-                       for name, a, p in zip(db.dof_names, amplitude_error, phase_error))
+                       for name, a, p in zip(names, amplitude_error, phase_error))
     assert amplitude_error.max() < RAO_AMPLITUDE_TOL, report
     assert phase_error.max() < RAO_PHASE_TOL_DEG, report

@@ -195,9 +195,10 @@ def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarr
     Parameters
     ----------
     db
-        The database (``A_inf``, and ``M``, ``C`` unless given).
+        The database (``M``, ``C`` unless given; ``A_inf`` unless the radiation carries its own).
     radiation
-        A :class:`.radiation.RadiationStateSpace` (``a``, ``b``, ``c``), or None for no memory.
+        A :class:`.radiation.RadiationStateSpace` (``a``, ``b``, ``c`` and the ``added_mass_inf``
+        that goes with them), or None for no memory.
     extra_damping
         Linear damping per mode (N,) [N s/m or N m s/rad].
     mass, stiffness
@@ -208,7 +209,11 @@ def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarr
     n = db.n_dof
     mass = db.mass if mass is None else mass
     stiffness = db.stiffness if stiffness is None else stiffness
-    inertia = mass + db.added_mass_inf
+    # the A_inf that goes with the fitted kernel (fitted with it, Kramers-Kronig consistent with
+    # A(omega), B(omega)), else the database's
+    added_mass_inf = getattr(radiation, "added_mass_inf", None)
+    added_mass_inf = db.added_mass_inf if added_mass_inf is None else added_mass_inf
+    inertia = mass + added_mass_inf
     inv = np.linalg.inv(inertia)
     if radiation is None:
         ar, br, cr = np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0))

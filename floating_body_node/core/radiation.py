@@ -101,6 +101,27 @@ puts the unavoidable misfit where the motions do not feel it (the heave
 motions then keep an error of about 0.55 %, against 1.6 % for a fit exact in
 ``B`` and consistent in ``A``).
 
+Infinite-frequency added mass
+-----------------------------
+The BEM ``A_inf`` (a separate solve at infinite frequency) need not satisfy
+the Kramers-Kronig relation with the finite-frequency data, and then no
+passive kernel fits ``A(omega)``.  With ``consistent_added_mass_inf=True`` (the
+default of :func:`fit_database`) the ``A_inf`` of a mode is replaced by the
+value its own ``A(omega)``, ``B(omega)`` imply
+(:func:`kramers_kronig_added_mass_inf`, the median over the fitted band) where
+the data resolve it: its damping at ``omega_fit_max`` below ``KK_MAX_TAIL`` (20 %)
+of its peak (the rest of the integral is carried by the ``1 / omega^2`` tail).
+On the crane barge that is heave (-0.83 %, the estimates spread by 0.10 % over
+the band), pitch (-0.54 %, 0.10 %) and roll (-0.13 %, 0.04 %); surge, sway and
+yaw keep 30 % of their peak damping at 2.4 rad/s and the database's ``A_inf``.
+A free
+``A_inf`` parameter in the rational fit was tried and rejected: a pole near
+the top of the band mimics ``i omega A_inf`` and the two trade off (roll's
+damping R^2 fell to 0.87).  :attr:`RadiationStateSpace.added_mass_inf` holds
+the ``A_inf`` that goes with the kernel; the time-domain model uses it, and
+the frequency-domain reference (``rao``) keeps the database's ``A(omega)``,
+``B(omega)``.
+
 Passivity
 ---------
 The Hermitian part of ``K_fit(i omega)`` restricted to each group of coupled
@@ -207,6 +228,7 @@ __all__ = [
     "check_passivity",
     "kernel_time_grid",
     "r2_score",
+    "kramers_kronig_added_mass_inf",
 ]
 
 #: Default upper end of the pole band, as a multiple of the top data frequency.
@@ -232,6 +254,10 @@ SENSITIVITY_FLOOR = 0.01
 SENSITIVITY_BAND = (0.2, 1.6)
 SENSITIVITY_OUT_OF_BAND = 0.3
 SENSITIVITY_REFERENCE_FLOOR = 0.02
+#: fit_radiation(consistent_added_mass_inf=True) replaces A_inf of a mode by its Kramers-Kronig value
+#: only where the mode's damping has fallen below this fraction of its peak at the top of the fitted
+#: data (module docstring, "Infinite-frequency added mass").
+KK_MAX_TAIL = 0.2
 #: Top of the fitted data [rad/s] (the default of fit_radiation(omega_fit_max=...)).
 OMEGA_FIT_MAX = 2.4
 #: Points of the log grid of the passivity rows of the pole fit.
@@ -322,12 +348,17 @@ class RadiationStateSpace:
     couplings : tuple of CouplingFit
         The kept couplings, sorted by ``(i, j)``; their states follow in ``a`` in
         that order.
+    added_mass_inf : np.ndarray or None
+        (N, N) the ``A_inf`` that goes with this kernel in the Cummins equation
+        (the data's, or its Kramers-Kronig value, ``fit_radiation(...,
+        consistent_added_mass_inf=True)``); None if unknown (a hand-built system).
     """
 
     a: np.ndarray
     b: np.ndarray
     c: np.ndarray
     couplings: tuple[CouplingFit, ...]
+    added_mass_inf: np.ndarray | None = None
 
     @property
     def n_states(self) -> int:
@@ -376,15 +407,21 @@ class RadiationStateSpace:
             out += cb @ phi @ bb
         return out
 
-    def coefficients(self, omega: np.ndarray, added_mass_inf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def coefficients(self, omega: np.ndarray, added_mass_inf: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
         """Added mass and damping reconstructed from the fit, ``(A_fit, B_fit)``, each (n_omega, N, N).
 
         ``A_fit = A_inf + Im K_fit(i omega) / omega`` and ``B_fit = Re K_fit(i omega)``
-        (``omega > 0``).
+        (``omega > 0``); ``A_inf`` is the system's own :attr:`added_mass_inf`
+        unless given.
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=float))
         if np.any(omega <= 0):
             raise RadiationFitError("coefficients: the added mass needs omega > 0")
+        if added_mass_inf is None:
+            if self.added_mass_inf is None:
+                raise RadiationFitError("coefficients: this system carries no A_inf; pass added_mass_inf")
+            added_mass_inf = self.added_mass_inf
         k = self.transfer(omega)
         return np.asarray(added_mass_inf)[None] + k.imag / omega[:, None, None], k.real
 
@@ -483,6 +520,54 @@ def retardation_kernel(omega: np.ndarray, damping: np.ndarray, t: np.ndarray, *,
         si = special.sici(top * t)[0]
         kernel = kernel + (top * np.cos(top * t) - top ** 2 * t * (0.5 * np.pi - si))[:, None] * values[-1]
     return ((2.0 / np.pi) * kernel).reshape((t.size,) + trailing)
+
+
+def kramers_kronig_added_mass_inf(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray,
+                                  band: tuple[float, float]) -> tuple[float, float]:
+    """``A_inf`` implied by tabulated ``A(omega)``, ``B(omega)`` of one coupling (Kramers-Kronig).
+
+    ``A_inf = A(omega) - (2/pi) PV int_0^inf B(nu) / (nu^2 - omega^2) dnu`` at each
+    data frequency in ``band``, written as the regular integral of ``(B(nu) -
+    B(omega)) / (nu^2 - omega^2)`` (``PV int_0^inf dnu / (nu^2 - omega^2) = 0``),
+    trapezoidal on the data (``B(0) = 0``), the ``nu = omega`` point by the slope
+    of ``B``; above the top frequency ``B`` continues as ``B_top (top / nu)^2``
+    (the law of a rational kernel), integrated exactly.
+
+    Parameters
+    ----------
+    omega : np.ndarray
+        (n_omega,) increasing positive frequencies [rad/s].
+    added_mass, damping : np.ndarray
+        (n_omega,) ``A_ij``, ``B_ij``.
+    band : (float, float)
+        The frequencies [rad/s] whose estimates are combined (their median).
+
+    Returns
+    -------
+    a_inf : float
+        The median of the estimates.
+    spread : float
+        Their 5 - 95 % range: about zero for data consistent with some ``A_inf``.
+    """
+    omega = np.asarray(omega, dtype=float)
+    _check_omega(omega, allow_zero=False)
+    nu = np.concatenate([[0.0], omega])
+    b_nu = np.concatenate([[0.0], np.asarray(damping, dtype=float)])
+    slope = np.gradient(b_nu, nu)
+    top, b_top = omega[-1], float(b_nu[-1])
+    estimates = []
+    for k in np.flatnonzero((omega >= band[0]) & (omega <= band[1]) & (omega < top)):
+        w, b_w = omega[k], b_nu[k + 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = (b_nu - b_w) / (nu ** 2 - w ** 2)
+        f[k + 1] = slope[k + 1] / (2.0 * w)
+        log = math.log((top + w) / (top - w)) / (2.0 * w)      # int_top^inf dnu / (nu^2 - w^2)
+        tail = b_top * top ** 2 / w ** 2 * (log - 1.0 / top) - b_w * log
+        estimates.append(added_mass[k] - (2.0 / np.pi) * (np.trapezoid(f, nu) + tail))
+    if not estimates:
+        raise RadiationFitError(f"kramers_kronig_added_mass_inf: no data frequency in the band {band} rad/s")
+    estimates = np.array(estimates)
+    return float(np.median(estimates)), float(np.percentile(estimates, 95) - np.percentile(estimates, 5))
 
 
 def kernel_time_grid(omega: np.ndarray) -> np.ndarray:
@@ -1238,7 +1323,8 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
                   pole_band: tuple[float, float] | None = None, screen_data: bool = True,
                   mass: np.ndarray | None = None, stiffness: np.ndarray | None = None,
                   motion_band: tuple[float, float] = MOTION_BAND,
-                  omega_fit_max: float | None = OMEGA_FIT_MAX) -> RadiationStateSpace:
+                  omega_fit_max: float | None = OMEGA_FIT_MAX,
+                  consistent_added_mass_inf: bool = False) -> RadiationStateSpace:
     """Identify a stable, passive state-space model of the radiation memory ``mu(t)``.
 
     See the module docstring for the model, the constraints and the method.
@@ -1282,6 +1368,11 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
     omega_fit_max : float or None
         Data above this frequency [rad/s] are not fitted (None: all are); the
         passivity enforcement still covers all frequencies.
+    consistent_added_mass_inf : bool
+        Replace ``A_inf`` of the modes whose data resolve it by the value that
+        ``A(omega)``, ``B(omega)`` imply (module docstring, "Infinite-frequency
+        added mass"); the result's ``added_mass_inf`` is the one the model must
+        use with this kernel.
 
     Returns
     -------
@@ -1360,6 +1451,14 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
                                     f"found {value}")
         return int(value)
 
+    added_mass_inf = added_mass_inf.copy()
+    if consistent_added_mass_inf:
+        top = int(np.flatnonzero(in_fit)[-1])
+        for d in np.flatnonzero(wetted):
+            b_d = damping[:, d, d]
+            if np.abs(b_d).max() > 0 and abs(b_d[top]) <= KK_MAX_TAIL * np.abs(b_d).max():
+                added_mass_inf[d, d] = kramers_kronig_added_mass_inf(omega, added_mass[:, d, d], b_d,
+                                                                     (omega[0], omega[top]))[0]
     # each ordered coupling is fitted to its own data (module docstring, "Reciprocity")
     k_own = damping + 1j * omega[:, None, None] * (added_mass - added_mass_inf[None])
     b_sym = 0.5 * (damping + np.swapaxes(damping, 1, 2))
@@ -1461,7 +1560,7 @@ def fit_radiation(omega: np.ndarray, added_mass: np.ndarray, damping: np.ndarray
         b[s, j] = bb
         c[i, s] = cb
         start += bb.size
-    return RadiationStateSpace(a=a, b=b, c=c, couplings=tuple(fits))
+    return RadiationStateSpace(a=a, b=b, c=c, couplings=tuple(fits), added_mass_inf=added_mass_inf)
 
 
 # --------------------------------------------------------------------------- passivity check
@@ -1547,11 +1646,15 @@ def _diagonal_blocks(a: np.ndarray) -> list[np.ndarray]:
     return [np.array(g) for g in _groups(nodes, list(zip(rows.tolist(), cols.tolist())))]
 
 
-def fit_database(db, *, order: int = 8) -> RadiationStateSpace:
+def fit_database(db, *, order: int = 8, consistent_added_mass_inf: bool = True) -> RadiationStateSpace:
     """The radiation fit of a :class:`~floating_body_node.core.database.HydroDatabase`, weighted by its motions.
 
     The database's generalized mass and restoring weight the misfit of each
-    coupling by how much it moves the vessel (see :func:`fit_radiation`).
+    coupling by how much it moves the vessel, and ``A_inf`` is made consistent
+    with ``A(omega)``, ``B(omega)`` where they resolve it (see
+    :func:`fit_radiation`): the time-domain model uses ``M +
+    result.added_mass_inf``.
     """
     return fit_radiation(db.omega, db.added_mass, db.radiation_damping, db.added_mass_inf, db.wetted_dof,
-                         order=order, mass=db.mass, stiffness=db.stiffness)
+                         order=order, mass=db.mass, stiffness=db.stiffness,
+                         consistent_added_mass_inf=consistent_added_mass_inf)
