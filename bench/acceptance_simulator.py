@@ -5,8 +5,9 @@
 1. Regular waves at 90 and 135 deg, omega 0.3..1.4 rad/s: steady-state amplitude and phase of
    every mode and of the wire tension from a time-domain run, against ``floating-body rao``
    (the database's A, B, F), with the default tuning of config/params.yaml and with none.
-2. Free decay of heave, roll, pitch and both pendulum modes: periods against the
-   frequency-domain natural periods.
+2. Free decay of heave, roll, pitch and both pendulum modes: the same impulse along each natural
+   mode shape in the time domain and synthesized from the frequency domain, fitted alike; and the
+   complex roots of the frequency domain against the time-domain model's eigenvalues.
 3. JONSWAP Hs 2 m, Tp 9 s, beam seas, 3 hours: std of sway, roll, both pendulum angles and
    the tension against the spectral values, several seeds.
 4. Prediction skill 1 - RMSE / std(truth) at 5, 10, 20 s for roll, both pendulum angles and
