@@ -37,11 +37,21 @@ def wave(n, rate_hz=10.0, t0_s=100.0, seed=0):
     return t, z
 
 
+def as_message(topic, msg):
+    """Trajectories come as CDR bytes: read them back as rclpy does."""
+    if isinstance(msg, bytes):
+        from rclpy.serialization import deserialize_message
+        from trajectory_msgs.msg import JointTrajectory
+        assert OUTPUT_TOPICS[topic] == "trajectory_msgs/msg/JointTrajectory"
+        return deserialize_message(msg, JointTrajectory)
+    return msg
+
+
 def run(pipe, t, z, frames=None):
     by_topic: dict[str, list] = {}
     for i, (ti, zi) in enumerate(zip(t, z)):
         for topic, msg in pipe.process(cv.elevation_message(int(ti), float(zi), "" if frames is None else frames[i])):
-            by_topic.setdefault(topic, []).append(msg)
+            by_topic.setdefault(topic, []).append(as_message(topic, msg))
     return by_topic
 
 
@@ -110,7 +120,7 @@ def test_bad_samples_change_nothing(params, bundled_db, radiation):
             value, shift = bad[(i // 37) % len(bad)]
             assert pipe.process(cv.elevation_message(int(ti) + shift - (NS // 10 if shift == 0 else 0), value)) == []
         for topic, msg in pipe.process(cv.elevation_message(int(ti), float(zi))):
-            out.setdefault(topic, []).append(msg)
+            out.setdefault(topic, []).append(as_message(topic, msg))
     assert pipe.stream.stats.rejected.total() >= 10
     assert np.array_equal(positions(clean["motions"]), positions(out["motions"]))
 
@@ -205,3 +215,15 @@ def test_parameter_file_errors_say_what_to_fix(tmp_path):
     with pytest.raises(ParameterError, match="3 values"):
         check_value("crane_tip", [1.0, 2.0])
     assert defaults()["payload_mass"] is None
+
+
+def test_trajectory_bytes_equal_the_serialized_message():
+    from floating_body_node.bag.cdr import serialize
+    rng = np.random.default_rng(3)
+    offsets = np.arange(201) * 0.1
+    for cols, with_rates in ((8, True), (9, False), (0, False)):
+        pos = rng.normal(size=(201, cols))
+        rates = (pos * 2, pos * 3) if with_rates else (None, None)
+        names = [f"joint_{i}" * (i % 3 + 1) for i in range(cols)]
+        msg = cv.trajectory(1_797_000_000_123_456_789, "vessel", names, offsets, pos, *rates)
+        assert cv.trajectory_cdr(1_797_000_000_123_456_789, "vessel", names, offsets, pos, *rates) == serialize(msg)

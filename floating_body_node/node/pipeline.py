@@ -9,8 +9,9 @@ Per simulator step ``t_k`` (the grid of :mod:`..core.elevation_stream`):
 
 - ``motions``: the modes now (the nowcast: prediction from the confirmed state
   over the excitation's lead time), position and velocity;
-- ``motions/confirmed``: the exact response ``lead_time`` behind now, stamped
-  with its own time (equal to a whole-record run on the same input);
+- ``motions/confirmed``, ``loads/confirmed``, ``payload/confirmed``: the exact
+  response ``lead_time`` behind now, stamped with its own time (equal to a
+  whole-record run on the same input);
 - ``loads``, ``payload``, ``crane_tip_wrench``, ``vessel_pose``: the payload
   and the loads now, and the vessel's pose (for RViz, Foxglove).
 
@@ -46,6 +47,8 @@ INPUT_TOPICS = {
 OUTPUT_TOPICS = {
     "motions": "sensor_msgs/msg/JointState",
     "motions/confirmed": "sensor_msgs/msg/JointState",
+    "loads/confirmed": "sensor_msgs/msg/JointState",
+    "payload/confirmed": "sensor_msgs/msg/JointState",
     "loads": "sensor_msgs/msg/JointState",
     "payload": "sensor_msgs/msg/JointState",
     "crane_tip_wrench": "geometry_msgs/msg/WrenchStamped",
@@ -58,7 +61,7 @@ OUTPUT_TOPICS = {
 }
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
-Outgoing = tuple[str, Any]          # (relative topic, message)
+Outgoing = tuple[str, Any]          # (relative topic, message object or its CDR bytes)
 
 
 @dataclass
@@ -326,8 +329,15 @@ class VesselPipeline:
         out = self.now_messages(t_ns, now)
         if np.all(np.isfinite(confirmed)):
             t_c = t_ns - pred.n_lead * self.stream.dt_ns
-            out.insert(1, ("motions/confirmed", cv.joint_state(t_c, self.params["body_frame"], self.dof_names,
-                                                               confirmed[self._q], confirmed[self._qd])))
+            body = self.params["body_frame"]
+            out.append(("motions/confirmed", cv.joint_state(t_c, body, self.dof_names, confirmed[self._q],
+                                                            confirmed[self._qd])))
+            if self.has_crane:
+                out.append(("loads/confirmed", cv.joint_state(t_c, body, cv.LOAD_OUTPUTS,
+                                                              effort=confirmed[self._loads])))
+                out.append(("payload/confirmed", cv.joint_state(t_c, self.params["earth_frame"],
+                                                                cv.PAYLOAD_OUTPUTS,
+                                                                position=confirmed[self._payload])))
         self.step_timing.add(time.perf_counter() - t0)
         return out
 
@@ -364,17 +374,18 @@ class VesselPipeline:
         mean, std, offsets = prediction.mean, prediction.std, prediction.time_offsets
         body = self.params["body_frame"]
         q, qd, qdd = self._q, self._qd, self._qdd
+        # trajectories go out as CDR bytes built directly (a message object of 201 points costs ms)
         out: list[Outgoing] = [
-            ("prediction", cv.trajectory(t_ns, body, self.dof_names, offsets, mean[:, q], mean[:, qd],
-                                         mean[:, qdd])),
-            ("prediction/std", cv.trajectory(t_ns, body, self.dof_names, offsets, std[:, q], std[:, qd],
-                                             std[:, qdd])),
+            ("prediction", cv.trajectory_cdr(t_ns, body, self.dof_names, offsets, mean[:, q], mean[:, qd],
+                                             mean[:, qdd])),
+            ("prediction/std", cv.trajectory_cdr(t_ns, body, self.dof_names, offsets, std[:, q], std[:, qd],
+                                                 std[:, qdd])),
         ]
         if self.has_crane:
             cols = np.concatenate([self._loads, self._payload])
             names = cv.LOAD_OUTPUTS + cv.PAYLOAD_OUTPUTS
-            out.append(("prediction/loads", cv.trajectory(t_ns, body, names, offsets, mean[:, cols])))
-            out.append(("prediction/loads_std", cv.trajectory(t_ns, body, names, offsets, std[:, cols])))
+            out.append(("prediction/loads", cv.trajectory_cdr(t_ns, body, names, offsets, mean[:, cols])))
+            out.append(("prediction/loads_std", cv.trajectory_cdr(t_ns, body, names, offsets, std[:, cols])))
         window = prediction.lift_window
         if window is not None:
             self.last_lift_window = window

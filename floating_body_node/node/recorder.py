@@ -133,9 +133,11 @@ class Recorder:
             self._fail(exc)
 
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
-        """Record a message object (serialized exactly, :mod:`..bag.cdr`)."""
+        """Record a message object (serialized exactly, :mod:`..bag.cdr`) or its CDR bytes."""
         if self._queue is not None:
             self._put(topic, msg, log_time_ns)
+        elif isinstance(msg, (bytes, bytearray)):
+            self._write_now(topic, msg, log_time_ns)
         elif self._writer is not None:
             self._write_now(topic, cdr.serialize(msg), log_time_ns)
 
