@@ -7,12 +7,12 @@ floating_body:
     time_step: 0.05              # simulator step [s]; the input is resampled to it
     horizon: 20.0                # prediction horizon [s]
     prediction_rate: 2.0         # predictions published per second [Hz]
-    prediction_stride: 2         # simulator steps between published prediction points
+    prediction_stride: 4         # simulator steps between published prediction points (0.2 s)
     # linear damping added per mode, in the database's mode order
     # (surge, sway, heave, roll, pitch, yaw, pendulum_alpha, pendulum_gamma) [N s/m, N m s/rad]:
     # roll about 2 % of critical (bilge and skin friction that potential flow misses),
     # the pendulum about 1 % of critical (wire and air)
-    extra_damping: [0.0, 0.0, 0.0, 1.0e8, 0.0, 0.0, 3.0e6, 3.0e6]
+    extra_damping: [0.0, 0.0, 0.0, 1.0e+8, 0.0, 0.0, 3.0e+6, 3.0e+6]
     payload_mass: 400000.0       # [kg]
     wire_length: 25.0            # [m]
     crane_tip: [30.0, 12.0, 45.0]  # body frame [m]
@@ -24,3 +24,17 @@ floating_body:
     lift_max_dynamic_tension: 200000.0  # |tension - m g| [N]
     lift_min_duration: 5.0       # [s]
     lift_confidence: 0.9
+    input_gap_bridge: 2.0        # holes in the input up to this long are bridged [s]; longer: re-initialise
+    max_elevation: 20.0          # |elevation| beyond this is refused [m]
+    elevation_frame: ""          # frame id the samples must carry ("" accepts any)
+    earth_frame: world           # frames of the outputs
+    body_frame: vessel
+    crane_tip_frame: crane_tip
+    record: true                 # record inputs and outputs to an MCAP bag (rosbag2 layout)
+    record_path: ""              # "" = floating_body_<UTC date-time> in the working directory
+    record_compression: zstd
+    record_max_file_size: 0      # roll over to a new .mcap after this many bytes (0: never)
+    record_max_duration: 0.0     # ... or after this many seconds (0: never)
+    record_prediction_period: 10.0  # keep one prediction per this many seconds in the bag (0: all)
+    record_flush_interval: 1.0   # the bag reaches the disk at least this often [s]
+    diagnostics_period: 1.0      # /diagnostics period [s]

@@ -1,4 +1,4 @@
-"""The ``floating-body`` umbrella command: ``precompute``, ``rao`` (and later ``replay``, ``waves``, ``plot``).
+"""The ``floating-body`` umbrella command: ``precompute``, ``rao``, ``replay`` (``waves``, ``play``, ``plot``).
 
 Every subcommand turns a bad input into one clear error line and exit code 2.
 """
@@ -85,6 +85,23 @@ def _cmd_rao(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .node.parameters import load_parameter_file
+    from .resources import share_directory
+    from .tools.replay import replay
+
+    params_file = args.params or str(share_directory() / "config" / "params.yaml")
+    params = load_parameter_file(params_file)
+    summary = replay(args.input, args.output, params, hindcast=args.hindcast, heading_deg=args.heading,
+                     topic=args.topic, progress=not args.no_progress and sys.stderr.isatty())
+    rejected = sum(summary.rejected.values())
+    print(f"replayed {summary.samples} samples ({summary.record_s:.0f} s of record) in {summary.wall_s:.1f} s "
+          f"(x{summary.real_time_factor:.0f} real time), heading {summary.heading_deg:g} deg from "
+          f"{summary.heading_source}; {rejected} samples refused; wrote {summary.messages_written} messages "
+          f"to {summary.output}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``floating-body``."""
     parser = argparse.ArgumentParser(
@@ -119,6 +136,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--extra-damping", action="append", default=[], metavar="MODE=VALUE[,...]",
                    help="linear damping per mode [N s/m or N m s/rad], e.g. roll=1e8 (after --params)")
     p.set_defaults(func=_cmd_rao)
+
+    p = sub.add_parser("replay", help="run the node's code path over a wave bag, write the bag it publishes")
+    p.add_argument("input", help="bag directory (or .mcap file) with wave_elevation (geometry_msgs/PointStamped)")
+    p.add_argument("--output", "-o", required=True, help="bag directory to create")
+    p.add_argument("--params", help="node parameter file (default: the bundled config/params.yaml)")
+    p.add_argument("--hindcast", action="store_true",
+                   help="the whole record is known: exact linear response, no predictions")
+    p.add_argument("--heading", type=float, help="wave heading [deg] (default: the bag's, else the parameters')")
+    p.add_argument("--topic", help="the elevation topic, when the bag has several")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_replay)
     return parser
 
 

@@ -78,11 +78,10 @@ def test_confirmed_motions_equal_the_whole_record_run(params, bundled_db, radiat
     got = positions(confirmed)
     assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref), axis=0).max()
     assert [m.name for m in confirmed[:1]][0] == list(bundled_db.dof_names)
-    # now-time outputs: one per grid step, stamped with it
-    assert len(out["motions"]) == len(grid)
-    assert cv.from_time(out["motions"][-1].header.stamp) == grid[-1]
+    # now-time outputs: one per sample, stamped with it
+    assert [cv.from_time(m.header.stamp) for m in out["motions"]] == t.tolist()
     for topic in ("loads", "payload", "crane_tip_wrench", "vessel_pose"):
-        assert len(out[topic]) == len(grid)
+        assert len(out[topic]) == len(t)
     assert set(out) <= set(OUTPUT_TOPICS)
 
 
@@ -102,7 +101,7 @@ def test_perfect_forecast_makes_the_motions_now_exact(params, bundled_db, radiat
     eta = np.interp(grid, t_full, z_full)
     sim = Simulator(bundled_db, radiation, dt=0.05, heading_deg=90.0, extra_damping=params["extra_damping"],
                     crane=pipe.sim.crane)
-    whole = sim.simulate_elevation(eta)[:2 * len(t) - 1, :8]
+    whole = sim.simulate_elevation(eta)[:2 * len(t) - 1:2, :8]          # at the sample times
     got = positions(motions)
     late = slice(len(got) // 2, None)      # after the warm-up at the start of the record
     err = np.max(np.abs(got[late] - whole[late]))
@@ -139,7 +138,7 @@ def test_a_gap_reinitialises_and_the_node_goes_on(params, bundled_db, radiation)
     t2 = t + (t[-1] - t[0]) + 60 * NS                                 # a minute of silence
     out = run(pipe, t2, z)
     assert pipe.reinitialisations == 1 and pipe.stream.stats.gaps == 1
-    assert len(out["motions"]) == 2 * len(t2) - 1
+    assert len(out["motions"]) == len(t2)
     fresh = run(make(params, bundled_db, radiation), t2, z)
     assert np.allclose(positions(fresh["motions"]), positions(out["motions"]), rtol=0, atol=1e-12)
     status = pipe.statuses(0)[0]

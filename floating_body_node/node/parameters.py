@@ -59,7 +59,7 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("horizon", 20.0, "prediction horizon after now [s]", 1.0, 120.0, read_only=True),
     ParameterSpec("prediction_rate", 2.0, "predictions published per second of input time [Hz]; 0: none",
                   0.0, 20.0),
-    ParameterSpec("prediction_stride", 2, "simulator steps between published prediction points", 1, 100,
+    ParameterSpec("prediction_stride", 4, "simulator steps between published prediction points", 1, 100,
                   read_only=True),
     ParameterSpec("extra_damping", None, "linear damping added per mode, in the database's mode order "
                   "[N s/m for translations, N m s/rad for rotations]; one value per mode; not set: none",
@@ -101,6 +101,9 @@ SPECS: tuple[ParameterSpec, ...] = (
                   0, None, read_only=True),
     ParameterSpec("record_max_duration", 0.0, "start a new .mcap file after this many seconds; 0: never",
                   0.0, None, read_only=True),
+    ParameterSpec("record_prediction_period", 10.0, "keep one prediction (all its topics) per this many "
+                  "seconds in the bag; 0: every one published (they are most of a bag's size)", 0.0, 3600.0,
+                  read_only=True),
     ParameterSpec("record_flush_interval", 1.0, "longest time between flushes of the bag to disk [s]",
                   0.05, 10.0, read_only=True),
     ParameterSpec("diagnostics_period", 1.0, "period of the /diagnostics messages [s]", 0.1, 60.0,

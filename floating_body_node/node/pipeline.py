@@ -5,7 +5,9 @@ replayed bag goes through exactly the conversions, checks, simulator and
 predictor that run on the vessel.  Everything is driven by the stamps of the
 input (not the wall clock): the same input gives the same output.
 
-Per simulator step ``t_k`` (the grid of :mod:`..core.elevation_stream`):
+Per accepted sample, at the latest simulator step ``t_k`` it closes (the grid
+of :mod:`..core.elevation_stream`; a 10 Hz probe with the 0.05 s step closes
+two steps per sample, and the outputs go out once, at the sample's time):
 
 - ``motions``: the modes now (the nowcast: prediction from the confirmed state
   over the excitation's lead time), position and velocity;
@@ -59,6 +61,7 @@ OUTPUT_TOPICS = {
     "prediction/loads_std": "trajectory_msgs/msg/JointTrajectory",
     "lift_window": "diagnostic_msgs/msg/DiagnosticArray",
 }
+PREDICTION_TOPICS = ("prediction", "prediction/std", "prediction/loads", "prediction/loads_std")
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
 Outgoing = tuple[str, Any]          # (relative topic, message object or its CDR bytes)
@@ -268,8 +271,9 @@ class VesselPipeline:
         if update.restarted and update.gap_s > 0:
             self._reinitialise(update.gap_s)
         out: list[Outgoing] = []
-        for tk, zk in zip(update.times_ns, update.elevations):
-            out.extend(self._step(tk, zk))
+        last = len(update.times_ns) - 1
+        for i, (tk, zk) in enumerate(zip(update.times_ns, update.elevations)):
+            out.extend(self._step(tk, zk, publish=i == last))
         rate = self.params["prediction_rate"]
         if update.times_ns and rate > 0:
             t_now = update.times_ns[-1]
@@ -321,10 +325,12 @@ class VesselPipeline:
         self.log("warn", self.last_event)
 
     # -- one step --------------------------------------------------------------------------------
-    def _step(self, t_ns: int, elevation: float) -> list[Outgoing]:
+    def _step(self, t_ns: int, elevation: float, publish: bool = True) -> list[Outgoing]:
         t0 = time.perf_counter()
         pred = self.predictor
         confirmed = pred.push(elevation)
+        if not publish:
+            return []
         now, _ = pred.nowcast(self._forecast_after(t_ns))
         out = self.now_messages(t_ns, now)
         if np.all(np.isfinite(confirmed)):
@@ -403,8 +409,8 @@ class VesselPipeline:
         return out
 
     # -- diagnostics -----------------------------------------------------------------------------
-    def statuses(self, now_ns: int) -> list:
-        """Diagnostic statuses of the input and of the simulator."""
+    def statuses(self, now_ns: int, timings: bool = True) -> list:
+        """Diagnostic statuses of the input and of the simulator (``timings``: with processing times)."""
         st = self.stream.stats
         rejected = sum(st.rejected.values())
         values: dict[str, Any] = {"accepted": st.accepted, "rejected": rejected}
@@ -429,10 +435,11 @@ class VesselPipeline:
                   "horizon_s": self.params["horizon"], "ar_ready": self.predictor.ready,
                   "ar_refits": self.predictor.refit_count, "reinitialisations": self.reinitialisations,
                   "database": self.db.source}
-        values.update(self.sample_timing.summary(1e6, "us"))
-        values.update(self.step_timing.summary(1e6, "us"))
-        values.update(self.prediction_timing.summary(1e3, "ms"))
-        values.update(self.rebuild_timing.summary(1e3, "ms"))
+        if timings:
+            values.update(self.sample_timing.summary(1e6, "us"))
+            values.update(self.step_timing.summary(1e6, "us"))
+            values.update(self.prediction_timing.summary(1e3, "ms"))
+            values.update(self.rebuild_timing.summary(1e3, "ms"))
         if self.last_event:
             values["last_event"] = self.last_event
         if self.sim.crane is not None:

@@ -53,13 +53,17 @@ class Recorder:
         Offered QoS profiles per topic (default: reliable, keep last 10).
     custom_data
         String pairs for the bag's ``metadata.yaml``.
+    threaded
+        Queue the writes for a background thread (the live node).
+    decimate
+        Topic -> period [s]: keep one message of the topic per period of log time.
     """
 
     def __init__(self, path: str, topics: dict[str, str], *, compression: str = "zstd",
                  max_file_size_bytes: int = 0, max_duration_s: float = 0.0, flush_interval_s: float = 1.0,
                  log: Callable[[str, str], None] | None = None, qos: dict[str, list] | None = None,
                  custom_data: dict[str, str] | None = None, threaded: bool = False,
-                 queue_length: int = 200_000) -> None:
+                 queue_length: int = 200_000, decimate: dict[str, float] | None = None) -> None:
         self.path = str(Path(path))
         self.log = log or (lambda level, message: None)
         self.messages = 0
@@ -68,6 +72,9 @@ class Recorder:
         self.state = "off"
         self._writer: BagWriter | None = None
         self._queue: queue.Queue | None = None
+        # topics kept once per period of log time (the predictions: most of a bag's bytes)
+        self._decimate = {t: int(round(p * 1e9)) for t, p in (decimate or {}).items() if p > 0}
+        self._last_kept: dict[str, int] = {}
         self._thread: threading.Thread | None = None
         try:
             self._writer = BagWriter(self.path, compression=compression, max_file_size_bytes=max_file_size_bytes,
@@ -132,8 +139,20 @@ class Recorder:
         except (BagError, OSError) as exc:
             self._fail(exc)
 
+    def _keep(self, topic: str, log_time_ns: int) -> bool:
+        period = self._decimate.get(topic)
+        if period is None:
+            return True
+        last = self._last_kept.get(topic)
+        if last is not None and log_time_ns - last < period:
+            return False
+        self._last_kept[topic] = log_time_ns
+        return True
+
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
         """Record a message object (serialized exactly, :mod:`..bag.cdr`) or its CDR bytes."""
+        if not self._keep(topic, log_time_ns):
+            return
         if self._queue is not None:
             self._put(topic, msg, log_time_ns)
         elif isinstance(msg, (bytes, bytearray)):

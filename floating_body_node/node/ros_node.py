@@ -30,7 +30,7 @@ from rclpy.serialization import deserialize_message
 from ..core.errors import FloatingBodyError
 from . import conversions as cv
 from .parameters import NODE_NAME, SPECS, ParameterError, ParameterSpec, check_value
-from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, VesselPipeline
+from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PREDICTION_TOPICS, VesselPipeline
 from .recorder import Recorder, default_bag_path
 
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -91,7 +91,9 @@ class FloatingBodyNode(Node):
                                      max_file_size_bytes=values["record_max_file_size"],
                                      max_duration_s=values["record_max_duration"],
                                      flush_interval_s=values["record_flush_interval"], log=self._log, qos=qos,
-                                     threaded=True)
+                                     threaded=True,
+                                     decimate={self._resolved[t]: values["record_prediction_period"]
+                                               for t in PREDICTION_TOPICS})
         # the horizon (milliseconds) runs beside the samples, from a snapshot of the predictor
         self._prediction_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="prediction")
         self._prediction_busy = threading.Event()

@@ -1,0 +1,1 @@
+"""Offline tools on bags: replay (and waves, play)."""

@@ -1,0 +1,230 @@
+"""Bag replay: the node's own code path over every wave message of a bag, as fast as the machine allows.
+
+``floating-body replay INPUT --params config/params.yaml --output OUT [--hindcast]``
+
+Each ``wave_elevation`` (and ``wave_forecast``) message of the input goes
+through :class:`..node.pipeline.VesselPipeline` -- the conversions, checks,
+simulator and predictor the live node runs -- and what it gives is written
+with the node's :class:`..node.recorder.Recorder`, with the input's own log
+times.  Nothing depends on the wall clock: the same input and parameters give
+the same bag, byte for byte.
+
+With ``hindcast`` the whole record is known, so the excitation at each step
+uses the elevation ahead of it too: the motions are the exact linear response
+(the yardstick for the live predictions); no predictions are written then.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..bag.errors import BagError
+from ..bag.reader import BagReader
+from ..core.errors import FloatingBodyError
+from ..node import conversions as cv
+from ..node.pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PREDICTION_TOPICS, VesselPipeline
+from ..node.recorder import Recorder, best_effort_profiles
+
+ELEVATION_TYPE = INPUT_TOPICS["wave_elevation"]
+FORECAST_TYPE = INPUT_TOPICS["wave_forecast"]
+HINDCAST_TOPICS = ("motions", "loads", "payload", "crane_tip_wrench", "vessel_pose")
+
+
+@dataclass(frozen=True)
+class ReplaySummary:
+    """What a replay did."""
+
+    output: str
+    samples: int
+    forecasts: int
+    messages_written: int
+    record_s: float          # span of the input's stamps [s]
+    wall_s: float
+    heading_deg: float
+    heading_source: str
+    rejected: dict
+
+    @property
+    def real_time_factor(self) -> float:
+        """Seconds of record replayed per second of wall time."""
+        return self.record_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+def _topic(topics: dict[str, str], wanted: str | None, type_name: str, suffix: str) -> str | None:
+    if wanted:
+        if wanted not in topics:
+            raise FloatingBodyError(f"the input bag has no topic {wanted!r}; it has: {', '.join(sorted(topics))}")
+        if topics[wanted] != type_name:
+            raise FloatingBodyError(f"topic {wanted!r} is {topics[wanted]}, not {type_name}")
+        return wanted
+    found = [t for t, ty in topics.items() if ty == type_name and t.rstrip("/").endswith(suffix)]
+    if len(found) > 1:
+        raise FloatingBodyError(f"the input bag has several {suffix} topics ({', '.join(found)}): choose one "
+                                "with --topic")
+    return found[0] if found else None
+
+
+def bag_heading(reader: BagReader) -> float | None:
+    """The wave heading a wave bag was made for (``custom_data: wave_heading_deg``), if it says."""
+    custom = (reader.metadata or {}).get("custom_data") or {}
+    try:
+        return float(custom["wave_heading_deg"]) if "wave_heading_deg" in custom else None
+    except (TypeError, ValueError):
+        return None
+
+
+class _Progress:
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.total, self.enabled = max(total, 1), enabled
+        self.t0 = time.perf_counter()
+        self.last = -1
+
+    def update(self, done: int) -> None:
+        if not self.enabled:
+            return
+        pct = int(100 * done / self.total)
+        if pct != self.last:
+            self.last = pct
+            bar = "#" * (pct // 4) + "." * (25 - pct // 4)
+            sys.stderr.write(f"\rreplay [{bar}] {pct:3d}% {done}/{self.total} samples "
+                             f"{time.perf_counter() - self.t0:6.1f} s")
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcast: bool = False,
+           heading_deg: float | None = None, topic: str | None = None, progress: bool = False,
+           log: Callable[[str, str], None] | None = None, pipeline: VesselPipeline | None = None
+           ) -> ReplaySummary:
+    """Replay the wave messages of ``input_path`` through the node's pipeline into a new bag ``output_path``.
+
+    Parameters
+    ----------
+    input_path
+        A bag directory (or one .mcap file) with ``wave_elevation`` (PointStamped) messages.
+    output_path
+        Bag directory to create.
+    params
+        The node's parameters (:func:`..node.parameters.load_parameter_file`).
+    hindcast
+        Use the whole record (exact response; no predictions).
+    heading_deg
+        Wave heading [deg]; default the one the bag was made for, else the parameters'.
+    topic
+        The elevation topic when the bag has several.
+    progress
+        Draw a progress bar on stderr.
+    pipeline
+        An already built pipeline for these parameters (tests; it must be fresh).
+    """
+    t_wall = time.perf_counter()
+    log = log or (lambda level, message: print(f"replay: {level}: {message}", file=sys.stderr))
+    try:
+        reader = BagReader(input_path)
+    except BagError as exc:
+        raise FloatingBodyError(f"cannot read the input bag: {exc}") from None
+    topics = reader.topics()
+    wave_topic = _topic(topics, topic, ELEVATION_TYPE, "wave_elevation")
+    if wave_topic is None:
+        raise FloatingBodyError(f"{input_path} has no wave_elevation topic of type {ELEVATION_TYPE} (topics: "
+                                f"{', '.join(f'{t} [{ty}]' for t, ty in sorted(topics.items())) or 'none'})")
+    forecast_topic = None if hindcast else _topic(topics, None, FORECAST_TYPE, "wave_forecast")
+    params = dict(params)
+    if heading_deg is not None:
+        params["heading_deg"], source = float(heading_deg), "--heading"
+    elif bag_heading(reader) is not None:
+        params["heading_deg"], source = bag_heading(reader), "the input bag's custom_data"
+    else:
+        source = "the parameters"
+    pipe = pipeline or VesselPipeline(params, log=log)
+    if pipeline is not None:
+        pipe.set_parameters({"heading_deg": params["heading_deg"]})
+    prefix = "/"
+    out_topics = {wave_topic: ELEVATION_TYPE}
+    if forecast_topic:
+        out_topics[forecast_topic] = FORECAST_TYPE
+    names = HINDCAST_TOPICS if hindcast else tuple(OUTPUT_TOPICS)
+    out_topics.update({prefix + t: OUTPUT_TOPICS[t] for t in names})
+    if not hindcast:
+        out_topics[DIAGNOSTICS_TOPIC] = "diagnostic_msgs/msg/DiagnosticArray"
+    custom = {"replay_of": Path(input_path).name, "mode": "hindcast" if hindcast else "live",
+              "heading_deg": f"{params['heading_deg']:g}", "database": Path(pipe.db.source).name}
+    recorder = Recorder(output_path, out_topics, compression=params["record_compression"],
+                        max_file_size_bytes=params["record_max_file_size"],
+                        max_duration_s=params["record_max_duration"], flush_interval_s=0.0, log=log,
+                        qos={t: best_effort_profiles() for t in (wave_topic, forecast_topic) if t},
+                        custom_data=custom,
+                        decimate={prefix + t: params["record_prediction_period"] for t in PREDICTION_TOPICS})
+    if not recorder.recording:
+        raise FloatingBodyError(f"cannot write the output bag: {recorder.state}")
+    total = sum(1 for _ in reader.messages([wave_topic])) if progress else 1
+    bar = _Progress(total, progress)
+    samples = forecasts = 0
+    first_stamp = last_stamp = None
+    diag_period = int(round(params["diagnostics_period"] * 1e9))
+    next_diag = None
+    wanted = [wave_topic] + ([forecast_topic] if forecast_topic else [])
+    record_t, record_z, record_log = [], [], []
+    try:
+        for t, type_name, data, log_time in reader.messages(wanted):
+            recorder.write_raw(t, data, log_time)
+            msg = BagReader.deserialize(type_name, data)
+            if t == forecast_topic:
+                forecasts += 1
+                try:
+                    pipe.on_forecast(msg)
+                except ValueError as exc:
+                    log("warn", f"wave_forecast at {log_time * 1e-9:.3f} s ignored: {exc}")
+                continue
+            samples += 1
+            stamp = cv.from_time(msg.header.stamp)
+            first_stamp = stamp if first_stamp is None else first_stamp
+            last_stamp = stamp
+            if hindcast:
+                update = pipe.stream.add(*cv.elevation_of(msg), arrival_ns=log_time)
+                if update.restarted and record_t:
+                    _write_hindcast(pipe, recorder, record_t, record_z, record_log)
+                    record_t, record_z, record_log = [], [], []
+                record_t.extend(update.times_ns)
+                record_z.extend(update.elevations)
+                record_log.extend([log_time] * len(update.times_ns))
+            else:
+                for out_topic, out in pipe.process(msg, arrival_ns=log_time):
+                    recorder.write(prefix + out_topic, out, log_time)
+                next_diag = log_time if next_diag is None else next_diag
+                if log_time >= next_diag:
+                    next_diag = log_time + diag_period
+                    statuses = pipe.statuses(log_time, timings=False) + [
+                        cv.status("floating_body: recorder", 0, "replay", {"path": recorder.path})]
+                    recorder.write(DIAGNOSTICS_TOPIC, cv.diagnostic_array(log_time, statuses), log_time)
+            bar.update(samples)
+        if hindcast and record_t:
+            _write_hindcast(pipe, recorder, record_t, record_z, record_log)
+    finally:
+        bar.close()
+        recorder.close()
+    if recorder.state != "closed":
+        raise FloatingBodyError(f"the output bag {output_path} is incomplete: {recorder.state}")
+    if samples == 0:
+        raise FloatingBodyError(f"{input_path}: topic {wave_topic} has no messages")
+    st = pipe.stream.stats
+    return ReplaySummary(str(output_path), samples, forecasts, recorder.messages,
+                         (last_stamp - first_stamp) * 1e-9, time.perf_counter() - t_wall,
+                         float(params["heading_deg"]), source, dict(st.rejected))
+
+
+def _write_hindcast(pipe: VesselPipeline, recorder: Recorder, times: list, elevations: list, log_times: list
+                    ) -> None:
+    outputs = pipe.hindcast(np.asarray(times), np.asarray(elevations))
+    for t_ns, row, log_time in zip(times, outputs, log_times):
+        for topic, msg in pipe.now_messages(int(t_ns), row):
+            recorder.write("/" + topic, msg, log_time)

@@ -1,0 +1,280 @@
+"""The node over real DDS: three processes (publisher, node, this test), parameters at run time, signals, bad start.
+
+Checks against an independent route: the node's confirmed motions equal the
+simulator's whole-record run on the samples it received (read back from its
+own bag with the strict ``rosbags`` reader), and its nowcasts equal an offline
+pipeline fed the same samples with the same parameter change at the same point.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from ros_processes import NS, PARAMS, ROOT, NodeProcess, new_domain_id, publish_record, ros_env
+
+rclpy = pytest.importorskip("rclpy")
+
+
+def wave_record(t0_s: float, seconds: float, rate_hz: float = 10.0):
+    t = (t0_s * NS + np.arange(int(seconds * rate_hz)) * int(NS / rate_hz)).astype(np.int64)
+    w = np.array([0.52, 0.63, 0.78, 0.95])
+    z = (np.array([0.6, 0.5, 0.3, 0.2]) * np.cos(np.outer(t / NS, w) + np.array([0.1, 1.2, 2.3, 0.7]))).sum(1)
+    return t, z
+
+
+class Listener:
+    """A subscriber in this process (its own rclpy context) to the node's outputs."""
+
+    def __init__(self, env: dict[str, str]) -> None:
+        import os
+
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+
+        for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
+            os.environ[key] = env[key]
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("test_listener", context=self.context)
+        qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+        self.messages: dict[str, list] = {"motions": [], "motions/confirmed": [], "/diagnostics": []}
+        for topic, kind in (("motions", JointState), ("motions/confirmed", JointState),
+                            ("/diagnostics", DiagnosticArray)):
+            self.node.create_subscription(kind, topic, lambda m, t=topic: self.messages[t].append(m), qos)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except Exception:  # noqa: BLE001 - the context went down at close
+            pass
+
+    def diagnostic(self, name: str, key: str) -> str | None:
+        for msg in reversed(self.messages["/diagnostics"]):
+            for status in msg.status:
+                if status.name == name:
+                    for kv in status.values:
+                        if kv.key == key:
+                            return kv.value
+        return None
+
+    def wait(self, predicate, timeout: float = 60.0, what: str = "") -> None:
+        t_end = time.monotonic() + timeout
+        while time.monotonic() < t_end:
+            if predicate():
+                return
+            time.sleep(0.1)
+        raise AssertionError(f"timed out waiting for {what}")
+
+    def set_parameters(self, **values):
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        client = self.node.create_client(SetParameters, "/floating_body/set_parameters")
+        assert client.wait_for_service(timeout_sec=30), "set_parameters service not found"
+        request = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
+                                                    for k, v in values.items()])
+        future = client.call_async(request)
+        t_end = time.monotonic() + 30
+        while not future.done() and time.monotonic() < t_end:
+            time.sleep(0.05)
+        assert future.done(), "set_parameters did not answer"
+        return future.result().results
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(5)
+
+
+def stamps(msgs) -> np.ndarray:
+    return np.array([m.header.stamp.sec * NS + m.header.stamp.nanosec for m in msgs], dtype=np.int64)
+
+
+def read_bag(path: Path):
+    """Topic -> list of (log time, message) with the independent rosbags reader."""
+    from rosbags.highlevel import AnyReader
+
+    out: dict[str, list] = {}
+    with AnyReader([path]) as reader:
+        for connection, log_time, raw in reader.messages():
+            out.setdefault(connection.topic, []).append((log_time, reader.deserialize(raw, connection.msgtype)))
+    return out
+
+
+@pytest.fixture()
+def domain():
+    return ros_env(new_domain_id())
+
+
+def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bundled_db, radiation):
+    from floating_body_node.core.simulator import Simulator
+    from floating_body_node.node import conversions as cv
+    from floating_body_node.node.parameters import load_parameter_file
+    from floating_body_node.node.pipeline import VesselPipeline
+
+    bag = tmp_path / "bag"
+    node = NodeProcess(domain, "-p", f"record_path:={bag}", "-p", "ar_window:=120.0")
+    listener = Listener(domain)
+    try:
+        node.wait_for("floating_body: 8 modes")
+        t1, z1 = wave_record(1000.0, 80.0)
+        t2, z2 = wave_record(1080.0, 40.0)
+        done = publish_record(domain, t1, z1, 50.0, tmp_path, "phase1")
+        assert done.returncode == 0, done.stderr
+        listener.wait(lambda: len(listener.messages["motions"]) >= len(t1) - 5, what="the motions of phase 1")
+        time.sleep(1.0)
+        results = listener.set_parameters(wire_length=30.0)
+        assert results[0].successful, results[0].reason
+        refused = listener.set_parameters(payload_mass=1.0e9)
+        assert not refused[0].successful and "less than the vessel" in refused[0].reason
+        read_only = listener.set_parameters(time_step=0.1)
+        assert not read_only[0].successful and "read-only" in read_only[0].reason.lower()
+        done = publish_record(domain, t2, z2, 50.0, tmp_path, "phase2")
+        assert done.returncode == 0, done.stderr
+        listener.wait(lambda: len(listener.messages["motions"]) >= len(t1) + len(t2) - 10,
+                      what="the motions of phase 2")
+        listener.wait(lambda: listener.diagnostic("floating_body: simulator", "wire_length_m") == "30",
+                      what="the new wire length on /diagnostics")
+        time.sleep(1.0)
+    finally:
+        code = node.stop(signal.SIGINT)
+        listener.close()
+    assert code == 0, node.output
+    assert "Traceback" not in node.output, node.output
+
+    # the bag is finalized: the strict reader opens it; what the node received is in it
+    recorded = read_bag(bag)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert all(counts[topic] == len(msgs) for topic, msgs in recorded.items())
+    received = [m for _, m in recorded["/wave_elevation"]]
+    t_in = stamps(received)
+    z_in = np.array([m.point.z for m in received])
+    n_phase1 = int(np.sum(t_in < t2[0]))
+    assert len(t_in) >= 0.97 * (len(t1) + len(t2)), f"the node received {len(t_in)} of {len(t1) + len(t2)}"
+
+    # confirmed motions (phase 1, before the change) = the whole-record run on the received samples
+    params = load_parameter_file(PARAMS)
+    grid = t_in[0] + np.arange((t_in[-1] - t_in[0]) // (NS // 20) + 1) * (NS // 20)
+    eta = np.interp(grid.astype(float), t_in.astype(float), z_in)
+    sim = Simulator(bundled_db, radiation, dt=0.05, heading_deg=params["heading_deg"],
+                    extra_damping=params["extra_damping"])
+    whole = sim.simulate_elevation(eta)
+    confirmed = listener.messages["motions/confirmed"]
+    c_stamps = stamps(confirmed)
+    before = c_stamps < t_in[n_phase1 - 1] - int(29.4 * NS)
+    assert before.sum() > 300
+    k = (c_stamps[before] - grid[0]) // (NS // 20)
+    got = np.array([list(m.position) for m in np.array(confirmed, dtype=object)[before]])
+    ref = whole[k, :8]
+    assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
+
+    # every nowcast = an offline pipeline, the same samples, the change after the same sample
+    pipe = VesselPipeline(dict(params, ar_window=120.0), database=bundled_db, radiation=radiation)
+    offline = []
+    for i, (t, z) in enumerate(zip(t_in, z_in)):
+        if i == n_phase1:
+            pipe.set_parameters({"wire_length": 30.0})
+        offline.extend(m for topic, m in pipe.process(cv.elevation_message(int(t), float(z), "world"))
+                       if topic == "motions")
+    live = listener.messages["motions"]
+    assert len(live) == len(offline)
+    assert np.array_equal(stamps(live), stamps(offline))
+    a = np.array([list(m.position) for m in live])
+    b = np.array([list(m.position) for m in offline])
+    assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+    # and the change mattered: the pendulum after it differs from a run without it
+    pipe_same = VesselPipeline(dict(params, ar_window=120.0), database=bundled_db, radiation=radiation)
+    same = [m for t, z in zip(t_in, z_in)
+            for topic, m in pipe_same.process(cv.elevation_message(int(t), float(z), "world")) if topic == "motions"]
+    c = np.array([list(m.position) for m in same])
+    assert np.max(np.abs(a[n_phase1 + 50:, 6:] - c[n_phase1 + 50:, 6:])) > 1e-3 * np.max(np.abs(c[:, 6:]))
+
+
+def test_sigkill_leaves_a_readable_bag(domain, tmp_path):
+    from floating_body_node.bag.reader import BagReader
+
+    bag = tmp_path / "bag"
+    node = NodeProcess(domain, "-p", f"record_path:={bag}")
+    try:
+        node.wait_for("floating_body: 8 modes")
+        t, z = wave_record(500.0, 30.0)
+        result = {}
+        pub = threading.Thread(target=lambda: result.update(done=publish_record(domain, t, z, 20.0, tmp_path)))
+        pub.start()
+        time.sleep(12.0)                          # the publisher waits for matching, then 20 samples/s
+    finally:
+        node.stop(signal.SIGKILL)
+    pub.join(60)
+    reader = BagReader(bag)
+    samples = [d for topic, _, d, _ in reader.messages(["/wave_elevation"])]
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    listed = {x["topic_metadata"]["name"]: x["message_count"] for x in meta["topics_with_message_count"]}
+    # what it holds: every sample up to the last flush (at most ~1 s before the kill), metadata.yaml as of then
+    assert len(samples) >= 60, f"only {len(samples)} samples survived"
+    assert listed["/wave_elevation"] <= len(samples) <= listed["/wave_elevation"] + 40
+    assert reader.recovery and reader.recovery[0].message_count > 0
+    motions = list(reader.messages(["/motions"]))
+    assert len(motions) >= len(samples) - 40
+
+
+@pytest.mark.parametrize("args, message", [
+    (["-p", "database:=/nonexistent/vessel.npz"], "vessel.npz"),
+    (["-p", "time_step:=fast"], "time_step"),
+    (["-p", "horizon:=5000.0"], "horizon"),
+    (["-p", "extra_damping:=[1.0, 2.0]"], "one per mode"),
+])
+def test_bad_start_is_one_clear_line_and_exit_2(domain, tmp_path, args, message):
+    proc = subprocess.run([sys.executable, "-m", "floating_body_node.node.ros_node", "--ros-args",
+                           "--params-file", str(PARAMS), "-p", "record:=false", *args], env=domain,
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr and message in proc.stderr, proc.stderr
+
+
+def test_truncated_database_and_malformed_parameter_file(domain, tmp_path):
+    db = tmp_path / "cut.npz"
+    db.write_bytes((ROOT / "config" / "crane_barge.npz").read_bytes()[:50000])
+    bad_yaml = tmp_path / "bad.yaml"
+    bad_yaml.write_text("floating_body:\n  ros__parameters:\n    heading_deg: [1, 2\n")
+    for args in (["-p", f"database:={db}"], ["--params-file", str(bad_yaml)]):
+        proc = subprocess.run([sys.executable, "-m", "floating_body_node.node.ros_node", "--ros-args",
+                               "-p", "record:=false", *args], env=domain, capture_output=True, text=True,
+                              timeout=120, cwd=tmp_path)
+        assert proc.returncode == 2, proc.stdout + proc.stderr
+        assert "Traceback" not in proc.stderr and "error" in proc.stderr, proc.stderr
+
+
+def test_unwritable_record_path_stops_recording_not_the_node(domain, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    node = NodeProcess(domain, "-p", f"record_path:={blocker / 'bag'}")
+    listener = Listener(domain)
+    try:
+        node.wait_for("floating_body: 8 modes")
+        t, z = wave_record(100.0, 10.0)
+        assert publish_record(domain, t, z, 50.0, tmp_path).returncode == 0
+        listener.wait(lambda: len(listener.messages["motions"]) >= len(t) - 5, what="motions without recording")
+        listener.wait(lambda: (listener.diagnostic("floating_body: recorder", "state") or "").startswith("stopped"),
+                      what="the recorder's state on /diagnostics")
+    finally:
+        code = node.stop(signal.SIGINT)
+        listener.close()
+    assert code == 0, node.output
+    assert "recording to" in node.output and "stopped" in node.output
