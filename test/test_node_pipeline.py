@@ -38,12 +38,12 @@ def wave(n, rate_hz=10.0, t0_s=100.0, seed=0):
 
 
 def as_message(topic, msg):
-    """Trajectories come as CDR bytes: read them back as rclpy does."""
+    """Most outputs come as CDR bytes: read them back as rclpy does."""
     if isinstance(msg, bytes):
         from rclpy.serialization import deserialize_message
-        from trajectory_msgs.msg import JointTrajectory
-        assert OUTPUT_TOPICS[topic] == "trajectory_msgs/msg/JointTrajectory"
-        return deserialize_message(msg, JointTrajectory)
+
+        from floating_body_node.bag.reader import message_class
+        return deserialize_message(msg, message_class(OUTPUT_TOPICS[topic]))
     return msg
 
 
@@ -96,7 +96,7 @@ def test_perfect_forecast_makes_the_motions_now_exact(params, bundled_db, radiat
         pipe.on_forecast(cv.forecast_message(int(t_full[i]), (t_full[i + 1:i + 1 + ahead] - t_full[i]).tolist(),
                                              z_full[i + 1:i + 1 + ahead]))
         out = pipe.process(cv.elevation_message(int(t[i]), float(z[i])))
-        motions.extend(m for topic, m in out if topic == "motions")
+        motions.extend(as_message(topic, m) for topic, m in out if topic == "motions")
     grid = np.arange(2 * len(t) + 2 * ahead - 1) * (NS // 20)
     eta = np.interp(grid, t_full, z_full)
     sim = Simulator(bundled_db, radiation, dt=0.05, heading_deg=90.0, extra_damping=params["extra_damping"],
@@ -152,7 +152,7 @@ def test_predictions_come_at_the_prediction_rate_of_input_time(params, bundled_d
     stamps = np.array([cv.from_time(m.header.stamp) for m in preds])
     assert np.all(np.diff(stamps) == NS // 2)
     last = preds[-1]
-    assert len(last.points) == 201 and cv.from_time(last.points[-1].time_from_start) == 20 * NS
+    assert len(last.points) == 101 and cv.from_time(last.points[-1].time_from_start) == 20 * NS   # every 0.2 s
     assert len(last.points[0].accelerations) == 8
     std = out["prediction/std"][-1]
     s = np.array([list(p.positions) for p in std.points])
@@ -226,3 +226,32 @@ def test_trajectory_bytes_equal_the_serialized_message():
         names = [f"joint_{i}" * (i % 3 + 1) for i in range(cols)]
         msg = cv.trajectory(1_797_000_000_123_456_789, "vessel", names, offsets, pos, *rates)
         assert cv.trajectory_cdr(1_797_000_000_123_456_789, "vessel", names, offsets, pos, *rates) == serialize(msg)
+
+
+def test_per_step_bytes_equal_the_serialized_messages():
+    from floating_body_node.bag.cdr import serialize
+    rng = np.random.default_rng(5)
+    names = ["surge", "sway", "heave", "roll", "pitch", "yaw", "pendulum_alpha", "pendulum_gamma"]
+    for frame in ("", "vessel", "a_longer_frame_name"):
+        t = int(rng.integers(0, 2 ** 31 * 10 ** 9))
+        q, qd = rng.normal(size=8), rng.normal(size=8)
+        assert cv.joint_state_cdr(t, frame, names, q, qd) == serialize(cv.joint_state(t, frame, names, q, qd))
+        assert (cv.joint_state_cdr(t, frame, cv.LOAD_OUTPUTS, effort=q[:4])
+                == serialize(cv.joint_state(t, frame, cv.LOAD_OUTPUTS, effort=q[:4])))
+        assert cv.wrench_cdr(t, frame, q[:3]) == serialize(cv.wrench(t, frame, q[:3]))
+        g = rng.normal(size=3)
+        assert cv.vessel_pose_cdr(t, frame, q[:6], g) == serialize(cv.vessel_pose(t, frame, q[:6], g))
+
+
+def test_vessel_pose_moves_the_body_origin_about_g():
+    from floating_body_node.bag.reader import BagReader
+    g = (2.0, -1.0, 3.0)
+    msg = cv.vessel_pose(0, "world", [0.1, 0.2, 0.3, 0.01, -0.02, 0.03], g)
+    theta = np.array([0.01, -0.02, 0.03])
+    expected = np.array([0.1, 0.2, 0.3]) + np.cross(theta, -np.array(g))
+    p = msg.pose.position
+    assert np.allclose([p.x, p.y, p.z], expected, rtol=0, atol=1e-15)
+    o = msg.pose.orientation
+    assert np.isclose(o.x ** 2 + o.y ** 2 + o.z ** 2 + o.w ** 2, 1.0)
+    assert np.allclose([o.x, o.y, o.z], theta / 2, rtol=0, atol=3e-4)   # small angles: q ~ (theta/2, 1)
+    assert BagReader.deserialize("geometry_msgs/msg/PoseStamped", cv.vessel_pose_cdr(0, "world", [0.1, 0.2, 0.3, 0.01, -0.02, 0.03], g)) == msg

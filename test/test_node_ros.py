@@ -123,6 +123,9 @@ def domain():
 
 
 def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bundled_db, radiation):
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
     from floating_body_node.core.simulator import Simulator
     from floating_body_node.node import conversions as cv
     from floating_body_node.node.parameters import load_parameter_file
@@ -191,7 +194,8 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     for i, (t, z) in enumerate(zip(t_in, z_in)):
         if i == n_phase1:
             pipe.set_parameters({"wire_length": 30.0})
-        offline.extend(m for topic, m in pipe.process(cv.elevation_message(int(t), float(z), "world"))
+        offline.extend(deserialize_message(m, JointState)
+                       for topic, m in pipe.process(cv.elevation_message(int(t), float(z), "world"))
                        if topic == "motions")
     live = listener.messages["motions"]
     assert len(live) == len(offline)
@@ -201,7 +205,7 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
     # and the change mattered: the pendulum after it differs from a run without it
     pipe_same = VesselPipeline(dict(params, ar_window=120.0), database=bundled_db, radiation=radiation)
-    same = [m for t, z in zip(t_in, z_in)
+    same = [deserialize_message(m, JointState) for t, z in zip(t_in, z_in)
             for topic, m in pipe_same.process(cv.elevation_message(int(t), float(z), "world")) if topic == "motions"]
     c = np.array([list(m.position) for m in same])
     assert np.max(np.abs(a[n_phase1 + 50:, 6:] - c[n_phase1 + 50:, 6:])) > 1e-3 * np.max(np.abs(c[:, 6:]))

@@ -51,3 +51,42 @@ def test_colcon_build_installs_the_command_and_the_share(workspace):
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("omega_rad_s,heading_deg,surge_amp")
     assert len(out.stdout.strip().splitlines()) == 3
+
+
+def test_installed_node_executable_starts_and_stops(workspace):
+    """``install/floating_body_node/lib/floating_body_node/floating_body_node`` is what ``ros2 run`` runs."""
+    import signal
+    import time
+
+    ws, env = workspace
+    prefix = ws / "install" / "floating_body_node"
+    exe = prefix / "lib" / "floating_body_node" / "floating_body_node"
+    if not exe.is_file():
+        build = subprocess.run([str(COLCON), "build"], cwd=ws, env=env, capture_output=True, text=True,
+                               timeout=300)
+        assert build.returncode == 0, build.stdout + build.stderr
+    assert exe.is_file()
+    site = next(prefix.glob("lib/python3*/site-packages"))
+    run_env = dict(env, PYTHONPATH=str(site), AMENT_PREFIX_PATH=f"{prefix}{os.pathsep}{sys.prefix}",
+                   ROS_DOMAIN_ID="151", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    # a bad database: one line, exit 2, before any DDS traffic
+    bad = subprocess.run([sys.executable, str(exe), "--ros-args", "-p", "database:=/no/such.npz"], cwd=ws,
+                         env=run_env, capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "such.npz" in bad.stderr, bad.stderr
+    # the default (bundled database from the share, default parameters): starts, then stops on SIGINT
+    proc = subprocess.Popen([sys.executable, str(exe), "--ros-args", "-p", "record:=false"], cwd=ws, env=run_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    t_end = time.monotonic() + 90
+    while time.monotonic() < t_end:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if "floating_body: 8 modes" in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    code = proc.wait(30)
+    out = "".join(lines) + proc.stdout.read()
+    assert "floating_body: 8 modes" in out and "share/floating_body_node/config/crane_barge.npz" in out, out
+    assert code == 0, out

@@ -142,14 +142,20 @@ def vessel_pose(t_ns: int, frame_id: str, q_rigid: Sequence[float], centre_of_gr
     ``t + theta x (O - G)`` (first order, as the model); the orientation is
     the rotation of the three angles.
     """
-    t = np.asarray(q_rigid[:3], dtype=float)
-    theta = np.asarray(q_rigid[3:6], dtype=float)
-    origin = t + np.cross(theta, -np.asarray(centre_of_gravity, dtype=float))
+    position, quaternion = _pose(q_rigid, centre_of_gravity)
     msg = PoseStamped(header=header(t_ns, frame_id))
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in origin)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = position
     o = msg.pose.orientation
-    o.x, o.y, o.z, o.w = quaternion_from_euler(*theta)
+    o.x, o.y, o.z, o.w = quaternion
     return msg
+
+
+def _pose(q_rigid: Sequence[float], centre_of_gravity: Sequence[float]):
+    tx, ty, tz = (float(v) for v in q_rigid[:3])
+    rx, ry, rz = (float(v) for v in q_rigid[3:6])
+    gx, gy, gz = (-float(v) for v in centre_of_gravity)          # O - G
+    origin = (tx + ry * gz - rz * gy, ty + rz * gx - rx * gz, tz + rx * gy - ry * gx)   # t + theta x (O - G)
+    return origin, quaternion_from_euler(rx, ry, rz)
 
 
 def trajectory(t_ns: int, frame_id: str, names: Sequence[str], offsets_s: np.ndarray, positions: np.ndarray,
@@ -188,6 +194,55 @@ def _string(buf: bytearray, text: str) -> None:
     buf += _U32.pack(len(data) + 1)
     buf += data
     buf.append(0)
+
+
+def _header(buf: bytearray, t_ns: int, frame_id: str) -> None:
+    buf += _TIME.pack(*divmod(int(t_ns), 1_000_000_000))
+    _string(buf, frame_id)
+
+
+def _doubles(buf: bytearray, values) -> None:
+    """A ``float64[]`` field: count, then (8-aligned) the values; an empty one is its count alone."""
+    data = np.ascontiguousarray(values, dtype="<f8")
+    _pad(buf, 4)
+    buf += _U32.pack(len(data))
+    if len(data):
+        _pad(buf, 8)
+        buf += data.tobytes()
+
+
+def joint_state_cdr(t_ns: int, frame_id: str, names: Sequence[str], position=(), velocity=(), effort=()
+                    ) -> bytes:
+    """The CDR bytes of :func:`joint_state`'s message, built directly (equal bytes: tested)."""
+    buf = bytearray(_CDR_HEADER)
+    _header(buf, t_ns, frame_id)
+    _pad(buf, 4)
+    buf += _U32.pack(len(names))
+    for name in names:
+        _string(buf, name)
+    for values in (position, velocity, effort):
+        _doubles(buf, () if values is None else values)
+    return bytes(buf)
+
+
+def wrench_cdr(t_ns: int, frame_id: str, force) -> bytes:
+    """The CDR bytes of :func:`wrench`'s message."""
+    buf = bytearray(_CDR_HEADER)
+    _header(buf, t_ns, frame_id)
+    _pad(buf, 8)
+    buf += np.concatenate([np.asarray(force, dtype="<f8"), np.zeros(3)]).astype("<f8").tobytes()
+    return bytes(buf)
+
+
+def vessel_pose_cdr(t_ns: int, frame_id: str, q_rigid: Sequence[float], centre_of_gravity: Sequence[float]
+                    ) -> bytes:
+    """The CDR bytes of :func:`vessel_pose`'s message."""
+    position, quaternion = _pose(q_rigid, centre_of_gravity)
+    buf = bytearray(_CDR_HEADER)
+    _header(buf, t_ns, frame_id)
+    _pad(buf, 8)
+    buf += struct.pack("<7d", *position, *quaternion)
+    return bytes(buf)
 
 
 def trajectory_cdr(t_ns: int, frame_id: str, names: Sequence[str], offsets_s: np.ndarray, positions: np.ndarray,

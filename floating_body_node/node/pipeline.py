@@ -336,32 +336,32 @@ class VesselPipeline:
         if np.all(np.isfinite(confirmed)):
             t_c = t_ns - pred.n_lead * self.stream.dt_ns
             body = self.params["body_frame"]
-            out.append(("motions/confirmed", cv.joint_state(t_c, body, self.dof_names, confirmed[self._q],
-                                                            confirmed[self._qd])))
+            out.append(("motions/confirmed", cv.joint_state_cdr(t_c, body, self.dof_names, confirmed[self._q],
+                                                                confirmed[self._qd])))
             if self.has_crane:
-                out.append(("loads/confirmed", cv.joint_state(t_c, body, cv.LOAD_OUTPUTS,
-                                                              effort=confirmed[self._loads])))
-                out.append(("payload/confirmed", cv.joint_state(t_c, self.params["earth_frame"],
-                                                                cv.PAYLOAD_OUTPUTS,
-                                                                position=confirmed[self._payload])))
+                out.append(("loads/confirmed", cv.joint_state_cdr(t_c, body, cv.LOAD_OUTPUTS,
+                                                                  effort=confirmed[self._loads])))
+                out.append(("payload/confirmed", cv.joint_state_cdr(t_c, self.params["earth_frame"],
+                                                                    cv.PAYLOAD_OUTPUTS,
+                                                                    position=confirmed[self._payload])))
         self.step_timing.add(time.perf_counter() - t0)
         return out
 
     def now_messages(self, t_ns: int, outputs: np.ndarray) -> list[Outgoing]:
-        """The per-step messages of one row of outputs (:mod:`..core.model` order) at ``t_ns``."""
+        """The per-step messages (CDR bytes) of one row of outputs (:mod:`..core.model` order) at ``t_ns``."""
         p = self.params
         body, earth = p["body_frame"], p["earth_frame"]
         out: list[Outgoing] = [
-            ("motions", cv.joint_state(t_ns, body, self.dof_names, outputs[self._q], outputs[self._qd])),
+            ("motions", cv.joint_state_cdr(t_ns, body, self.dof_names, outputs[self._q], outputs[self._qd])),
         ]
         if self.has_crane:
             loads = outputs[self._loads]
-            out.append(("loads", cv.joint_state(t_ns, body, cv.LOAD_OUTPUTS, effort=loads)))
-            out.append(("payload", cv.joint_state(t_ns, earth, cv.PAYLOAD_OUTPUTS,
-                                                  position=outputs[self._payload])))
-            out.append(("crane_tip_wrench", cv.wrench(t_ns, p["crane_tip_frame"], loads[1:4])))
-        out.append(("vessel_pose", cv.vessel_pose(t_ns, earth, outputs[self._q][:6],
-                                                  self.case.centre_of_gravity)))
+            out.append(("loads", cv.joint_state_cdr(t_ns, body, cv.LOAD_OUTPUTS, effort=loads)))
+            out.append(("payload", cv.joint_state_cdr(t_ns, earth, cv.PAYLOAD_OUTPUTS,
+                                                      position=outputs[self._payload])))
+            out.append(("crane_tip_wrench", cv.wrench_cdr(t_ns, p["crane_tip_frame"], loads[1:4])))
+        out.append(("vessel_pose", cv.vessel_pose_cdr(t_ns, earth, outputs[self._q][:6],
+                                                      self.case.centre_of_gravity)))
         return out
 
     def hindcast(self, times_ns: np.ndarray, elevations: np.ndarray) -> np.ndarray:

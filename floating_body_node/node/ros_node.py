@@ -14,6 +14,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -30,7 +31,7 @@ from rclpy.serialization import deserialize_message
 from ..core.errors import FloatingBodyError
 from . import conversions as cv
 from .parameters import NODE_NAME, SPECS, ParameterError, ParameterSpec, check_value
-from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PREDICTION_TOPICS, VesselPipeline
+from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PREDICTION_TOPICS, Timing, VesselPipeline
 from .recorder import Recorder, default_bag_path
 
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -98,6 +99,7 @@ class FloatingBodyNode(Node):
         self._prediction_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="prediction")
         self._prediction_busy = threading.Event()
         self.predictions_skipped = 0
+        self.callback_timing = Timing.new("callback")
         self.create_subscription(self._input_types["wave_elevation"], "wave_elevation", self._on_elevation,
                                  INPUT_QOS, raw=True)
         self.create_subscription(self._input_types["wave_forecast"], "wave_forecast", self._on_forecast,
@@ -139,6 +141,13 @@ class FloatingBodyNode(Node):
         return self.get_clock().now().nanoseconds
 
     def _on_elevation(self, data: bytes) -> None:
+        t_start = time.perf_counter()
+        try:
+            self._handle_elevation(data)
+        finally:
+            self.callback_timing.add(time.perf_counter() - t_start)
+
+    def _handle_elevation(self, data: bytes) -> None:
         now = self._now_ns()
         if self.recorder is not None:
             self.recorder.write_raw(self._resolved["wave_elevation"], data, now)
@@ -190,8 +199,8 @@ class FloatingBodyNode(Node):
     def _publish_diagnostics(self) -> None:
         now = self._now_ns()
         statuses = self.pipeline.statuses(now)
-        for kv in cv.key_values({"predictions_skipped": self.predictions_skipped}):
-            statuses[1].values.append(kv)
+        extra = {"predictions_skipped": self.predictions_skipped, **self.callback_timing.summary(1e6, "us")}
+        statuses[1].values.extend(cv.key_values(extra))
         statuses.append(self.recorder.status() if self.recorder is not None
                         else cv.status("floating_body: recorder", 0, "off", {"state": "off"}))
         msg = cv.diagnostic_array(now, statuses)
