@@ -1,4 +1,4 @@
-"""The ``floating-body`` umbrella command: ``precompute``, ``rao`` (and later ``replay``, ``waves``, ``plot``).
+"""The ``floating-body`` umbrella command: ``precompute``, ``rao``, ``waves``, ``play``, ``plot`` (and ``replay``).
 
 Every subcommand turns a bad input into one clear error line and exit code 2.
 """
@@ -85,6 +85,39 @@ def _cmd_rao(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_waves(args: argparse.Namespace) -> int:
+    from .tools import waves as wv
+
+    kinds = [k for k in ("regular", "jonswap", "csv") if getattr(args, k)]
+    if len(kinds) != 1:
+        raise FloatingBodyError("choose one of --regular, --jonswap or --csv FILE")
+    kind = kinds[0]
+    if kind == "csv":
+        if args.rate is not None or args.duration is not None:
+            raise FloatingBodyError("--rate and --duration do not apply to --csv: the file's own times are used")
+        record = wv.csv_record(args.csv)
+    else:
+        rate = 10.0 if args.rate is None else args.rate
+        duration = 1200.0 if args.duration is None else args.duration
+        if kind == "regular":
+            missing = [o for o, v in (("--amplitude", args.amplitude), ("--omega", args.omega)) if v is None]
+            if missing:
+                raise FloatingBodyError(f"--regular needs {' and '.join(missing)}")
+            record = wv.regular_record(args.amplitude, args.omega, args.heading, rate, duration)
+        else:
+            missing = [o for o, v in (("--hs", args.hs), ("--tp", args.tp)) if v is None]
+            if missing:
+                raise FloatingBodyError(f"--jonswap needs {' and '.join(missing)}")
+            record = wv.jonswap_record(args.hs, args.tp, args.gamma, args.seed, args.heading, rate, duration)
+        record.settings.update({"rate_hz": repr(float(rate)), "duration_s": repr(float(duration))})
+    start_ns = wv.parse_start_time(args.start_time)
+    n = wv.write_wave_bag(args.output, record, heading_deg=args.heading, start_ns=start_ns, frame_id=args.frame,
+                          extra_settings={"start_time": args.start_time})
+    span = (record.stamps_ns[-1] if len(record.stamps_ns) else 0) * 1e-9
+    print(f"wrote {args.output}: {n} samples of {wv.TOPIC} over {span:.1f} s ({kind}, heading {args.heading:g} deg)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``floating-body``."""
     parser = argparse.ArgumentParser(
@@ -119,6 +152,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--extra-damping", action="append", default=[], metavar="MODE=VALUE[,...]",
                    help="linear damping per mode [N s/m or N m s/rad], e.g. roll=1e8 (after --params)")
     p.set_defaults(func=_cmd_rao)
+
+    p = sub.add_parser("waves", help="a bag of wave elevation (regular, JONSWAP or from a CSV record)",
+                       description="Write a rosbag2-layout MCAP bag of /wave_elevation "
+                                   "(geometry_msgs/msg/PointStamped, point.z = elevation [m]).")
+    p.add_argument("--output", "-o", required=True, help="bag directory to create")
+    kind = p.add_mutually_exclusive_group(required=True)
+    kind.add_argument("--regular", action="store_true", help="a regular wave: --amplitude, --omega")
+    kind.add_argument("--jonswap", action="store_true", help="a JONSWAP sea: --hs, --tp, --gamma, --seed")
+    kind.add_argument("--csv", metavar="FILE", help="a measured record: header line, then time [s], elevation [m]")
+    p.add_argument("--amplitude", type=float, help="regular wave amplitude [m]")
+    p.add_argument("--omega", type=float, help="regular wave frequency [rad/s]")
+    p.add_argument("--hs", type=float, help="significant wave height [m]")
+    p.add_argument("--tp", type=float, help="peak period [s]")
+    p.add_argument("--gamma", type=float, default=3.3, help="JONSWAP peak enhancement (default 3.3)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the phases (default 0)")
+    p.add_argument("--heading", type=float, default=90.0,
+                   help="wave heading [deg], 0 toward +x, 90 toward +y (default 90, beam); stored in the metadata")
+    p.add_argument("--rate", type=float, help="sampling rate [Hz] (default 10)")
+    p.add_argument("--duration", type=float, help="record length [s] (default 1200)")
+    p.add_argument("--start-time", default="2026-01-01T00:00:00Z",
+                   help="stamp of the first sample, ISO 8601 or seconds since the epoch "
+                        "(default 2026-01-01T00:00:00Z, so that the same arguments give the same bag)")
+    p.add_argument("--frame", default="world", help="header.frame_id of the samples (default world)")
+    p.set_defaults(func=_cmd_waves)
     return parser
 
 

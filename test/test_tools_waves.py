@@ -1,0 +1,133 @@
+"""``floating-body waves``: the bag read back with the independent ``rosbags`` reader."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from floating_body_node.cli import main
+from floating_body_node.core.waves import jonswap_components, sample
+from floating_body_node.tools.waves import DEFAULT_START, parse_start_time
+
+NS = 1_000_000_000
+
+
+def read_rosbags(path: Path):
+    """(stamps [ns], log times [ns], z [m], frame ids) through rosbags' AnyReader (not our reader)."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    stamps, logs, z, frames = [], [], [], set()
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic == "/wave_elevation"]
+        assert len(conns) == 1 and conns[0].msgtype == "geometry_msgs/msg/PointStamped"
+        for conn, log_ns, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            stamps.append(msg.header.stamp.sec * NS + msg.header.stamp.nanosec)
+            logs.append(log_ns)
+            z.append(msg.point.z)
+            frames.add(msg.header.frame_id)
+    return np.array(stamps), np.array(logs), np.array(z), frames
+
+
+def custom_data(path: Path) -> dict:
+    return yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
+
+
+def waves(*args) -> int:
+    return main(["waves", *map(str, args)])
+
+
+def test_regular_wave_samples_amplitude_and_frequency(tmp_path):
+    out = tmp_path / "reg"
+    assert waves("--output", out, "--regular", "--amplitude", 1.25, "--omega", 0.6, "--rate", 10,
+                 "--duration", 300, "--heading", 135, "--frame", "wave_buoy") == 0
+    stamps, logs, z, frames = read_rosbags(out)
+    start = parse_start_time(DEFAULT_START)
+    assert start == 1767225600 * NS                                  # 2026-01-01T00:00:00Z
+    assert len(z) == 3000 and frames == {"wave_buoy"}
+    assert np.array_equal(stamps, start + np.arange(3000) * (NS // 10))
+    assert np.array_equal(logs, stamps)
+    t = (stamps - start) / NS
+    assert np.max(np.abs(z - 1.25 * np.cos(0.6 * t))) < 1e-9
+    # amplitude and frequency back from the samples alone: the peak of a zero-padded FFT
+    spec = np.abs(np.fft.rfft(z * np.hanning(len(z)), 64 * len(z)))
+    omega = 2 * np.pi * np.fft.rfftfreq(64 * len(z), 0.1)
+    assert omega[np.argmax(spec)] == pytest.approx(0.6, abs=2e-4)
+    assert math.sqrt(2) * np.std(z) == pytest.approx(1.25, rel=2e-3)
+    meta = custom_data(out)
+    assert float(meta["wave_heading_deg"]) == 135.0
+    assert meta["wave_kind"] == "regular" and float(meta["omega_rad_s"]) == 0.6
+    assert float(meta["amplitude_m"]) == 1.25 and float(meta["rate_hz"]) == 10.0
+
+
+def test_jonswap_hs_and_reproducibility(tmp_path):
+    a, b, c = tmp_path / "a" / "sea", tmp_path / "b" / "sea", tmp_path / "c" / "sea"
+    for path, seed in ((a, 7), (b, 7), (c, 8)):
+        assert waves("--output", path, "--jonswap", "--hs", 2.0, "--tp", 9.0, "--gamma", 3.3,
+                     "--seed", seed, "--heading", 90) == 0
+    _, _, z, _ = read_rosbags(a)
+    assert len(z) == 12000                                            # 20 min at 10 Hz (the defaults)
+    assert 4 * np.std(z) == pytest.approx(2.0, rel=0.05)
+    # exactly the samples of the core's own record
+    t_ref, z_ref = sample(jonswap_components(2.0, 9.0, 3.3, 90.0, 7, duration_hint=1200.0), 10.0, 1200.0)
+    assert np.array_equal(z, z_ref)
+    # same arguments, same bytes (every file of the bag directory); another seed, other samples
+    files = sorted(p.name for p in a.iterdir())
+    assert files == sorted(p.name for p in b.iterdir()) and "metadata.yaml" in files
+    for name in files:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    _, _, z_other, _ = read_rosbags(c)
+    assert len(z_other) == len(z) and not np.allclose(z_other, z)
+    meta = custom_data(a)
+    assert meta["wave_kind"] == "jonswap" and meta["seed"] == "7" and float(meta["hs_m"]) == 2.0
+
+
+def test_csv_round_trip(tmp_path):
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.05, 0.15, 200))                      # irregular times, as measured
+    z = rng.normal(0.0, 0.7, 200)
+    src = tmp_path / "buoy.csv"
+    src.write_text("time_s,elevation_m\n" + "".join(f"{ti!r},{zi!r}\n" for ti, zi in zip(t.tolist(), z.tolist())))
+    out = tmp_path / "csv_bag"
+    assert waves("--output", out, "--csv", src, "--start-time", "2025-06-01T12:00:00Z", "--heading", 45) == 0
+    stamps, _, z_back, _ = read_rosbags(out)
+    start = parse_start_time("2025-06-01T12:00:00Z")
+    assert np.array_equal(z_back, z)
+    assert np.array_equal(stamps, start + np.round((t - t[0]) * NS).astype(np.int64))
+    meta = custom_data(out)
+    assert meta["wave_kind"] == "csv" and meta["source_csv"] == "buoy.csv" and float(meta["wave_heading_deg"]) == 45
+
+
+@pytest.mark.parametrize("body, message", [
+    ("time_s,elevation_m\n0,0.1\n0.1,abc\n", "line 3"),
+    ("time_s,elevation_m\n0,0.1\n0.1,nan\n", "NaN"),
+    ("time_s,elevation_m\n0,0.1\n0.1\n", "expected 2 columns"),
+    ("time_s,elevation_m\n0,0.1\n0.2,0.3\n0.2,0.1\n", "increase strictly"),
+    ("time_s,elevation_m\n0,0.1\n0.2,0.3\n0.1,0.1\n", "line 4"),
+    ("0,0.1\n0.1,0.2\n", "header line"),
+    ("time_s,elevation_m\n", "no data rows"),
+    ("", "empty"),
+])
+def test_bad_csv_is_one_line_and_exit_2(tmp_path, capsys, body, message):
+    src = tmp_path / "bad.csv"
+    src.write_text(body)
+    assert waves("--output", tmp_path / "out", "--csv", src) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("floating-body waves: error:") and err.count("\n") == 1
+    assert message in err
+    assert not (tmp_path / "out").exists()                            # nothing half-written
+
+
+def test_bad_settings_exit_2(tmp_path, capsys):
+    assert waves("--output", tmp_path / "x", "--regular", "--amplitude", 1.0) == 2
+    assert "--omega" in capsys.readouterr().err
+    assert waves("--output", tmp_path / "y", "--jonswap", "--hs", 2, "--tp", 9, "--rate", 0.05) == 2
+    assert "alias" in capsys.readouterr().err
+    assert waves("--output", tmp_path / "z", "--regular", "--amplitude", 1, "--omega", 1,
+                 "--start-time", "yesterday") == 2
+    assert "ISO 8601" in capsys.readouterr().err
