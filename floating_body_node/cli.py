@@ -118,6 +118,19 @@ def _cmd_waves(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .tools.plot import make_plots, parse_window
+
+    window = parse_window(args.window) if args.window else None
+    result = make_plots(args.bag, args.output, window)
+    print(f"skill and coverage from predictions with bands, after the warm-up; "
+          f"time series {result.window_s[0]:g} to {result.window_s[1]:g} s")
+    print(result.table, end="")
+    for path in [*result.figures, result.csv]:
+        print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``floating-body``."""
     parser = argparse.ArgumentParser(
@@ -176,6 +189,15 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default 2026-01-01T00:00:00Z, so that the same arguments give the same bag)")
     p.add_argument("--frame", default="world", help="header.frame_id of the samples (default world)")
     p.set_defaults(func=_cmd_waves)
+
+    p = sub.add_parser("plot", help="figures and a summary table of a replay (or node) bag",
+                       description="PNG figures of the predictions against the exact response, the spectra and "
+                                   "the prediction skill, and a summary table (printed and summary.csv).")
+    p.add_argument("bag", help="bag written by replay or recorded by the node")
+    p.add_argument("--output", "-o", required=True, help="directory for the PNG figures and summary.csv")
+    p.add_argument("--window", metavar="START,END",
+                   help="time-series window [s from the start of the bag] (default: 120 s after the warm-up)")
+    p.set_defaults(func=_cmd_plot)
     return parser
 
 

@@ -1,0 +1,137 @@
+"""Fast decoding of the few message types the plots read in bulk (ROS-free, numpy only).
+
+``rclpy.serialization.deserialize_message`` builds a Python object per point:
+about 5 ms for a 201-point ``trajectory_msgs/JointTrajectory``, so a 20-minute
+replay (2,400 predictions on each of four topics) would take nearly a minute to
+read.  These readers walk the CDR bytes (little-endian XCDR1, alignment relative
+to the payload after the 4-byte encapsulation header, as :mod:`.cdr` writes
+them) and return numpy arrays; a test checks them against rclpy.  Stamps are
+integer nanoseconds.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import BagError
+
+__all__ = ["Trajectory", "JointStateArrays", "read_joint_trajectory", "read_joint_state", "read_point_stamped"]
+
+_U32 = struct.Struct("<I")
+_TIME = struct.Struct("<iI")
+
+
+class Trajectory(NamedTuple):
+    """A ``JointTrajectory``: arrays indexed [point, joint] (empty (n_points, 0) when a field is empty)."""
+
+    stamp_ns: int
+    frame_id: str
+    joint_names: tuple[str, ...]
+    time_from_start_ns: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+
+class JointStateArrays(NamedTuple):
+    """A ``JointState``: arrays indexed [joint] (empty when the field is empty)."""
+
+    stamp_ns: int
+    frame_id: str
+    name: tuple[str, ...]
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+class _Cursor:
+    __slots__ = ("data", "pos")
+
+    def __init__(self, data: bytes) -> None:
+        if len(data) < 4 or data[1] != 1:
+            raise BagError("not little-endian plain CDR (encapsulation header 00 01 00 00)")
+        self.data = memoryview(data)
+        self.pos = 4
+
+    def align(self, size: int) -> None:
+        rem = (self.pos - 4) % size
+        if rem:
+            self.pos += size - rem
+
+    def u32(self) -> int:
+        self.align(4)
+        (value,) = _U32.unpack_from(self.data, self.pos)
+        self.pos += 4
+        return value
+
+    def time_ns(self) -> int:
+        self.align(4)
+        sec, nanosec = _TIME.unpack_from(self.data, self.pos)
+        self.pos += 8
+        return sec * 1_000_000_000 + nanosec
+
+    def string(self) -> str:
+        n = self.u32()
+        text = bytes(self.data[self.pos:self.pos + n - 1]).decode("utf-8")
+        self.pos += n
+        return text
+
+    def doubles(self) -> np.ndarray:
+        n = self.u32()
+        if n == 0:
+            return np.zeros(0)
+        self.align(8)
+        out = np.frombuffer(self.data, dtype="<f8", count=n, offset=self.pos)
+        self.pos += 8 * n
+        return out
+
+
+def _header(c: _Cursor) -> tuple[int, str]:
+    return c.time_ns(), c.string()
+
+
+def read_joint_trajectory(data: bytes) -> Trajectory:
+    """Decode ``trajectory_msgs/msg/JointTrajectory`` CDR bytes (points of equal length)."""
+    try:
+        c = _Cursor(data)
+        stamp, frame = _header(c)
+        names = tuple(c.string() for _ in range(c.u32()))
+        n_points = c.u32()
+        t = np.empty(n_points, dtype=np.int64)
+        fields: list[list[np.ndarray]] = [[], [], []]
+        for i in range(n_points):
+            for f in fields:
+                f.append(c.doubles())
+            c.doubles()                                                   # effort
+            t[i] = c.time_ns()
+    except (struct.error, ValueError, IndexError) as exc:
+        raise BagError(f"cannot decode a JointTrajectory ({exc})") from None
+    arrays = [np.array(f) if f and len(f[0]) else np.zeros((n_points, 0)) for f in fields]
+    return Trajectory(stamp, frame, names, t, *arrays)
+
+
+def read_joint_state(data: bytes) -> JointStateArrays:
+    """Decode ``sensor_msgs/msg/JointState`` CDR bytes."""
+    try:
+        c = _Cursor(data)
+        stamp, frame = _header(c)
+        names = tuple(c.string() for _ in range(c.u32()))
+        position, velocity, effort = c.doubles(), c.doubles(), c.doubles()
+    except (struct.error, ValueError, IndexError) as exc:
+        raise BagError(f"cannot decode a JointState ({exc})") from None
+    return JointStateArrays(stamp, frame, names, position.copy(), velocity.copy(), effort.copy())
+
+
+def read_point_stamped(data: bytes) -> tuple[int, str, float, float, float]:
+    """Decode ``geometry_msgs/msg/PointStamped`` CDR bytes: (stamp [ns], frame, x, y, z)."""
+    try:
+        c = _Cursor(data)
+        stamp, frame = _header(c)
+        c.align(8)
+        x, y, z = struct.unpack_from("<3d", c.data, c.pos)
+    except (struct.error, ValueError, IndexError) as exc:
+        raise BagError(f"cannot decode a PointStamped ({exc})") from None
+    return stamp, frame, x, y, z

@@ -1,0 +1,192 @@
+"""``floating-body plot``: the skill computation on known answers, the decoders, the command on a small bag."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from floating_body_node.analysis.prediction_skill import PredictionSet, Series, at_horizon, skill_by_horizon
+from floating_body_node.bag.cdr_read import read_joint_state, read_joint_trajectory, read_point_stamped
+from floating_body_node.bag.writer import BagWriter
+from floating_body_node.cli import main
+from floating_body_node.node import conversions as cv
+from floating_body_node.node.pipeline import INPUT_TOPICS, OUTPUT_TOPICS
+
+NS = 1_000_000_000
+MODES = ("surge", "sway", "heave", "roll", "pitch", "yaw", "pendulum_alpha", "pendulum_gamma")
+LOADS = cv.LOAD_OUTPUTS + cv.PAYLOAD_OUTPUTS
+OFFSETS = np.round(np.arange(201) * 0.1, 10)                 # 0 to 20 s every 0.1 s
+PERIOD = 8.0
+
+
+def signal(t_s, j):
+    """Zero-mean test signals, one per output j: whole periods of 8 s on any 0.5 s grid of 80 s."""
+    return (0.01 + 0.002 * j) * np.cos(2 * np.pi * t_s / PERIOD + 0.3 * j)
+
+
+def truth_series(n_s=100.0, dt=0.05):
+    t_ns = np.arange(int(round(n_s / dt)) + 1, dtype=np.int64) * int(dt * NS)
+    return t_ns, t_ns / NS
+
+
+# ---------------------------------------------------------------------------------- skill on known answers
+def make_prediction(mean_of, std_value, n_pred=160):
+    stamps = np.arange(n_pred, dtype=np.int64) * (NS // 2)   # 0 .. 79.5 s: 10 whole periods
+    target = stamps[:, None] / NS + OFFSETS[None, :]
+    return PredictionSet(stamps, OFFSETS.copy(), mean_of(target), np.full(target.shape, std_value))
+
+
+def test_perfect_prediction_has_skill_1_and_full_coverage():
+    t_ns, t_s = truth_series()
+    truth = Series(t_ns, signal(t_s, 0))
+    sk = skill_by_horizon(make_prediction(lambda t: signal(t, 0), 1e-6), truth)
+    assert np.all(sk.count == 160)
+    assert np.max(np.abs(sk.skill - 1.0)) < 1e-9
+    assert np.all(sk.coverage == 1.0)
+
+
+def test_zero_prediction_has_skill_0():
+    t_ns, t_s = truth_series()
+    truth = Series(t_ns, signal(t_s, 0))
+    sk = skill_by_horizon(make_prediction(np.zeros_like, 1e-4), truth)
+    assert np.max(np.abs(sk.skill)) < 1e-9                # RMSE of 0 = std of a zero-mean truth
+    assert np.all(sk.coverage < 0.2)                      # a 0.2 mm band around 0 misses a 1 cm motion
+
+
+def test_biased_prediction_skill_and_coverage_follow_the_band():
+    t_ns, t_s = truth_series()
+    x = signal(t_s, 0)
+    truth = Series(t_ns, x)
+    bias = 0.002
+    std_truth = 0.01 / math.sqrt(2)
+    wide = skill_by_horizon(make_prediction(lambda t: signal(t, 0) + bias, 0.6 * bias), truth)
+    narrow = skill_by_horizon(make_prediction(lambda t: signal(t, 0) + bias, 0.4 * bias), truth)
+    assert wide.skill == pytest.approx(np.full(201, 1 - bias / std_truth), rel=1e-6)
+    assert np.all(wide.coverage == 1.0) and np.all(narrow.coverage == 0.0)
+    # predictions without bands count for the skill, not for the coverage; a window leaves the rest out
+    p = make_prediction(lambda t: signal(t, 0) + bias, 0.6 * bias)
+    p.std[:80] = np.nan
+    half = skill_by_horizon(p, truth)
+    assert np.all(half.count == 160) and np.all(half.coverage == 1.0)
+    late = skill_by_horizon(p, truth, t_min_ns=40 * NS)
+    assert np.all(late.count == 80)
+
+
+def test_predictions_put_at_their_target_time():
+    p = make_prediction(lambda t: t, 0.0)                 # the "prediction" is its own target time
+    mean, _ = at_horizon(p, 5.0)
+    assert np.array_equal(mean.t_ns, p.stamps_ns + 5 * NS)
+    assert np.allclose(mean.values, mean.t_ns / NS)
+
+
+# ---------------------------------------------------------------------------------- the fast decoders
+def test_decoders_agree_with_rclpy():
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+
+    from floating_body_node.bag.cdr import serialize
+
+    rng = np.random.default_rng(1)
+    pos, vel, acc = rng.normal(size=(3, 201, 8))
+    data = cv.trajectory_cdr(123 * NS + 5, "vessel", MODES, OFFSETS, pos, vel, acc)
+    ours = read_joint_trajectory(data)
+    ref = deserialize_message(data, JointTrajectory)
+    assert ours.stamp_ns == 123 * NS + 5 and ours.frame_id == ref.header.frame_id
+    assert ours.joint_names == tuple(ref.joint_names)
+    assert np.array_equal(ours.positions, np.array([p.positions for p in ref.points]))
+    assert np.array_equal(ours.accelerations, np.array([p.accelerations for p in ref.points]))
+    assert np.array_equal(ours.time_from_start_ns,
+                          [p.time_from_start.sec * NS + p.time_from_start.nanosec for p in ref.points])
+    only_pos = read_joint_trajectory(cv.trajectory_cdr(0, "b", LOADS, OFFSETS, pos[:, :1].repeat(9, 1)))
+    assert only_pos.positions.shape == (201, 9) and only_pos.velocities.shape == (201, 0)
+    msg = cv.joint_state(7 * NS, "vessel", cv.LOAD_OUTPUTS, effort=np.array([1.0, 2.0, 3.0, 4.0]))
+    js = read_joint_state(serialize(msg))
+    ref_js = deserialize_message(serialize(msg), JointState)
+    assert js.name == tuple(ref_js.name) and np.array_equal(js.effort, ref_js.effort) and js.position.size == 0
+    stamp, frame, _, _, z = read_point_stamped(serialize(cv.elevation_message(9 * NS + 1, -0.25, "world")))
+    assert (stamp, frame, z) == (9 * NS + 1, "world", -0.25)
+
+
+# ---------------------------------------------------------------------------------- the command
+def write_synthetic_bag(path, perfect=True):
+    """A small node-layout bag: truth = zero-mean cosines, predictions perfect (or zero), bands 1e-6."""
+    t_ns, t_s = truth_series()
+    topics = {"/wave_elevation": INPUT_TOPICS["wave_elevation"], **{"/" + k: v for k, v in OUTPUT_TOPICS.items()}}
+    with BagWriter(path, flush_interval_s=0.0) as bag:
+        for name, type_name in topics.items():
+            bag.add_topic(name, type_name)
+        for k, (tn, ts) in enumerate(zip(t_ns, t_s)):
+            if k % 2 == 0:
+                bag.write_message("/wave_elevation", cv.elevation_message(int(tn), 0.5 * math.cos(2 * np.pi * ts / PERIOD)), tn)
+            modes = np.array([signal(ts, j) for j in range(8)])
+            loads = np.array([signal(ts, 8 + j) for j in range(9)]) + np.r_[3.9e6, 0, 0, 0, 0, 0, 0, 0, 0]
+            for topic in ("/motions", "/motions/confirmed"):
+                bag.write_message(topic, cv.joint_state(int(tn), "vessel", MODES, modes, 0 * modes), tn)
+            for topic in ("/loads", "/loads/confirmed"):
+                bag.write_message(topic, cv.joint_state(int(tn), "vessel", cv.LOAD_OUTPUTS, effort=loads[:4]), tn)
+            for topic in ("/payload", "/payload/confirmed"):
+                bag.write_message(topic, cv.joint_state(int(tn), "world", cv.PAYLOAD_OUTPUTS, position=loads[4:]), tn)
+            if k % 10 == 0 and ts < 80.0:
+                target = ts + OFFSETS
+                m = np.array([signal(target, j) for j in range(8)]).T
+                lo = np.array([signal(target, 8 + j) for j in range(9)]).T + np.r_[3.9e6, np.zeros(8)]
+                if not perfect:
+                    m, lo = 0 * m, 0 * lo
+                bag.write("/prediction", cv.trajectory_cdr(int(tn), "vessel", MODES, OFFSETS, m, m, m), tn)
+                bag.write("/prediction/std", cv.trajectory_cdr(int(tn), "vessel", MODES, OFFSETS, 1e-6 + 0 * m), tn)
+                bag.write("/prediction/loads", cv.trajectory_cdr(int(tn), "vessel", LOADS, OFFSETS, lo), tn)
+                bag.write("/prediction/loads_std", cv.trajectory_cdr(int(tn), "vessel", LOADS, OFFSETS,
+                                                                     1e-6 + 0 * lo), tn)
+
+
+def read_summary(path):
+    with open(path, newline="") as fh:
+        return {row["quantity"]: row for row in csv.DictReader(fh)}
+
+
+def test_plot_command_writes_figures_and_table(tmp_path, capsys):
+    bag = tmp_path / "replay"
+    write_synthetic_bag(bag)
+    out = tmp_path / "figures"
+    assert main(["plot", str(bag), "--output", str(out), "--window", "10,60"]) == 0
+    printed = capsys.readouterr().out
+    for name in ("time_series.png", "spectra.png", "skill.png", "summary.csv"):
+        assert (out / name).stat().st_size > 1000 if name.endswith(".png") else (out / name).exists()
+        assert str(out / name) in printed
+    for name in ("time_series.png", "spectra.png", "skill.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = read_summary(out / "summary.csv")
+    assert {"sway", "roll", "pendulum_alpha", "pendulum_gamma", "wire_tension"} <= set(rows)
+    for q, row in rows.items():
+        for h in ("0", "5", "10", "20"):
+            assert float(row[f"skill_{h}s"]) == pytest.approx(1.0, abs=1e-6), (q, h)
+            assert float(row[f"coverage_{h}s_pct"]) == 100.0, (q, h)
+    # std and max of the truth, in the displayed units (roll output j = 3: 0.016 rad amplitude, in degrees)
+    assert float(rows["roll"]["std"]) == pytest.approx(math.degrees(0.016) / math.sqrt(2), rel=1e-3)
+    assert float(rows["roll"]["max"]) == pytest.approx(math.degrees(0.016), rel=1e-3)
+    assert rows["wire_tension"]["unit"] == "kN" and float(rows["wire_tension"]["mean"]) == pytest.approx(3900, rel=1e-6)
+    assert "skill 10s" in printed and "wire_tension" in printed
+
+
+def test_plot_of_a_zero_prediction_reports_no_skill(tmp_path):
+    bag = tmp_path / "zero"
+    write_synthetic_bag(bag, perfect=False)
+    assert main(["plot", str(bag), "--output", str(tmp_path / "f")]) == 0
+    rows = read_summary(tmp_path / "f" / "summary.csv")
+    assert float(rows["roll"]["skill_5s"]) == pytest.approx(0.0, abs=1e-6)
+    assert float(rows["roll"]["coverage_5s_pct"]) < 20.0
+
+
+def test_plot_errors_are_one_line(tmp_path, capsys):
+    assert main(["waves", "--output", str(tmp_path / "w"), "--regular", "--amplitude", "1", "--omega", "1",
+                 "--duration", "10"]) == 0
+    capsys.readouterr()
+    assert main(["plot", str(tmp_path / "w"), "--output", str(tmp_path / "f")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("floating-body plot: error:") and "/motions/confirmed" in err and err.count("\n") == 1
+    assert main(["plot", str(tmp_path / "w"), "--output", str(tmp_path / "f"), "--window", "5"]) == 2
+    assert "START,END" in capsys.readouterr().err
