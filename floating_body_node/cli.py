@@ -131,6 +131,11 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_play(args: argparse.Namespace) -> int:
+    from .tools.play import main_play
+    return main_play(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``floating-body``."""
     parser = argparse.ArgumentParser(
@@ -189,6 +194,18 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default 2026-01-01T00:00:00Z, so that the same arguments give the same bag)")
     p.add_argument("--frame", default="world", help="header.frame_id of the samples (default world)")
     p.set_defaults(func=_cmd_waves)
+
+    p = sub.add_parser("play", help="publish a bag's messages with their recorded timing (and /clock)",
+                       description="Publish the recorded CDR messages of a bag on their topics (node "
+                                   "floating_body_player, recorded QoS), timing scaled by --rate.")
+    p.add_argument("bag", help="bag directory or .mcap file")
+    p.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1: recorded speed)")
+    p.add_argument("--clock", action="store_true", help="publish /clock (bag time, 100 Hz) for use_sim_time")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics (default: all)")
+    p.add_argument("--loop", action="store_true", help="start again at the end, until Ctrl-C")
+    p.add_argument("--wait-for-subscribers", type=float, default=3.0, metavar="SECONDS",
+                   help="wait up to this long for every topic to have a subscriber before starting (default 3)")
+    p.set_defaults(func=_cmd_play)
 
     p = sub.add_parser("plot", help="figures and a summary table of a replay (or node) bag",
                        description="PNG figures of the predictions against the exact response, the spectra and "
