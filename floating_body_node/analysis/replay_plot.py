@@ -11,6 +11,10 @@ engineer reads (m, deg, kN):
   the tension (the truth), per rad/s;
 - ``skill.png``: skill ``1 - RMSE / std(truth)`` and ±2 sigma coverage against
   the horizon, 0 to 20 s.
+
+Sway has no restoring and drifts slowly: its ``std`` (and so its skill) holds
+the drift, which is easy to predict; the spectra are detrended and drawn over
+the wave band, where its wave-frequency part shows.
 """
 
 from __future__ import annotations
