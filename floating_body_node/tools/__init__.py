@@ -1,1 +1,1 @@
-"""Offline tools on bags: replay (and waves, play)."""
+"""Offline tools on bags: wave bags (waves), replay, play."""
