@@ -157,7 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``floating-body``."""
     parser = argparse.ArgumentParser(
         prog="floating-body",
-        description="Floating body: precompute a vessel database, RAOs, and (soon) replay wave bags.")
+        description="Floating body: precompute a vessel database, RAOs, wave bags, bag replay through the node's "
+                    "code, bag playback, and figures.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("precompute", help="case YAML -> hydrodynamic database (.npz), runs Capytaine")

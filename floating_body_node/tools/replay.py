@@ -156,8 +156,10 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     out_topics.update({prefix + t: OUTPUT_TOPICS[t] for t in names})
     if not hindcast:
         out_topics[DIAGNOSTICS_TOPIC] = "diagnostic_msgs/msg/DiagnosticArray"
-    custom = {"replay_of": Path(input_path).name, "mode": "hindcast" if hindcast else "live",
-              "heading_deg": f"{params['heading_deg']:g}", "database": Path(pipe.db.source).name}
+    # the sea state the wave bag describes travels on (the plot titles use it), then what the replay did
+    custom = {str(k): str(v) for k, v in ((reader.metadata or {}).get("custom_data") or {}).items()}
+    custom.update({"replay_of": Path(input_path).name, "mode": "hindcast" if hindcast else "live",
+                   "heading_deg": f"{params['heading_deg']:g}", "database": Path(pipe.db.source).name})
     recorder = Recorder(output_path, out_topics, compression=params["record_compression"],
                         max_file_size_bytes=params["record_max_file_size"],
                         max_duration_s=params["record_max_duration"], flush_interval_s=0.0, log=log,
