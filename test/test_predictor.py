@@ -64,23 +64,23 @@ def test_nowcast_fast_path_equals_the_full_prediction(bundled_db, radiation, sea
 
 def test_bands_cover_the_truth(bundled_db, radiation, sea, truth):
     """Over 25 minutes of irregular sea (a short version of the acceptance run), the +-2 sigma band holds
-    the truth about 95 % of the time at 0, 5, 10 and 20 s for roll and the tension."""
+    the truth 90 to 98 % of the time at each of 0, 5, 10 and 20 s for roll and the tension (with the
+    fine grid interpolated linearly between the 1 s AR points the nowcast of the tension held 88 %)."""
     sim = Simulator(bundled_db, radiation, extra_damping=TUNED)
     pred = Predictor(sim)
-    inside = {k: [] for k in ("roll", "wire_tension")}
     horizons = (0.0, 5.0, 10.0, 20.0)
+    inside = {(name, h): [] for name in ("roll", "wire_tension") for h in horizons}
     for n, eta in enumerate(sea):
         pred.push(eta)
         if n >= 12000 and n % 20 == 0 and n + 400 < len(sea):
             p = pred.predict()
-            for name in inside:
+            for name, h in inside:
                 i = sim.output_names.index(name)
-                for h in horizons:
-                    j = int(np.argmin(np.abs(p.time_offsets - h)))
-                    k = n + int(round(p.time_offsets[j] / sim.dt))
-                    inside[name].append(abs(truth[k, i] - p.mean[j, i]) <= 2 * p.std[j, i])
-    for name, hits in inside.items():
-        assert 0.85 <= np.mean(hits) <= 0.995, (name, np.mean(hits))
+                j = int(np.argmin(np.abs(p.time_offsets - h)))
+                k = n + int(round(p.time_offsets[j] / sim.dt))
+                inside[(name, h)].append(abs(truth[k, i] - p.mean[j, i]) <= 2 * p.std[j, i])
+    for key, hits in inside.items():
+        assert 0.90 <= np.mean(hits) <= 0.98, (key, np.mean(hits))
 
 
 def test_lift_window_on_a_calm_and_a_rough_sea(bundled_db, radiation):

@@ -3,8 +3,9 @@
 The elevation is sampled finely (``dt``, 0.05 s) but changes over seconds, so
 the AR(p) model is fitted on a coarse grid of step ``step_s`` (default 1 s)
 aligned on the latest sample, by least squares on the last ``window_s``
-seconds.  Forecasts are made on the coarse grid and interpolated linearly to
-the fine one.  A forecast error is a moving sum of the model's innovations,
+seconds.  Forecasts are made on the coarse grid and interpolated to the fine
+one by 6-point Lagrange interpolation (two coarse samples before each interval,
+three after; the known ones included).  A forecast error is a moving sum of the model's innovations,
 ``e_c[i] = sum_j psi[i - j] eps[j]`` (``psi`` the AR's impulse response), so a
 unit innovation at coarse step ``j`` leaves on the fine grid a shifted copy of
 one base pattern (:meth:`ArForecaster.error_pattern`): this is what the
@@ -28,6 +29,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import FloatingBodyError
+
+#: Coarse samples before and after each coarse interval that interpolate the fine grid: a 6-point
+#: Lagrange stencil (quintic).  Linear interpolation over 1 s loses about (omega h)^2 / 12 of the
+#: amplitude in the wave band (7 % at Tp 7 s), an error the innovations do not describe: it left
+#: about 6 % of each response's std unexplained even with a perfect coarse forecast; the 6-point
+#: stencil leaves 0.1 to 0.2 %.
+_STENCIL_BACK = 2
+_STENCIL_AHEAD = 3
 
 
 @dataclass(frozen=True)
@@ -116,6 +125,26 @@ class ArForecaster:
             out[i] = coef[:m] @ out[i - 1::-1][:m]
         return out
 
+    def _stencil(self, n_fine: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """Interpolation of the fine offsets ``1 .. n_fine`` from the coarse values around them.
+
+        Returns, per fine offset, the coarse offsets of its stencil (n_fine, n_st)
+        (shifted by ``n_back`` so that they index an array starting at coarse
+        offset ``-n_back``), the Lagrange weights (n_fine, n_st), and ``n_back``.
+        """
+        k = self.k
+        n_back = min(_STENCIL_BACK, self.order - 1)     # coarse values before offset 0 are in the state
+        offsets = np.arange(-n_back, _STENCIL_AHEAD + 1)
+        s = np.arange(1, n_fine + 1)
+        i, r = np.divmod(s, k)
+        w = (r / k)[:, None]
+        weights = np.ones((n_fine, len(offsets)))
+        for j, o in enumerate(offsets):
+            for m in offsets:
+                if m != o:
+                    weights[:, j] *= (w[:, 0] - m) / (o - m)
+        return i[:, None] + offsets[None, :] + n_back, weights, n_back
+
     def forecast_weights(self, n_fine: int) -> np.ndarray:
         """Linear map (n_fine, p) from the coarse state to the next ``n_fine`` fine samples.
 
@@ -123,20 +152,18 @@ class ArForecaster:
         (:meth:`coarse_state`), with the fitted mean removed.
         """
         coef = self.fit_result.coef
-        p, k = self.order, self.k
-        n_coarse = int(np.ceil(n_fine / k))
-        # rows[i]: the coarse value at offset i as a combination of the state
-        rows = np.zeros((n_coarse + 2, p))
+        p = self.order
+        index, weights, n_back = self._stencil(n_fine)
+        n_values = int(index.max()) + 1
+        # values[n_back + i]: the coarse value at offset i as a combination of the state
+        values = np.zeros((n_values, p))
         window = np.eye(p)                      # window[j]: coarse value at offset -j
-        rows[0] = window[0]
-        for i in range(1, n_coarse + 2):
+        values[:n_back + 1] = window[n_back::-1]
+        for i in range(n_back + 1, n_values):
             new = coef @ window
-            rows[i] = new
+            values[i] = new
             window = np.vstack([new, window[:-1]])
-        s = np.arange(1, n_fine + 1)
-        i, r = np.divmod(s, k)
-        w = (r / k)[:, None]
-        return (1 - w) * rows[i] + w * rows[i + 1]
+        return np.einsum("so,sop->sp", weights, values[index])
 
     def coarse_state(self, history: np.ndarray) -> np.ndarray:
         """The last ``p`` coarse samples of the fine ``history``, newest first, mean removed."""
@@ -152,10 +179,7 @@ class ArForecaster:
 
     def error_pattern(self, n_fine: int) -> np.ndarray:
         """Fine-grid forecast error (n_fine,) left by a unit innovation at the first coarse step ahead."""
-        k = self.k
-        n_coarse = int(np.ceil(n_fine / k)) + 1
-        coarse = np.concatenate([[0.0], self.psi(n_coarse)])      # offset 0 is known: no error
-        s = np.arange(1, n_fine + 1)
-        i, r = np.divmod(s, k)
-        w = r / k
-        return (1 - w) * coarse[i] + w * coarse[np.minimum(i + 1, len(coarse) - 1)]
+        index, weights, n_back = self._stencil(n_fine)
+        coarse = np.zeros(int(index.max()) + 1)             # offsets -n_back .. 0 are known: no error
+        coarse[n_back + 1:] = self.psi(len(coarse) - n_back - 1)
+        return np.sum(weights * coarse[index], axis=1)
