@@ -59,6 +59,21 @@ def test_one_step_and_whole_record_are_the_same_matrices(sim):
     sim.reset()
 
 
+@pytest.mark.parametrize("n_t", [1, 7, 403, 20011])
+def test_block_modal_path_equals_the_step_path(sim, n_t):
+    """Blocks of 8 steps and chunks, a record that ends inside a block, a start away from rest, and force
+    columns that are all zero (skipped by the fast path): still the step-by-step result to round-off."""
+    rng = np.random.default_rng(n_t)
+    forces = rng.normal(size=(n_t, sim.model.n_dof)) * 1e6
+    forces[:, [0, 4, 5]] = 0.0
+    xi0 = rng.normal(size=sim.model.n_states) * 1e-2
+    whole = sim.simulate_forces(forces, xi0)
+    fast = sim.simulate_forces_fast(forces, xi0, chunk=4000)
+    scale = np.abs(whole - sim.system.y0).max(axis=0)
+    rolling = [sim.output_names.index(n) for n in ("heave", "roll", "pendulum_gamma", "wire_tension")]
+    assert np.max(np.abs(fast - whole)[:, rolling] / scale[rolling]) < 1e-8
+
+
 def test_time_domain_steady_state_equals_the_frequency_domain(sim, fitted_db):
     """Same A(omega), B(omega) (the fit's): only the discretization and the FIR differ, by < 0.3 %."""
     omega = np.arange(0.3, 1.41, 0.05)

@@ -68,16 +68,18 @@ class ExcitationFilter:
         """Excitation (n_t, N) of a whole elevation record ``eta`` (n_t,) sampled at ``dt``.
 
         Every sample sees the elevation ahead of it (hindcast).  Before the first
-        and after the last sample the elevation is taken as zero.
+        and after the last sample the elevation is taken as zero.  Modes the
+        heading does not excite (all taps zero) get zeros without an FFT.
         """
+        from scipy.signal import oaconvolve
+
         eta = np.asarray(eta, dtype=float)
         n_t = len(eta)
-        out = np.empty((n_t, self.taps.shape[1]))
-        n_fft = 1 << int(np.ceil(np.log2(n_t + self.n_taps)))
-        spectrum = np.fft.rfft(eta, n_fft)
-        for i in range(self.taps.shape[1]):
-            full = np.fft.irfft(spectrum * np.fft.rfft(self.taps[:, i], n_fft), n_fft)
-            out[:, i] = full[self.n_lead:self.n_lead + n_t]
+        out = np.zeros((n_t, self.taps.shape[1]))
+        active = np.nonzero(np.any(self.taps != 0.0, axis=0))[0]
+        if n_t and len(active):
+            full = oaconvolve(eta[:, None], self.taps[:, active], axes=0)   # overlap-add FFT convolution
+            out[:, active] = full[self.n_lead:self.n_lead + n_t]
         return out
 
 

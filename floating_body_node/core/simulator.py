@@ -72,6 +72,52 @@ def discretize(model: ContinuousModel, dt: float) -> DiscreteSystem:
     return DiscreteSystem(float(dt), phi, gamma, model.c.copy(), model.c @ g2 + model.d, model.y0.copy(), g2)
 
 
+def _modal_scan(lam: np.ndarray, n_real: int, s0: np.ndarray, g: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """All states of the diagonal recursion ``z[b+1] = lam z[b] + w[b]`` from ``z[0]``, vectorized over the modes.
+
+    The state is in the real coordinates of :meth:`Simulator.simulate_forces_fast`:
+    ``n_real`` real modes, then ``(p, q)`` per complex pair with ``z = p - i q``;
+    ``g`` (n_b, n_s) is the forcing in the same coordinates.  The record is cut
+    into about ``sqrt(n_b)`` segments: each is scanned from a zero state, all
+    segments at once, then the segment starts are chained and their free
+    responses ``lam^j z_start`` added.  Returns the states (n_b, n_s) and the one
+    after the last.
+    """
+    n_b, n_s = g.shape
+    n_pair = (n_s - n_real) // 2
+    w = np.empty((n_b, n_real + n_pair), dtype=complex)
+    w[:, :n_real] = g[:, :n_real]
+    w[:, n_real:] = g[:, n_real::2] - 1j * g[:, n_real + 1::2]
+    z0 = np.empty(n_real + n_pair, dtype=complex)
+    z0[:n_real] = s0[:n_real]
+    z0[n_real:] = s0[n_real::2] - 1j * s0[n_real + 1::2]
+    seg = max(1, int(np.ceil(np.sqrt(n_b))))
+    n_seg = -(-n_b // seg)
+    padded = np.zeros((n_seg * seg, len(lam)), dtype=complex)
+    padded[:n_b] = w
+    padded = padded.reshape(n_seg, seg, len(lam))
+    local = np.empty((n_seg, seg + 1, len(lam)), dtype=complex)     # local[:, j]: state j of a segment from 0
+    local[:, 0] = 0.0
+    for j in range(seg):
+        np.multiply(local[:, j], lam, out=local[:, j + 1])
+        local[:, j + 1] += padded[:, j]
+    starts = np.empty((n_seg + 1, len(lam)), dtype=complex)
+    starts[0] = z0
+    lam_seg = lam ** seg
+    for i in range(n_seg):
+        starts[i + 1] = lam_seg * starts[i] + local[i, seg]
+    powers = lam[None, :] ** np.arange(seg + 1)[:, None]              # (seg + 1, n_m)
+    z = local[:, :seg] + starts[:n_seg, None, :] * powers[None, :seg]
+    z = z.reshape(n_seg * seg, len(lam))
+    z_all = np.concatenate([z[:n_b], (lam * z[n_b - 1] + w[n_b - 1])[None]])
+    out = np.empty((n_b + 1, n_s))
+    out[:, :n_real] = z_all[:, :n_real].real
+    out[:, n_real::2] = z_all[:, n_real:].real
+    out[:, n_real + 1::2] = -z_all[:, n_real:].imag
+    return out[:n_b], out[n_b]
+
+
 class Simulator:
     """The vessel in the time domain: model, discrete system, excitation filter, state.
 
@@ -193,63 +239,119 @@ class Simulator:
 
     def simulate_forces_fast(self, forces: np.ndarray, xi0: np.ndarray | None = None,
                              chunk: int = 20000) -> np.ndarray:
-        """Whole-record run in modal coordinates: the result of :meth:`simulate_forces` to round-off.
+        """Whole-record run by blocks in modal coordinates: the result of :meth:`simulate_forces` to round-off.
 
-        The positions of modes without restoring (surge, sway, yaw of a free
-        vessel) feed back into nothing: they are pure integrators, whose
-        Jordan blocks would make a modal basis singular, so they are summed
-        (``cumsum``) from the other states.  The others are diagonalized; the
-        recursion of each discrete mode ``z[n+1] = lambda z[n] + w[n]`` runs in
-        ``scipy.signal.lfilter``, and inputs and outputs are matrix products,
-        ``chunk`` steps at a time so that the memory stays bounded.
+        The record is cut into blocks of ``L`` steps.  Within a block the
+        outputs are linear in the state at the block start and the block's
+        forces: ``Y_b = [xi_b, u_b] @ W`` (the free responses ``c phi^i`` and
+        the Markov parameters, one matrix product for all blocks), and the state
+        steps from block to block by ``phi^L``.  That block recursion runs in
+        modal coordinates (:func:`_modal_scan`), once per real eigenvalue or
+        complex-conjugate pair (the pair's partner is its conjugate, so the
+        real coordinates ``2 Re``, ``-2 Im`` of one of them carry both).  The
+        positions of modes without restoring (surge, sway, yaw of a free vessel)
+        feed back into nothing: they are pure integrators, whose Jordan blocks
+        would make a modal basis singular, so they are summed (``cumsum``) from
+        block to block.  Only the force columns that are not all zero enter
+        (a beam sea excites three of the eight); ``chunk`` steps are done at a
+        time so that the memory stays bounded.
         """
-        from scipy.signal import lfilter
-
         forces = np.asarray(forces, dtype=float)
         n_t = len(forces)
+        ny = len(self.system.y0)
+        out = np.empty((n_t, ny))
+        if n_t == 0:
+            return out
         xi0 = np.zeros(self._nx) if xi0 is None else np.asarray(xi0, dtype=float)
-        free, rest, lam, vec, vinv_gamma, c_vec = self._modal()
-        phi, gamma = self.system.phi, self.system.gamma
-        c_free = self.system.c[:, free]
-        free_from_modal = phi[np.ix_(free, rest)] @ vec                  # (n_free, n_rest)
-        out = np.empty((n_t, len(self.system.y0)))
-        z = np.linalg.solve(vec, xi0[rest]).astype(complex)              # modal state at the chunk start
-        q_free = xi0[free].copy()
+        cols = tuple(np.nonzero(np.any(forces != 0.0, axis=0))[0])
+        blk = self._block_matrices(cols)
+        n_blk, lam, n_real = blk["L"], blk["lam"], blk["n_real"]
+        chunk = max(n_blk, -(-chunk // n_blk) * n_blk)
+        s = blk["tinv"] @ xi0[blk["rest"]]                   # modal state, real coordinates
+        q_free = xi0[blk["free"]].copy()
+        nu = len(cols)
         for lo in range(0, n_t, chunk):
-            f = forces[lo:lo + chunk]
+            f = forces[lo:lo + chunk, cols] if nu else np.zeros((min(chunk, n_t - lo), 0))
             m = len(f)
-            w = f @ vinv_gamma.T                                         # (m, n_rest) modal forcing
-            zz = np.empty((m, len(lam)), dtype=complex)
-            zz[0] = z
-            if m > 1:
-                for k in range(len(lam)):
-                    # z[n+1] = lambda z[n] + w[n]: lfilter's y[n] = lambda y[n-1] + w[n], y[-1] = z[0]
-                    zz[1:, k] = lfilter([1.0], [1.0, -lam[k]], w[:-1, k], zi=np.array([lam[k] * z[k]]))[0]
-            z = lam * zz[-1] + w[-1]
-            y = (zz @ c_vec.T).real + f @ self.system.d.T
-            if len(free):
-                incr = (zz @ free_from_modal.T).real + f @ gamma[free].T  # xi_free[n+1] - xi_free[n]
-                qf = np.empty((m, len(free)))
+            nb = -(-m // n_blk)
+            u = np.zeros((nb * n_blk, nu))
+            u[:m] = f
+            u = u.reshape(nb, n_blk * nu)
+            g = u @ blk["drive"]                             # (nb, n_s): the block's forcing of the modal state
+            states, s_next = _modal_scan(lam, n_real, s, g)   # the modal state at each block start
+            x = np.empty((nb, blk["out"].shape[0]))           # [modal state, free states, forces, 1]
+            n_s = len(s)
+            x[:, :n_s] = states
+            x[:, n_s + len(q_free):-1] = u
+            x[:, -1] = 1.0
+            if len(q_free):
+                incr = states @ blk["free_from_modal"] + u @ blk["free_drive"]  # q_free[b+1] - q_free[b]
+                qf = x[:, n_s:n_s + len(q_free)]
                 qf[0] = q_free
-                qf[1:] = q_free + np.cumsum(incr[:-1], axis=0)
+                np.cumsum(incr[:-1], axis=0, out=qf[1:])
+                qf[1:] += q_free
                 q_free = qf[-1] + incr[-1]
-                y += qf @ c_free.T
-            out[lo:lo + m] = y + self.system.y0
+            if m == nb * n_blk:
+                np.matmul(x, blk["out"], out=out[lo:lo + m].reshape(nb, n_blk * ny))
+            else:
+                out[lo:lo + m] = (x @ blk["out"]).reshape(nb * n_blk, ny)[:m]
+            s = s_next
         return out
 
-    def _modal(self):
-        cache = getattr(self, "_modal_cache", None)
-        if cache is not None and cache[0] is self.system:
-            return cache[1]
+    def _block_matrices(self, cols: tuple[int, ...], n_blk: int = 8) -> dict:
+        """The block maps of :meth:`simulate_forces_fast` for the force columns ``cols`` (cached per system)."""
+        cache = getattr(self, "_block_cache", None)
+        if cache is not None and cache[0] is self.system and cache[1] == cols:
+            return cache[2]
+        sysd = self.system
+        phi, gam, c, d = sysd.phi, sysd.gamma[:, list(cols)], sysd.c, sysd.d[:, list(cols)]
+        nx, ny, nu = self._nx, c.shape[0], len(cols)
         a = self.model.a
-        free = np.nonzero(~np.any(a != 0.0, axis=0))[0]             # states nothing depends on
-        rest = np.setdiff1d(np.arange(self._nx), free)
-        lam, vec = np.linalg.eig(self.system.phi[np.ix_(rest, rest)])
-        vinv_gamma = np.linalg.solve(vec, self.system.gamma[rest])
-        c_vec = self.system.c[:, rest] @ vec
-        out = (free, rest, lam, vec, vinv_gamma, c_vec)
-        self._modal_cache = (self.system, out)
-        return out
+        free = np.nonzero(~np.any(a != 0.0, axis=0))[0]              # states nothing depends on
+        rest = np.setdiff1d(np.arange(nx), free)
+        # one step after another: obs[i] = c phi^i, markov[i] = c phi^(i-1) gamma, reach[i] = phi^i gamma
+        obs = np.empty((n_blk, ny, nx))
+        reach = np.empty((n_blk, nx, nu))
+        power = np.eye(nx)
+        for i in range(n_blk):
+            obs[i] = c @ power
+            reach[i] = power @ gam
+            power = phi @ power
+        phi_l = power                                                 # phi^L
+        w_state = obs.transpose(2, 0, 1).reshape(nx, n_blk * ny)      # xi_b -> Y_b
+        w_force = np.zeros((n_blk, nu, n_blk, ny))                     # u_b -> Y_b
+        for i in range(n_blk):
+            w_force[i, :, i] = d.T
+            for j in range(i):
+                w_force[j, :, i] = (c @ reach[i - 1 - j]).T
+        w_force = w_force.reshape(n_blk * nu, n_blk * ny)
+        drive_full = np.concatenate([reach[n_blk - 1 - j] for j in range(n_blk)], axis=1)  # u_b -> xi_{b+1}
+        # modal basis of the non-integrating states, real coordinates: a real eigenvector, or the real
+        # and imaginary parts of one eigenvector of each complex pair
+        lam1, vec = np.linalg.eig(phi[np.ix_(rest, rest)])
+        real = np.abs(lam1.imag) <= 1e-12 * np.abs(lam1)
+        upper = (lam1.imag > 0) & ~real
+        order = np.concatenate([np.nonzero(real)[0], np.nonzero(upper)[0]])
+        if np.count_nonzero(real) + 2 * np.count_nonzero(upper) != len(rest):
+            raise FloatingBodyError("the discrete system's eigenvalues do not come in conjugate pairs")
+        n_real = int(np.count_nonzero(real))
+        basis = [vec[:, k].real for k in np.nonzero(real)[0]]
+        for k in np.nonzero(upper)[0]:
+            basis += [vec[:, k].real, vec[:, k].imag]
+        t = np.column_stack(basis)                                    # xi_rest = t s
+        lam = lam1[order] ** n_blk
+        tinv = np.linalg.inv(t)
+        out_rows = [t.T @ w_state[rest]]
+        blk = dict(L=n_blk, lam=lam, n_real=n_real, free=free, rest=rest, tinv=tinv,
+                   drive=(tinv @ drive_full[rest]).T)
+        if len(free):
+            blk["free_from_modal"] = (phi_l[np.ix_(free, rest)] @ t).T
+            blk["free_drive"] = drive_full[free].T
+            out_rows.append(w_state[free])
+        out_rows += [w_force, np.tile(sysd.y0, n_blk)[None]]
+        blk["out"] = np.vstack(out_rows)
+        self._block_cache = (self.system, cols, blk)
+        return blk
 
     # -- waves ----------------------------------------------------------------------------------
     def simulate_elevation(self, eta: np.ndarray, xi0: np.ndarray | None = None, fast: bool = False
