@@ -30,9 +30,9 @@ sys.path.insert(0, str(ROOT))
 from floating_body_node.core.database import load_database  # noqa: E402
 from floating_body_node.core.frequency_domain import natural_modes, rao  # noqa: E402
 from floating_body_node.core.model import load_raos  # noqa: E402
-from floating_body_node.core.predictor import Predictor  # noqa: E402
+from floating_body_node.core.predictor import Predictor, prediction_errors  # noqa: E402
 from floating_body_node.core.radiation import fit_database  # noqa: E402
-from floating_body_node.core.simulator import Simulator  # noqa: E402
+from floating_body_node.core.simulator import Simulator, steady_sea_run  # noqa: E402
 from floating_body_node.core.waves import jonswap_components, jonswap_spectrum, regular_wave, sample  # noqa: E402
 
 
@@ -202,11 +202,7 @@ def jonswap_stats(db, radiation, tuning, seeds):
     ratios = {k: [] for k in signals}
     for seed in seeds:
         comp = jonswap_components(2.0, 9.0, 3.3, 90.0, seed=seed, duration_hint=3 * 3600.0)
-        n, pad = int(3 * 3600 / sim.dt), sim.excitation.n_taps
-        eta = comp.elevation(np.arange(-pad, n + pad) * sim.dt)
-        force = sim.excitation.force(eta)[pad:pad + n]
-        f_amp = sim.excitation.frequency_response(comp.omega) * comp.complex_amplitudes[:, None]
-        y = sim.simulate_forces_fast(force, sim.steady_state(comp.omega, f_amp))
+        y = steady_sea_run(sim, comp, 3 * 3600.0)
         for k in signals:
             ratios[k].append(np.std(y[:, sim.output_names.index(k)]) / spectral[k])
     return spectral, ratios
@@ -219,27 +215,18 @@ def prediction_skill(db, radiation, tuning, tp, duration, seed=21):
     pred = Predictor(sim)
     names = ("roll", "pendulum_alpha", "pendulum_gamma", "wire_tension")
     horizons = (0.0, 5.0, 10.0, 20.0)
-    err = {(n, h): [] for n in names for h in horizons}
-    hit = {(n, h): [] for n in names for h in horizons}
-    worst_perfect = 0.0
     start = int(700 / sim.dt)
+    err, hit = prediction_errors(pred, eta, truth, names, horizons, start=start)
+    # a perfect elevation forecast gives the hindcast: checked on a second predictor, every 2000 samples
+    check = Predictor(Simulator(db, radiation, extra_damping=tuning))
+    worst_perfect = 0.0
+    scale = np.abs(truth - sim.system.y0).max(axis=0)
     for n in range(len(eta)):
-        pred.push(eta[n])
-        if n >= start and n % 20 == 0 and n + pred.m_total < len(eta):
-            p = pred.predict()
-            for name in names:
-                i = sim.output_names.index(name)
-                for h in horizons:
-                    j = int(np.argmin(np.abs(p.time_offsets - h)))
-                    k = n + int(round(p.time_offsets[j] / sim.dt))
-                    e = truth[k, i] - p.mean[j, i]
-                    err[(name, h)].append(e)
-                    hit[(name, h)].append(abs(e) <= 2 * p.std[j, i])
-            if n % 2000 == 0:
-                pf = pred.predict(forecast=eta[n + 1:n + pred.m_total])
-                idx = n + np.round(pf.time_offsets / sim.dt).astype(int)
-                scale = np.abs(truth - sim.system.y0).max(axis=0)
-                worst_perfect = max(worst_perfect, float(np.max(np.abs(pf.mean - truth[idx]) / scale)))
+        check.push(eta[n])
+        if n >= start and n % 2000 == 0 and n + check.m_total < len(eta):
+            pf = check.predict(forecast=eta[n + 1:n + check.m_total])
+            idx = n + np.round(pf.time_offsets / sim.dt).astype(int)
+            worst_perfect = max(worst_perfect, float(np.max(np.abs(pf.mean - truth[idx]) / scale)))
     std = {name: np.std(truth[start:, sim.output_names.index(name)]) for name in names}
     skill = {key: 1 - np.sqrt(np.mean(np.square(v))) / std[key[0]] for key, v in err.items()}
     coverage = {key: float(np.mean(v)) for key, v in hit.items()}

@@ -58,7 +58,7 @@ def median_time(fn, repeats):
     return statistics.median(times)
 
 
-def naive_run(db, eta, dt, heading, kernel_time=40.0):
+def naive_run(db, eta, dt, heading, added_mass_inf, kernel_time=40.0):
     """Cummins with mu(t) = int_0^t K(t - s) q'(s) ds by the trapezoidal rule on the stored velocity history."""
     from scipy.integrate import solve_ivp
 
@@ -68,7 +68,7 @@ def naive_run(db, eta, dt, heading, kernel_time=40.0):
     force = excitation_filter(db, heading, dt).force(eta)
     tk = np.arange(0.0, kernel_time, dt)
     kernel = retardation_kernel(db.omega, db.radiation_damping, tk)          # (n_t, N, N)
-    inertia_inv = np.linalg.inv(db.mass + db.added_mass_inf)
+    inertia_inv = np.linalg.inv(db.mass + added_mass_inf)     # the model's (Kramers-Kronig consistent) A_inf
     extra = np.zeros(n)
     for name, v in TUNED.items():
         extra[db.index(name)] = v
@@ -150,7 +150,7 @@ def main(argv=None) -> int:
     # naive baseline on the same irregular record: the same equation, the convolution done directly
     n_naive = int(round(args.naive_seconds / sim.dt))
     t0 = time.perf_counter()
-    y_naive = naive_run(db, eta[:n_naive], sim.dt, 90.0)
+    y_naive = naive_run(db, eta[:n_naive], sim.dt, 90.0, radiation.added_mass_inf)
     t_naive = time.perf_counter() - t0
     y_ss = sim_h.simulate_elevation(eta[:n_naive])
     diffs = []

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from floating_body_node.core.errors import FloatingBodyError
-from floating_body_node.core.predictor import LiftThresholds, Predictor
+from floating_body_node.core.predictor import LiftThresholds, Predictor, prediction_errors
 from floating_body_node.core.simulator import Simulator
 from floating_body_node.core.waves import jonswap_components, sample
 
@@ -66,19 +66,9 @@ def test_bands_cover_the_truth(bundled_db, radiation, sea, truth):
     """Over 25 minutes of irregular sea (a short version of the acceptance run), the +-2 sigma band holds
     the truth 90 to 98 % of the time at each of 0, 5, 10 and 20 s for roll and the tension (with the
     fine grid interpolated linearly between the 1 s AR points the nowcast of the tension held 88 %)."""
-    sim = Simulator(bundled_db, radiation, extra_damping=TUNED)
-    pred = Predictor(sim)
-    horizons = (0.0, 5.0, 10.0, 20.0)
-    inside = {(name, h): [] for name in ("roll", "wire_tension") for h in horizons}
-    for n, eta in enumerate(sea):
-        pred.push(eta)
-        if n >= 12000 and n % 20 == 0 and n + 400 < len(sea):
-            p = pred.predict()
-            for name, h in inside:
-                i = sim.output_names.index(name)
-                j = int(np.argmin(np.abs(p.time_offsets - h)))
-                k = n + int(round(p.time_offsets[j] / sim.dt))
-                inside[(name, h)].append(abs(truth[k, i] - p.mean[j, i]) <= 2 * p.std[j, i])
+    pred = Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED))
+    _, inside = prediction_errors(pred, sea, truth, ("roll", "wire_tension"), (0.0, 5.0, 10.0, 20.0),
+                                  start=12000)
     for key, hits in inside.items():
         assert 0.90 <= np.mean(hits) <= 0.98, (key, np.mean(hits))
 

@@ -8,7 +8,7 @@ import pytest
 from floating_body_node.core.errors import FloatingBodyError
 from floating_body_node.core.frequency_domain import rao
 from floating_body_node.core.model import ContinuousModel, Crane, load_raos
-from floating_body_node.core.simulator import Simulator, discretize
+from floating_body_node.core.simulator import Simulator, discretize, steady_sea_run
 from floating_body_node.core.waves import jonswap_components, regular_wave, sample
 
 
@@ -130,13 +130,8 @@ TUNED = {"roll": 1.0e8, "pendulum_alpha": 3.0e6, "pendulum_gamma": 3.0e6}   # co
 
 def _jonswap_run(sim, seed):
     comp = jonswap_components(2.0, 9.0, 3.3, 90.0, seed=seed, duration_hint=3 * 3600.0)
-    dt, n = sim.dt, int(3 * 3600 / sim.dt)
-    pad = sim.excitation.n_taps
-    eta = comp.elevation(np.arange(-pad, n + pad) * dt)
-    force = sim.excitation.force(eta)[pad:pad + n]
     f_amp = sim.excitation.frequency_response(comp.omega) * comp.complex_amplitudes[:, None]
-    y = sim.simulate_forces_fast(force, sim.steady_state(comp.omega, f_amp, t0=0.0))
-    return comp, f_amp, y
+    return comp, f_amp, steady_sea_run(sim, comp, 3 * 3600.0)
 
 
 def test_jonswap_run_is_the_exact_superposition(bundled_db, radiation):

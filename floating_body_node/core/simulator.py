@@ -381,3 +381,18 @@ class Simulator:
         for k in range(len(omega)):
             out += np.linalg.solve(z[k] * eye - self.system.phi, rhs[:, k]) * np.exp(-1j * omega[k] * t0)
         return out.real
+
+
+def steady_sea_run(sim: Simulator, components, duration_s: float) -> np.ndarray:
+    """Outputs (n_t, ny) of ``duration_s`` of the sea ``components`` (:class:`.waves.WaveComponents`), no transient.
+
+    The record is sampled one FIR length beyond both ends (the excitation sees
+    the elevation before and after the window), the run starts on the periodic
+    solution (:meth:`Simulator.steady_state`) and uses the fast whole-record path.
+    """
+    dt, n = sim.dt, int(round(duration_s / sim.dt))
+    pad = sim.excitation.n_taps
+    eta = components.elevation(np.arange(-pad, n + pad) * dt)
+    force = sim.excitation.force(eta)[pad:pad + n]
+    f_amp = sim.excitation.frequency_response(components.omega) * components.complex_amplitudes[:, None]
+    return sim.simulate_forces_fast(force, sim.steady_state(components.omega, f_amp, t0=0.0))
