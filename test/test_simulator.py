@@ -8,7 +8,7 @@ import pytest
 from floating_body_node.core.errors import FloatingBodyError
 from floating_body_node.core.frequency_domain import rao
 from floating_body_node.core.model import ContinuousModel, Crane, load_raos
-from floating_body_node.core.simulator import Simulator, discretize
+from floating_body_node.core.simulator import Simulator, discretize, steady_sea_run
 from floating_body_node.core.waves import jonswap_components, regular_wave, sample
 
 
@@ -57,6 +57,21 @@ def test_one_step_and_whole_record_are_the_same_matrices(sim):
     scale = np.abs(whole - sim.system.y0).max(axis=0)
     assert np.max(np.abs(fast - whole) / np.where(scale > 0, scale, 1.0)) < 1e-8
     sim.reset()
+
+
+@pytest.mark.parametrize("n_t", [1, 7, 403, 20011])
+def test_block_modal_path_equals_the_step_path(sim, n_t):
+    """Blocks of 8 steps and chunks, a record that ends inside a block, a start away from rest, and force
+    columns that are all zero (skipped by the fast path): still the step-by-step result to round-off."""
+    rng = np.random.default_rng(n_t)
+    forces = rng.normal(size=(n_t, sim.model.n_dof)) * 1e6
+    forces[:, [0, 4, 5]] = 0.0
+    xi0 = rng.normal(size=sim.model.n_states) * 1e-2
+    whole = sim.simulate_forces(forces, xi0)
+    fast = sim.simulate_forces_fast(forces, xi0, chunk=4000)
+    scale = np.abs(whole - sim.system.y0).max(axis=0)
+    rolling = [sim.output_names.index(n) for n in ("heave", "roll", "pendulum_gamma", "wire_tension")]
+    assert np.max(np.abs(fast - whole)[:, rolling] / scale[rolling]) < 1e-8
 
 
 def test_time_domain_steady_state_equals_the_frequency_domain(sim, fitted_db):
@@ -115,13 +130,8 @@ TUNED = {"roll": 1.0e8, "pendulum_alpha": 3.0e6, "pendulum_gamma": 3.0e6}   # co
 
 def _jonswap_run(sim, seed):
     comp = jonswap_components(2.0, 9.0, 3.3, 90.0, seed=seed, duration_hint=3 * 3600.0)
-    dt, n = sim.dt, int(3 * 3600 / sim.dt)
-    pad = sim.excitation.n_taps
-    eta = comp.elevation(np.arange(-pad, n + pad) * dt)
-    force = sim.excitation.force(eta)[pad:pad + n]
     f_amp = sim.excitation.frequency_response(comp.omega) * comp.complex_amplitudes[:, None]
-    y = sim.simulate_forces_fast(force, sim.steady_state(comp.omega, f_amp, t0=0.0))
-    return comp, f_amp, y
+    return comp, f_amp, steady_sea_run(sim, comp, 3 * 3600.0)
 
 
 def test_jonswap_run_is_the_exact_superposition(bundled_db, radiation):
