@@ -14,6 +14,11 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.npz")),
+    ] + [
+        # the bundled wave bags and their replays (bags/<name>/..., bags/replay/<name>/...)
+        ("share/" + package_name + "/" + d.rstrip("/"), glob(d + "*"))
+        for d in sorted(glob("bags/*/") + glob("bags/replay/*/"))
+        if d.rstrip("/") != "bags/replay"
     ],
     install_requires=["setuptools", "numpy", "scipy", "pyyaml", "matplotlib", "sympy",
                       "mcap>=1.1,<2", "zstandard"],

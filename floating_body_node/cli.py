@@ -127,6 +127,8 @@ def _cmd_waves(args: argparse.Namespace) -> int:
                 raise FloatingBodyError(f"--jonswap needs {' and '.join(missing)}")
             record = wv.jonswap_record(args.hs, args.tp, args.gamma, args.seed, args.heading, rate, duration)
         record.settings.update({"rate_hz": repr(float(rate)), "duration_s": repr(float(duration))})
+    if args.ramp:
+        record = wv.ramp_in(record, args.ramp)
     start_ns = wv.parse_start_time(args.start_time)
     n = wv.write_wave_bag(args.output, record, heading_deg=args.heading, start_ns=start_ns, frame_id=args.frame,
                           extra_settings={"start_time": args.start_time})
@@ -220,6 +222,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start-time", default="2026-01-01T00:00:00Z",
                    help="stamp of the first sample, ISO 8601 or seconds since the epoch "
                         "(default 2026-01-01T00:00:00Z, so that the same arguments give the same bag)")
+    p.add_argument("--ramp", type=float, default=0.0, metavar="SECONDS",
+                   help="fade the record in over its first SECONDS (a smooth start rings the lightly damped "
+                        "modes far less; default 0)")
     p.add_argument("--frame", default="world", help="header.frame_id of the samples (default world)")
     p.set_defaults(func=_cmd_waves)
 
@@ -248,6 +253,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``floating-body``."""
+    from .resources import ensure_ament_prefix
+
+    ensure_ament_prefix()
     args = build_parser().parse_args(argv)
     if getattr(args, "database", "") is None:
         args.database = _default_database()

@@ -2,9 +2,27 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 PACKAGE = "floating_body_node"
+
+
+def ensure_ament_prefix() -> None:
+    """Put this Python's prefix on ``AMENT_PREFIX_PATH`` when it holds ROS packages and is missing there.
+
+    ROS 2 from PyPI wheels installs the message packages' share directories
+    (their ``.msg`` files, which the bag schemas need) into the venv, but
+    nothing sets ``AMENT_PREFIX_PATH`` to it unless a colcon workspace is
+    sourced.  Without this, a fresh venv's commands would fail on the first bag.
+    """
+    prefix = sys.prefix
+    if not (Path(prefix) / "share" / "ament_index" / "resource_index" / "packages").is_dir():
+        return
+    current = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if prefix not in current:
+        os.environ["AMENT_PREFIX_PATH"] = os.pathsep.join(current + [prefix])
 
 
 def share_directory() -> Path:

@@ -5,8 +5,9 @@ ROS-free: it takes arrays (:mod:`.prediction_skill`), the bag is read by
 engineer reads (m, deg, kN):
 
 - ``time_series.png``: over a window, the truth (the exact response at its own
-  time), the predictions made 5 s and 10 s earlier with their ±2 sigma bands,
-  and the nowcast;
+  time), the predictions made 5 s and 10 s earlier with their ±2 sigma bands
+  (or, when the bag keeps only one prediction every few seconds, each of them
+  whole from the time it was made), and the nowcast;
 - ``spectra.png``: Welch spectra of the wave elevation and of the motions and
   the tension (the truth), per rad/s;
 - ``skill.png``: skill ``1 - RMSE / std(truth)`` and ±2 sigma coverage against
@@ -170,10 +171,15 @@ def time_series_figure(quantities: Sequence[Quantity], truth: dict[str, Series],
             ax.set_ylabel("η [m]")
             ax.set_title("measured wave elevation at the vessel (the input)", loc="left")
         for ax, q in zip(axes[int(has_elevation):, 0], quantities):
-            for h in horizons:
-                if q.name not in predictions:
+            pred = predictions.get(q.name)
+            sparse = pred is not None and len(pred.stamps_ns) > 1 and np.median(np.diff(pred.stamps_ns)) > 2 * NS
+            if sparse:
+                # the bag keeps one prediction every few seconds: draw each one whole, as it was made
+                _prediction_fans(ax, pred, q, start, end, to_x)
+            for h in () if sparse else horizons:
+                if pred is None:
                     continue
-                mean, std = at_horizon(predictions[q.name], h)
+                mean, std = at_horizon(pred, h)
                 sel = _in_window(mean, start, end)
                 x, m, s = to_x(mean.t_ns[sel]), mean.values[sel] * q.scale, std.values[sel] * q.scale
                 colour = _PRED_COLOURS.get(h)
@@ -200,6 +206,25 @@ def time_series_figure(quantities: Sequence[Quantity], truth: dict[str, Series],
         fig.suptitle(title)
         fig.savefig(output, dpi=110)
         plt.close(fig)
+
+
+def _prediction_fans(ax, pred: PredictionSet, q: Quantity, start: int, end: int, to_x) -> None:
+    """Every prediction made in the window: its mean over the horizon and its ±2 sigma band."""
+    colours = ("tab:blue", "tab:orange")
+    made = np.nonzero((pred.stamps_ns >= start) & (pred.stamps_ns <= end))[0]
+    for j, i in enumerate(made):
+        t = pred.stamps_ns[i] + np.round(pred.offsets_s * NS).astype(np.int64)
+        keep = t <= end
+        x = to_x(t[keep])
+        m = pred.mean[i, keep] * q.scale
+        sd = pred.std[i, keep] * q.scale
+        colour = colours[j % 2]
+        first = j < 2
+        if np.all(np.isfinite(sd)):
+            ax.fill_between(x, m - 2 * sd, m + 2 * sd, color=colour, alpha=0.16, lw=0,
+                            label="±2σ band of the prediction" if j == 0 else None)
+        ax.plot(x, m, color=colour, lw=1.4, label="prediction, 0-20 s ahead of the dot" if first and j == 0 else None)
+        ax.plot(x[:1], m[:1], "o", color=colour, ms=4)
 
 
 def welch_spectrum(s: Series, segment_s: float = 300.0) -> tuple[np.ndarray, np.ndarray]:

@@ -217,6 +217,9 @@ class FloatingBodyNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of the ``floating_body_node`` executable."""
+    from ..resources import ensure_ament_prefix
+
+    ensure_ament_prefix()
     # the sample callback must not wait long for the GIL while a prediction runs in its thread
     sys.setswitchinterval(0.0005)
     try:

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..core.errors import FloatingBodyError
 
-__all__ = ["TOPIC", "TYPE_NAME", "DEFAULT_START", "WaveRecord", "parse_start_time",
+__all__ = ["TOPIC", "TYPE_NAME", "DEFAULT_START", "WaveRecord", "parse_start_time", "ramp_in",
            "regular_record", "jonswap_record", "csv_record", "write_wave_bag"]
 
 TOPIC = "/wave_elevation"
@@ -47,6 +47,24 @@ class WaveRecord:
     elevation_m: np.ndarray
     settings: dict[str, str] = field(default_factory=dict)
     stamps_ns: np.ndarray | None = None   # exact offsets [ns] from the start, if known
+
+
+def ramp_in(record: WaveRecord, ramp_s: float) -> WaveRecord:
+    """The record faded in over its first ``ramp_s`` seconds, ``(1 - cos(pi t / ramp_s)) / 2``.
+
+    A wave that starts at full height sets the lightly damped modes ringing
+    (the pendulum and gamma-roll modes decay over hundreds of seconds); a
+    smooth start excites them far less, so a regular-wave run reaches its
+    steady state sooner.
+    """
+    if not (math.isfinite(ramp_s) and ramp_s >= 0):
+        raise WaveBagError(f"--ramp must be >= 0 [s], found {ramp_s}")
+    if ramp_s == 0:
+        return record
+    t = record.t_s - record.t_s[0]
+    weight = np.where(t < ramp_s, 0.5 * (1.0 - np.cos(np.pi * np.minimum(t, ramp_s) / ramp_s)), 1.0)
+    settings = dict(record.settings, ramp_s=repr(float(ramp_s)))
+    return WaveRecord(record.t_s, record.elevation_m * weight, settings, record.stamps_ns)
 
 
 def parse_start_time(text: str) -> int:

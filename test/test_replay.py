@@ -1,0 +1,124 @@
+"""Replay: the bundled bags replay to their bundled outputs; a regular-wave bag matches the `rao` command.
+
+Both read the bags back with the independent ``rosbags`` reader.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+
+BAGS = ROOT / "bags"
+BUNDLED = ("regular_beam", "jonswap_beam", "jonswap_quartering")
+PARAMS = ROOT / "config" / "params.yaml"
+
+
+def read_all(path: Path) -> dict[str, list]:
+    """Topic -> [(log time, raw CDR)] with rosbags."""
+    from rosbags.highlevel import AnyReader
+
+    out: dict[str, list] = {}
+    with AnyReader([path]) as reader:
+        for connection, log_time, raw in reader.messages():
+            out.setdefault(connection.topic, []).append((log_time, bytes(raw)))
+    return out
+
+
+def decode(path: Path, topic: str) -> list:
+    """The messages of one topic, deserialized by rosbags."""
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([path]) as reader:
+        connections = [c for c in reader.connections if c.topic == topic]
+        return [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=connections)]
+
+
+def numbers(msg) -> np.ndarray:
+    """Every number in a (rosbags) message, flattened in field order."""
+    values: list[float] = []
+
+    def walk(obj) -> None:
+        if isinstance(obj, (int, float, np.integer, np.floating)) and not isinstance(obj, bool):
+            values.append(float(obj))
+        elif isinstance(obj, np.ndarray):
+            values.extend(np.asarray(obj, dtype=float).ravel().tolist())
+        elif isinstance(obj, (list, tuple)):
+            for item in obj:
+                walk(item)
+        elif isinstance(obj, str):
+            pass
+        elif hasattr(obj, "__dataclass_fields__"):
+            for name in obj.__dataclass_fields__:
+                if name != "__msgtype__":
+                    walk(getattr(obj, name))
+    walk(msg)
+    return np.array(values)
+
+
+@pytest.fixture(scope="module")
+def replayed(tmp_path_factory, bundled_db, radiation):
+    """Each bundled wave bag replayed again with the default parameters (the pipeline fitted once)."""
+    from floating_body_node.node.parameters import load_parameter_file
+    from floating_body_node.node.pipeline import VesselPipeline
+    from floating_body_node.tools.replay import replay
+
+    params = load_parameter_file(PARAMS)
+    out = {}
+    for name in BUNDLED:
+        target = tmp_path_factory.mktemp("replay") / name
+        pipe = VesselPipeline(params, database=bundled_db, radiation=radiation)
+        replay(str(BAGS / name), str(target), params, pipeline=pipe)
+        out[name] = target
+    return out
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_replay_reproduces_the_bundled_output(replayed, name):
+    reference = read_all(BAGS / "replay" / name)
+    again = read_all(replayed[name])
+    assert set(again) == set(reference)
+    skip = {"/diagnostics"}                # the database path differs between checkouts
+    for topic in sorted(set(reference) - skip):
+        ref, new = reference[topic], again[topic]
+        assert len(ref) == len(new), topic
+        assert [r[0] for r in ref] == [n[0] for n in new], f"{topic}: log times differ"
+        if all(r[1] == n[1] for r, n in zip(ref, new)):
+            continue                                            # the same bytes
+        for msg_r, msg_n in zip(decode(BAGS / "replay" / name, topic), decode(replayed[name], topic)):
+            a, b = numbers(msg_r), numbers(msg_n)
+            assert a.shape == b.shape, topic
+            scale = max(np.max(np.abs(a)), 1e-30)
+            assert np.max(np.abs(a - b)) <= 1e-8 * scale, f"{topic}: values differ beyond round-off"
+
+
+def test_regular_wave_bag_matches_the_rao_command(replayed, tmp_path):
+    """Steady-state amplitudes of roll, sway and both pendulum angles vs `floating-body rao`, to 1 %."""
+    from floating_body_node import cli
+    from floating_body_node.analysis.rao_table import read_rao_csv
+
+    meta_amp, omega = 0.5, 0.7                  # bags/regular_beam: waves --regular --amplitude 0.5 --omega 0.7
+    msgs = decode(replayed["regular_beam"], "/motions/confirmed")
+    t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs])
+    q = np.array([m.position for m in msgs])
+    names = list(msgs[0].name)
+    late = t > t[-1] - 400.0                     # the last 400 s: the ramp and the transients are over
+    tt = t[late] - t[late][0]
+    # least squares: mean, drift, the wave frequency, and the two slow natural modes as nuisance terms
+    cols = [np.ones_like(tt), tt]
+    for w in (omega, 0.514, 0.623):
+        cols += [np.cos(w * tt), np.sin(w * tt)]
+    basis = np.column_stack(cols)
+    coef, *_ = np.linalg.lstsq(basis, q[late], rcond=None)
+    amplitude = np.hypot(coef[2], coef[3]) / meta_amp
+    csv = tmp_path / "rao.csv"
+    assert cli.main(["rao", "--params", str(PARAMS), "--heading", "90", "--omega-min", str(omega),
+                     "--omega-max", str(omega), "--csv", str(csv)]) == 0
+    rao = read_rao_csv(csv)
+    for mode in ("sway", "roll", "pendulum_alpha", "pendulum_gamma"):
+        expected = rao[f"{mode}_amp"][0]
+        got = amplitude[names.index(mode)]
+        assert got == pytest.approx(expected, rel=0.01), f"{mode}: replay {got:.6g}, rao {expected:.6g}"
