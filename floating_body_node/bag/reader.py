@@ -11,6 +11,7 @@ in log-time order.  Times are integer nanoseconds.
 from __future__ import annotations
 
 import heapq
+import functools
 import importlib
 import os
 import struct
@@ -231,8 +232,9 @@ def _file_index(path: Path) -> tuple[int, str]:
     return (int(tail) if tail.isdigit() else 1 << 30, path.name)
 
 
+@functools.lru_cache(maxsize=None)
 def message_class(type_name: str) -> type:
-    """The rclpy message class of ``pkg/msg/Type``.
+    """The rclpy message class of ``pkg/msg/Type`` (looked up once per type).
 
     Uses ``rosidl_runtime_py.utilities.get_message`` when installed, otherwise
     imports ``pkg.msg`` directly (the same thing it does).

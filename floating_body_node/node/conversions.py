@@ -9,6 +9,7 @@ message are listed in the README ("The node").
 from __future__ import annotations
 
 import array
+import functools
 import math
 import struct
 from typing import Sequence
@@ -211,15 +212,28 @@ def _doubles(buf: bytearray, values) -> None:
         buf += data.tobytes()
 
 
-def joint_state_cdr(t_ns: int, frame_id: str, names: Sequence[str], position=(), velocity=(), effort=()
-                    ) -> bytes:
-    """The CDR bytes of :func:`joint_state`'s message, built directly (equal bytes: tested)."""
+@functools.lru_cache(maxsize=256)
+def _named_prefix(frame_id: str, names: tuple[str, ...]) -> bytes:
+    """Encapsulation, a zero stamp, the frame and the names: the fixed start of a stamped, named message."""
     buf = bytearray(_CDR_HEADER)
-    _header(buf, t_ns, frame_id)
+    _header(buf, 0, frame_id)
     _pad(buf, 4)
     buf += _U32.pack(len(names))
     for name in names:
         _string(buf, name)
+    return bytes(buf)
+
+
+def _with_names(t_ns: int, frame_id: str, names: Sequence[str]) -> bytearray:
+    buf = bytearray(_named_prefix(frame_id, tuple(names)))
+    _TIME.pack_into(buf, 4, *divmod(int(t_ns), 1_000_000_000))
+    return buf
+
+
+def joint_state_cdr(t_ns: int, frame_id: str, names: Sequence[str], position=(), velocity=(), effort=()
+                    ) -> bytes:
+    """The CDR bytes of :func:`joint_state`'s message, built directly (equal bytes: tested)."""
+    buf = _with_names(t_ns, frame_id, names)
     for values in (position, velocity, effort):
         _doubles(buf, () if values is None else values)
     return bytes(buf)
@@ -254,14 +268,7 @@ def trajectory_cdr(t_ns: int, frame_id: str, names: Sequence[str], offsets_s: np
     they are.  A 201-point prediction is built in well under a millisecond,
     which keeps the horizon out of the way of the samples.
     """
-    buf = bytearray(_CDR_HEADER)
-    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
-    buf += _TIME.pack(sec, nanosec)
-    _string(buf, frame_id)
-    _pad(buf, 4)
-    buf += _U32.pack(len(names))
-    for name in names:
-        _string(buf, name)
+    buf = _with_names(t_ns, frame_id, names)
     offsets_ns = np.round(np.asarray(offsets_s) * 1e9).astype(np.int64)
     _pad(buf, 4)
     buf += _U32.pack(len(offsets_ns))

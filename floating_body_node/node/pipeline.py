@@ -288,18 +288,21 @@ class VesselPipeline:
         """True when :meth:`take_prediction` has a prediction to make."""
         return self._prediction_due is not None
 
-    def prediction_job(self) -> Callable[[], list[Outgoing]] | None:
+    def prediction_job(self, trajectories: bool = True) -> Callable[[], list[Outgoing]] | None:
         """The prediction due after the last sample, as a job that may run in another thread.
 
         The job predicts from a snapshot of the predictor taken now, so the
         samples that arrive meanwhile do not change it; None if none is due.
+        ``trajectories=False`` leaves out the four trajectory messages (the
+        lift window still comes): the replay asks so when its bag would not
+        keep them anyway.
         """
         if self._prediction_due is None:
             return None
         t_ns, self._prediction_due = self._prediction_due, None
         snapshot = self.predictor.snapshot()
         forecast = self._forecast_after(t_ns)
-        return lambda: self._predict(snapshot, t_ns, forecast)
+        return lambda: self._predict(snapshot, t_ns, forecast, trajectories)
 
     def take_prediction(self) -> list[Outgoing]:
         """The prediction messages due after the last sample (none if none is due), computed now.
@@ -374,24 +377,11 @@ class VesselPipeline:
                         extra_damping=self.sim.extra_damping, crane=self.sim.crane)
         return sim.simulate_elevation(np.asarray(elevations, dtype=float), fast=True)
 
-    def _predict(self, predictor: Predictor, t_ns: int, forecast: np.ndarray | None) -> list[Outgoing]:
+    def _predict(self, predictor: Predictor, t_ns: int, forecast: np.ndarray | None, trajectories: bool = True
+                 ) -> list[Outgoing]:
         t0 = time.perf_counter()
         prediction = predictor.predict(forecast)
-        mean, std, offsets = prediction.mean, prediction.std, prediction.time_offsets
-        body = self.params["body_frame"]
-        q, qd, qdd = self._q, self._qd, self._qdd
-        # trajectories go out as CDR bytes built directly (a message object of 201 points costs ms)
-        out: list[Outgoing] = [
-            ("prediction", cv.trajectory_cdr(t_ns, body, self.dof_names, offsets, mean[:, q], mean[:, qd],
-                                             mean[:, qdd])),
-            ("prediction/std", cv.trajectory_cdr(t_ns, body, self.dof_names, offsets, std[:, q], std[:, qd],
-                                                 std[:, qdd])),
-        ]
-        if self.has_crane:
-            cols = np.concatenate([self._loads, self._payload])
-            names = cv.LOAD_OUTPUTS + cv.PAYLOAD_OUTPUTS
-            out.append(("prediction/loads", cv.trajectory_cdr(t_ns, body, names, offsets, mean[:, cols])))
-            out.append(("prediction/loads_std", cv.trajectory_cdr(t_ns, body, names, offsets, std[:, cols])))
+        out = self._trajectory_messages(t_ns, prediction) if trajectories else []
         window = prediction.lift_window
         if window is not None:
             self.last_lift_window = window
@@ -406,6 +396,24 @@ class VesselPipeline:
             out.append(("lift_window", cv.diagnostic_array(t_ns, [cv.status("floating_body: lift window", level,
                                                                            message, values)])))
         self.prediction_timing.add(time.perf_counter() - t0)
+        return out
+
+    def _trajectory_messages(self, t_ns: int, prediction) -> list[Outgoing]:
+        """The four trajectories of a prediction, as CDR bytes built directly (objects of 101 points cost ms)."""
+        mean, std, offsets = prediction.mean, prediction.std, prediction.time_offsets
+        body = self.params["body_frame"]
+        q, qd, qdd = self._q, self._qd, self._qdd
+        out: list[Outgoing] = [
+            ("prediction", cv.trajectory_cdr(t_ns, body, self.dof_names, offsets, mean[:, q], mean[:, qd],
+                                             mean[:, qdd])),
+            ("prediction/std", cv.trajectory_cdr(t_ns, body, self.dof_names, offsets, std[:, q], std[:, qd],
+                                                 std[:, qdd])),
+        ]
+        if self.has_crane:
+            cols = np.concatenate([self._loads, self._payload])
+            names = cv.LOAD_OUTPUTS + cv.PAYLOAD_OUTPUTS
+            out.append(("prediction/loads", cv.trajectory_cdr(t_ns, body, names, offsets, mean[:, cols])))
+            out.append(("prediction/loads_std", cv.trajectory_cdr(t_ns, body, names, offsets, std[:, cols])))
         return out
 
     # -- diagnostics -----------------------------------------------------------------------------

@@ -139,6 +139,12 @@ class Recorder:
         except (BagError, OSError) as exc:
             self._fail(exc)
 
+    def would_keep(self, topic: str, log_time_ns: int) -> bool:
+        """Whether a message of ``topic`` at ``log_time_ns`` would be kept (decimation), without writing it."""
+        period = self._decimate.get(topic)
+        last = self._last_kept.get(topic)
+        return period is None or last is None or log_time_ns - last >= period
+
     def _keep(self, topic: str, log_time_ns: int) -> bool:
         period = self._decimate.get(topic)
         if period is None:

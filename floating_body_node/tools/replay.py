@@ -198,9 +198,15 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                     record_t, record_z, record_log = [], [], []
                 record_t.extend(update.times_ns)
                 record_z.extend(update.elevations)
-                record_log.extend([log_time] * len(update.times_ns))
+                # outputs once per sample, at its last grid point, as the live node publishes
+                record_log.extend([None] * (len(update.times_ns) - 1) + [log_time] * bool(update.times_ns))
             else:
-                for out_topic, out in pipe.process(msg, arrival_ns=log_time):
+                outgoing = pipe.on_elevation(msg, arrival_ns=log_time)
+                if pipe.prediction_due:
+                    # the same prediction as live; its trajectories are built only if the bag keeps them
+                    keep = recorder.would_keep(prefix + PREDICTION_TOPICS[0], log_time)
+                    outgoing += pipe.prediction_job(trajectories=keep)()
+                for out_topic, out in outgoing:
                     recorder.write(prefix + out_topic, out, log_time)
                 next_diag = log_time if next_diag is None else next_diag
                 if log_time >= next_diag:
@@ -228,5 +234,7 @@ def _write_hindcast(pipe: VesselPipeline, recorder: Recorder, times: list, eleva
                     ) -> None:
     outputs = pipe.hindcast(np.asarray(times), np.asarray(elevations))
     for t_ns, row, log_time in zip(times, outputs, log_times):
+        if log_time is None:
+            continue
         for topic, msg in pipe.now_messages(int(t_ns), row):
             recorder.write("/" + topic, msg, log_time)
