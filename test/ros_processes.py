@@ -83,12 +83,14 @@ PUBLISHER = textwrap.dedent("""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from geometry_msgs.msg import PointStamped
     from builtin_interfaces.msg import Time
+    from rclpy.qos import qos_profile_sensor_data
     data = np.load(sys.argv[1])
     rate = float(sys.argv[2])
     rclpy.init()
     node = Node("wave_publisher")
-    pub = node.create_publisher(PointStamped, "wave_elevation",
-                                QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    qos = (qos_profile_sensor_data if sys.argv[3] == "sensor_data"
+           else QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    pub = node.create_publisher(PointStamped, "wave_elevation", qos)
     t_end = time.monotonic() + 30
     while pub.get_subscription_count() == 0 and time.monotonic() < t_end:
         time.sleep(0.05)
@@ -111,11 +113,14 @@ PUBLISHER = textwrap.dedent("""
 
 
 def publish_record(env: dict[str, str], times_ns: np.ndarray, elevations: np.ndarray, rate_hz: float,
-                   tmp_path: Path, name: str = "record") -> subprocess.CompletedProcess:
-    """Publish ``(times, elevations)`` on ``wave_elevation`` from another process at ``rate_hz`` (wall)."""
+                   tmp_path: Path, name: str = "record", qos: str = "reliable") -> subprocess.CompletedProcess:
+    """Publish ``(times, elevations)`` on ``wave_elevation`` from another process at ``rate_hz`` (wall).
+
+    ``qos``: "reliable" (keep last 1000) or "sensor_data" (best effort, as a sensor driver publishes).
+    """
     data = tmp_path / f"{name}.npy"
     np.save(data, np.column_stack([times_ns.astype(np.float64), elevations]))
     # float64 holds ns stamps exactly below 2**53 ns (104 days): the tests use small stamps
     assert np.all(times_ns < 2 ** 53)
-    return subprocess.run([sys.executable, "-c", PUBLISHER, str(data), str(rate_hz)], env=env,
+    return subprocess.run([sys.executable, "-c", PUBLISHER, str(data), str(rate_hz), qos], env=env,
                           capture_output=True, text=True, timeout=300)

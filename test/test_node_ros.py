@@ -273,7 +273,8 @@ def test_unwritable_record_path_stops_recording_not_the_node(domain, tmp_path):
     try:
         node.wait_for("floating_body: 8 modes")
         t, z = wave_record(100.0, 10.0)
-        assert publish_record(domain, t, z, 50.0, tmp_path).returncode == 0
+        # a sensor-data (best-effort) publisher this time: the input QoS takes both kinds
+        assert publish_record(domain, t, z, 50.0, tmp_path, qos="sensor_data").returncode == 0
         listener.wait(lambda: len(listener.messages["motions"]) >= len(t) - 5, what="motions without recording")
         listener.wait(lambda: (listener.diagnostic("floating_body: recorder", "state") or "").startswith("stopped"),
                       what="the recorder's state on /diagnostics")
