@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
+from scipy.special import ndtr
 
 from floating_body_node.core.errors import FloatingBodyError
 from floating_body_node.core.predictor import LiftThresholds, Predictor, prediction_errors
@@ -101,3 +104,88 @@ def test_bad_samples_are_refused_without_touching_the_state(bundled_db, radiatio
         with pytest.raises(FloatingBodyError, match="finite"):
             pred.push(bad)
     assert np.array_equal(sim.xi, xi) and pred.history.count == count
+
+
+def _stepped_reference(pred, forecast=None):
+    """The prediction's mean by stepping the simulator from the confirmed state, the force by direct sums."""
+    n_f = pred.m_total
+    eta_ext = np.concatenate([pred.history.last(pred.n_taps), pred._future(n_f - 1, forecast)])
+    taps = pred.sim.excitation.taps
+    forces = np.array([eta_ext[j:j + pred.n_taps][::-1] @ taps for j in range(n_f)])
+    sim = copy.copy(pred.sim)
+    return sim.simulate_forces(forces, pred._xi_confirmed)
+
+
+def _direct_std(pred):
+    """The band table by a direct convolution of the AR error pattern and a step-by-step run from rest."""
+    fc = pred.forecaster
+    n_f = pred.m_total
+    error = np.concatenate([[0.0], fc.error_pattern(n_f - 1)])
+    taps = pred.sim.excitation.taps
+    du = np.array([sum(error[j - k] * taps[k] for k in range(min(j + 1, pred.n_taps))) for j in range(n_f)])
+    sim = copy.copy(pred.sim)
+    dy = sim.simulate_forces(du, np.zeros_like(sim.xi)) - sim.system.y0
+    var = np.zeros_like(dy)
+    for r in range(fc.k):
+        var[r::fc.k] = np.cumsum(dy[r::fc.k] ** 2, axis=0)
+    std = fc.fit_result.sigma * np.sqrt(var)
+    std[0] = 0.0
+    return std
+
+
+def _loop_lift_window(pred, p):
+    """The lift window by the plain loop over the points."""
+    lim = pred.lift
+    names = pred.sim.output_names
+    static = pred.sim.crane.payload_mass * pred.sim.db.g
+    prob = np.ones(len(p.time_offsets))
+    for name, centre, limit in (("wire_angle_x", 0.0, lim.wire_angle), ("wire_angle_y", 0.0, lim.wire_angle),
+                                ("wire_tension", static, lim.dynamic_tension)):
+        i = names.index(name)
+        mu, sd = p.mean[:, i] - centre, np.maximum(p.std[:, i], 1e-12 * limit)
+        prob *= np.clip(ndtr((limit - mu) / sd) - ndtr((-limit - mu) / sd), 0.0, 1.0)
+    need = max(1, int(np.ceil(lim.min_duration / (p.time_offsets[1] - p.time_offsets[0]))))
+    run = 0
+    for i, ok in enumerate(prob >= lim.confidence):
+        run = run + 1 if ok else 0
+        if run >= need:
+            start, end = i - run + 1, i
+            while end + 1 < len(prob) and prob[end + 1] >= lim.confidence:
+                end += 1
+            return start, end
+    return None
+
+
+@pytest.mark.parametrize("heading", [90.0, 135.0])
+def test_prediction_equals_a_step_by_step_run_from_the_confirmed_state(bundled_db, radiation, sea, heading):
+    """The FFT horizon (excited force columns, base output rows, the state carried to now) gives what
+    stepping the simulator gives, to round-off: the mean with the AR forecast and with some forecast
+    samples, the bands against a direct convolution, after a hoist too; and the lift window."""
+    from floating_body_node.core.model import Crane
+
+    sim = Simulator(bundled_db, radiation, heading_deg=heading, extra_damping=TUNED)
+    pred = Predictor(sim, stride=4, lift=LiftThresholds(wire_angle=np.radians(1.0), dynamic_tension=2e5))
+    for eta in sea[:13000]:
+        pred.push(eta)
+    assert pred.ready
+    for stage in ("as built", "hoisted"):
+        if stage == "hoisted":
+            sim.set_crane(Crane(400000.0, 31.0, (30.0, 12.0, 45.0)))
+            pred.rebuild()
+            for eta in sea[13000:13050]:
+                pred.push(eta)
+        n = pred.history.count - 1
+        for forecast in (None, sea[n + 1:n + 101]):
+            p = pred.predict(forecast)
+            ref = _stepped_reference(pred, forecast)
+            pts = pred.n_lead + np.round(p.time_offsets / sim.dt).astype(int)
+            scale = np.abs(ref - sim.system.y0).max(axis=0)
+            assert np.max(np.abs(p.mean - ref[pts]) / scale) < 1e-11, stage
+        std = _direct_std(pred)
+        p = pred.predict()
+        np.testing.assert_allclose(p.std, std[pts], rtol=1e-10, atol=1e-12 * std.max())
+        loop = _loop_lift_window(pred, p)
+        w = p.lift_window
+        assert w.found == (loop is not None)
+        if loop is not None:
+            assert (w.start, w.end) == (p.time_offsets[loop[0]], p.time_offsets[loop[1]])

@@ -23,10 +23,12 @@ import copy
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.fft import next_fast_len
 from scipy.special import ndtr
 
 from .errors import FloatingBodyError
 from .forecast import ArForecaster
+from .model import payload_maps
 from .simulator import Simulator
 
 
@@ -84,8 +86,41 @@ class _History:
         return self._buf[self._pos - n:self._pos]
 
 
-def _fft_len(n: int) -> int:
-    return 1 << int(np.ceil(np.log2(max(n, 2))))
+def _output_basis(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``base`` of the outputs and ``w`` (n_outputs, n_base) with ``[c d] = w [c d][base]``.
+
+    The payload outputs are ``on_q q + on_acc q''`` (:func:`.model.payload_maps`): combinations of
+    the modes' positions and accelerations, taken with those exact coefficients (a least-squares
+    fit of them loses digits to the near-dependence of the mode rows).  Without a crane, or if the
+    relation does not hold, every output is its own base row.
+    """
+    sysd = sim.system
+    ny = sysd.c.shape[0]
+    n = sim.db.n_dof
+    names = sim.output_names
+    identity = (np.arange(ny), np.eye(ny))
+    if sim.crane is None or ny <= 3 * n:
+        return identity
+    maps = payload_maps(sim.db, sim.crane)
+    if tuple(names[3 * n:]) != tuple(maps.names):
+        return identity
+    w = np.zeros((ny, 3 * n))
+    w[:3 * n] = np.eye(3 * n)
+    w[3 * n:, :n] = maps.on_q
+    w[3 * n:, 2 * n:] = maps.on_acc
+    cd = np.hstack([sysd.c, sysd.d])
+    misfit = np.abs(w[3 * n:] @ cd[:3 * n] - cd[3 * n:]).max(axis=1)
+    if np.any(misfit > 1e-9 * np.maximum(np.abs(cd[3 * n:]).max(axis=1), 1e-300)):
+        return identity
+    return np.arange(3 * n), w
+
+
+def _apply(h_spec: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
+    """``sum_a h_spec[a, f, y] u_spec[f, a]``: the frequency response on the excited force columns."""
+    out = h_spec[0] * u_spec[:, 0, None]
+    for a in range(1, len(h_spec)):
+        out += h_spec[a] * u_spec[:, a, None]
+    return out
 
 
 class Predictor:
@@ -132,38 +167,63 @@ class Predictor:
         self.n_taps = exc.n_taps
         self.m_total = self.n_lead + self.horizon_steps + 1    # steps c = n - n_lead .. n + horizon
         sysd = sim.system
-        ny, nx = sysd.c.shape
-        n_u = sysd.gamma.shape[1]
+        nx = sysd.c.shape[1]
         # F[c] = last(n_taps) @ taps_rev, on the modes this heading excites only
         self._active = np.nonzero(np.any(exc.taps != 0.0, axis=0))[0]
         self._taps_rev = exc.taps[::-1][:, self._active].copy()
         self._force = np.zeros(exc.taps.shape[1])
         m = self.m_total
-        # Markov parameters h[0] = d, h[i] = c phi^(i-1) gamma, and free responses c phi^i
-        h = np.empty((m, ny, n_u))
-        free = np.empty((m, ny, nx))
-        h[0] = sysd.d
+        act = self._active
+        # Some outputs are fixed combinations of others (the payload, wire angles, tension and
+        # tip force of the modes' positions and accelerations): [c d] = w_out [c d][base].
+        # The horizon is computed on the base rows only, then mapped to all outputs.
+        base, w_out = _output_basis(sim)
+        self._w_out_t = w_out.T.copy()                                # (n_base, ny)
+        c_b = sysd.c[base]
+        gamma_a = sysd.gamma[:, act]
+        n_b, n_a = len(base), len(act)
+        # Markov parameters h[0] = d, h[i] = c phi^(i-1) gamma, and free responses c phi^i (base
+        # rows, excited columns); lead_map takes the forces U[c .. n - 1] to the state at now:
+        # xi_n = phi^n_lead xi_c + sum_j phi^(n_lead - 1 - j) gamma U[c + j]
+        h = np.empty((m, n_b, n_a))
+        free = np.empty((m, n_b, nx))
+        lead_map = np.empty((nx, self.n_lead, n_a))
+        h[0] = sysd.d[np.ix_(base, act)]
         power = np.eye(nx)
         for i in range(m):
-            free[i] = sysd.c @ power
+            if i == self.n_lead:
+                self._phi_lead = power.copy()
+            if i < self.n_lead:
+                lead_map[:, self.n_lead - 1 - i] = power @ gamma_a
+            free[i] = c_b @ power
             if i + 1 < m:
-                h[i + 1] = free[i] @ sysd.gamma
+                h[i + 1] = free[i] @ gamma_a
             power = sysd.phi @ power
+        self._lead_map = lead_map.reshape(nx, -1)
         self._points = np.unique(np.concatenate([
             np.arange(self.n_lead, m, self.stride), [self.n_lead, m - 1]]))
-        self._free_points = free[self._points].reshape(-1, nx)
-        self._free_now = free[self.n_lead]
-        self._nfft = _fft_len(max(2 * m, m + self.n_taps))
-        self._h_spec = np.fft.rfft(h, self._nfft, axis=0)            # (nf, ny, n_u)
-        self._taps_spec = np.fft.rfft(exc.taps, self._nfft, axis=0)   # (nf, n_u)
+        self._free_points = free[self._points - self.n_lead].reshape(-1, nx)   # from the state at now
+        self._free_now = sysd.c @ self._phi_lead
+        # FFT lengths: a circular convolution equals the linear one on the samples kept
+        n_ahead = m - self.n_lead                                     # steps now .. now + horizon
+        self._n_fft_u = next_fast_len(self.n_taps + m - 1, real=True)    # eta_ext (n_taps + m - 1) * taps
+        self._n_fft_h = next_fast_len(2 * n_ahead - 1, real=True)       # the horizon from now
+        self._n_fft_e = next_fast_len(2 * m - 1, real=True)             # error response from c (refit)
+        self._taps_spec = np.fft.rfft(exc.taps[:, act], self._n_fft_u, axis=0)    # (nf, n_a)
+        self._h_spec_ahead = np.ascontiguousarray(
+            np.fft.rfft(h[:n_ahead], self._n_fft_h, axis=0).transpose(2, 0, 1))   # (n_a, nf, n_b)
+        self._h_spec_err = np.ascontiguousarray(
+            np.fft.rfft(h, self._n_fft_e, axis=0).transpose(2, 0, 1))
         # nowcast y[n] = y[c + n_lead] = c phi^n_lead xi_c + sum_j h[n_lead - j] U[c + j], where
         # U[c + j] = sum_k taps[k] eta[n + j - k]: linear in the last n_taps samples and the next n_lead.
         n_known = self.n_taps
         self._n_known = n_known
-        g_now = np.zeros((ny, n_known + self.n_lead))
+        g_now = np.zeros((n_b, n_known + self.n_lead))
+        taps_t = exc.taps[:, act].T
         for j in range(self.n_lead + 1):
             idx = n_known - 1 + j - np.arange(self.n_taps)            # into [known..., future...]
-            g_now[:, idx] += h[self.n_lead - j] @ exc.taps.T
+            g_now[:, idx] += h[self.n_lead - j] @ taps_t
+        g_now = w_out @ g_now
         self._g_now_known = g_now[:, :n_known]
         self._g_now_future = g_now[:, n_known:]
         self.history = _History(max(self.forecaster.n_history, n_known + 1))
@@ -209,10 +269,10 @@ class Predictor:
         # error response to a unit innovation at the first AR step: the elevation
         # error e[s] at n + s (s >= 1) enters U[c + j] through taps[j - s]
         error = np.concatenate([[0.0], fc.error_pattern(n_f - 1)])   # e[0] = 0: eta[n] is known
-        du = np.fft.irfft(np.fft.rfft(error, self._nfft)[:, None] * self._taps_spec, self._nfft,
-                          axis=0)[:n_f]
-        dy = np.fft.irfft(np.einsum("fyu,fu->fy", self._h_spec, np.fft.rfft(du, self._nfft, axis=0)),
-                          self._nfft, axis=0)[:n_f]                   # (n_f, ny)
+        n1, n2 = self._n_fft_u, self._n_fft_e
+        du = np.fft.irfft(np.fft.rfft(error, n1)[:, None] * self._taps_spec, n1, axis=0)[:n_f]
+        dy = np.fft.irfft(_apply(self._h_spec_err, np.fft.rfft(du, n2, axis=0)), n2, axis=0)[:n_f]
+        dy = dy @ self._w_out_t                                      # (n_f, ny)
         var = np.zeros_like(dy)
         k = fc.k
         for r in range(k):
@@ -292,13 +352,15 @@ class Predictor:
         """Mean and std of every output from now to the horizon, every ``stride`` steps."""
         n_f = self.m_total
         eta_ext = np.concatenate([self.history.last(self._n_known), self._future(n_f - 1, forecast)])
-        u = np.fft.irfft(np.fft.rfft(eta_ext, self._nfft)[:, None] * self._taps_spec, self._nfft, axis=0)
-        u = u[self._n_known - 1:self._n_known - 1 + n_f]             # U[c + j], j = 0..n_f-1
-        y_forced = np.fft.irfft(np.einsum("fyu,fu->fy", self._h_spec, np.fft.rfft(u, self._nfft, axis=0)),
-                                self._nfft, axis=0)
+        n1, n2 = self._n_fft_u, self._n_fft_h
+        u = np.fft.irfft(np.fft.rfft(eta_ext, n1)[:, None] * self._taps_spec, n1, axis=0)
+        u = u[self._n_known - 1:self._n_known - 1 + n_f]             # U[c + j], j = 0..n_f-1 (excited)
+        xi_now = self._phi_lead @ self._xi_confirmed + self._lead_map @ u[:self.n_lead].ravel()
+        y_forced = np.fft.irfft(_apply(self._h_spec_ahead, np.fft.rfft(u[self.n_lead:], n2, axis=0)),
+                                n2, axis=0)
         pts = self._points
-        ny = len(self.sim.system.y0)
-        mean = (self._free_points @ self._xi_confirmed).reshape(len(pts), ny) + y_forced[pts] + self.sim.system.y0
+        base = (self._free_points @ xi_now).reshape(len(pts), -1) + y_forced[pts - self.n_lead]
+        mean = base @ self._w_out_t + self.sim.system.y0
         std = self._std(pts, 0 if forecast is None else len(forecast))
         offsets = (pts - self.n_lead) * self.dt
         window = None if self.lift is None or self.sim.crane is None else self._lift_window(offsets, mean, std)
@@ -320,16 +382,16 @@ class Predictor:
         good = prob >= lim.confidence
         step = offsets[1] - offsets[0] if len(offsets) > 1 else self.dt
         need = max(1, int(np.ceil(lim.min_duration / step)))
-        run = 0
-        for i, ok in enumerate(good):
-            run = run + 1 if ok else 0
-            if run >= need:
-                start = i - run + 1
-                end = start
-                while end + 1 < len(good) and good[end + 1]:
-                    end += 1
-                return LiftWindow(True, float(offsets[start]), float(offsets[end]),
-                                  float(prob[start:end + 1].min()), end == len(good) - 1)
+        # the first run of `need` good points: where the run length (points since the last bad one) reaches it
+        idx = np.arange(len(good))
+        run = idx - np.maximum.accumulate(np.where(good, -1, idx))
+        reached = np.flatnonzero(run >= need)
+        if len(reached):
+            start = int(reached[0]) - need + 1
+            bad_after = np.flatnonzero(~good[start:])
+            end = start + int(bad_after[0]) - 1 if len(bad_after) else len(good) - 1
+            return LiftWindow(True, float(offsets[start]), float(offsets[end]),
+                              float(prob[start:end + 1].min()), end == len(good) - 1)
         return LiftWindow(False, float("nan"), float("nan"), 0.0, False)
 
 
