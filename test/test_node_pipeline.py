@@ -255,3 +255,15 @@ def test_vessel_pose_moves_the_body_origin_about_g():
     assert np.isclose(o.x ** 2 + o.y ** 2 + o.z ** 2 + o.w ** 2, 1.0)
     assert np.allclose([o.x, o.y, o.z], theta / 2, rtol=0, atol=3e-4)   # small angles: q ~ (theta/2, 1)
     assert BagReader.deserialize("geometry_msgs/msg/PoseStamped", cv.vessel_pose_cdr(0, "world", [0.1, 0.2, 0.3, 0.01, -0.02, 0.03], g)) == msg
+
+
+def test_raw_samples_decode_as_the_messages_and_garbage_is_refused(params, bundled_db, radiation):
+    from floating_body_node.bag.cdr import serialize
+    t, z = wave(50)
+    a = make(params, bundled_db, radiation)
+    b = make(params, bundled_db, radiation)
+    for ti, zi in zip(t, z):
+        msg = cv.elevation_message(int(ti), float(zi), "world")
+        assert a.process(msg) == b.process(serialize(msg))
+    with pytest.raises(ValueError, match="PointStamped"):
+        b.on_elevation(b"\x00\x01\x00\x00\x07")

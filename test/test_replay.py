@@ -91,6 +91,8 @@ def test_replay_reproduces_the_bundled_output(replayed, name):
         for msg_r, msg_n in zip(decode(BAGS / "replay" / name, topic), decode(replayed[name], topic)):
             a, b = numbers(msg_r), numbers(msg_n)
             assert a.shape == b.shape, topic
+            assert np.array_equal(np.isnan(a), np.isnan(b)), f"{topic}: bands missing in one only"
+            a, b = a[~np.isnan(a)], b[~np.isnan(b)]
             scale = max(np.max(np.abs(a)), 1e-30)
             assert np.max(np.abs(a - b)) <= 1e-8 * scale, f"{topic}: values differ beyond round-off"
 

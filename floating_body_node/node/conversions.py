@@ -55,6 +55,17 @@ def elevation_of(msg: PointStamped) -> tuple[int, float, str]:
     return from_time(msg.header.stamp), float(msg.point.z), msg.header.frame_id
 
 
+def elevation_of_cdr(data: bytes) -> tuple[int, float, str]:
+    """(stamp [ns], elevation [m], frame id) of a ``wave_elevation`` sample's CDR bytes (as received).
+
+    Raises :class:`..bag.errors.BagError` (a ValueError) on bytes that are not a PointStamped.
+    """
+    from ..bag.cdr_read import read_point_stamped
+
+    t_ns, frame, _, _, z = read_point_stamped(data)
+    return t_ns, z, frame
+
+
 def elevation_message(t_ns: int, elevation_m: float, frame_id: str = "") -> PointStamped:
     """A ``wave_elevation`` sample (as the ``waves`` command and the tests write them)."""
     msg = PointStamped(header=header(t_ns, frame_id))

@@ -262,9 +262,16 @@ class VesselPipeline:
         return np.interp(grid.astype(float), knots_t, np.concatenate([[z_last], values]))
 
     def on_elevation(self, msg, arrival_ns: int | None = None) -> list[Outgoing]:
-        """One ``wave_elevation`` sample: the messages to publish (none if it was refused)."""
+        """One ``wave_elevation`` sample (a message, or its CDR bytes): the messages to publish (none if refused)."""
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            t_ns, z, frame = cv.elevation_of_cdr(bytes(msg))
+        else:
+            t_ns, z, frame = cv.elevation_of(msg)
+        return self.on_sample(t_ns, z, frame, arrival_ns)
+
+    def on_sample(self, t_ns: int, z: float, frame: str = "", arrival_ns: int | None = None) -> list[Outgoing]:
+        """One elevation sample: stamp [ns], elevation [m], frame id; the messages to publish."""
         t_start = time.perf_counter()
-        t_ns, z, frame = cv.elevation_of(msg)
         update = self.stream.add(t_ns, z, frame, arrival_ns)
         if update.rejected is not None:
             return []

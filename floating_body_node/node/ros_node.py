@@ -152,17 +152,16 @@ class FloatingBodyNode(Node):
         if self.recorder is not None:
             self.recorder.write_raw(self._resolved["wave_elevation"], data, now)
         try:
-            msg = deserialize_message(data, self._input_types["wave_elevation"])
-        except Exception as exc:  # noqa: BLE001 - a malformed message must not stop the node
-            self.get_logger().warning(f"wave_elevation: cannot deserialize a message: {exc}")
+            t_ns, z, frame = cv.elevation_of_cdr(data)            # the replay decodes with the same code
+        except ValueError as exc:  # a malformed message must not stop the node
+            self.get_logger().warning(f"wave_elevation: cannot decode a message: {exc}", throttle_duration_sec=5.0)
             return
-        update_count = self.pipeline.stream.stats.rejected.copy()
-        outgoing = self.pipeline.on_elevation(msg, arrival_ns=now)
-        if self.pipeline.stream.stats.rejected != update_count:
-            reason = (self.pipeline.stream.stats.rejected - update_count).most_common(1)[0][0]
-            self.get_logger().warning(f"wave_elevation sample refused ({reason}): stamp "
-                                      f"{msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d}, z = {msg.point.z}, "
-                                      f"frame '{msg.header.frame_id}'", throttle_duration_sec=5.0)
+        before = self.pipeline.stream.stats.rejected.copy()
+        outgoing = self.pipeline.on_sample(t_ns, z, frame, arrival_ns=now)
+        if self.pipeline.stream.stats.rejected != before:
+            reason = (self.pipeline.stream.stats.rejected - before).most_common(1)[0][0]
+            self.get_logger().warning(f"wave_elevation sample refused ({reason}): stamp {t_ns * 1e-9:.3f} s, "
+                                      f"z = {z}, frame '{frame}'", throttle_duration_sec=5.0)
         self._publish(outgoing, now)
         if self.pipeline.prediction_due:
             job = self.pipeline.prediction_job()

@@ -179,20 +179,23 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     try:
         for t, type_name, data, log_time in reader.messages(wanted):
             recorder.write_raw(t, data, log_time)
-            msg = BagReader.deserialize(type_name, data)
             if t == forecast_topic:
                 forecasts += 1
                 try:
-                    pipe.on_forecast(msg)
+                    pipe.on_forecast(BagReader.deserialize(type_name, data))
                 except ValueError as exc:
                     log("warn", f"wave_forecast at {log_time * 1e-9:.3f} s ignored: {exc}")
                 continue
             samples += 1
-            stamp = cv.from_time(msg.header.stamp)
+            try:
+                stamp, z, frame = cv.elevation_of_cdr(data)          # the node's own decoding
+            except ValueError as exc:
+                log("warn", f"{wave_topic} message at {log_time * 1e-9:.3f} s skipped: {exc}")
+                continue
             first_stamp = stamp if first_stamp is None else first_stamp
             last_stamp = stamp
             if hindcast:
-                update = pipe.stream.add(*cv.elevation_of(msg), arrival_ns=log_time)
+                update = pipe.stream.add(stamp, z, frame, arrival_ns=log_time)
                 if update.restarted and record_t:
                     _write_hindcast(pipe, recorder, record_t, record_z, record_log)
                     record_t, record_z, record_log = [], [], []
@@ -201,7 +204,7 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                 # outputs once per sample, at its last grid point, as the live node publishes
                 record_log.extend([None] * (len(update.times_ns) - 1) + [log_time] * bool(update.times_ns))
             else:
-                outgoing = pipe.on_elevation(msg, arrival_ns=log_time)
+                outgoing = pipe.on_sample(stamp, z, frame, arrival_ns=log_time)
                 if pipe.prediction_due:
                     # the same prediction as live; its trajectories are built only if the bag keeps them
                     keep = recorder.would_keep(prefix + PREDICTION_TOPICS[0], log_time)
