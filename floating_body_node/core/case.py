@@ -47,6 +47,22 @@ class Payload:
 
 
 @dataclass(frozen=True)
+class BeamStructure:
+    """The hull structure as a free-free beam along x (see :mod:`.flexible` for the modes it gives)."""
+
+    length: float
+    mass_per_length: float                  # uniform [kg/m]
+    section_radii: tuple[float, float]      # (r_y, r_z): section radii of gyration about the beam axis [m]
+    axis: tuple[float, float]               # (y_a, z_a) of the beam axis, through G [m]
+    ei_vertical: float                      # bending stiffness about y [N m^2]
+    ei_horizontal: float                    # bending stiffness about z [N m^2]
+    gj: float                               # torsional stiffness [N m^2]
+    n_vertical: int = 2
+    n_horizontal: int = 2
+    n_torsion: int = 1
+
+
+@dataclass(frozen=True)
 class BemSettings:
     """Settings of the boundary-element run of the precompute."""
 
@@ -80,12 +96,13 @@ class Case:
     water_depth: float = math.inf
     bem: BemSettings = field(default_factory=BemSettings)
     source: str = ""
+    structure: BeamStructure | None = None
 
     def without_payload_modes(self) -> "Case":
         """The same case with the payload fixed at its hanging position (no pendulum modes)."""
         return Case(self.name + "_fixed_payload", self.hull, self.total_mass,
                     self.centre_of_gravity, self.radii_of_gyration, None,
-                    self.rho, self.g, self.water_depth, self.bem, self.source)
+                    self.rho, self.g, self.water_depth, self.bem, self.source, self.structure)
 
     def metadata(self) -> dict[str, Any]:
         """Flat dictionary of the case parameters, stored in the database as ``case_*`` keys."""
@@ -103,6 +120,17 @@ class Case:
                 "case_payload_mass": self.payload.mass,
                 "case_wire_length": self.payload.wire_length,
                 "case_crane_tip": np.asarray(self.payload.crane_tip, dtype=float),
+            })
+        if self.structure is not None:
+            st = self.structure
+            meta.update({
+                "case_structure_mass_per_length": st.mass_per_length,
+                "case_structure_section_radii": np.asarray(st.section_radii, dtype=float),
+                "case_structure_axis": np.asarray(st.axis, dtype=float),
+                "case_structure_ei_vertical": st.ei_vertical,
+                "case_structure_ei_horizontal": st.ei_horizontal,
+                "case_structure_gj": st.gj,
+                "case_structure_n_modes": np.array([st.n_vertical, st.n_horizontal, st.n_torsion]),
             })
         return meta
 
@@ -160,6 +188,12 @@ def case_from_dict(data: dict, source: str = "<dict>") -> Case:
         if payload.mass >= total_mass:
             raise CaseError(f"{source}: payload.mass ({payload.mass} kg) must be less than mass.total_mass "
                             f"({total_mass} kg), which includes it")
+    structure = None
+    if data.get("structure") is not None:
+        if payload is not None:
+            raise CaseError(f"{source}: a flexible structure with a payload is not supported yet; "
+                            "remove 'payload' or 'structure'")
+        structure = _structure(data["structure"], hull, total_mass, cog, radii, source)
     rho = _positive(env.get("rho", 1025.0), f"{source}: environment.rho")
     g = _positive(env.get("g", 9.81), f"{source}: environment.g")
     depth = float(env.get("water_depth", math.inf))
@@ -193,7 +227,45 @@ def case_from_dict(data: dict, source: str = "<dict>") -> Case:
     if bem.lid_depth >= hull.draft:
         raise CaseError(f"{source}: bem.lid_depth ({bem.lid_depth} m) must be less than the draft ({hull.draft} m)")
     return Case(str(data.get("name", Path(source).stem)), hull, total_mass, cog, radii, payload,
-                rho, g, depth, bem, source)
+                rho, g, depth, bem, source, structure)
+
+
+def _structure(st: Any, hull: BoxHull, total_mass: float, cog, radii, source: str) -> BeamStructure:
+    """The ``structure`` section: a free-free beam of uniform mass per length along the hull.
+
+    Uniform mass per length fixes the pitch and yaw radii of gyration to
+    ``k^2 = L^2/12 + r^2`` with ``r`` the section's radius of gyration; the
+    section radii are taken from ``mass.radii_of_gyration`` and must also give
+    the roll radius, ``k_xx^2 = r_y^2 + r_z^2``.
+    """
+    where = f"{source}: structure"
+    if not isinstance(st, dict):
+        raise CaseError(f"{where}: expected a mapping, found {st!r}")
+    if st.get("type", "free_free_beam") != "free_free_beam":
+        raise CaseError(f"{where}.type must be 'free_free_beam', found {st.get('type')!r}")
+    length = hull.length
+    kxx, kyy, kzz = radii
+    r_z2, r_y2 = kyy ** 2 - length ** 2 / 12.0, kzz ** 2 - length ** 2 / 12.0
+    if r_z2 <= 0.0 or r_y2 <= 0.0 or abs(r_y2 + r_z2 - kxx ** 2) > 1e-4 * kxx ** 2:
+        raise CaseError(
+            f"{source}: mass.radii_of_gyration {list(radii)} cannot belong to a beam of uniform mass per "
+            f"length {length} m long: pitch and yaw need k^2 = L^2/12 + r^2 (r the section radius, "
+            f"k > {length / math.sqrt(12.0):.4f} m) and roll k_xx^2 = r_y^2 + r_z^2")
+    n_modes = st.get("n_modes", {}) or {}
+    try:
+        counts = [int(n_modes.get(k, d)) for k, d in (("vertical", 2), ("horizontal", 2), ("torsion", 1))]
+    except (TypeError, ValueError, AttributeError):
+        raise CaseError(f"{where}.n_modes: expected {{vertical: n, horizontal: n, torsion: n}}, "
+                        f"found {n_modes!r}") from None
+    if min(counts) < 0:
+        raise CaseError(f"{where}.n_modes: counts must be >= 0, found {counts}")
+    return BeamStructure(
+        length=length, mass_per_length=total_mass / length,
+        section_radii=(math.sqrt(r_y2), math.sqrt(r_z2)), axis=(cog[1], cog[2]),
+        ei_vertical=_positive(_get(st, "ei_vertical", where), f"{where}.ei_vertical"),
+        ei_horizontal=_positive(_get(st, "ei_horizontal", where), f"{where}.ei_horizontal"),
+        gj=_positive(_get(st, "gj", where), f"{where}.gj"),
+        n_vertical=counts[0], n_horizontal=counts[1], n_torsion=counts[2])
 
 
 def load_case(path: str | Path) -> Case:

@@ -33,10 +33,26 @@ carried out directly, and reproduces ``[c]`` and the two-body derivation of
 :mod:`.multibody` exactly.  In both equations the Kronecker-delta terms are
 the paper's "second terms", the ones the older formulation [2] lacks:
 ``formulation="old"`` drops them.
+
+A third formulation, ``formulation="divergence"``, is Newman's (1994) as
+Capytaine implements it for generalized dofs (``compute_hydrostatic_stiffness``
+with ``divergence=``): for every pair with a non-rigid mode,
+
+``C^hs_ij = -rho g integral_SB (h_j . n) (h_iz + Z div h_i) dS``
+
+(Capytaine's ``[influenced_dof i, radiating_dof j]``), and, as Capytaine, the
+exact rigid hydrostatics for the rigid-rigid pairs.  Capytaine adds no weight
+term for generalized dofs; here the gravity part of those pairs is the first
+term of eq. (18), the part common to the paper's two formulations.
+
+The structural stiffness [K] of eq. (5) (:func:`.flexible.structural_stiffness`)
+is not a restoring term, but it joins it in the equation of motion:
+:func:`case_matrices` returns ``C^hs + C^g + K``.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal, Sequence
 
 import numpy as np
@@ -46,7 +62,8 @@ from .errors import CaseError
 from .hull import SurfaceQuadrature, box_wetted_surface
 from .modes import HULL, MassElement, Mode, case_modes, mass_model
 
-Formulation = Literal["new", "old"]
+Formulation = Literal["new", "old", "divergence"]
+FORMULATIONS: tuple[str, ...] = ("new", "old", "divergence")
 _K = np.array([0.0, 0.0, 1.0])
 
 
@@ -90,8 +107,10 @@ def gravity_stiffness(modes: Sequence[Mode], elements: Sequence[MassElement], g:
         # a[i, j] = (J_i h_j) . k
         a = np.einsum("iab,jb->ija", jac, h)[..., 2]
         term = a.copy()
-        if formulation == "new":
-            term += rigid[None, :] * (a.T - a)
+        if formulation in ("new", "divergence"):
+            # divergence: the rigid-rigid block is the exact one, which is the new formulation's
+            pairs = rigid[None, :] if formulation == "new" else rigid[None, :] * rigid[:, None]
+            term += pairs * (a.T - a)
         c += g * el.mass * term
     return c
 
@@ -111,9 +130,15 @@ def hydrostatic_stiffness(modes: Sequence[Mode], surface: SurfaceQuadrature, rho
     first = h[None, :, :, 2] * h_dot_n[:, None, :]      # h_jz (h_i . n)
     first = first + z * (h_dot_n[:, None, :] * div[None, :, :] - hi_dot_jtn + jh_n)
     c = -rho * g * np.einsum("n,ijn->ij", surface.weights, first)
-    if formulation == "new":
+    if formulation in ("new", "divergence"):
         second = z * (jh_n - hi_dot_jtn)
         c += rho * g * rigid[None, :] * np.einsum("n,ijn->ij", surface.weights, second)
+    if formulation == "divergence":
+        # Newman: (h_j . n) (h_iz + Z div h_i), index [influenced i, radiating j]
+        newman = (h[:, None, :, 2] + z * div[:, None, :]) * h_dot_n[None, :, :]
+        c_newman = -rho * g * np.einsum("n,ijn->ij", surface.weights, newman)
+        both_rigid = (rigid[:, None] * rigid[None, :]).astype(bool)
+        c = np.where(both_rigid, c, c_newman)
     return c
 
 
@@ -133,14 +158,52 @@ def check_equilibrium(case: Case, rtol: float = 1e-6) -> None:
                         "buoyancy (0, 0): the box would trim or heel; put G on x = y = 0")
 
 
-def case_matrices(case: Case, formulation: Formulation = "new", surface_panel_size: float = 5.0
-                  ) -> tuple[list[str], np.ndarray, np.ndarray]:
-    """Mode names, generalized mass ``M`` and restoring ``C = C^hs + C^g`` of ``case``."""
+#: Panel size of the surface quadrature when the case has flexible modes [m]: their integrands are
+#: not polynomial; 2x2 Gauss points on 1 m panels integrate them to ~1e-6 (5 m: ~1e-3).
+FLEXIBLE_SURFACE_PANEL_SIZE = 1.0
+
+
+@dataclass(frozen=True)
+class CaseMatrices:
+    """The generalized matrices of a case, by part, over ``names`` (see :func:`case_matrix_parts`)."""
+
+    names: list[str]
+    mass: np.ndarray           # eq. (6)
+    hydrostatic: np.ndarray    # C^hs, eq. (17)
+    gravity: np.ndarray        # C^g, eq. (18)
+    structural: np.ndarray     # [K], eq. (5)
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        """The total stiffness of the equation of motion, ``C^hs + C^g + K``."""
+        return self.hydrostatic + self.gravity + self.structural
+
+
+def case_matrix_parts(case: Case, formulation: Formulation = "new",
+                      surface_panel_size: float | None = None) -> CaseMatrices:
+    """Generalized mass, the two restoring parts and the structural stiffness of ``case``.
+
+    ``surface_panel_size`` [m] defaults to 5 m for rigid-body cases (the
+    quadrature is then exact) and to :data:`FLEXIBLE_SURFACE_PANEL_SIZE` with
+    flexible modes.
+    """
+    if formulation not in FORMULATIONS:
+        raise CaseError(f"unknown restoring formulation {formulation!r}; use one of {', '.join(FORMULATIONS)}")
+    from .flexible import structural_stiffness
     check_equilibrium(case)
     modes = case_modes(case)
     elements = mass_model(case)
+    if surface_panel_size is None:
+        surface_panel_size = 5.0 if case.structure is None else FLEXIBLE_SURFACE_PANEL_SIZE
     surface = box_wetted_surface(case.hull, surface_panel_size)
-    mass = generalized_mass(modes, elements)
-    stiffness = (hydrostatic_stiffness(modes, surface, case.rho, case.g, formulation)
-                 + gravity_stiffness(modes, elements, case.g, formulation))
-    return [m.name for m in modes], mass, stiffness
+    return CaseMatrices([m.name for m in modes], generalized_mass(modes, elements),
+                        hydrostatic_stiffness(modes, surface, case.rho, case.g, formulation),
+                        gravity_stiffness(modes, elements, case.g, formulation),
+                        structural_stiffness(modes, case.structure))
+
+
+def case_matrices(case: Case, formulation: Formulation = "new", surface_panel_size: float | None = None
+                  ) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Mode names, generalized mass ``M`` and stiffness ``C^hs + C^g + K`` of ``case`` (K = 0 if rigid)."""
+    parts = case_matrix_parts(case, formulation, surface_panel_size)
+    return parts.names, parts.mass, parts.stiffness

@@ -106,10 +106,18 @@ def second_moment_from_inertia(inertia: np.ndarray) -> np.ndarray:
 def mass_model(case: Case) -> list[MassElement]:
     """Split the total mass of ``case`` into the hull structure and the payload point mass.
 
+    With a flexible structure, the hull is the beam's mass points instead
+    (:func:`.flexible.beam_mass_points`), which give the same total mass, G
+    and radii of gyration.
+
     The case gives the total (payload included, at its hanging position): its
     mass, G and radii of gyration about G.  The hull element is what remains
     once the payload point mass is taken out (parallel-axis theorem).
     """
+    if case.structure is not None:
+        # the hull is a beam of uniform mass per length (mass points, see .flexible)
+        from .flexible import beam_mass_points
+        return beam_mass_points(case.structure)
     m = case.total_mass
     g = np.asarray(case.centre_of_gravity, dtype=float)
     inertia_total = m * np.diag(np.asarray(case.radii_of_gyration, dtype=float) ** 2)
@@ -127,8 +135,12 @@ def mass_model(case: Case) -> list[MassElement]:
 
 
 def case_modes(case: Case) -> list[Mode]:
-    """The modes of ``case`` in the order of :mod:`.conventions`: rigid, then pendulum if a payload hangs."""
+    """The modes of ``case`` in the order of :mod:`.conventions`: rigid, then pendulum if a payload
+    hangs, then the flexible hull modes if the case has a structure."""
     modes = rigid_modes(case.centre_of_gravity)
     if case.payload is not None:
         modes += pendulum_modes(case.payload.crane_tip)
+    if case.structure is not None:
+        from .flexible import beam_modes
+        modes += beam_modes(case.structure)
     return modes
