@@ -29,15 +29,22 @@ structure:
   # torsion: M = m' (r_y^2 + r_z^2) L/2, K = GJ (pi/L)^2 L/2, C_hs + C_g = (rho g (B^3/12 - B T^2/2)
   # - m' g z_G) L/2 = 1.54e7 L/2 N m), with strip-theory added masses, to be checked by BEM:
   #   vertical:   a' ~ 1.5 m' (2-D heave of a B/T = 5 section, 3-D and mode-shape reduced)
-  #     EI_v = 1.0e11: in vacuo 1.64 rad/s (Euler-Bernoulli; 1.58 with rotary inertia),
-  #     in water ~sqrt((5.0e5 + 3.0e5) / 4.6e5) = 1.3 rad/s
+  #     EI_v = 1.0e11: in vacuo 1.64 rad/s (Euler-Bernoulli), 1.53 with the section's rotary
+  #     inertia (which eq. (6) includes); in water ~sqrt((5.0e5 + 3.0e5) / 4.6e5) = 1.3 rad/s
   #   horizontal: a' ~ 0.4 m' (2-D sway of a 6 m deep section)
-  #     EI_h = 3.0e11 (3 x EI_v: the barge is 5 times wider than deep): in vacuo 2.85 rad/s,
-  #     in water ~2.4 rad/s
+  #     EI_h = 2.2e11 (about 2 x EI_v: the barge is 5 times wider than deep; 3.0e11 put the mode at
+  #     2.32 rad/s in water, too near the top of the band): in vacuo 2.44 (EB), 2.04 rad/s with
+  #     rotary inertia (r_y = 9.4 m is large for a 100 m beam); in water ~1.9 rad/s
   #   torsion:    roll added inertia ~ 0.2 of the section's polar inertia m' 121 m^2
-  #     GJ = 3.0e10: in vacuo 1.17 rad/s, in water ~sqrt((3.0e7 + 1.54e7) / 2.68e7) = 1.3 rad/s
+  #     GJ = 3.0e10: in vacuo 1.15 rad/s, in water ~sqrt((3.0e7 + 1.54e7) / 2.68e7) = 1.3 rad/s
+  # Checked with Capytaine (2.5 m panels, A(omega) at 0.4-2.6 rad/s, natural_modes, coupled):
+  #   torsion_1 1.169, vertical_bending_1 1.354, horizontal_bending_1 1.997 rad/s in water
+  #   (5 m panels: 1.165, 1.350, 2.318 with EI_h = 3e11); the 3-node modes lie higher:
+  #   vertical_bending_2 3.01, horizontal_bending_2 4.68 rad/s.  The BEM added masses are
+  #   larger than the estimates for torsion (A/M ~ 0.48) and smaller for vertical bending
+  #   (A/M ~ 1.05 of the generalized mass, which includes the rotary inertia).
   ei_vertical: 1.0e11     # [N m^2], bending about y
-  ei_horizontal: 3.0e11   # [N m^2], bending about z
+  ei_horizontal: 2.2e11   # [N m^2], bending about z
   gj: 3.0e10              # [N m^2]
   n_modes: {vertical: 2, horizontal: 2, torsion: 1}
 bem:

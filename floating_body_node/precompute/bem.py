@@ -1,4 +1,8 @@
-"""Boundary-element run of the rigid modes with Capytaine 3.0 (the only module importing it).
+"""Boundary-element run of the rigid modes (and flexible hull modes) with Capytaine 3.0 (the only
+module importing it).
+
+Flexible hull modes enter Capytaine as generalized dofs: arrays of the
+mode's displacement ``h`` at the hull panel centres (:mod:`..core.flexible`).
 
 The hull is meshed with its two reflection symmetries (xOz and yOz), and an
 interior lid slightly below the waterline removes the irregular frequencies.
@@ -16,27 +20,28 @@ import logging
 import resource
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
 from ..core.case import BemSettings, BoxHull
-from ..core.conventions import CAPYTAINE_RIGID_DOF_NAMES, N_RIGID
+from ..core.conventions import CAPYTAINE_RIGID_DOF_NAMES, RIGID_DOF_NAMES
+from ..core.modes import HULL, Mode
 
 LOG = logging.getLogger(__name__)
 
 
 @dataclass
 class BemResult:
-    """Hydrodynamic coefficients of the rigid modes from one BEM run."""
+    """Hydrodynamic coefficients of the wetted modes (``dof_names``: rigid, then flexible) from one BEM run."""
 
     omega: np.ndarray                 # (n_omega,) [rad/s]
     heading_deg: np.ndarray           # (n_heading,) [deg]
-    added_mass: np.ndarray            # (n_omega, 6, 6)
-    radiation_damping: np.ndarray     # (n_omega, 6, 6)
-    added_mass_inf: np.ndarray        # (6, 6)
-    excitation: np.ndarray            # (n_omega, n_heading, 6) complex, FK + diffraction
-    froude_krylov: np.ndarray         # (n_omega, n_heading, 6) complex
+    added_mass: np.ndarray            # (n_omega, n_b, n_b)
+    radiation_damping: np.ndarray     # (n_omega, n_b, n_b)
+    added_mass_inf: np.ndarray        # (n_b, n_b)
+    excitation: np.ndarray            # (n_omega, n_heading, n_b) complex, FK + diffraction
+    froude_krylov: np.ndarray         # (n_omega, n_heading, n_b) complex
     n_hull_panels: int
     n_lid_panels: int
     panel_size: float
@@ -45,6 +50,7 @@ class BemResult:
     capytaine_version: str
     wall_time_s: float
     peak_rss_mb: float
+    dof_names: tuple[str, ...] = RIGID_DOF_NAMES
 
     def metadata(self) -> dict:
         """Mesh and solver metadata stored in the database as ``bem_*`` keys."""
@@ -112,9 +118,9 @@ def _clear_solver_caches(engine) -> None:
 
 
 def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: float, g: float,
-            omega: np.ndarray | None = None, progress: Callable[[int, int, float], None] | None = None
-            ) -> BemResult:
-    """Solve the radiation and diffraction problems of the six rigid modes.
+            omega: np.ndarray | None = None, progress: Callable[[int, int, float], None] | None = None,
+            flexible_modes: Sequence[Mode] = ()) -> BemResult:
+    """Solve the radiation and diffraction problems of the six rigid modes and of ``flexible_modes``.
 
     Parameters
     ----------
@@ -131,6 +137,9 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
         frequency is always added for ``added_mass_inf``.
     progress
         Called as ``progress(done, total, elapsed_s)`` after each frequency.
+    flexible_modes
+        Hull modes given to Capytaine as generalized dofs (their displacement
+        at the panel centres); they follow the rigid modes in the result.
 
     Returns
     -------
@@ -143,22 +152,25 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
     omega = settings.omega if omega is None else np.asarray(omega, dtype=float)
     headings_deg = np.asarray(settings.headings_deg, dtype=float)
     hull_mesh, lid_mesh = box_meshes(hull, settings.panel_size, settings.lid_depth, settings.lid_inset)
-    body = cpt.FloatingBody(mesh=hull_mesh, lid_mesh=lid_mesh,
-                            dofs=cpt.rigid_body_dofs(rotation_center=np.asarray(centre_of_gravity, float)),
-                            name="hull")
-    dofs = list(CAPYTAINE_RIGID_DOF_NAMES)
+    body_dofs = dict(cpt.rigid_body_dofs(rotation_center=np.asarray(centre_of_gravity, float)))
+    centres = np.asarray(hull_mesh.faces_centers)
+    for mode in flexible_modes:
+        body_dofs[mode.name] = mode.displacement(centres, HULL)
+    body = cpt.FloatingBody(mesh=hull_mesh, lid_mesh=lid_mesh, dofs=body_dofs, name="hull")
+    dofs = list(CAPYTAINE_RIGID_DOF_NAMES) + [m.name for m in flexible_modes]
+    n_b = len(dofs)
     engine = cpt.DefaultMatrixEngine()
     solver = cpt.BEMSolver(engine=engine)
     n_om, n_hd = len(omega), len(headings_deg)
-    added_mass = np.zeros((n_om, N_RIGID, N_RIGID))
-    damping = np.zeros((n_om, N_RIGID, N_RIGID))
-    excitation = np.zeros((n_om, n_hd, N_RIGID), dtype=complex)
-    froude_krylov = np.zeros((n_om, n_hd, N_RIGID), dtype=complex)
+    added_mass = np.zeros((n_om, n_b, n_b))
+    damping = np.zeros((n_om, n_b, n_b))
+    excitation = np.zeros((n_om, n_hd, n_b), dtype=complex)
+    froude_krylov = np.zeros((n_om, n_hd, n_b), dtype=complex)
     common = dict(body=body, water_depth=np.inf, rho=rho, g=g)
 
     def radiation(w):
-        a = np.zeros((N_RIGID, N_RIGID))
-        b = np.zeros((N_RIGID, N_RIGID))
+        a = np.zeros((n_b, n_b))
+        b = np.zeros((n_b, n_b))
         for j, rad in enumerate(dofs):
             res = solver.solve(cpt.RadiationProblem(omega=w, radiating_dof=rad, **common), keep_details=False)
             for i, inf in enumerate(dofs):
@@ -187,4 +199,5 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
                      n_hull_panels=int(hull_mesh.nb_faces), n_lid_panels=int(lid_mesh.nb_faces),
                      panel_size=settings.panel_size, lid_depth=settings.lid_depth,
                      lid_inset=settings.lid_inset, capytaine_version=cpt.__version__,
-                     wall_time_s=time.perf_counter() - t0, peak_rss_mb=peak_rss_mb)
+                     wall_time_s=time.perf_counter() - t0, peak_rss_mb=peak_rss_mb,
+                     dof_names=tuple(RIGID_DOF_NAMES) + tuple(m.name for m in flexible_modes))

@@ -13,6 +13,7 @@ from ..core.case import Case, load_case
 from ..core.database import load_database
 from ..core.errors import CaseError
 from ..core.generalized import Formulation, check_equilibrium
+from ..core.modes import HULL, case_modes
 from .assemble import bem_from_database, build_database
 
 
@@ -28,6 +29,15 @@ def _hydro_matches(case: Case, db) -> str | None:
         return "the centre of gravity (the rotation centre of the BEM modes) differs"
     if not (np.isclose(db.rho, case.rho) and np.isclose(db.g, case.g)):
         return "rho or g differ"
+    wetted = [m.name for m in case_modes(case) if m.is_rigid or HULL in m.parts]
+    have = [n for n, w in zip(db.dof_names, db.wetted_dof) if w]
+    if have != wetted:
+        return f"its wetted modes are {have}, the case's are {wetted}"
+    # the mode shapes depend on these, not on the stiffnesses (a new EI needs no BEM run)
+    for key in ("case_structure_section_radii", "case_structure_axis", "case_structure_n_modes"):
+        value = case.metadata().get(key)
+        if value is not None and (key not in meta or not np.allclose(meta[key], value)):
+            return f"{key} differs (the flexible mode shapes would not be the BEM's)"
     return None
 
 
@@ -72,8 +82,9 @@ def precompute(case_path: str | Path, output: str | Path, *, panel_size: float |
             eta = elapsed / done * (total - done)
             log(f"  {done}/{total} frequencies, {elapsed:.0f} s elapsed, ~{eta:.0f} s left")
 
+        flexible = [m for m in case_modes(case) if not m.is_rigid and HULL in m.parts]
         bem = run_bem(case.hull, case.centre_of_gravity, settings, rho=case.rho, g=case.g,
-                      progress=None if quiet else progress)
+                      progress=None if quiet else progress, flexible_modes=flexible)
         log(f"BEM done in {time.perf_counter() - t0:.1f} s, {bem.n_hull_panels} hull + "
             f"{bem.n_lid_panels} lid panels, peak memory {bem.peak_rss_mb:.0f} MB")
     db = build_database(case, bem, formulation)
