@@ -29,7 +29,7 @@ structure:
   # torsion: M = m' (r_y^2 + r_z^2) L/2, K = GJ (pi/L)^2 L/2, C_hs + C_g = (rho g (B^3/12 - B T^2/2)
   # - m' g z_G) L/2 = 1.54e7 L/2 N m), with strip-theory added masses, to be checked by BEM:
   #   vertical:   a' ~ 1.5 m' (2-D heave of a B/T = 5 section, 3-D and mode-shape reduced)
-  #     EI_v = 1.0e11: in vacuo 1.64 rad/s (Euler-Bernoulli), 1.53 with the section's rotary
+  #     EI_v = 1.0e11: in vacuo 1.65 rad/s (Euler-Bernoulli), 1.53 with the section's rotary
   #     inertia (which eq. (6) includes); in water ~sqrt((5.0e5 + 3.0e5) / 4.6e5) = 1.3 rad/s
   #   horizontal: a' ~ 0.4 m' (2-D sway of a 6 m deep section)
   #     EI_h = 2.2e11 (about 2 x EI_v: the barge is 5 times wider than deep; 3.0e11 put the mode at

@@ -32,6 +32,25 @@ modes).  Each mode ``i`` is a displacement field ``h_i(x)`` with gradient
  7    pendulum_gamma  i x (x - T) on the payload, 0 elsewhere: +l j    rad
 ==== =============== ================================================ ========
 
+A case with a flexible structure (``config/elastic_barge.yaml``, no payload)
+has, after the six rigid modes, the free-free beam modes of
+:mod:`.flexible` (beam axis through G, along x), in this order:
+
+====================== ============================================== ======
+ name                   mode shape                                     unit
+====================== ============================================== ======
+ vertical_bending_n     ``(-(z - z_G) w_n', 0, w_n)``, n + 1 nodes      m
+ horizontal_bending_n   ``(-y v_n', v_n, 0)``, n + 1 nodes              m
+ torsion_n              ``theta_n (0, -(z - z_G), y)``                  rad
+====================== ============================================== ======
+
+with ``w_n = v_n`` the free-free Euler-Bernoulli shapes and ``theta_n`` the
+free-free torsion shapes, scaled to ``+1`` at the bow (``x = +L/2``): a
+positive amplitude lifts the bow (bending in y: moves it to port; torsion:
+turns its port side up).  The 3-node (n = 2) bending shapes also carry a small
+rigid rotation that keeps them mass-orthogonal to pitch and yaw (bow value
+0.96 for the elastic barge; see :mod:`.flexible`).
+
 ``T`` is the crane tip and ``l`` the wire length; the payload hangs at
 ``P = T - l k``.  ``pendulum_alpha`` is the rotation of the wire relative to
 the hull about y' (the paper's ``h_7 = -l i'``, gradient ``[j']``): a positive
@@ -70,4 +89,6 @@ ROTATION_UNIT = "rad"
 
 def dof_unit(name: str) -> str:
     """Return the SI unit of the amplitude of the mode called ``name``."""
-    return TRANSLATION_UNIT if name in ("surge", "sway", "heave") else ROTATION_UNIT
+    if name in ("surge", "sway", "heave") or "bending" in name:
+        return TRANSLATION_UNIT
+    return ROTATION_UNIT

@@ -12,7 +12,8 @@ dof_names             (N,) str                      mode names, in order
 omega                 (n_omega,) float              wave frequencies, increasing [rad/s]
 heading_deg           (n_heading,) float            wave headings, increasing in [0, 360)
 mass                  (N, N) float                  generalized mass, eq. (6) [SI]
-stiffness             (N, N) float                  restoring C^hs + C^g, eqs. (17)-(18)
+stiffness             (N, N) float                  restoring C^hs + C^g, eqs. (17)-(18),
+                                                    plus [K] of eq. (5) for flexible modes
 added_mass            (n_omega, N, N) float         A(omega) [influenced, radiating]
 radiation_damping     (n_omega, N, N) float         B(omega)
 added_mass_inf        (N, N) float                  A at infinite frequency
