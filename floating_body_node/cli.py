@@ -170,8 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--omega-step", type=float, help="override bem.omega_step [rad/s]")
     p.add_argument("--heading-step", type=float, help="headings 0..360 by this step [deg]")
     p.add_argument("--hydro-from", help="re-use the BEM data of this database (same hull and G)")
-    p.add_argument("--formulation", choices=("new", "old"), default="new",
-                   help="hydrostatic restoring: the paper's (new) or without its second terms (old)")
+    p.add_argument("--formulation", choices=("new", "old", "divergence"), default="new",
+                   help="hydrostatic restoring: the paper's (new), without its second terms (old), or "
+                        "Newman's divergence formula for the flexible modes (divergence)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=_cmd_precompute)
 
