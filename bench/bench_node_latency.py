@@ -138,6 +138,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=60.0, help="seconds per run")
     parser.add_argument("--rates", type=float, nargs="+", default=[20.0, 100.0], help="input rates [Hz]")
+    parser.add_argument("--no-record", action="store_true", help="run the node without recording")
     args = parser.parse_args()
     rows = []
     for k, rate in enumerate(args.rates):
@@ -151,7 +152,7 @@ def main() -> None:
                 proc.wait(30)
             else:
                 dt = "0.01" if rate > 20 else "0.05"
-                node = NodeProcess(env, "-p", "record:=true", "-p", f"record_path:=/tmp/latency_bag_{os.getpid()}_{k}",
+                node = NodeProcess(env, "-p", f"record:={'false' if args.no_record else 'true'}", "-p", f"record_path:=/tmp/latency_bag_{os.getpid()}_{k}",
                                    "-p", f"time_step:={dt}", "-p", "ar_window:=120.0")
                 node.wait_for("floating_body: 8 modes")
                 result = measure(env, rate, args.duration, True)

@@ -181,13 +181,20 @@ def main(argv=None) -> int:
     for e in eta[:14000]:
         pred.push(e)
     block = eta[14000:16000]
-    step_us = []
+    step_us, each_us = [], []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
         for e in block:
+            t1 = time.perf_counter()
             pred.push(e)
+            each_us.append((time.perf_counter() - t1) * 1e6)
         step_us.append((time.perf_counter() - t0) / len(block) * 1e6)
-    print(f"one live step (FIR + state + all outputs, Predictor.push): median {statistics.median(step_us):.2f} us")
+    each = np.array(each_us)
+    refit = each[each > 20 * np.median(each)]
+    print(f"one live step (FIR + state + all outputs, Predictor.push): median {np.median(each):.2f} us, "
+          f"p99 {np.quantile(each, 0.99):.2f} us; with the AR refit every {pred.refit_steps} steps "
+          f"({np.median(refit) / 1e3 if len(refit) else float('nan'):.2f} ms each) the mean is "
+          f"{statistics.median(step_us):.2f} us")
     forces = sim.excitation.force(block)
     raw = []
     for _ in range(args.repeats):

@@ -15,6 +15,7 @@ from __future__ import annotations
 import datetime as _dt
 import queue
 import threading
+import time
 from pathlib import Path
 from typing import Any, Callable
 
@@ -72,6 +73,7 @@ class Recorder:
         self.state = "off"
         self._writer: BagWriter | None = None
         self._queue: queue.Queue | None = None
+        self.batch_delay_s = 0.004
         # topics kept once per period of log time (the predictions: most of a bag's bytes)
         self._decimate = {t: int(round(p * 1e9)) for t, p in (decimate or {}).items() if p > 0}
         self._last_kept: dict[str, int] = {}
@@ -107,15 +109,25 @@ class Recorder:
             self._writer = None
 
     def _drain(self) -> None:
+        # Wake on the first item, give the callback that queued it time to finish publishing,
+        # then write everything queued in one go: the writing (Python, under the GIL) happens
+        # between samples instead of inside their callbacks.
         while True:
-            item = self._queue.get()
-            if item is None:
-                return
-            topic, payload, log_time_ns = item
-            if isinstance(payload, (bytes, bytearray, memoryview)):
-                self._write_now(topic, payload, log_time_ns)
-            elif self._writer is not None:
-                self._write_now(topic, cdr.serialize(payload), log_time_ns)
+            items = [self._queue.get()]
+            time.sleep(self.batch_delay_s)
+            while True:
+                try:
+                    items.append(self._queue.get_nowait())
+                except queue.Empty:
+                    break
+            for item in items:
+                if item is None:
+                    return
+                topic, payload, log_time_ns = item
+                if isinstance(payload, (bytes, bytearray, memoryview)):
+                    self._write_now(topic, payload, log_time_ns)
+                elif self._writer is not None:
+                    self._write_now(topic, cdr.serialize(payload), log_time_ns)
 
     def _put(self, topic: str, payload: Any, log_time_ns: int) -> None:
         try:
