@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,16 @@ import yaml
 from ros_processes import NodeProcess, new_domain_id, ros_env
 
 pytest.importorskip("rclpy")
+
+
+def recorded_samples(bag: Path) -> int:
+    """/wave_elevation messages the node's bag lists so far (metadata.yaml is rewritten at each flush)."""
+    try:
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except (OSError, TypeError, KeyError, yaml.YAMLError):
+        return 0
+    return {t["topic_metadata"]["name"]: t["message_count"]
+            for t in meta["topics_with_message_count"]}.get("/wave_elevation", 0)
 
 
 def motions(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -49,6 +60,10 @@ def test_play_into_the_live_node_equals_replay(tmp_path, bundled_db, radiation):
                                "--rate", "4", "--wait-for-subscribers", "20"], env=env, capture_output=True,
                               text=True, timeout=300)
         assert play.returncode == 0, play.stdout + play.stderr
+        # the last samples may still be in the node's queue when play exits: wait for the bag to list them
+        deadline = time.monotonic() + 15.0
+        while time.monotonic() < deadline and recorded_samples(live) < 1000:
+            time.sleep(0.2)
     finally:
         code = node.stop(signal.SIGINT)
     assert code == 0, node.output
