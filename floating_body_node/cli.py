@@ -85,13 +85,32 @@ def _cmd_rao(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overrides(items: Sequence[str]) -> dict:
+    """``NAME=VALUE`` pairs, the values read as YAML the way a parameter file reads them."""
+    import yaml
+
+    from .node.parameters import _yaml_loader
+
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise FloatingBodyError(f"--set: expected NAME=VALUE, found {item!r}")
+        try:
+            out[name.strip()] = yaml.load(value, Loader=_yaml_loader())  # noqa: S506 - a SafeLoader
+        except yaml.YAMLError as exc:
+            raise FloatingBodyError(f"--set {item!r}: not a YAML value ({exc})") from None
+    return out
+
+
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from .node.parameters import load_parameter_file
+    from .node.parameters import load_parameter_file, merge
     from .resources import share_directory
     from .tools.replay import replay
 
     params_file = args.params or str(share_directory() / "config" / "params.yaml")
     params = load_parameter_file(params_file)
+    params = merge(params, _overrides(args.set))
     summary = replay(args.input, args.output, params, hindcast=args.hindcast, heading_deg=args.heading,
                      topic=args.topic, progress=not args.no_progress and sys.stderr.isatty())
     rejected = sum(summary.rejected.values())
@@ -200,6 +219,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the whole record is known: exact linear response, no predictions")
     p.add_argument("--heading", type=float, help="wave heading [deg] (default: the bag's, else the parameters')")
     p.add_argument("--topic", help="the elevation topic, when the bag has several")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a parameter of the file, e.g. --set record_prediction_period=0 (keep every "
+                        "prediction) or --set 'extra_damping=[0,0,0,2e8,0,0,3e6,3e6]'")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_replay)
     p = sub.add_parser("waves", help="a bag of wave elevation (regular, JONSWAP or from a CSV record)",

@@ -124,3 +124,22 @@ def test_regular_wave_bag_matches_the_rao_command(replayed, tmp_path):
         expected = rao[f"{mode}_amp"][0]
         got = amplitude[names.index(mode)]
         assert got == pytest.approx(expected, rel=0.01), f"{mode}: replay {got:.6g}, rao {expected:.6g}"
+
+
+def test_replay_errors_are_one_line_and_exit_2(tmp_path, capsys):
+    from floating_body_node import cli
+
+    cases = [
+        (["replay", str(tmp_path / "missing"), "--output", str(tmp_path / "o1")], "does not exist"),
+        (["replay", str(BAGS / "regular_beam"), "--output", str(tmp_path / "o2"), "--set", "horizon=5000"],
+         "above its maximum"),
+        (["replay", str(BAGS / "regular_beam"), "--output", str(tmp_path / "o3"), "--set", "bogus=1"],
+         "unknown parameter 'bogus'"),
+        (["replay", str(BAGS / "regular_beam"), "--output", str(BAGS / "regular_beam")], "not empty"),
+        (["replay", str(BAGS / "regular_beam"), "--output", str(tmp_path / "o4"), "--topic", "/nope"],
+         "has no topic '/nope'"),
+    ]
+    for argv, message in cases:
+        assert cli.main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, err

@@ -22,6 +22,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ..bag.cdr import _pad as _cdr_pad
+from ..bag.cdr import _write_string as _cdr_string
+
 FORECAST_JOINT = "wave_elevation"
 PAYLOAD_OUTPUTS = ("payload_x", "payload_y", "payload_z", "wire_angle_x", "wire_angle_y")
 LOAD_OUTPUTS = ("wire_tension", "tip_force_x", "tip_force_y", "tip_force_z")
@@ -194,18 +197,9 @@ _TIME = struct.Struct("<iI")
 _CDR_HEADER = b"\x00\x01\x00\x00"
 
 
-def _pad(buf: bytearray, size: int) -> None:
-    rem = (len(buf) - 4) % size          # alignment is relative to the payload, after the 4-byte header
-    if rem:
-        buf += bytes(size - rem)
-
-
-def _string(buf: bytearray, text: str) -> None:
-    data = text.encode("utf-8")
-    _pad(buf, 4)
-    buf += _U32.pack(len(data) + 1)
-    buf += data
-    buf.append(0)
+# alignment and strings as the exact serializer writes them (one implementation)
+_pad = _cdr_pad
+_string = _cdr_string
 
 
 def _header(buf: bytearray, t_ns: int, frame_id: str) -> None:

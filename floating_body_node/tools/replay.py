@@ -160,14 +160,16 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     custom = {str(k): str(v) for k, v in ((reader.metadata or {}).get("custom_data") or {}).items()}
     custom.update({"replay_of": Path(input_path).name, "mode": "hindcast" if hindcast else "live",
                    "heading_deg": f"{params['heading_deg']:g}", "database": Path(pipe.db.source).name})
+    # a recording failure ends the replay with the recorder's reason (raised below), not a log line
     recorder = Recorder(output_path, out_topics, compression=params["record_compression"],
                         max_file_size_bytes=params["record_max_file_size"],
-                        max_duration_s=params["record_max_duration"], flush_interval_s=0.0, log=log,
+                        max_duration_s=params["record_max_duration"], flush_interval_s=0.0,
+                        log=lambda level, message: None,
                         qos={t: best_effort_profiles() for t in (wave_topic, forecast_topic) if t},
                         custom_data=custom,
                         decimate={prefix + t: params["record_prediction_period"] for t in PREDICTION_TOPICS})
     if not recorder.recording:
-        raise FloatingBodyError(f"cannot write the output bag: {recorder.state}")
+        raise FloatingBodyError(f"cannot write the output bag: {recorder.state.removeprefix('stopped: ')}")
     total = sum(1 for _ in reader.messages([wave_topic])) if progress else 1
     bar = _Progress(total, progress)
     samples = forecasts = 0
@@ -178,6 +180,8 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     record_t, record_z, record_log = [], [], []
     try:
         for t, type_name, data, log_time in reader.messages(wanted):
+            if not recorder.recording:
+                raise FloatingBodyError(f"writing {output_path} failed: {recorder.state.removeprefix('stopped: ')}")
             recorder.write_raw(t, data, log_time)
             if t == forecast_topic:
                 forecasts += 1
