@@ -31,6 +31,7 @@ floating_body:
     body_frame: vessel
     crane_tip_frame: crane_tip
     record: true                 # record inputs and outputs to an MCAP bag (rosbag2 layout)
+    record_process: true         # write the bag in a process of its own (false: a thread of the node)
     record_path: ""              # "" = floating_body_<UTC date-time> in the working directory
     record_compression: zstd
     record_max_file_size: 0      # roll over to a new .mcap after this many bytes (0: never)

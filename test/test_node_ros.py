@@ -211,11 +211,14 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     assert np.max(np.abs(a[n_phase1 + 50:, 6:] - c[n_phase1 + 50:, 6:])) > 1e-3 * np.max(np.abs(c[:, 6:]))
 
 
-def test_sigkill_leaves_a_readable_bag(domain, tmp_path):
+@pytest.mark.parametrize("record_process", [True, False])
+def test_sigkill_leaves_a_readable_bag(domain, tmp_path, record_process):
+    """What a bag holds after the node is killed: with the writer process, everything the node had
+    passed on, finalized; with the writer thread, every chunk up to the last flush (no footer)."""
     from floating_body_node.bag.reader import BagReader
 
     bag = tmp_path / "bag"
-    node = NodeProcess(domain, "-p", f"record_path:={bag}")
+    node = NodeProcess(domain, "-p", f"record_path:={bag}", "-p", f"record_process:={str(record_process).lower()}")
     try:
         node.wait_for("floating_body: 8 modes")
         t, z = wave_record(500.0, 30.0)
@@ -226,6 +229,24 @@ def test_sigkill_leaves_a_readable_bag(domain, tmp_path):
     finally:
         node.stop(signal.SIGKILL)
     pub.join(60)
+    if record_process:
+        # the writer process sees the pipe close and finalizes the bag: the strict reader opens it
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end:
+            try:
+                recorded = read_bag(bag)
+                break
+            except Exception:  # noqa: BLE001 - not finalized yet
+                time.sleep(0.5)
+        else:
+            raise AssertionError("the writer process did not finalize the bag after the node was killed")
+        samples = recorded["/wave_elevation"]
+        assert len(samples) >= 60, f"only {len(samples)} samples survived"
+        assert len(recorded["/motions"]) >= len(samples) - 5
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        listed = {x["topic_metadata"]["name"]: x["message_count"] for x in meta["topics_with_message_count"]}
+        assert listed["/wave_elevation"] == len(samples)
+        return
     reader = BagReader(bag)
     samples = [d for topic, _, d, _ in reader.messages(["/wave_elevation"])]
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]

@@ -94,6 +94,9 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("crane_tip_frame", "crane_tip", "frame of the crane-tip wrench (body axes at the tip)",
                   read_only=True),
     ParameterSpec("record", True, "record inputs and outputs to an MCAP bag", read_only=True),
+    ParameterSpec("record_process", True, "write the bag in a process of its own (the callbacks only pass "
+                  "bytes through a pipe; a node killed with SIGKILL still leaves a finalized bag); false: in a "
+                  "thread of the node", read_only=True),
     ParameterSpec("record_path", "", "bag directory to create; empty: floating_body_<UTC date-time> in the "
                   "working directory", read_only=True),
     ParameterSpec("record_compression", "zstd", "chunk compression: zstd or none", read_only=True),

@@ -37,6 +37,28 @@ def default_bag_path(now: _dt.datetime | None = None) -> str:
     return now.strftime("floating_body_%Y_%m_%d-%H_%M_%S")
 
 
+class Decimator:
+    """Keeps one message of each listed topic per period of log time (the predictions: most of a bag)."""
+
+    def __init__(self, periods_s: dict[str, float] | None = None) -> None:
+        self._period = {t: int(round(p * 1e9)) for t, p in (periods_s or {}).items() if p > 0}
+        self._last: dict[str, int] = {}
+
+    def would_keep(self, topic: str, log_time_ns: int) -> bool:
+        """Whether a message of ``topic`` at ``log_time_ns`` would be kept, without counting it."""
+        period = self._period.get(topic)
+        last = self._last.get(topic)
+        return period is None or last is None or log_time_ns - last >= period
+
+    def keep(self, topic: str, log_time_ns: int) -> bool:
+        """Whether to keep it; a kept message starts the next period."""
+        if not self.would_keep(topic, log_time_ns):
+            return False
+        if topic in self._period:
+            self._last[topic] = log_time_ns
+        return True
+
+
 class Recorder:
     """Records topics into one bag; ``state`` is 'off', 'recording', 'stopped: <why>' or 'closed'.
 
@@ -74,9 +96,7 @@ class Recorder:
         self._writer: BagWriter | None = None
         self._queue: queue.Queue | None = None
         self.batch_delay_s = 0.004
-        # topics kept once per period of log time (the predictions: most of a bag's bytes)
-        self._decimate = {t: int(round(p * 1e9)) for t, p in (decimate or {}).items() if p > 0}
-        self._last_kept: dict[str, int] = {}
+        self._decimator = Decimator(decimate)
         self._thread: threading.Thread | None = None
         try:
             self._writer = BagWriter(self.path, compression=compression, max_file_size_bytes=max_file_size_bytes,
@@ -153,23 +173,11 @@ class Recorder:
 
     def would_keep(self, topic: str, log_time_ns: int) -> bool:
         """Whether a message of ``topic`` at ``log_time_ns`` would be kept (decimation), without writing it."""
-        period = self._decimate.get(topic)
-        last = self._last_kept.get(topic)
-        return period is None or last is None or log_time_ns - last >= period
-
-    def _keep(self, topic: str, log_time_ns: int) -> bool:
-        period = self._decimate.get(topic)
-        if period is None:
-            return True
-        last = self._last_kept.get(topic)
-        if last is not None and log_time_ns - last < period:
-            return False
-        self._last_kept[topic] = log_time_ns
-        return True
+        return self._decimator.would_keep(topic, log_time_ns)
 
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
         """Record a message object (serialized exactly, :mod:`..bag.cdr`) or its CDR bytes."""
-        if not self._keep(topic, log_time_ns):
+        if not self._decimator.keep(topic, log_time_ns):
             return
         if self._queue is not None:
             self._put(topic, msg, log_time_ns)

@@ -33,6 +33,7 @@ from . import conversions as cv
 from .parameters import NODE_NAME, SPECS, ParameterError, ParameterSpec, check_value
 from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PREDICTION_TOPICS, Timing, VesselPipeline
 from .recorder import Recorder, default_bag_path
+from .recorder_process import RecorderProcess
 
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
@@ -87,14 +88,16 @@ class FloatingBodyNode(Node):
             topics = {self._resolved[t]: ty for t, ty in {**INPUT_TOPICS, **OUTPUT_TOPICS}.items()}
             topics[self._resolved[DIAGNOSTICS_TOPIC]] = "diagnostic_msgs/msg/DiagnosticArray"
             qos = {self._resolved[t]: [INPUT_QOS] for t in INPUT_TOPICS}
-            self.recorder = Recorder(values["record_path"] or default_bag_path(), topics,
-                                     compression=values["record_compression"],
-                                     max_file_size_bytes=values["record_max_file_size"],
-                                     max_duration_s=values["record_max_duration"],
-                                     flush_interval_s=values["record_flush_interval"], log=self._log, qos=qos,
-                                     threaded=True,
-                                     decimate={self._resolved[t]: values["record_prediction_period"]
-                                               for t in PREDICTION_TOPICS})
+            options = dict(compression=values["record_compression"],
+                           max_file_size_bytes=values["record_max_file_size"],
+                           max_duration_s=values["record_max_duration"],
+                           flush_interval_s=values["record_flush_interval"], log=self._log, qos=qos,
+                           decimate={self._resolved[t]: values["record_prediction_period"]
+                                     for t in PREDICTION_TOPICS})
+            path = values["record_path"] or default_bag_path()
+            # in a writer process of its own (default) or in a thread of this one
+            self.recorder = (RecorderProcess(path, topics, **options) if values["record_process"]
+                             else Recorder(path, topics, threaded=True, **options))
         # the horizon (milliseconds) runs beside the samples, from a snapshot of the predictor
         self._prediction_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="prediction")
         self._prediction_busy = threading.Event()
@@ -197,6 +200,8 @@ class FloatingBodyNode(Node):
 
     def _publish_diagnostics(self) -> None:
         now = self._now_ns()
+        if isinstance(self.recorder, RecorderProcess):
+            self.recorder.flush_pending()
         statuses = self.pipeline.statuses(now)
         extra = {"predictions_skipped": self.predictions_skipped, **self.callback_timing.summary(1e6, "us")}
         statuses[1].values.extend(cv.key_values(extra))
