@@ -111,6 +111,8 @@ def play(bag: str | Path, *, rate: float = 1.0, clock: bool = False, topics: Ite
     # Ctrl-C must reach us as KeyboardInterrupt, between two messages
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     previous_term = signal.signal(signal.SIGTERM, _raise_interrupt)
+    # a process started in the background of a shell inherits SIGINT ignored: take it back
+    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     node = None
     try:
         node = rclpy.create_node(NODE_NAME, context=context)
@@ -129,6 +131,7 @@ def play(bag: str | Path, *, rate: float = 1.0, clock: bool = False, topics: Ite
         stats.interrupted = True
     finally:
         signal.signal(signal.SIGTERM, previous_term)
+        signal.signal(signal.SIGINT, previous_int)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
