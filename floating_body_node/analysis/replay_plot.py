@@ -29,7 +29,7 @@ from typing import Sequence, TextIO
 
 import numpy as np
 
-from .prediction_skill import HorizonSkill, PredictionSet, Series, at_horizon, skill_by_horizon
+from .prediction_skill import HorizonSkill, PredictionSet, Series, at_horizon
 
 __all__ = ["Quantity", "QUANTITIES", "TIME_SERIES", "SUMMARY_HORIZONS", "summary_rows", "write_summary_csv",
            "format_summary", "time_series_figure", "spectra_figure", "skill_figure", "welch_spectrum"]

@@ -30,7 +30,7 @@ from rclpy.serialization import deserialize_message
 
 from ..core.errors import FloatingBodyError
 from . import conversions as cv
-from .parameters import NODE_NAME, SPECS, ParameterError, ParameterSpec, check_value
+from .parameters import NODE_NAME, SPECS, ParameterSpec, check_value
 from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PREDICTION_TOPICS, Timing, VesselPipeline
 from .recorder import Recorder, default_bag_path
 from .recorder_process import RecorderProcess
