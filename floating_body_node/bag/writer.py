@@ -47,8 +47,10 @@ from __future__ import annotations
 import errno
 import io
 import os
+import struct
 import threading
 import time
+import zlib
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -66,6 +68,20 @@ ROS_DISTRO = "jazzy"
 # RMW_DURATION_INFINITE as a Fast DDS endpoint reports it in Jazzy.
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
 _COMPRESSIONS = ("zstd", "lz4", "none")
+
+# MCAP records written here rather than through mcap.writer.Writer.add_message, whose
+# per-message Python path (a Message dataclass, a RecordBuilder, a MessageIndex object)
+# cost ~15 us a message.  Layouts: https://mcap.dev/spec (opcode, uint64 record length,
+# then the fields, little-endian).
+_OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX = 0x05, 0x06, 0x07
+#: Message: opcode, length, channel_id u16, sequence u32, log_time u64, publish_time u64.
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_FIXED = 2 + 4 + 8 + 8
+#: Chunk up to its compression string: opcode, length, message_start_time,
+#: message_end_time, uncompressed_size, uncompressed_crc u32, compression length u32.
+_CHUNK_HEAD = struct.Struct("<BQQQQII")
+#: MessageIndex up to its records: opcode, length, channel_id u16, records length u32.
+_INDEX_HEAD = struct.Struct("<BQHI")
 
 
 def default_qos_profiles() -> list[dict[str, Any]]:
@@ -175,28 +191,49 @@ class _Topic:
         self.qos_yaml = yaml.safe_dump(qos, sort_keys=False, default_flow_style=False)
         self.type_hash = type_description_hash(type_name)
         self.count = 0          # messages in complete, flushed chunks (all files)
-        self.pending = 0        # messages in the open chunk
         self.channel_id = 0     # in the current file
+        # The open chunk's message index of this channel, flat: log_time, offset, ...
+        self.index: list[int] = []
+
+    @property
+    def pending(self) -> int:
+        """Messages in the open chunk."""
+        return len(self.index) // 2
 
 
 class _FileStats:
     def __init__(self, path: str) -> None:
         self.path = path
-        self.count = 0
+        self.count = 0          # messages in complete, flushed chunks of this file
         self.start = None
         self.end = None
-        self.pending = 0
-        self.pending_start = None
-        self.pending_end = None
 
-    def commit(self) -> None:
-        if self.pending:
-            self.count += self.pending
-            self.start = self.pending_start if self.start is None else min(
-                self.start, self.pending_start)
-            self.end = self.pending_end if self.end is None else max(self.end, self.pending_end)
-        self.pending = 0
-        self.pending_start = self.pending_end = None
+    def commit(self, count: int, start: int, end: int) -> None:
+        if count:
+            self.count += count
+            self.start = start if self.start is None else min(self.start, start)
+            self.end = end if self.end is None else max(self.end, end)
+
+
+class _Chunk:
+    """The open chunk: its records (uncompressed) and what its Chunk record and indexes need."""
+
+    __slots__ = ("buffer", "count", "start", "end", "channels")
+
+    def __init__(self) -> None:
+        self.buffer = bytearray()   # Schema, Channel and Message records
+        self.count = 0              # Message records in it
+        self.start = 0              # least / greatest log time (valid if count)
+        self.end = 0
+        self.channels: list[_Topic] = []  # topics with messages, in order of first message
+
+    def reset(self) -> None:
+        self.buffer = bytearray()
+        self.count = 0
+        self.start = self.end = 0
+        for topic in self.channels:
+            topic.index = []
+        self.channels = []
 
 
 class BagWriter:
@@ -337,8 +374,11 @@ class BagWriter:
             For an unknown topic, a negative time, a write error (disk full),
             or a writer that is closed or failed earlier.
         """
+        # The hot path: one struct.pack and two bytearray appends; the Message record
+        # is encoded here and its index entry kept in the topic (see _write_chunk).
         with self._lock:
-            self._check_open()
+            if self._failed is not None or self._closed:
+                self._check_open()
             info = self._topics.get(topic)
             if info is None:
                 raise BagError(f"topic {topic!r} was not added; call add_topic({topic!r}, "
@@ -348,23 +388,33 @@ class BagWriter:
             if log_time_ns < 0 or publish_time_ns < 0:
                 raise BagError(f"times must be >= 0 ns, got log {log_time_ns}, "
                                f"publish {publish_time_ns}")
-            stats = self._files[-1]
-            if (self.max_duration_ns and stats.count + stats.pending > 0 and
+            if type(data) is not bytes:
+                data = bytes(data)
+            chunk = self._chunk
+            if self.max_duration_ns and (chunk.count or self._files[-1].count) and (
                     log_time_ns - self._file_start() >= self.max_duration_ns):
                 self._guarded(self._rollover)
-                stats = self._files[-1]
-            self._guarded(lambda: self._mcap.add_message(
-                info.channel_id, log_time_ns, bytes(data), publish_time_ns))
-            info.pending += 1
-            stats.pending += 1
-            stats.pending_start = (log_time_ns if stats.pending_start is None
-                                   else min(stats.pending_start, log_time_ns))
-            stats.pending_end = (log_time_ns if stats.pending_end is None
-                                 else max(stats.pending_end, log_time_ns))
-            if self._chunk_bytes() >= self.chunk_size:
-                self._guarded(self._commit_chunk)
-            elif (self.flush_interval_s > 0 and
-                  time.monotonic() - self._last_flush >= self.flush_interval_s):
+                chunk = self._chunk
+            buffer = chunk.buffer
+            index = info.index
+            if not index:
+                chunk.channels.append(info)
+            index.append(log_time_ns)
+            index.append(len(buffer))
+            buffer += _MESSAGE_HEAD.pack(_OP_MESSAGE, _MESSAGE_FIXED + len(data),
+                                         info.channel_id, 0, log_time_ns, publish_time_ns)
+            buffer += data
+            if chunk.count:
+                if log_time_ns < chunk.start:
+                    chunk.start = log_time_ns
+                elif log_time_ns > chunk.end:
+                    chunk.end = log_time_ns
+            else:
+                chunk.start = chunk.end = log_time_ns
+            chunk.count += 1
+            if len(buffer) >= self.chunk_size or (
+                    self.flush_interval_s > 0 and
+                    time.monotonic() - self._last_flush >= self.flush_interval_s):
                 self._guarded(self._commit_chunk)
 
     def write_message(self, topic: str, msg: Any, log_time_ns: int) -> None:
@@ -466,12 +516,7 @@ class BagWriter:
             raise self._failed from exc
 
     def _discard_pending(self) -> None:
-        for topic in self._topics.values():
-            topic.pending = 0
-        if self._files:
-            stats = self._files[-1]
-            stats.pending = 0
-            stats.pending_start = stats.pending_end = None
+        self._chunk.reset()
 
     def _prepare_directory(self) -> None:
         path = self.directory
@@ -493,12 +538,11 @@ class BagWriter:
                            "a writable location or fix its permissions") from None
 
     def _file_start(self) -> int:
-        stats = self._files[-1]
-        starts = [t for t in (stats.start, stats.pending_start) if t is not None]
+        stats, chunk = self._files[-1], self._chunk
+        starts = [stats.start] if stats.start is not None else []
+        if chunk.count:
+            starts.append(chunk.start)
         return min(starts)
-
-    def _chunk_bytes(self) -> int:
-        return self._mcap._Writer__chunk_builder.count
 
     def _open_file(self) -> None:
         import mcap
@@ -512,14 +556,26 @@ class BagWriter:
                            "directory and free space") from None
         compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                        "none": CompressionType.NONE}[self.compression]
-        # Chunks are closed here (size or time), never by the mcap Writer itself:
-        # its threshold is set out of reach so that counts stay exact.
+        # The mcap Writer writes the header, the Schema and Channel records (into its
+        # chunk builder, from which _register moves them into the open chunk), the
+        # rosbag2 Metadata record and the summary.  Chunks and their message indexes
+        # are written by _write_chunk, which hands the Writer each chunk's ChunkIndex
+        # and statistics for the summary; its own threshold is set out of reach.
         writer = Writer(self._file, chunk_size=2**62, compression=compression)
-        if not hasattr(writer, "_Writer__finalize_chunk") or not hasattr(
-                writer, "_Writer__chunk_builder"):
-            raise BagError(f"mcap {mcap.__version__} has no Writer.__finalize_chunk; "
-                           "install the mcap version in requirements (1.x)")
+        for member in ("_Writer__chunk_builder", "_Writer__chunk_indices",
+                       "_Writer__statistics"):
+            if not hasattr(writer, member):
+                raise BagError(f"mcap {mcap.__version__} has no Writer.{member}; install the "
+                               "mcap version in requirements (1.x)")
         self._mcap = writer
+        self._chunk = _Chunk()
+        if self.compression == "zstd":
+            import zstandard  # the mcap Writer checked that it is installed
+            # What mcap's Writer does per chunk (zstandard.compress, level 3), kept.
+            self._compress = zstandard.ZstdCompressor(level=3).compress
+        elif self.compression == "lz4":
+            import lz4.frame
+            self._compress = lz4.frame.compress
         self._files.append(_FileStats(name))
         self._schema_ids = {}
         writer.start(profile="ros2",
@@ -539,28 +595,84 @@ class BagWriter:
             topic=topic.name, message_encoding="cdr", schema_id=schema_id,
             metadata={"offered_qos_profiles": topic.qos_yaml,
                       "topic_type_hash": topic.type_hash})
+        # The Schema/Channel records go into the open chunk, ahead of their messages.
+        self._chunk.buffer += self._mcap._Writer__chunk_builder.end()
+
+    def _write_chunk(self) -> None:
+        """Write the open chunk (if it holds a message) and its message indexes.
+
+        The same records, in the same order, as ``mcap.writer.Writer`` writes: the
+        Chunk (compressed records, crc32 of the uncompressed ones), one MessageIndex
+        per channel in the order of its first message in the chunk; then the
+        ChunkIndex and the statistics are handed to the Writer for the summary.
+        """
+        from mcap.records import ChunkIndex
+
+        chunk = self._chunk
+        if not chunk.count:
+            return
+        records = bytes(chunk.buffer)
+        if self.compression == "zstd":
+            name, data = b"zstd", self._compress(records)
+        elif self.compression == "lz4":
+            name, data = b"lz4", self._compress(records)
+        else:
+            name, data = b"", records
+        head = _CHUNK_HEAD.pack(_OP_CHUNK, 8 + 8 + 8 + 4 + 4 + len(name) + 8 + len(data),
+                                chunk.start, chunk.end, len(records), zlib.crc32(records),
+                                len(name))
+        head += name + struct.pack("<Q", len(data))
+        chunk_start = self._file.tell()
+        chunk_length = len(head) + len(data)
+        indexes = bytearray()
+        offsets = {}
+        for topic in chunk.channels:
+            entries = topic.index
+            offsets[topic.channel_id] = chunk_start + chunk_length + len(indexes)
+            indexes += _INDEX_HEAD.pack(_OP_MESSAGE_INDEX, 2 + 4 + 8 * len(entries),
+                                        topic.channel_id, 8 * len(entries))
+            indexes += struct.pack(f"<{len(entries)}Q", *entries)
+        self._file.write(head)
+        self._file.write(data)
+        self._file.write(indexes)
+        # Only a chunk that is on disk goes into the summary.
+        writer = self._mcap
+        writer._Writer__chunk_indices.append(ChunkIndex(
+            message_start_time=chunk.start, message_end_time=chunk.end,
+            chunk_start_offset=chunk_start, chunk_length=chunk_length,
+            message_index_offsets=offsets, message_index_length=len(indexes),
+            compression=name.decode(), compressed_size=len(data),
+            uncompressed_size=len(records)))
+        stats = writer._Writer__statistics
+        stats.message_start_time = (chunk.start if stats.message_count == 0
+                                    else min(stats.message_start_time, chunk.start))
+        stats.message_end_time = max(stats.message_end_time, chunk.end)
+        stats.message_count += chunk.count
+        stats.chunk_count += 1
+        for topic in chunk.channels:
+            stats.channel_message_counts[topic.channel_id] += topic.pending
+
+    def _commit_open_chunk(self) -> None:
+        """Write the open chunk, fsync, and count its messages as flushed."""
+        self._write_chunk()
+        self._file.sync()
+        chunk = self._chunk
+        for topic in chunk.channels:
+            topic.count += topic.pending
+        self._files[-1].commit(chunk.count, chunk.start, chunk.end)
+        chunk.reset()
 
     def _commit_chunk(self) -> None:
         """Write the open chunk, fsync, count it, rewrite metadata.yaml; maybe roll over."""
         self._last_flush = time.monotonic()
-        self._mcap._Writer__finalize_chunk()
-        self._file.sync()
-        for topic in self._topics.values():
-            topic.count += topic.pending
-            topic.pending = 0
-        self._files[-1].commit()
+        self._commit_open_chunk()
         if self.max_file_size_bytes and self._file.position >= self.max_file_size_bytes:
             self._rollover()
         else:
             self._write_metadata()
 
     def _finish_file(self) -> None:
-        self._mcap._Writer__finalize_chunk()
-        self._file.sync()
-        for topic in self._topics.values():
-            topic.count += topic.pending
-            topic.pending = 0
-        self._files[-1].commit()
+        self._commit_open_chunk()
         self._mcap.add_metadata("rosbag2", {"ROS_DISTRO": ROS_DISTRO})
         self._mcap.finish()
         self._file.sync()
@@ -578,7 +690,7 @@ class BagWriter:
                 if self._closed or self._failed is not None:
                     return
                 due = time.monotonic() - self._last_flush >= self.flush_interval_s
-                if due and self._files and self._files[-1].pending:
+                if due and self._chunk.count:
                     try:
                         self._guarded(self._commit_chunk)
                     except BagError:
