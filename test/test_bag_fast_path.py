@@ -236,3 +236,29 @@ def test_same_bytes_as_the_mcap_writer(tmp_path):
     writer.add_metadata("rosbag2", {"ROS_DISTRO": "jazzy"})
     writer.finish()
     assert ours == reference.getvalue()
+
+
+def test_flush_before_any_message_keeps_the_channel_records(tmp_path):
+    """A flush with no message pending writes no chunk and loses no Schema/Channel record.
+
+    A streaming reader (no summary, as after a SIGKILL) learns channels only from the
+    Channel records ahead of the messages, so they must reach the next chunk.
+    """
+    from mcap.reader import NonSeekingReader
+
+    bag = tmp_path / "early"
+    with BagWriter(bag, flush_interval_s=0) as w:
+        w.add_topic("/a", "geometry_msgs/msg/PointStamped")
+        w.flush()
+        w.write("/a", b"\x00\x01\x00\x00a", T0)
+        w.flush()
+        w.add_topic("/b", "std_msgs/msg/String")
+        w.flush()
+        w.flush()
+        w.write("/b", b"\x00\x01\x00\x00b", T0 + 2)
+        w.write("/a", b"\x00\x01\x00\x00c", T0 + 1)
+    with open(bag / "early_0.mcap", "rb") as fh:
+        got = [(c.topic, m.log_time, m.data) for _, c, m in
+               NonSeekingReader(fh, validate_crcs=True).iter_messages(log_time_order=False)]
+    assert got == [("/a", T0, b"\x00\x01\x00\x00a"), ("/b", T0 + 2, b"\x00\x01\x00\x00b"),
+                   ("/a", T0 + 1, b"\x00\x01\x00\x00c")]

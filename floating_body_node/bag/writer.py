@@ -653,14 +653,19 @@ class BagWriter:
             stats.channel_message_counts[topic.channel_id] += topic.pending
 
     def _commit_open_chunk(self) -> None:
-        """Write the open chunk, fsync, and count its messages as flushed."""
+        """Write the open chunk, fsync, and count its messages as flushed.
+
+        A chunk without messages is not written and keeps its Schema/Channel
+        records for the next one (as mcap's Writer does).
+        """
         self._write_chunk()
         self._file.sync()
         chunk = self._chunk
-        for topic in chunk.channels:
-            topic.count += topic.pending
-        self._files[-1].commit(chunk.count, chunk.start, chunk.end)
-        chunk.reset()
+        if chunk.count:
+            for topic in chunk.channels:
+                topic.count += topic.pending
+            self._files[-1].commit(chunk.count, chunk.start, chunk.end)
+            chunk.reset()
 
     def _commit_chunk(self) -> None:
         """Write the open chunk, fsync, count it, rewrite metadata.yaml; maybe roll over."""
