@@ -196,7 +196,7 @@ def test_crc_validation_catches_a_flipped_byte(tmp_path):
 
 
 def test_same_bytes_as_the_mcap_writer(tmp_path):
-    """For the same messages and chunk boundaries, the file equals mcap's Writer's, byte for byte."""
+    """Same messages, same chunk boundaries: the file is mcap's Writer's, byte for byte."""
     import mcap
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
@@ -262,3 +262,24 @@ def test_flush_before_any_message_keeps_the_channel_records(tmp_path):
                NonSeekingReader(fh, validate_crcs=True).iter_messages(log_time_order=False)]
     assert got == [("/a", T0, b"\x00\x01\x00\x00a"), ("/b", T0 + 2, b"\x00\x01\x00\x00b"),
                    ("/a", T0 + 1, b"\x00\x01\x00\x00c")]
+
+
+def test_metadata_yaml_text_is_what_pyyaml_safe_dump_writes(tmp_path):
+    """metadata.yaml (written with libyaml's dumper when present) is PyYAML's safe_dump text."""
+    import yaml
+
+    bag = tmp_path / "meta"
+    with BagWriter(bag, flush_interval_s=0, max_file_size_bytes=20_000, chunk_size=4096,
+                   custom_data={"wave_heading_deg": "90.0", "note": "é, ü: 'x' # y"}) as w:
+        for topic in TOPICS:
+            w.add_topic(topic, TOPICS[topic])
+        for topic, log_time, publish_time, data in _messages(400, seed=5):
+            w.write(topic, data, log_time, publish_time)
+        text = (bag / "metadata.yaml").read_text(encoding="utf-8")
+        assert text == yaml.safe_dump(yaml.safe_load(text), sort_keys=False,
+                                      default_flow_style=False)
+    text = (bag / "metadata.yaml").read_text(encoding="utf-8")
+    meta = yaml.safe_load(text)
+    assert len(meta["rosbag2_bagfile_information"]["files"]) > 2
+    assert meta["rosbag2_bagfile_information"]["message_count"] == 400
+    assert text == yaml.safe_dump(meta, sort_keys=False, default_flow_style=False)

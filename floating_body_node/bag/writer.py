@@ -68,6 +68,9 @@ ROS_DISTRO = "jazzy"
 # RMW_DURATION_INFINITE as a Fast DDS endpoint reports it in Jazzy.
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
 _COMPRESSIONS = ("zstd", "lz4", "none")
+# metadata.yaml is rewritten at every chunk; libyaml's emitter writes the same text as
+# PyYAML's pure-Python one (checked in test_bag_fast_path) about 5x faster.
+_YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 # MCAP records written here rather than through mcap.writer.Writer.add_message, whose
 # per-message Python path (a Message dataclass, a RecordBuilder, a MessageIndex object)
@@ -737,7 +740,8 @@ class BagWriter:
 
     def _write_metadata(self) -> None:
         """Atomically replace metadata.yaml (temporary file, fsync, rename, fsync dir)."""
-        text = yaml.safe_dump(self._metadata(), sort_keys=False, default_flow_style=False)
+        text = yaml.dump(self._metadata(), Dumper=_YAML_DUMPER, sort_keys=False,
+                         default_flow_style=False)
         final = self.directory / "metadata.yaml"
         tmp = self.directory / ".metadata.yaml.tmp"
         try:
