@@ -40,6 +40,15 @@ complete chunk, so what was already flushed stays readable, and
 :class:`~.errors.BagError` says what to do.
 
 Times are integer nanoseconds (``log_time_ns``), in any order (MCAP allows it).
+
+Speed: :meth:`BagWriter.write` encodes the Message record itself (one
+``struct.pack`` into the open chunk's ``bytearray``) and keeps each channel's
+message index as a flat list; a closed chunk is compressed, ``crc32``-ed and
+written with its MessageIndex records here, and its ChunkIndex and statistics
+are handed to ``mcap.writer.Writer``, which writes the header, the Schema and
+Channel records and the summary.  The file is byte for byte what that Writer
+writes for the same chunks (``test/test_bag_fast_path.py``), at ~1 us a message
+of Python instead of ~6 us through ``Writer.add_message``.
 """
 
 from __future__ import annotations
