@@ -56,8 +56,19 @@ def _cmd_precompute(args: argparse.Namespace) -> int:
     precompute(args.case, args.output, panel_size=args.panel_size, omega_min=args.omega_min,
                omega_max=args.omega_max, omega_step=args.omega_step,
                heading_step_deg=args.heading_step, hydro_from=args.hydro_from,
-               formulation=args.formulation, quiet=args.quiet)
+               formulation=args.formulation, sections=_floats(args.sections, "--sections"),
+               quiet=args.quiet)
     return 0
+
+
+def _floats(text: str | None, option: str) -> list[float] | None:
+    """``"x1,x2,..."`` as floats (None if not given)."""
+    if text is None:
+        return None
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise FloatingBodyError(f"{option}: expected comma-separated numbers, found {text!r}") from None
 
 
 def _cmd_rao(args: argparse.Namespace) -> int:
@@ -72,7 +83,8 @@ def _cmd_rao(args: argparse.Namespace) -> int:
     omega = np.arange(args.omega_min, args.omega_max + 0.5 * args.omega_step, args.omega_step)
     extra = _params_damping(args.params, db.dof_names) if args.params else {}
     extra.update(_key_values(args.extra_damping, "--extra-damping"))
-    table = rao_table(db, omega, args.heading, extra, fixed_payload=args.fixed_payload)
+    table = rao_table(db, omega, args.heading, extra, fixed_payload=args.fixed_payload,
+                      x_sections=_floats(args.sections, "--sections"))
     if args.csv:
         write_rao_csv(table, args.csv)
         print(f"wrote {args.csv}")
@@ -82,6 +94,11 @@ def _cmd_rao(args: argparse.Namespace) -> int:
         from .analysis.rao_plot import pendulum_rao_figure
         pendulum_rao_figure(db, omega, args.heading, extra, args.plot)
         print(f"wrote {args.plot}")
+    if args.plot_bending:
+        from .analysis.sectional_plot import horizontal_bending_figure
+        headings = _floats(args.plot_headings, "--plot-headings")
+        horizontal_bending_figure(db, omega, headings, args.plot_bending, extra)
+        print(f"wrote {args.plot_bending}")
     return 0
 
 
@@ -194,6 +211,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--formulation", choices=("new", "old", "divergence"), default="new",
                    help="hydrostatic restoring: the paper's (new), without its second terms (old), or "
                         "Newman's divergence formula for the flexible modes (divergence)")
+    p.add_argument("--sections", default=None, metavar="X1,X2,...",
+                   help="abscissae [m] of the sectional loads, on panel edges (a case with a structure; "
+                        "default: stern, quarters, midship, bow)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=_cmd_precompute)
 
@@ -206,6 +226,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", help="CSV file to write (default: standard output)")
     p.add_argument("--plot", help="PNG of sway and roll with and without the pendulum, both routes")
     p.add_argument("--fixed-payload", action="store_true", help="the 6-mode vessel, payload fixed")
+    p.add_argument("--sections", default=None, metavar="X1,X2,...",
+                   help="sectional-load columns at these x [m] (a database with flexible modes; default 0)")
+    p.add_argument("--plot-bending", metavar="PNG",
+                   help="the paper's Figure 2: horizontal bending moment at midship, rigid / elastic old / "
+                        "elastic new (a database with flexible modes)")
+    p.add_argument("--plot-headings", default="120,150", metavar="DEG,...",
+                   help="headings of --plot-bending [deg] (default 120,150)")
     p.add_argument("--params", help="take the extra damping of a node parameter file (config/params.yaml)")
     p.add_argument("--extra-damping", action="append", default=[], metavar="MODE=VALUE[,...]",
                    help="linear damping per mode [N s/m or N m s/rad], e.g. roll=1e8 (after --params)")

@@ -6,13 +6,19 @@ wave elevation at the origin, positive = lag; see :mod:`..core.conventions`),
 then, for a vessel with a crane payload, its loads and motions (dynamic part,
 per metre of wave amplitude, :mod:`..core.model`): ``payload_x/y/z`` (m/m),
 ``wire_angle_x/y`` (rad/m), ``wire_tension`` and ``tip_force_x/y/z`` (N/m).
+
+For a database with flexible modes and sectional hydrodynamics, the sectional
+loads of :mod:`..core.sectional` at the sections ``x_sections`` (default
+midship): ``<load>@x=<x>_amp`` (N/m or N m/m) and ``_phase_deg`` by force
+summation, and ``<load>_modal@x=<x>_amp``, ``_phase_deg`` from the beam's modal
+curvature (``EI w''`` ...).
 """
 
 from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import IO, Mapping
+from typing import IO, Mapping, Sequence
 
 import numpy as np
 
@@ -22,9 +28,19 @@ from ..core.frequency_domain import amplitude_phase_deg, rao
 from ..core.model import load_raos
 
 
+def has_sections(db: HydroDatabase) -> bool:
+    """Whether the database has flexible modes and the sectional hydrodynamics of the precompute."""
+    return "section_x" in db.metadata and "case_structure_mass_per_length" in db.metadata
+
+
+def section_label(x: float) -> str:
+    """``x`` as written in the column names (``0``, ``-25``, ``12.5``)."""
+    return f"{float(x):g}"
+
+
 def rao_table(db: HydroDatabase, omega: np.ndarray, heading_deg: float,
-              extra_damping: Mapping[str, float] | None = None, fixed_payload: bool = False
-              ) -> dict[str, np.ndarray]:
+              extra_damping: Mapping[str, float] | None = None, fixed_payload: bool = False,
+              x_sections: Sequence[float] | None = None) -> dict[str, np.ndarray]:
     """Column name -> values of the RAO table at ``omega`` for ``heading_deg``."""
     if fixed_payload:
         db = db.subset(list(RIGID_DOF_NAMES))
@@ -42,6 +58,17 @@ def rao_table(db: HydroDatabase, omega: np.ndarray, heading_deg: float,
         for k, name in enumerate(names):
             table[f"{name}_amp"] = load_amp[:, k]
             table[f"{name}_phase_deg"] = load_phase[:, k]
+    if x_sections is None and has_sections(db):
+        x_sections = [0.0]
+    if x_sections:
+        from ..core.sectional import LOAD_NAMES, sectional_loads
+        loads = sectional_loads(db, omega, heading_deg, xi, x_sections)
+        for s, x in enumerate(x_sections):
+            for q, name in enumerate(LOAD_NAMES):
+                for suffix, values in (("", loads.total), ("_modal", loads.modal)):
+                    amp_s, phase_s = amplitude_phase_deg(values[:, s, q])
+                    table[f"{name}{suffix}@x={section_label(x)}_amp"] = amp_s
+                    table[f"{name}{suffix}@x={section_label(x)}_phase_deg"] = phase_s
     return table
 
 

@@ -26,6 +26,22 @@ rho, g, water_depth   () float                      [kg/m^3], [m/s^2], [m] (inf 
 case_*, bem_*, ...    metadata                      case parameters, mesh sizes,
                                                     capytaine_version, format_version
 ===================== ============================= =====================================
+
+A case with a structure also has the sectional hydrodynamics of
+:mod:`.sectional` (``n_section`` sections, the 5 loads of
+``sectional.LOAD_NAMES``, over the ``section_dof_names`` modes; optional keys):
+
+========================== ======================================== ================================
+key                        shape, dtype                             meaning [unit]
+========================== ======================================== ================================
+section_x                  (n_section,) float                       section abscissae [m]
+section_dof_names          (N,) str                                 radiating modes of the arrays
+section_added_mass         (n_omega, n_section, 5, N) float         aft panels' A^s [load, radiating]
+section_radiation_damping  (n_omega, n_section, 5, N) float         B^s
+section_added_mass_inf     (n_section, 5, N) float                  A^s at infinite frequency
+section_excitation         (n_omega, n_heading, n_section, 5) cplx  F^s, FK + diffraction, aft panels
+section_froude_krylov      (n_omega, n_heading, n_section, 5) cplx  its Froude-Krylov part
+========================== ======================================== ================================
 """
 
 from __future__ import annotations

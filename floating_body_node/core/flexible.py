@@ -230,8 +230,12 @@ def beam_modes(beam: BeamStructure) -> list[Mode]:
     return modes
 
 
-def beam_mass_points(beam: BeamStructure, n_gauss: int = N_GAUSS_X) -> list[MassElement]:
+def beam_mass_points(beam: BeamStructure, n_gauss: int = N_GAUSS_X,
+                     x_range: tuple[float, float] | None = None) -> list[MassElement]:
     """The beam's mass as point masses: Gauss-Legendre along x, four points per section.
+
+    With ``x_range = (x0, x1)``, the mass of that stretch of the beam only (the
+    part aft of a section, for the sectional loads), with its own Gauss rule.
 
     The four points of a section, each a quarter of its mass, sit at
     ``(y_a +- r_y, z_a +- r_z)``: they reproduce the section's mass, centroid
@@ -239,9 +243,13 @@ def beam_mass_points(beam: BeamStructure, n_gauss: int = N_GAUSS_X) -> list[Mass
     that ``integral h_i . h_j dm`` and eq. (18) need, since every mode is at most
     linear in y and z on a section.
     """
+    x0, x1 = (-0.5 * beam.length, 0.5 * beam.length) if x_range is None else (
+        max(float(x_range[0]), -0.5 * beam.length), min(float(x_range[1]), 0.5 * beam.length))
+    if x1 <= x0:
+        return []
     xg, wg = np.polynomial.legendre.leggauss(n_gauss)
-    x = 0.5 * beam.length * xg
-    dm = 0.5 * beam.length * wg * beam.mass_per_length / 4.0
+    x = 0.5 * (x0 + x1) + 0.5 * (x1 - x0) * xg
+    dm = 0.5 * (x1 - x0) * wg * beam.mass_per_length / 4.0
     (y_a, z_a), (r_y, r_z) = beam.axis, beam.section_radii
     elements = []
     for xk, mk in zip(x, dm):

@@ -42,20 +42,33 @@ def _rectangle(origin, edge_u, edge_v, n_u: int, n_v: int, normal):
     return points, normals, weights
 
 
-def box_wetted_surface(hull: BoxHull, panel_size: float = 5.0) -> SurfaceQuadrature:
-    """Quadrature of the wetted surface of a box hull at rest (bottom and four walls, no lid)."""
+def box_wetted_surface(hull: BoxHull, panel_size: float = 5.0,
+                       x_range: tuple[float, float] | None = None) -> SurfaceQuadrature:
+    """Quadrature of the wetted surface of a box hull at rest (bottom and four walls, no lid).
+
+    With ``x_range = (x0, x1)``, only the part of the surface with ``x0 <= x <= x1`` (the
+    part of the hull aft of a section, for the sectional loads): the end walls are in it
+    only where the range reaches them.
+    """
     length, beam, draft = hull.length, hull.beam, hull.draft
-    nx = max(1, int(np.ceil(length / panel_size)))
+    x0, x1 = (-length / 2.0, length / 2.0) if x_range is None else (
+        max(float(x_range[0]), -length / 2.0), min(float(x_range[1]), length / 2.0))
+    span = x1 - x0
+    nx = max(1, int(np.ceil(span / panel_size - 1e-9)))
     ny = max(1, int(np.ceil(beam / panel_size)))
     nz = max(1, int(np.ceil(draft / panel_size)))
-    x0, y0 = -length / 2.0, -beam / 2.0
-    faces = [
-        _rectangle((x0, y0, -draft), (length, 0, 0), (0, beam, 0), nx, ny, (0, 0, -1)),      # bottom
-        _rectangle((x0, y0, -draft), (0, beam, 0), (0, 0, draft), ny, nz, (-1, 0, 0)),       # stern
-        _rectangle((-x0, y0, -draft), (0, beam, 0), (0, 0, draft), ny, nz, (1, 0, 0)),       # bow
-        _rectangle((x0, y0, -draft), (length, 0, 0), (0, 0, draft), nx, nz, (0, -1, 0)),     # starboard
-        _rectangle((x0, -y0, -draft), (length, 0, 0), (0, 0, draft), nx, nz, (0, 1, 0)),     # port
-    ]
+    y0 = -beam / 2.0
+    if span <= 0.0:
+        empty = np.zeros((0, 3))
+        return SurfaceQuadrature(empty, empty, np.zeros(0))
+    # the order of the full box (bottom, stern, bow, starboard, port) keeps its sums' round-off
+    faces = [_rectangle((x0, y0, -draft), (span, 0, 0), (0, beam, 0), nx, ny, (0, 0, -1))]          # bottom
+    if np.isclose(x0, -length / 2.0):
+        faces.append(_rectangle((x0, y0, -draft), (0, beam, 0), (0, 0, draft), ny, nz, (-1, 0, 0)))  # stern
+    if np.isclose(x1, length / 2.0):
+        faces.append(_rectangle((x1, y0, -draft), (0, beam, 0), (0, 0, draft), ny, nz, (1, 0, 0)))   # bow
+    faces += [_rectangle((x0, y0, -draft), (span, 0, 0), (0, 0, draft), nx, nz, (0, -1, 0)),        # starboard
+              _rectangle((x0, -y0, -draft), (span, 0, 0), (0, 0, draft), nx, nz, (0, 1, 0))]        # port
     return SurfaceQuadrature(np.concatenate([f[0] for f in faces]),
                              np.concatenate([f[1] for f in faces]),
                              np.concatenate([f[2] for f in faces]))

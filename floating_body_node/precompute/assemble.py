@@ -46,6 +46,10 @@ def build_database(case: Case, bem: BemResult, formulation: Formulation = "new")
                 "created_by": f"floating_body_node {__version__}"}
     if case.structure is not None:
         metadata["structural_stiffness"] = parts.structural
+    if bem.section_x is not None:
+        if list(bem.dof_names) != names:
+            raise CaseError(f"sectional loads need every mode of {case.name} in the BEM run")
+        metadata.update(bem.section_arrays())
     return HydroDatabase(names, bem.omega, bem.heading_deg, mass, stiffness, added_mass, damping,
                          added_mass_inf, excitation, case.rho, case.g, case.water_depth,
                          wetted_dof=wetted, froude_krylov=froude_krylov,
@@ -67,4 +71,7 @@ def bem_from_database(db: HydroDatabase) -> BemResult:
                      int(get("bem_n_hull_panels", 0)), int(get("bem_n_lid_panels", 0)),
                      float(get("bem_panel_size", np.nan)), float(get("bem_lid_depth", np.nan)),
                      float(get("bem_lid_inset", np.nan)), str(get("capytaine_version", "unknown")),
-                     float(get("bem_wall_time_s", 0.0)), 0.0, tuple(db.dof_names[i] for i in r))
+                     float(get("bem_wall_time_s", 0.0)), 0.0, tuple(db.dof_names[i] for i in r),
+                     **{k: meta[k] for k in ("section_x", "section_added_mass", "section_radiation_damping",
+                                             "section_added_mass_inf", "section_excitation",
+                                             "section_froude_krylov") if k in meta})

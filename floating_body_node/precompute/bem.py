@@ -27,6 +27,7 @@ import numpy as np
 from ..core.case import BemSettings, BoxHull
 from ..core.conventions import CAPYTAINE_RIGID_DOF_NAMES, RIGID_DOF_NAMES
 from ..core.modes import HULL, Mode
+from ..core.sectional import section_dof_arrays
 
 LOG = logging.getLogger(__name__)
 
@@ -51,6 +52,26 @@ class BemResult:
     wall_time_s: float
     peak_rss_mb: float
     dof_names: tuple[str, ...] = RIGID_DOF_NAMES
+    # Sectional loads (:mod:`..core.sectional`): the radiation and wave pressures of the panels
+    # aft of each section, integrated against its five section modes.  Shapes
+    # (n_section,), (n_omega, n_section, 5, n_b), (n_section, 5, n_b), (n_omega, n_heading, n_section, 5).
+    section_x: np.ndarray | None = None
+    section_added_mass: np.ndarray | None = None
+    section_radiation_damping: np.ndarray | None = None
+    section_added_mass_inf: np.ndarray | None = None
+    section_excitation: np.ndarray | None = None
+    section_froude_krylov: np.ndarray | None = None
+
+    def section_arrays(self) -> dict:
+        """The ``section_*`` database keys (empty without sections); see :mod:`..core.database`."""
+        if self.section_x is None:
+            return {}
+        return {"section_x": self.section_x, "section_dof_names": np.array(self.dof_names, dtype=str),
+                "section_added_mass": self.section_added_mass,
+                "section_radiation_damping": self.section_radiation_damping,
+                "section_added_mass_inf": self.section_added_mass_inf,
+                "section_excitation": self.section_excitation,
+                "section_froude_krylov": self.section_froude_krylov}
 
     def metadata(self) -> dict:
         """Mesh and solver metadata stored in the database as ``bem_*`` keys."""
@@ -119,7 +140,8 @@ def _clear_solver_caches(engine) -> None:
 
 def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: float, g: float,
             omega: np.ndarray | None = None, progress: Callable[[int, int, float], None] | None = None,
-            flexible_modes: Sequence[Mode] = ()) -> BemResult:
+            flexible_modes: Sequence[Mode] = (), sections: Sequence[float] = (),
+            section_axis: tuple[float, float] = (0.0, 0.0)) -> BemResult:
     """Solve the radiation and diffraction problems of the six rigid modes and of ``flexible_modes``.
 
     Parameters
@@ -140,6 +162,12 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
     flexible_modes
         Hull modes given to Capytaine as generalized dofs (their displacement
         at the panel centres); they follow the rigid modes in the result.
+    sections
+        Abscissae [m] of the sections whose aft panels' pressures are integrated
+        against the section modes of :mod:`..core.sectional` (extra influenced
+        dofs, not radiated); they must fall on panel edges.
+    section_axis
+        ``(y, z)`` of the beam axis, the moment centre of the sectional loads [m].
 
     Returns
     -------
@@ -156,9 +184,24 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
     centres = np.asarray(hull_mesh.faces_centers)
     for mode in flexible_modes:
         body_dofs[mode.name] = mode.displacement(centres, HULL)
+    sections = [float(x) for x in sections]
+    edges = np.unique(np.round(np.asarray(hull_mesh.vertices)[:, 0], 9))
+    off_edge = [x for x in sections if not np.any(np.isclose(edges, x, atol=1e-6))]
+    if off_edge:
+        raise ValueError(f"sections at x = {off_edge} m do not fall on the panel edges of the "
+                         f"{settings.panel_size} m mesh (x = {edges[0]:g} ... {edges[-1]:g} m every "
+                         f"{edges[1] - edges[0]:g} m); choose sections on the edges")
+    section_dofs = []
+    for k, x_s in enumerate(sections):
+        for q, field in enumerate(section_dof_arrays(x_s, section_axis, centres,
+                                                                np.asarray(hull_mesh.faces_normals))):
+            name = f"section_{k}_{q}"
+            body_dofs[name] = field
+            section_dofs.append(name)
     body = cpt.FloatingBody(mesh=hull_mesh, lid_mesh=lid_mesh, dofs=body_dofs, name="hull")
     dofs = list(CAPYTAINE_RIGID_DOF_NAMES) + [m.name for m in flexible_modes]
     n_b = len(dofs)
+    n_s = len(sections)
     engine = cpt.DefaultMatrixEngine()
     solver = cpt.BEMSolver(engine=engine)
     n_om, n_hd = len(omega), len(headings_deg)
@@ -166,20 +209,29 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
     damping = np.zeros((n_om, n_b, n_b))
     excitation = np.zeros((n_om, n_hd, n_b), dtype=complex)
     froude_krylov = np.zeros((n_om, n_hd, n_b), dtype=complex)
+    sec_a = np.zeros((n_om, n_s * 5, n_b))
+    sec_b = np.zeros((n_om, n_s * 5, n_b))
+    sec_f = np.zeros((n_om, n_hd, n_s * 5), dtype=complex)
+    sec_fk = np.zeros((n_om, n_hd, n_s * 5), dtype=complex)
     common = dict(body=body, water_depth=np.inf, rho=rho, g=g)
 
     def radiation(w):
         a = np.zeros((n_b, n_b))
         b = np.zeros((n_b, n_b))
+        sa = np.zeros((n_s * 5, n_b))
+        sb = np.zeros((n_s * 5, n_b))
         for j, rad in enumerate(dofs):
             res = solver.solve(cpt.RadiationProblem(omega=w, radiating_dof=rad, **common), keep_details=False)
             for i, inf in enumerate(dofs):
                 a[i, j] = res.added_mass[inf]
                 b[i, j] = res.radiation_damping[inf]
-        return a, b
+            for i, inf in enumerate(section_dofs):
+                sa[i, j] = res.added_mass[inf]
+                sb[i, j] = res.radiation_damping[inf]
+        return a, b, sa, sb
 
     for k, w in enumerate(omega):
-        added_mass[k], damping[k] = radiation(float(w))
+        added_mass[k], damping[k], sec_a[k], sec_b[k] = radiation(float(w))
         for h, beta in enumerate(np.deg2rad(headings_deg)):
             pb = cpt.DiffractionProblem(omega=float(w), wave_direction=float(beta), **common)
             res = solver.solve(pb, keep_details=False)
@@ -187,11 +239,21 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
             for i, inf in enumerate(dofs):
                 froude_krylov[k, h, i] = fk[inf]
                 excitation[k, h, i] = res.forces[inf] + fk[inf]
+            for i, inf in enumerate(section_dofs):
+                sec_fk[k, h, i] = fk[inf]
+                sec_f[k, h, i] = res.forces[inf] + fk[inf]
         _clear_solver_caches(engine)
         if progress is not None:
             progress(k + 1, n_om, time.perf_counter() - t0)
-    added_mass_inf, _ = radiation(np.inf)
+    added_mass_inf, _, sec_a_inf, _ = radiation(np.inf)
     _clear_solver_caches(engine)
+    section = {}
+    if n_s:
+        section = dict(section_x=np.array(sections), section_added_mass=sec_a.reshape(n_om, n_s, 5, n_b),
+                       section_radiation_damping=sec_b.reshape(n_om, n_s, 5, n_b),
+                       section_added_mass_inf=sec_a_inf.reshape(n_s, 5, n_b),
+                       section_excitation=sec_f.reshape(n_om, n_hd, n_s, 5),
+                       section_froude_krylov=sec_fk.reshape(n_om, n_hd, n_s, 5))
     peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return BemResult(omega=omega, heading_deg=headings_deg, added_mass=added_mass,
                      radiation_damping=damping, added_mass_inf=added_mass_inf,
@@ -200,4 +262,4 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
                      panel_size=settings.panel_size, lid_depth=settings.lid_depth,
                      lid_inset=settings.lid_inset, capytaine_version=cpt.__version__,
                      wall_time_s=time.perf_counter() - t0, peak_rss_mb=peak_rss_mb,
-                     dof_names=tuple(RIGID_DOF_NAMES) + tuple(m.name for m in flexible_modes))
+                     dof_names=tuple(RIGID_DOF_NAMES) + tuple(m.name for m in flexible_modes), **section)

@@ -6,6 +6,7 @@ import dataclasses
 import sys
 import time
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -41,17 +42,29 @@ def _hydro_matches(case: Case, db) -> str | None:
     return None
 
 
+def default_sections(case: Case) -> list[float]:
+    """Sections of the sectional loads by default: none for a rigid case; else the stern, the quarter
+    lengths, midship and the bow (the ends check the force summation, which must vanish there)."""
+    if case.structure is None:
+        return []
+    half = 0.5 * case.hull.length
+    return [-half, -0.5 * half, 0.0, 0.5 * half, half]
+
+
 def precompute(case_path: str | Path, output: str | Path, *, panel_size: float | None = None,
                omega_min: float | None = None, omega_max: float | None = None,
                omega_step: float | None = None, heading_step_deg: float | None = None,
                hydro_from: str | Path | None = None, formulation: Formulation = "new",
-               quiet: bool = False) -> Path:
+               sections: Sequence[float] | None = None, quiet: bool = False) -> Path:
     """Build the database of the case file ``case_path`` and write it to ``output``.
 
     The keyword overrides replace the case's ``bem`` settings (CI runs a
     coarse version this way).  With ``hydro_from``, the BEM coefficients of an
     existing database of the same hull are re-used and only the generalized
     matrices are recomputed (a new payload or wire length needs no BEM run).
+    ``sections`` [m] are the abscissae of the sectional loads of a case with a
+    structure (:mod:`..core.sectional`); default the stern, quarter lengths,
+    midship and bow.
     """
     case = load_case(case_path)
     check_equilibrium(case)
@@ -83,8 +96,17 @@ def precompute(case_path: str | Path, output: str | Path, *, panel_size: float |
             log(f"  {done}/{total} frequencies, {elapsed:.0f} s elapsed, ~{eta:.0f} s left")
 
         flexible = [m for m in case_modes(case) if not m.is_rigid and HULL in m.parts]
-        bem = run_bem(case.hull, case.centre_of_gravity, settings, rho=case.rho, g=case.g,
-                      progress=None if quiet else progress, flexible_modes=flexible)
+        if sections is None:
+            sections = default_sections(case)
+        elif case.structure is None and len(sections):
+            raise CaseError(f"{case_path}: sectional loads need a 'structure' section (the hull as a beam)")
+        axis = case.structure.axis if case.structure is not None else (0.0, 0.0)
+        try:
+            bem = run_bem(case.hull, case.centre_of_gravity, settings, rho=case.rho, g=case.g,
+                          progress=None if quiet else progress, flexible_modes=flexible,
+                          sections=sections, section_axis=axis)
+        except ValueError as exc:
+            raise CaseError(f"{case_path}: {exc}") from None
         log(f"BEM done in {time.perf_counter() - t0:.1f} s, {bem.n_hull_panels} hull + "
             f"{bem.n_lid_panels} lid panels, peak memory {bem.peak_rss_mb:.0f} MB")
     db = build_database(case, bem, formulation)
