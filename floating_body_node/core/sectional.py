@@ -58,6 +58,7 @@ Arrays are indexed ``[frequency, section, load]``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -201,6 +202,17 @@ def section_matrices(case: Case, x_sections: Sequence[float], formulation: Formu
     return SectionMatrices(xs, out["mass"], out["hs"], out["g"], out["modal"])
 
 
+@functools.lru_cache(maxsize=32)
+def _case_section_matrices(case: Case, x_sections: tuple[float, ...], formulation: str,
+                           dof_names: tuple[str, ...]) -> SectionMatrices:
+    """:func:`section_matrices` over the modes ``dof_names`` of ``case``, kept for re-use (a few
+    tenths of a second per section: the RAO tables and figures ask for the same ones repeatedly)."""
+    modes = [m for m in case_modes(case) if m.name in dof_names]
+    if tuple(m.name for m in modes) != dof_names:
+        raise FloatingBodyError(f"the modes {list(dof_names)} are not those of the case {case.name}")
+    return section_matrices(case, x_sections, formulation, modes=modes)  # type: ignore[arg-type]
+
+
 @dataclass(frozen=True)
 class SectionHydro:
     """The BEM's sectional arrays of a database (keys ``section_*``, see :mod:`.database`)."""
@@ -296,10 +308,8 @@ def sectional_loads(db: HydroDatabase, omega: np.ndarray, heading_deg: float, xi
         case = case_from_flexible_database(db)
         if formulation is None:
             formulation = str(db.metadata.get("restoring_formulation", "new"))
-        modes = [m for m in case_modes(case) if m.name in db.dof_names]
-        if [m.name for m in modes] != list(db.dof_names):
-            raise FloatingBodyError(f"{db.source}: its modes {db.dof_names} are not the case's")
-        matrices = section_matrices(case, hydro.x[idx], formulation, modes=modes)
+        matrices = _case_section_matrices(case, tuple(float(v) for v in hydro.x[idx]), formulation,
+                                          tuple(db.dof_names))
         sel = slice(None)
     else:
         sel = [int(np.flatnonzero(np.isclose(matrices.x, x, atol=1e-6))[0]) for x in x_sections]
