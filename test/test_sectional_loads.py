@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from floating_body_node.core.case import load_case
-from floating_body_node.core.flexible import beam_mass_points, beam_modes, structural_stiffness
+from floating_body_node.core.flexible import beam_mass_points, structural_stiffness
 from floating_body_node.core.generalized import FORMULATIONS, case_matrix_parts, generalized_mass
 from floating_body_node.core.modes import case_modes
 from floating_body_node.core.sectional import LOAD_NAMES, section_matrices

@@ -89,7 +89,6 @@ def test_force_summation_and_modal_loads_agree_to_the_modal_truncation(db):
     """Two independent routes to the midship moments: pressures and inertia on the aft part, and
     EI w'' of the 2 + 2 bending modes.  They differ by what the two modes per plane leave out (and
     by the end walls' eccentric pressure, which no beam mode carries): a few per cent here."""
-    mid = SECTIONS.index(0.0)
     for heading, q, tol in ((0.0, 3, 0.06), (120.0, 3, 0.06), (120.0, 4, 0.15), (150.0, 4, 0.15)):
         xi = rao(db, db.omega, heading)
         loads = sectional_loads(db, db.omega, heading, xi, [0.0])

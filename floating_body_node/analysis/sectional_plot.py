@@ -9,7 +9,6 @@ and in the sectional one (:mod:`..core.sectional`).
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 from typing import Mapping, Sequence
 

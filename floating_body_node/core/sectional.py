@@ -69,7 +69,7 @@ from .database import HydroDatabase
 from .errors import FloatingBodyError
 from .generalized import FLEXIBLE_SURFACE_PANEL_SIZE, Formulation, gravity_stiffness, hydrostatic_stiffness
 from .hull import box_wetted_surface
-from .modes import HULL, Mode, case_modes, mass_model, skew
+from .modes import HULL, Mode, case_modes, skew
 
 LOAD_NAMES: tuple[str, ...] = ("horizontal_shear", "vertical_shear", "torsional_moment",
                                "vertical_bending_moment", "horizontal_bending_moment")
