@@ -139,3 +139,17 @@ def test_figure_2_is_written(db, tmp_path):
     out = tmp_path / "fig2.png"
     horizontal_bending_figure(db, db.omega, [120.0, 150.0], out)
     assert out.stat().st_size > 10_000
+
+
+def test_rao_command_writes_the_sectional_columns_and_refuses_a_missing_section(db, tmp_path, capsys):
+    from floating_body_node import cli
+    from floating_body_node.analysis.rao_table import read_rao_csv
+    out = tmp_path / "rao.csv"
+    assert cli.main(["rao", "--database", db.source, "--heading", "150", "--omega-min", "0.6",
+                     "--omega-max", "1.4", "--omega-step", "0.4", "--sections", "0,-25", "--csv", str(out)]) == 0
+    table = read_rao_csv(out)
+    assert "vertical_bending_moment@x=-25_amp" in table and "horizontal_bending_moment@x=0_phase_deg" in table
+    assert np.all(table["horizontal_bending_moment@x=0_amp"] > 0)
+    assert cli.main(["rao", "--database", db.source, "--omega-min", "0.6", "--omega-max", "0.6",
+                     "--sections", "10", "--csv", str(out)]) == 2
+    assert "sections at x = -50, -25, 0, 25, 50 m" in capsys.readouterr().err

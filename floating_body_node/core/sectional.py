@@ -45,6 +45,13 @@ section (the whole hull) the section modes are combinations of the rigid modes,
 so the load is a combination of the rigid rows of the equation of motion and
 vanishes; at the stern (nothing aft) it vanishes trivially.
 
+The loads are the dynamic part, in the body frame (G, rotated by the rigid
+rotations only, as the forces of eq. (8)).  In still water the box carries a
+static internal load too, the axial compression ``rho g B T^2 / 2`` of the end
+walls' pressure, eccentric to the beam axis; in the frame of a section turned by
+the local slope ``w'`` it would add ``w'`` times that compression to the shear.
+That frame is not used here.
+
 Modal loads
 -----------
 The beam's own internal loads from the modal curvature, with the signs of the
