@@ -147,6 +147,10 @@ def _wait_for_subscribers(publishers: dict, wait_s: float, log) -> None:
     while True:
         missing = [t for t, p in publishers.items() if p.get_subscription_count() == 0]
         if not missing:
+            if wait_s > 0:
+                # the publisher has seen the subscriber; give the subscriber's side of the match a moment
+                # too, or a volatile first message can be lost
+                time.sleep(min(0.5, wait_s))
             return
         if time.monotonic() >= deadline:
             if wait_s > 0:
