@@ -75,7 +75,9 @@ def test_play_into_the_live_node_equals_replay(tmp_path, bundled_db, radiation):
            pipeline=VesselPipeline(params, database=bundled_db, radiation=radiation))
     meta = yaml.safe_load((live / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     received = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
-    assert received["/wave_elevation"] == 1000, "the node should have received every sample"
+    # the node's input is best effort (it must take sensor-data publishers): DDS may drop a sample
+    # on a loaded machine; the comparison below is on exactly what the node received
+    assert received["/wave_elevation"] >= 990, f"the node received {received['/wave_elevation']} of 1000"
     log_live, stamp_live, q_live = motions(live)
     log_off, stamp_off, q_off = motions(offline)
     assert np.array_equal(stamp_live, stamp_off)
