@@ -41,7 +41,7 @@ modes (orthogonality of the free-free modes).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import ClassVar, Sequence
 
 import numpy as np
 from scipy.optimize import brentq
@@ -115,9 +115,14 @@ class TorsionShape:
 
 
 @dataclass(frozen=True)
-class VerticalBendingMode(Mode):
-    """Vertical bending ``h = (-(z - z_a) w'(x), 0, w(x))`` on the hull (eq. 3)."""
+class _BendingMode(Mode):
+    """Bending in the plane of x and body axis ``_direction`` (1: y, 2: z): the section turns with the slope.
 
+    ``h = (-(c - c_a) w'(x), w(x))`` in the (x, c) plane, ``c`` the coordinate along ``_direction``
+    and ``c_a`` the beam axis's (``axis`` is (y_a, z_a)); the Jacobian follows (eq. 12-14 need it).
+    """
+
+    _direction: ClassVar[int] = 2
     shape: BendingShape | None = None
     axis: tuple[float, float] = (0.0, 0.0)
     parts: frozenset[str] = frozenset({HULL})
@@ -126,50 +131,37 @@ class VerticalBendingMode(Mode):
         points = np.atleast_2d(points)
         out = np.zeros_like(points, dtype=float)
         if part in self.parts:
-            x, dz = points[:, 0], points[:, 2] - self.axis[1]
-            out[:, 0] = -dz * self.shape(x, 1)
-            out[:, 2] = self.shape(x, 0)
+            k = self._direction
+            x, dc = points[:, 0], points[:, k] - self.axis[k - 1]
+            out[:, 0] = -dc * self.shape(x, 1)
+            out[:, k] = self.shape(x, 0)
         return out
 
     def gradient(self, points: np.ndarray, part: str) -> np.ndarray:
         points = np.atleast_2d(points)
         jac = np.zeros((len(points), 3, 3))
         if part in self.parts:
-            x, dz = points[:, 0], points[:, 2] - self.axis[1]
+            k = self._direction
+            x, dc = points[:, 0], points[:, k] - self.axis[k - 1]
             w1 = self.shape(x, 1)
-            jac[:, 0, 0] = -dz * self.shape(x, 2)
-            jac[:, 0, 2] = -w1
-            jac[:, 2, 0] = w1
+            jac[:, 0, 0] = -dc * self.shape(x, 2)
+            jac[:, 0, k] = -w1
+            jac[:, k, 0] = w1
         return jac
 
 
 @dataclass(frozen=True)
-class HorizontalBendingMode(Mode):
+class VerticalBendingMode(_BendingMode):
+    """Vertical bending ``h = (-(z - z_a) w'(x), 0, w(x))`` on the hull (eq. 3)."""
+
+    _direction: ClassVar[int] = 2
+
+
+@dataclass(frozen=True)
+class HorizontalBendingMode(_BendingMode):
     """Horizontal bending ``h = (-(y - y_a) v'(x), v(x), 0)`` on the hull."""
 
-    shape: BendingShape | None = None
-    axis: tuple[float, float] = (0.0, 0.0)
-    parts: frozenset[str] = frozenset({HULL})
-
-    def displacement(self, points: np.ndarray, part: str) -> np.ndarray:
-        points = np.atleast_2d(points)
-        out = np.zeros_like(points, dtype=float)
-        if part in self.parts:
-            x, dy = points[:, 0], points[:, 1] - self.axis[0]
-            out[:, 0] = -dy * self.shape(x, 1)
-            out[:, 1] = self.shape(x, 0)
-        return out
-
-    def gradient(self, points: np.ndarray, part: str) -> np.ndarray:
-        points = np.atleast_2d(points)
-        jac = np.zeros((len(points), 3, 3))
-        if part in self.parts:
-            x, dy = points[:, 0], points[:, 1] - self.axis[0]
-            v1 = self.shape(x, 1)
-            jac[:, 0, 0] = -dy * self.shape(x, 2)
-            jac[:, 0, 1] = -v1
-            jac[:, 1, 0] = v1
-        return jac
+    _direction: ClassVar[int] = 1
 
 
 @dataclass(frozen=True)
