@@ -127,6 +127,10 @@ def play(bag: str | Path, *, rate: float = 1.0, clock: bool = False, topics: Ite
             stats.loops += 1
             if not loop:
                 break
+        # a reliable message still unacknowledged when its publisher goes away is lost: let the last ones land
+        from rclpy.duration import Duration
+        for publisher in publishers.values():
+            publisher.wait_for_all_acked(Duration(seconds=2.0))
     except KeyboardInterrupt:
         stats.interrupted = True
     finally:
