@@ -51,7 +51,10 @@ bem:
   panel_size: 2.5
   lid_depth: 0.3
   lid_inset: 1.25
-  omega_min: 0.1
+  # 0.02 rad/s as the crane barge: the excitation's impulse response is built from these points, and in
+  # oblique seas the phase of F turns by 2 omega x / g per rad/s (0.4 rad per 0.02 step at the ends of
+  # the hull at 2 rad/s); at 0.05 the time-domain motions missed the frequency domain by up to 7.5 %
+  omega_min: 0.02
   omega_max: 3.0
-  omega_step: 0.1
+  omega_step: 0.02
   headings_deg: {start: 0.0, stop: 330.0, step: 30.0}

@@ -78,3 +78,27 @@ def fitted_db(bundled_db, radiation):
     db.added_mass, db.radiation_damping = radiation.coefficients(db.omega)
     db.added_mass_inf = radiation.added_mass_inf
     return db
+
+
+ELASTIC_DB = ROOT / "config" / "elastic_barge.npz"
+
+
+@pytest.fixture(scope="session")
+def elastic_db():
+    """The committed database of the elastic barge (issue 6): 6 rigid + 5 beam modes, sectional arrays."""
+    from floating_body_node.core.database import load_database
+    return load_database(ELASTIC_DB)
+
+
+@pytest.fixture(scope="session")
+def elastic_radiation(elastic_db):
+    """The radiation fit of the elastic barge (about 20 s, once)."""
+    from floating_body_node.core.radiation import fit_database
+    return fit_database(elastic_db)
+
+
+@pytest.fixture(scope="session")
+def midship_sections(elastic_db):
+    """The sectional outputs at midship of the elastic barge."""
+    from floating_body_node.core.sectional_model import sectional_outputs
+    return sectional_outputs(elastic_db, [0.0])

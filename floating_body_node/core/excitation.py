@@ -35,6 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from .database import HydroDatabase
 from .errors import FloatingBodyError
@@ -94,7 +95,15 @@ def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, tape
 
     ``F`` is extended linearly to ``omega = 0`` and tapered by a raised cosine
     from ``taper_start * omega_max`` to ``omega_max``; the integral uses a fine
-    uniform grid (trapezoidal rule on the linear interpolant).
+    uniform grid (trapezoidal rule on a cubic spline through the points).
+
+    The interpolant sets the tail of ``h``: every kink of a piecewise-linear
+    ``F`` leaves a ``1 / tau^2`` tail, and in oblique seas the phase of ``F``
+    turns fast (``2 omega x / g`` per rad/s at a distance ``x`` along the
+    waves), so on the crane barge's 0.02 rad/s grid the linear interpolant's
+    tails kept the support at its 60 s limit at every heading but beam; the
+    spline's (continuous slope) end within 32 s at 135 deg and 39 s in head
+    seas.  At the database frequencies both equal ``F``.
     """
     omega = np.asarray(omega, dtype=float)
     d_omega = min(0.25 * np.min(np.diff(omega)), 0.005)
@@ -103,10 +112,7 @@ def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, tape
     f0 = force[0] - slope * omega[0]
     ext_omega = np.concatenate([[0.0], omega])
     ext_force = np.concatenate([f0[None], force])
-    fine = np.empty((len(grid), force.shape[1]), dtype=complex)
-    for i in range(force.shape[1]):
-        fine[:, i] = (np.interp(grid, ext_omega, ext_force[:, i].real)
-                      + 1j * np.interp(grid, ext_omega, ext_force[:, i].imag))
+    fine = CubicSpline(ext_omega, ext_force, axis=0)(grid)
     fine *= _taper(grid, taper_start * omega[-1], omega[-1])[:, None]
     weights = np.full(len(grid), d_omega)
     weights[0] = weights[-1] = 0.5 * d_omega
@@ -124,12 +130,17 @@ def _window(n_lead: int, n_lag: int) -> np.ndarray:
 
 
 def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, tolerance: float = 2e-3,
-                      max_time: float = 60.0) -> ExcitationFilter:
+                      max_time: float = 60.0, extra: np.ndarray | None = None,
+                      extra_scale: np.ndarray | None = None) -> ExcitationFilter:
     """Design the FIR excitation filter of ``db`` at ``heading_deg`` for the time step ``dt`` [s].
 
     The support ``[-lead, lag]`` is the shortest (lead first, then lag) whose
     frequency response matches ``F(omega)`` on the database frequencies up to
-    the taper to within ``tolerance`` of each mode's largest force.
+    the taper to within ``tolerance`` of each mode's largest force.  ``extra``
+    (n_omega, n_extra), on the database frequencies, adds filter columns after
+    the ``N`` forces with the same support (the sections' wave loads of
+    :mod:`.sectional_model`); ``extra_scale`` (n_extra,) is their largest value over
+    all headings (default: at this one), below which a column counts as not excited.
     """
     if not (np.isfinite(dt) and dt > 0):
         raise FloatingBodyError(f"time step must be positive, found {dt}")
@@ -138,9 +149,17 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, toler
                                 f"rad/s below omega_max {db.omega[-1]:.3g} rad/s): use dt <= "
                                 f"{np.pi / db.omega[-1]:.3g} s")
     force = db.excitation_at_heading(heading_deg)
+    scale = np.max(np.abs(db.excitation), axis=(0, 1))
+    if extra is not None:
+        extra = np.asarray(extra, dtype=complex)
+        if extra.shape[0] != len(db.omega):
+            raise FloatingBodyError(f"extra excitation columns: {extra.shape[0]} frequencies, the database has "
+                                    f"{len(db.omega)}")
+        force = np.concatenate([force, extra], axis=1)
+        scale = np.concatenate([scale, np.max(np.abs(extra), axis=0) if extra_scale is None
+                                else np.asarray(extra_scale, dtype=float)])
     # A mode this heading does not excite (surge of a symmetric hull in beam
     # seas) carries only BEM round-off; it must not set the support.
-    scale = np.max(np.abs(db.excitation), axis=(0, 1))
     active = np.max(np.abs(force), axis=0) > 1e-6 * np.where(scale > 0, scale, 1.0)
     force = np.where(active, force, 0.0)
     n_max = int(np.ceil(max_time / dt))
@@ -148,7 +167,10 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, toler
     h = impulse_response(db.omega, force, tau)
     band = db.omega <= 0.7 * db.omega[-1]
     target = force[band]
-    allowed = tolerance * np.maximum(np.max(np.abs(target), axis=0), 1e-300)
+    # the tolerance is on each force's scale over all headings: a force this heading barely
+    # excites (the horizontal bending of a free-free hull in beam seas, a residual of its end
+    # walls) would otherwise set the support by its own relative error, for no effect on the motions
+    allowed = tolerance * np.maximum(scale, 1e-300)
 
     def error(n_lead: int, n_lag: int) -> bool:
         taps = h[n_max - n_lead:n_max + n_lag + 1] * _window(n_lead, n_lag)[:, None] * dt

@@ -4,7 +4,9 @@
 memory ``mu`` given by the fitted state-space of :mod:`.radiation`
 (``x_r' = Ar x_r + Br q'``, ``mu = Cr x_r``).  State ``x = [q, q', x_r]``
 (``2 N + n_r``), input ``u = F_exc`` (``N`` generalized forces), outputs
-``y = c x + d u + y0`` named by :attr:`ContinuousModel.output_names`:
+``y = c x + d u + y0`` named by :attr:`ContinuousModel.output_names`.  With
+sectional loads (:mod:`.sectional_model`) the state ends with their memory
+states ``x_s`` and the input with the sections' wave loads ``F^s``.
 
 ==================================== ===========================================
 output                               meaning [unit]
@@ -18,6 +20,8 @@ output                               meaning [unit]
 ``wire_tension``                     ``m_p (g + a_Pz)``: static plus dynamic [N]
 ``tip_force_x``, ``_y``, ``_z``      force of the wire on the crane tip, body
                                      frame: ``(-m_p g alpha, m_p g gamma, -T)`` [N]
+``<load>@x=<x>``                     sectional load (shear [N], moment [N m]),
+                                     :mod:`.sectional_model`
 ==================================== ===========================================
 
 The payload outputs exist when the database has the two pendulum modes.  Mode
@@ -175,8 +179,13 @@ class ContinuousModel:
 
     @property
     def n_states(self) -> int:
-        """Number of states ``2 N + n_r``."""
+        """Number of states ``2 N + n_r`` (+ the section memory states)."""
         return self.a.shape[0]
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs: the ``N`` generalized forces (+ the sections' wave loads)."""
+        return self.b.shape[1]
 
     def output_index(self, name: str) -> int:
         """Row of the output called ``name``."""
@@ -189,7 +198,7 @@ class ContinuousModel:
 
 def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarray,
                            mass: np.ndarray | None = None, stiffness: np.ndarray | None = None,
-                           crane: Crane | None = None) -> ContinuousModel:
+                           crane: Crane | None = None, sections=None) -> ContinuousModel:
     """Assemble the continuous model from the database, the radiation fit and the tuning.
 
     Parameters
@@ -205,6 +214,10 @@ def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarr
         Generalized ``M`` and ``C`` if not the database's (another crane state).
     crane
         The crane whose payload outputs to build (default: the database's).
+    sections
+        A :class:`.sectional_model.SectionalOutputs` whose loads to add as outputs (None: none).
+        Its memory states follow the radiation states, and its wave pressures ``F^s``
+        are extra inputs after the ``N`` generalized forces.
     """
     n = db.n_dof
     mass = db.mass if mass is None else mass
@@ -220,19 +233,23 @@ def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarr
     else:
         ar, br, cr = radiation.a, radiation.b, radiation.c
     nr = ar.shape[0]
-    nx = 2 * n + nr
+    ns = 0 if sections is None else sections.n_states
+    n_in = n + (0 if sections is None else sections.n_outputs)
+    nx = 2 * n + nr + ns
+    rad = slice(2 * n, 2 * n + nr)
     a = np.zeros((nx, nx))
     a[:n, n:2 * n] = np.eye(n)
     a[n:2 * n, :n] = -inv @ stiffness
     a[n:2 * n, n:2 * n] = -inv @ np.diag(extra_damping)
-    a[n:2 * n, 2 * n:] = -inv @ cr
-    a[2 * n:, n:2 * n] = br
-    a[2 * n:, 2 * n:] = ar
-    b = np.zeros((nx, n))
-    b[n:2 * n] = inv
+    a[n:2 * n, rad] = -inv @ cr
+    a[rad, n:2 * n] = br
+    a[rad, rad] = ar
+    b = np.zeros((nx, n_in))
+    b[n:2 * n, :n] = inv
+    acc_d = b[n:2 * n]                                   # q'' = a[n:2n] x + acc_d u
     # outputs: positions, velocities, accelerations
     c_rows = [np.eye(nx)[:2 * n], a[n:2 * n]]
-    d_rows = [np.zeros((2 * n, n)), inv]
+    d_rows = [np.zeros((2 * n, n_in)), acc_d]
     names = list(db.dof_names) + [f"{m}_velocity" for m in db.dof_names] + \
         [f"{m}_acceleration" for m in db.dof_names]
     y0 = [np.zeros(3 * n)]
@@ -243,8 +260,27 @@ def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarr
         on_state = np.zeros((len(maps.names), nx))
         on_state[:, :n] = maps.on_q
         c_rows.append(on_state + maps.on_acc @ a[n:2 * n])
-        d_rows.append(maps.on_acc @ inv)
+        d_rows.append(maps.on_acc @ acc_d)
         y0.append(maps.static)
         names += list(maps.names)
+    if sections is not None:
+        # L = W [A_inf q'' + mu - F] + (M^s + A_inf,rem) q'' + mu_rem + C^s q - F^s_rem
+        # (:mod:`.sectional_model`; mu = Cr x_r, mu_rem = c_s x_s)
+        w = sections.rigid_share
+        mem = slice(2 * n + nr, nx)
+        a[mem, n:2 * n] = sections.b
+        a[mem, mem] = sections.a
+        on_state = np.zeros((sections.n_outputs, nx))
+        on_state[:, :n] = sections.stiffness
+        on_state[:, rad] = w @ cr
+        on_state[:, mem] = sections.c
+        on_acc = sections.inertia + w @ added_mass_inf
+        c_rows.append(on_state + on_acc @ a[n:2 * n])
+        on_input = on_acc @ acc_d
+        on_input[:, :n] -= w
+        on_input[:, n:] -= np.eye(sections.n_outputs)
+        d_rows.append(on_input)
+        y0.append(np.zeros(sections.n_outputs))
+        names += list(sections.names)
     return ContinuousModel(tuple(db.dof_names), a, b, np.vstack(c_rows), np.vstack(d_rows),
                            np.concatenate([np.asarray(v, float) for v in y0]), tuple(names), nr)

@@ -184,25 +184,31 @@ class Predictor:
         n_b, n_a = len(base), len(act)
         # Markov parameters h[0] = d, h[i] = c phi^(i-1) gamma, and free responses c phi^i (base
         # rows, excited columns); lead_map takes the forces U[c .. n - 1] to the state at now:
-        # xi_n = phi^n_lead xi_c + sum_j phi^(n_lead - 1 - j) gamma U[c + j]
-        h = np.empty((m, n_b, n_a))
-        free = np.empty((m, n_b, nx))
-        lead_map = np.empty((nx, self.n_lead, n_a))
-        h[0] = sysd.d[np.ix_(base, act)]
-        power = np.eye(nx)
-        for i in range(m):
-            if i == self.n_lead:
-                self._phi_lead = power.copy()
-            if i < self.n_lead:
-                lead_map[:, self.n_lead - 1 - i] = power @ gamma_a
-            free[i] = c_b @ power
-            if i + 1 < m:
-                h[i + 1] = free[i] @ gamma_a
-            power = sysd.phi @ power
-        self._lead_map = lead_map.reshape(nx, -1)
+        # xi_n = phi^n_lead xi_c + sum_j phi^(n_lead - 1 - j) gamma U[c + j].
+        # The row sequence c phi^i and the column sequence phi^i gamma are stepped on their own
+        # (n_b or n_a columns per product, not the n_x of phi^i itself), and only the free
+        # responses at the published points are kept.
         self._points = np.unique(np.concatenate([
             np.arange(self.n_lead, m, self.stride), [self.n_lead, m - 1]]))
-        self._free_points = free[self._points - self.n_lead].reshape(-1, nx)   # from the state at now
+        keep = {int(p) - self.n_lead: k for k, p in enumerate(self._points)}
+        h = np.empty((m, n_b, n_a))
+        free_points = np.empty((len(self._points), n_b, nx))
+        lead_map = np.empty((nx, self.n_lead, n_a))
+        h[0] = sysd.d[np.ix_(base, act)]
+        rows = c_b.copy()                     # c phi^i
+        for i in range(m):
+            if i in keep:
+                free_points[keep[i]] = rows
+            if i + 1 < m:
+                h[i + 1] = rows @ gamma_a
+                rows = rows @ sysd.phi
+        cols = gamma_a.copy()                 # phi^i gamma
+        for i in range(self.n_lead):
+            lead_map[:, self.n_lead - 1 - i] = cols
+            cols = sysd.phi @ cols
+        self._phi_lead = np.linalg.matrix_power(sysd.phi, self.n_lead)
+        self._lead_map = lead_map.reshape(nx, -1)
+        self._free_points = free_points.reshape(-1, nx)              # from the state at now
         self._free_now = sysd.c @ self._phi_lead
         # FFT lengths: a circular convolution equals the linear one on the samples kept
         n_ahead = m - self.n_lead                                     # steps now .. now + horizon

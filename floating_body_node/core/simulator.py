@@ -72,6 +72,9 @@ def discretize(model: ContinuousModel, dt: float) -> DiscreteSystem:
     return DiscreteSystem(float(dt), phi, gamma, model.c.copy(), model.c @ g2 + model.d, model.y0.copy(), g2)
 
 
+MODAL_BASIS_MAX_COND = 1e8      # above it the whole-record run is done step by step (8 digits kept)
+
+
 def _modal_scan(lam: np.ndarray, n_real: int, s0: np.ndarray, g: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
     """All states of the diagonal recursion ``z[b+1] = lam z[b] + w[b]`` from ``z[0]``, vectorized over the modes.
@@ -136,10 +139,12 @@ class Simulator:
         Linear damping per mode, mapping or sequence [N s/m, N m s/rad].
     crane
         Payload mass, wire length and crane tip (default: the database's).
+    sections
+        Sectional loads to output (:func:`.sectional_model.sectional_outputs`), or None.
     """
 
     def __init__(self, db: HydroDatabase, radiation, *, dt: float = 0.05, heading_deg: float = 90.0,
-                 extra_damping=None, crane: Crane | None = None) -> None:
+                 extra_damping=None, crane: Crane | None = None, sections=None) -> None:
         self.db = db
         self.radiation = radiation
         self.dt = float(dt)
@@ -147,9 +152,10 @@ class Simulator:
         self.extra_damping = extra_damping_vector(db, extra_damping)
         self.crane = crane_of(db) if crane is None else crane
         self._mass, self._stiffness = (db.mass, db.stiffness) if crane is None else crane_matrices(db, crane)
+        self.sections = sections
         self.rebuild_time_s = 0.0
         self._build()
-        self.excitation: ExcitationFilter = excitation_filter(db, self.heading_deg, self.dt)
+        self.excitation: ExcitationFilter = self._excitation_filter(self.heading_deg)
         self.xi = np.zeros(self.model.n_states)
         self._pending_g2: np.ndarray | None = None
 
@@ -157,7 +163,7 @@ class Simulator:
     def _build(self) -> None:
         t0 = time.perf_counter()
         self.model = build_continuous_model(self.db, self.radiation, self.extra_damping, self._mass,
-                                            self._stiffness, self.crane)
+                                            self._stiffness, self.crane, self.sections)
         self.system = discretize(self.model, self.dt)
         self._fused = self.system.fused
         self._nx = self.model.n_states
@@ -181,9 +187,16 @@ class Simulator:
         self.crane = crane
         self._rebuild_keeping_state()
 
+    def _excitation_filter(self, heading_deg: float) -> ExcitationFilter:
+        sec = self.sections
+        if sec is None:
+            return excitation_filter(self.db, heading_deg, self.dt)
+        return excitation_filter(self.db, heading_deg, self.dt, extra=sec.excitation(heading_deg),
+                                 extra_scale=np.max(np.abs(sec.wave), axis=(0, 1)))
+
     def set_heading(self, heading_deg: float) -> None:
         """New wave heading: a new excitation filter (the motion state is untouched)."""
-        self.excitation = excitation_filter(self.db, heading_deg, self.dt)
+        self.excitation = self._excitation_filter(heading_deg)
         self.heading_deg = float(heading_deg)
 
     # -- state ----------------------------------------------------------------------------------
@@ -194,7 +207,7 @@ class Simulator:
 
     def physical_state(self, force: np.ndarray | None = None) -> np.ndarray:
         """The state ``x = [q, q', x_r]`` at the current step, given the force at that step."""
-        u = np.zeros(self.model.n_dof) if force is None else force
+        u = np.zeros(self.model.n_inputs) if force is None else force
         return self.xi + self.system.g2 @ u
 
     def reset(self, xi: np.ndarray | None = None) -> None:
@@ -210,7 +223,7 @@ class Simulator:
             self._pending_g2 = None
 
     def step(self, force: np.ndarray) -> np.ndarray:
-        """One step with the excitation ``force`` (N,) at the current time; returns the outputs then."""
+        """One step with the excitation ``force`` (n_inputs,) at the current time; returns the outputs then."""
         self.align(force)
         z = self._fused @ np.concatenate((self.xi, force))
         self.xi = z[:self._nx]
@@ -255,6 +268,12 @@ class Simulator:
         block to block.  Only the force columns that are not all zero enter
         (a beam sea excites three of the eight); ``chunk`` steps are done at a
         time so that the memory stays bounded.
+
+        A modal basis is only as good as its conditioning: when the eigenvectors
+        are nearly dependent (repeated or nearly defective eigenvalues, as the
+        section memory states of :mod:`.sectional_model` can bring), the result
+        would lose ``log10(cond)`` digits, so the record is run step by step
+        (:meth:`simulate_forces`) instead.
         """
         forces = np.asarray(forces, dtype=float)
         n_t = len(forces)
@@ -265,6 +284,8 @@ class Simulator:
         xi0 = np.zeros(self._nx) if xi0 is None else np.asarray(xi0, dtype=float)
         cols = tuple(np.nonzero(np.any(forces != 0.0, axis=0))[0])
         blk = self._block_matrices(cols)
+        if blk["cond"] > MODAL_BASIS_MAX_COND:
+            return self.simulate_forces(forces, xi0)
         n_blk, lam, n_real = blk["L"], blk["lam"], blk["n_real"]
         chunk = max(n_blk, -(-chunk // n_blk) * n_blk)
         s = blk["tinv"] @ xi0[blk["rest"]]                   # modal state, real coordinates
@@ -343,7 +364,7 @@ class Simulator:
         tinv = np.linalg.inv(t)
         out_rows = [t.T @ w_state[rest]]
         blk = dict(L=n_blk, lam=lam, n_real=n_real, free=free, rest=rest, tinv=tinv,
-                   drive=(tinv @ drive_full[rest]).T)
+                   drive=(tinv @ drive_full[rest]).T, cond=float(np.linalg.cond(t)))
         if len(free):
             blk["free_from_modal"] = (phi_l[np.ix_(free, rest)] @ t).T
             blk["free_drive"] = drive_full[free].T
