@@ -37,9 +37,9 @@ def new_domain_id() -> int:
 class NodeProcess:
     """The floating_body node in a subprocess; its stdout/stderr are collected."""
 
-    def __init__(self, env: dict[str, str], *ros_args: str, cwd: Path | None = None) -> None:
+    def __init__(self, env: dict[str, str], *ros_args: str, cwd: Path | None = None, params: Path = PARAMS) -> None:
         cmd = [sys.executable, "-m", "floating_body_node.node.ros_node", "--ros-args",
-               "--params-file", str(PARAMS), *ros_args]
+               "--params-file", str(params), *ros_args]
         self.proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      text=True)
         self.lines: list[str] = []

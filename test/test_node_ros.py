@@ -48,9 +48,10 @@ class Listener:
         rclpy.init(context=self.context)
         self.node = rclpy.create_node("test_listener", context=self.context)
         qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
-        self.messages: dict[str, list] = {"motions": [], "motions/confirmed": [], "/diagnostics": []}
+        self.messages: dict[str, list] = {"motions": [], "motions/confirmed": [], "/diagnostics": [],
+                                          "sectional_loads": []}
         for topic, kind in (("motions", JointState), ("motions/confirmed", JointState),
-                            ("/diagnostics", DiagnosticArray)):
+                            ("/diagnostics", DiagnosticArray), ("sectional_loads", JointState)):
             self.node.create_subscription(kind, topic, lambda m, t=topic: self.messages[t].append(m), qos)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -304,3 +305,45 @@ def test_unwritable_record_path_stops_recording_not_the_node(domain, tmp_path):
         listener.close()
     assert code == 0, node.output
     assert "recording to" in node.output and "stopped" in node.output
+
+
+def test_the_elastic_barge_runs_from_its_database_and_publishes_sectional_loads(domain, tmp_path, elastic_db,
+                                                                                 elastic_radiation):
+    """Issue 6: the node runs the elastic barge's database with its own parameter file, no code change;
+    its sectional loads come over DDS, equal to the offline pipeline on the samples the node recorded."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from floating_body_node.node import conversions as cv
+    from floating_body_node.node.parameters import load_parameter_file
+    from floating_body_node.node.pipeline import VesselPipeline
+
+    params_file = ROOT / "config" / "elastic_params.yaml"
+    bag = tmp_path / "bag"
+    node = NodeProcess(domain, "-p", f"record_path:={bag}", "-p", "sections:=[0.0]", params=params_file)
+    listener = Listener(domain)
+    try:
+        node.wait_for("floating_body: 11 modes", timeout=150.0)
+        t1, z1 = wave_record(500.0, 60.0)             # longer than the 36 s lead time at 150 deg
+        done = publish_record(domain, t1, z1, 50.0, tmp_path, "elastic")
+        assert done.returncode == 0, done.stderr
+        listener.wait(lambda: len(listener.messages["sectional_loads"]) >= len(t1) - 5, what="the sectional loads")
+        time.sleep(0.5)
+    finally:
+        code = node.stop(signal.SIGINT)
+        listener.close()
+    assert code == 0, node.output
+    recorded = read_bag(bag)
+    assert "/sectional_loads/confirmed" in recorded and "/prediction/sectional_loads" in recorded
+    received = [m for _, m in recorded["/wave_elevation"]]
+    params = dict(load_parameter_file(params_file), sections=[0.0])
+    pipe = VesselPipeline(params, database=elastic_db, radiation=elastic_radiation)
+    offline = [deserialize_message(m, JointState) for msg in received
+               for topic, m in pipe.process(cv.elevation_message(int(cv.from_time(msg.header.stamp)),
+                                                                 float(msg.point.z), "world"))
+               if topic == "sectional_loads"]
+    live = listener.messages["sectional_loads"]
+    assert len(live) == len(offline) and list(live[0].name) == list(offline[0].name)
+    a = np.array([list(m.effort) for m in live])
+    b = np.array([list(m.effort) for m in offline])
+    assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)) and np.max(np.abs(b)) > 0.0

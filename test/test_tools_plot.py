@@ -13,7 +13,7 @@ from floating_body_node.bag.cdr_read import read_joint_state, read_joint_traject
 from floating_body_node.bag.writer import BagWriter
 from floating_body_node.cli import main
 from floating_body_node.node import conversions as cv
-from floating_body_node.node.pipeline import INPUT_TOPICS, OUTPUT_TOPICS
+from floating_body_node.node.pipeline import INPUT_TOPICS, OUTPUT_TOPICS, SECTIONAL_TOPICS
 
 NS = 1_000_000_000
 MODES = ("surge", "sway", "heave", "roll", "pitch", "yaw", "pendulum_alpha", "pendulum_gamma")
@@ -112,10 +112,17 @@ def test_decoders_agree_with_rclpy():
 
 
 # ---------------------------------------------------------------------------------- the command
-def write_synthetic_bag(path, perfect=True):
-    """A small node-layout bag: truth = zero-mean cosines, predictions perfect (or zero), bands 1e-6."""
+SECTIONS = ("vertical_bending_moment@x=0", "horizontal_bending_moment@x=0", "torsional_moment@x=0",
+            "vertical_bending_moment@x=25")
+
+
+def write_synthetic_bag(path, perfect=True, sections=False):
+    """A small node-layout bag: truth = zero-mean cosines, predictions perfect (or zero), bands 1e-6;
+    ``sections``: with the sectional-load topics of a flexible hull (moments of 1e7 N m)."""
     t_ns, t_s = truth_series()
     topics = {"/wave_elevation": INPUT_TOPICS["wave_elevation"], **{"/" + k: v for k, v in OUTPUT_TOPICS.items()}}
+    if sections:
+        topics.update({"/" + k: v for k, v in SECTIONAL_TOPICS.items()})
     with BagWriter(path, flush_interval_s=0.0) as bag:
         for name, type_name in topics.items():
             bag.add_topic(name, type_name)
@@ -130,6 +137,10 @@ def write_synthetic_bag(path, perfect=True):
                 bag.write_message(topic, cv.joint_state(int(tn), "vessel", cv.LOAD_OUTPUTS, effort=loads[:4]), tn)
             for topic in ("/payload", "/payload/confirmed"):
                 bag.write_message(topic, cv.joint_state(int(tn), "world", cv.PAYLOAD_OUTPUTS, position=loads[4:]), tn)
+            if sections:
+                sec = 1e9 * np.array([signal(ts, j) for j in range(4)])
+                for topic in ("/sectional_loads", "/sectional_loads/confirmed"):
+                    bag.write_message(topic, cv.joint_state(int(tn), "vessel", SECTIONS, effort=sec), tn)
             if k % 10 == 0 and ts < 80.0:
                 target = ts + OFFSETS
                 m = np.array([signal(target, j) for j in range(8)]).T
@@ -141,6 +152,12 @@ def write_synthetic_bag(path, perfect=True):
                 bag.write("/prediction/loads", cv.trajectory_cdr(int(tn), "vessel", LOADS, OFFSETS, lo), tn)
                 bag.write("/prediction/loads_std", cv.trajectory_cdr(int(tn), "vessel", LOADS, OFFSETS,
                                                                      1e-6 + 0 * lo), tn)
+                if sections:
+                    se = 1e9 * np.array([signal(target, j) for j in range(4)]).T
+                    bag.write("/prediction/sectional_loads", cv.trajectory_cdr(int(tn), "vessel", SECTIONS,
+                                                                               OFFSETS, se), tn)
+                    bag.write("/prediction/sectional_loads_std", cv.trajectory_cdr(int(tn), "vessel", SECTIONS,
+                                                                                   OFFSETS, 1e-6 + 0 * se), tn)
 
 
 def read_summary(path):
@@ -170,6 +187,23 @@ def test_plot_command_writes_figures_and_table(tmp_path, capsys):
     assert float(rows["roll"]["max"]) == pytest.approx(math.degrees(0.016), rel=1e-3)
     assert rows["wire_tension"]["unit"] == "kN" and float(rows["wire_tension"]["mean"]) == pytest.approx(3900, rel=1e-6)
     assert "skill 10s" in printed and "wire_tension" in printed
+
+
+def test_plot_shows_and_tabulates_the_sectional_loads_of_a_flexible_hull(tmp_path):
+    bag = tmp_path / "elastic"
+    write_synthetic_bag(bag, sections=True)
+    out = tmp_path / "figures"
+    assert main(["plot", str(bag), "--output", str(out), "--window", "10,60"]) == 0
+    rows = read_summary(out / "summary.csv")
+    assert set(SECTIONS) <= set(rows)
+    row = rows["vertical_bending_moment@x=0"]
+    assert row["unit"] == "MN m" and float(row["max"]) == pytest.approx(10.0, rel=1e-3)
+    assert float(row["skill_10s"]) == pytest.approx(1.0, abs=1e-6)
+    from floating_body_node.tools.plot import load_replay_bag
+    data = load_replay_bag(bag)
+    shown = [q.name for q in data.midship_section_quantities(("torsional_moment", "vertical_bending_moment",
+                                                              "horizontal_bending_moment"))]
+    assert shown == ["vertical_bending_moment@x=0", "horizontal_bending_moment@x=0", "torsional_moment@x=0"]
 
 
 def test_plot_of_a_zero_prediction_reports_no_skill(tmp_path):

@@ -31,7 +31,8 @@ import numpy as np
 
 from .prediction_skill import HorizonSkill, PredictionSet, Series, at_horizon
 
-__all__ = ["Quantity", "QUANTITIES", "TIME_SERIES", "SUMMARY_HORIZONS", "summary_rows", "write_summary_csv",
+__all__ = ["Quantity", "QUANTITIES", "TIME_SERIES", "SECTION_TIME_SERIES", "section_quantity", "SUMMARY_HORIZONS",
+           "summary_rows", "write_summary_csv",
            "format_summary", "time_series_figure", "spectra_figure", "skill_figure", "welch_spectrum"]
 
 NS = 1_000_000_000
@@ -66,6 +67,22 @@ QUANTITIES: tuple[Quantity, ...] = (
     Quantity("wire_angle_y", "payload", "wire angle from the vertical, about y", "deg", DEG, "angle y"),
 )
 BY_NAME = {q.name: q for q in QUANTITIES}
+_SECTION_LOADS = {"horizontal_shear": ("horizontal shear", "kN", 1e-3), "vertical_shear": ("vertical shear", "kN", 1e-3),
+                  "torsional_moment": ("torsional moment", "MN m", 1e-6),
+                  "vertical_bending_moment": ("vertical bending moment", "MN m", 1e-6),
+                  "horizontal_bending_moment": ("horizontal bending moment", "MN m", 1e-6)}
+#: The sectional loads drawn in the time series and spectra (of the section nearest midship).
+SECTION_TIME_SERIES = ("torsional_moment", "vertical_bending_moment", "horizontal_bending_moment")
+
+
+def section_quantity(name: str) -> Quantity | None:
+    """The quantity of a sectional-load output ``<load>@x=<x>`` (:mod:`..core.sectional_model`), or None."""
+    load, sep, x = name.partition("@x=")
+    if not sep or load not in _SECTION_LOADS:
+        return None
+    label, unit, scale = _SECTION_LOADS[load]
+    short = "".join(w[0].upper() for w in load.split("_")[:-1]) + ("M" if load.endswith("moment") else "S")
+    return Quantity(name, "sections", f"{label} at x = {x} m", unit, scale, f"{short} x={x}")
 #: The quantities of the time-series and spectra figures (the ones a lift is planned on).
 TIME_SERIES = ("sway", "roll", "pendulum_alpha", "pendulum_gamma", "wire_tension")
 #: Horizons [s] of the summary table.

@@ -68,6 +68,10 @@ SPECS: tuple[ParameterSpec, ...] = (
                   kind_if_unset="float"),
     ParameterSpec("wire_length", None, "crane wire length from the tip to the payload [m]; not set: the "
                   "database's", 0.1, 500.0, kind_if_unset="float"),
+    ParameterSpec("sections", None, "abscissae x [m] of the hull sections whose loads the node outputs "
+                  "(topics sectional_loads...), among those of the database (precompute --sections); not set: "
+                  "all the database's sections between the ends (none for a rigid vessel)", -1e4, 1e4,
+                  read_only=True, kind_if_unset="float_list"),
     ParameterSpec("crane_tip", None, "crane tip in the body frame [m] (x forward, y to port, z up from the "
                   "calm waterline); not set: the database's", length=3, kind_if_unset="float_list"),
     ParameterSpec("ar_order", 24, "autoregressive wave forecast: order", 1, 200, read_only=True),

@@ -15,12 +15,17 @@ two steps per sample, and the outputs go out once, at the sample's time):
   response ``lead_time`` behind now, stamped with its own time (equal to a
   whole-record run on the same input);
 - ``loads``, ``payload``, ``crane_tip_wrench``, ``vessel_pose``: the payload
-  and the loads now, and the vessel's pose (for RViz, Foxglove).
+  and the loads now, and the vessel's pose (for RViz, Foxglove);
+- with a flexible hull's database, ``sectional_loads`` and
+  ``sectional_loads/confirmed``: shears, torsional and bending moments at the
+  sections (:mod:`..core.sectional_model`), now and ``lead_time`` behind.
 
 Every ``1 / prediction_rate`` seconds of input time: ``prediction`` (modes
 over the horizon: positions, velocities, accelerations), ``prediction/std``
 (their standard deviations, same layout), ``prediction/loads`` and
-``prediction/loads_std`` (payload and loads), and ``lift_window``.
+``prediction/loads_std`` (payload and loads), ``prediction/sectional_loads``
+and ``prediction/sectional_loads_std`` (with sections), and ``lift_window``.
+The topics a vessel has are :attr:`VesselPipeline.output_topics`.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from ..core.errors import FloatingBodyError
 from ..core.model import Crane, case_from_database, crane_matrices, crane_of
 from ..core.predictor import LiftThresholds, Predictor
 from ..core.radiation import fit_database
+from ..core.sectional_model import sectional_outputs
 from ..core.simulator import Simulator
 from . import conversions as cv
 from .parameters import SPEC_BY_NAME, ParameterError, check_value
@@ -61,7 +67,14 @@ OUTPUT_TOPICS = {
     "prediction/loads_std": "trajectory_msgs/msg/JointTrajectory",
     "lift_window": "diagnostic_msgs/msg/DiagnosticArray",
 }
-PREDICTION_TOPICS = ("prediction", "prediction/std", "prediction/loads", "prediction/loads_std")
+SECTIONAL_TOPICS = {
+    "sectional_loads": "sensor_msgs/msg/JointState",
+    "sectional_loads/confirmed": "sensor_msgs/msg/JointState",
+    "prediction/sectional_loads": "trajectory_msgs/msg/JointTrajectory",
+    "prediction/sectional_loads_std": "trajectory_msgs/msg/JointTrajectory",
+}
+PREDICTION_TOPICS = ("prediction", "prediction/std", "prediction/loads", "prediction/loads_std",
+                     "prediction/sectional_loads", "prediction/sectional_loads_std")
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
 Outgoing = tuple[str, Any]          # (relative topic, message object or its CDR bytes)
@@ -90,11 +103,21 @@ class Timing:
 
 
 def resolve_database(path: str) -> str:
-    """The database file of the ``database`` parameter (empty: the bundled one)."""
-    if path:
-        return path
-    from ..resources import bundled_database
-    return str(bundled_database())
+    """The database file of the ``database`` parameter: empty, the bundled crane barge; a path to a file;
+    or the name of a file in the package's ``config/`` directory (``elastic_barge.npz``)."""
+    from pathlib import Path
+
+    from ..resources import bundled_database, share_directory
+    if not path:
+        return str(bundled_database())
+    if not Path(path).exists() and Path(path).name == path:
+        try:
+            shared = share_directory() / "config" / path
+        except FileNotFoundError:
+            return path
+        if shared.is_file():
+            return str(shared)
+    return path
 
 
 class VesselPipeline:
@@ -122,8 +145,12 @@ class VesselPipeline:
         self.case = case_from_database(self.db)
         crane = self._crane_from(self.params)
         extra = self._extra_damping_from(self.params)
+        try:
+            self.sections = sectional_outputs(self.db, params.get("sections"))
+        except FloatingBodyError as exc:
+            raise ParameterError(f"parameter 'sections': {exc}") from None
         self.sim = Simulator(self.db, self.radiation, dt=params["time_step"], heading_deg=params["heading_deg"],
-                             extra_damping=extra, crane=crane)
+                             extra_damping=extra, crane=crane, sections=self.sections)
         self.stream = ElevationStream(params["time_step"], gap_bridge_s=params["input_gap_bridge"],
                                       max_elevation_m=params["max_elevation"],
                                       expected_frame=params["elevation_frame"])
@@ -137,6 +164,9 @@ class VesselPipeline:
         self.has_crane = all(name in idx for name in cv.LOAD_OUTPUTS + cv.PAYLOAD_OUTPUTS)
         self._loads = np.array([idx[k] for k in cv.LOAD_OUTPUTS]) if self.has_crane else np.zeros(0, int)
         self._payload = np.array([idx[k] for k in cv.PAYLOAD_OUTPUTS]) if self.has_crane else np.zeros(0, int)
+        self.section_names = () if self.sections is None else self.sections.names
+        self.has_sections = bool(self.section_names)
+        self._sectional = np.array([idx[k] for k in self.section_names], dtype=int)
         self._forecast: tuple[np.ndarray, np.ndarray] | None = None
         self._next_prediction_ns: int | None = None
         self._prediction_due: int | None = None
@@ -149,6 +179,17 @@ class VesselPipeline:
         self.reinitialisations = 0
         self.last_event = ""
         self.last_lift_window = None
+
+    @property
+    def output_topics(self) -> dict[str, str]:
+        """The relative topics this vessel publishes and their types (the sectional ones with sections)."""
+        return {**OUTPUT_TOPICS, **(SECTIONAL_TOPICS if self.has_sections else {})}
+
+    @property
+    def now_topics(self) -> tuple[str, ...]:
+        """The topics of :meth:`now_messages` (what a hindcast writes)."""
+        return ("motions",) + (("loads", "payload", "crane_tip_wrench") if self.has_crane else ()) + \
+            ("vessel_pose",) + (("sectional_loads",) if self.has_sections else ())
 
     # -- configuration ---------------------------------------------------------------------------
     def _crane_from(self, params: dict[str, Any]) -> Crane | None:
@@ -354,6 +395,9 @@ class VesselPipeline:
                 out.append(("payload/confirmed", cv.joint_state_cdr(t_c, self.params["earth_frame"],
                                                                     cv.PAYLOAD_OUTPUTS,
                                                                     position=confirmed[self._payload])))
+            if self.has_sections:
+                out.append(("sectional_loads/confirmed", cv.joint_state_cdr(t_c, body, self.section_names,
+                                                                            effort=confirmed[self._sectional])))
         self.step_timing.add(time.perf_counter() - t0)
         return out
 
@@ -372,6 +416,9 @@ class VesselPipeline:
             out.append(("crane_tip_wrench", cv.wrench_cdr(t_ns, p["crane_tip_frame"], loads[1:4])))
         out.append(("vessel_pose", cv.vessel_pose_cdr(t_ns, earth, outputs[self._q][:6],
                                                       self.case.centre_of_gravity)))
+        if self.has_sections:
+            out.append(("sectional_loads", cv.joint_state_cdr(t_ns, body, self.section_names,
+                                                              effort=outputs[self._sectional])))
         return out
 
     def hindcast(self, times_ns: np.ndarray, elevations: np.ndarray) -> np.ndarray:
@@ -381,7 +428,7 @@ class VesselPipeline:
         record is known), so this is the yardstick for the live predictions.
         """
         sim = Simulator(self.db, self.radiation, dt=self.sim.dt, heading_deg=self.sim.heading_deg,
-                        extra_damping=self.sim.extra_damping, crane=self.sim.crane)
+                        extra_damping=self.sim.extra_damping, crane=self.sim.crane, sections=self.sections)
         return sim.simulate_elevation(np.asarray(elevations, dtype=float), fast=True)
 
     def _predict(self, predictor: Predictor, t_ns: int, forecast: np.ndarray | None, trajectories: bool = True
@@ -421,6 +468,11 @@ class VesselPipeline:
             names = cv.LOAD_OUTPUTS + cv.PAYLOAD_OUTPUTS
             out.append(("prediction/loads", cv.trajectory_cdr(t_ns, body, names, offsets, mean[:, cols])))
             out.append(("prediction/loads_std", cv.trajectory_cdr(t_ns, body, names, offsets, std[:, cols])))
+        if self.has_sections:
+            cols, names = self._sectional, self.section_names
+            out.append(("prediction/sectional_loads", cv.trajectory_cdr(t_ns, body, names, offsets, mean[:, cols])))
+            out.append(("prediction/sectional_loads_std", cv.trajectory_cdr(t_ns, body, names, offsets,
+                                                                            std[:, cols])))
         return out
 
     # -- diagnostics -----------------------------------------------------------------------------
@@ -446,6 +498,7 @@ class VesselPipeline:
             input_status = cv.status("floating_body: input", 0, "ok", values)
         sim = self.sim
         values = {"modes": " ".join(self.dof_names), "states": sim.model.n_states, "time_step_s": sim.dt,
+                  "sections_m": " ".join(f"{x:g}" for x in ([] if self.sections is None else self.sections.x)),
                   "lead_time_s": self.predictor.n_lead * sim.dt, "heading_deg": sim.heading_deg,
                   "horizon_s": self.params["horizon"], "ar_ready": self.predictor.ready,
                   "ar_refits": self.predictor.refit_count, "reinitialisations": self.reinitialisations,

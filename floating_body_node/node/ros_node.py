@@ -32,7 +32,7 @@ from rclpy.serialization import deserialize_message
 from ..core.errors import FloatingBodyError
 from . import conversions as cv
 from .parameters import NODE_NAME, SPECS, ParameterSpec, check_value
-from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PREDICTION_TOPICS, Timing, VesselPipeline
+from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, PREDICTION_TOPICS, Timing, VesselPipeline
 from .recorder import Recorder, default_bag_path
 from .recorder_process import RecorderProcess
 
@@ -77,16 +77,17 @@ class FloatingBodyNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         values = self._declare_parameters()
         self.pipeline = VesselPipeline(values, log=self._log)
+        output_topics = self.pipeline.output_topics
         self._output_publishers = {topic: self.create_publisher(_message_class(type_name), topic, OUTPUT_QOS)
-                            for topic, type_name in OUTPUT_TOPICS.items()}
+                                   for topic, type_name in output_topics.items()}
         self._diagnostics = self.create_publisher(_message_class("diagnostic_msgs/msg/DiagnosticArray"),
                                                   DIAGNOSTICS_TOPIC, qos_profile_system_default)
         self._input_types = {topic: _message_class(type_name) for topic, type_name in INPUT_TOPICS.items()}
         self.recorder: Recorder | None = None
         self._resolved = {topic: self.resolve_topic_name(topic)
-                          for topic in list(INPUT_TOPICS) + list(OUTPUT_TOPICS) + [DIAGNOSTICS_TOPIC]}
+                          for topic in list(INPUT_TOPICS) + list(output_topics) + [DIAGNOSTICS_TOPIC]}
         if values["record"]:
-            topics = {self._resolved[t]: ty for t, ty in {**INPUT_TOPICS, **OUTPUT_TOPICS}.items()}
+            topics = {self._resolved[t]: ty for t, ty in {**INPUT_TOPICS, **output_topics}.items()}
             topics[self._resolved[DIAGNOSTICS_TOPIC]] = "diagnostic_msgs/msg/DiagnosticArray"
             qos = {self._resolved[t]: [INPUT_QOS] for t in INPUT_TOPICS}
             options = dict(compression=values["record_compression"],
@@ -94,7 +95,7 @@ class FloatingBodyNode(Node):
                            max_duration_s=values["record_max_duration"],
                            flush_interval_s=values["record_flush_interval"], log=self._log, qos=qos,
                            decimate={self._resolved[t]: values["record_prediction_period"]
-                                     for t in PREDICTION_TOPICS})
+                                     for t in PREDICTION_TOPICS if t in output_topics})
             path = values["record_path"] or default_bag_path()
             # in a writer process of its own (default) or in a thread of this one
             self.recorder = (RecorderProcess(path, topics, **options) if values["record_process"]

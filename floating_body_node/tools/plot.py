@@ -5,10 +5,15 @@ with ``/``) and the input ``/wave_elevation``.  What is read, per quantity of
 :data:`..analysis.replay_plot.QUANTITIES`:
 
 - the truth: ``/motions/confirmed`` (positions), ``/loads/confirmed`` (efforts),
-  ``/payload/confirmed`` (positions), each at its own stamp;
-- the nowcast: ``/motions``, ``/loads``, ``/payload``;
+  ``/payload/confirmed`` (positions), ``/sectional_loads/confirmed`` (efforts, a
+  flexible hull's), each at its own stamp;
+- the nowcast: ``/motions``, ``/loads``, ``/payload``, ``/sectional_loads``;
 - the predictions: ``/prediction`` and ``/prediction/std`` (modes),
-  ``/prediction/loads`` and ``/prediction/loads_std`` (loads and payload).
+  ``/prediction/loads`` and ``/prediction/loads_std`` (loads and payload),
+  ``/prediction/sectional_loads`` and ``_std``.
+
+Sectional loads become quantities of their own (:func:`..analysis.replay_plot.section_quantity`);
+the figures show the moments of the section nearest midship.
 
 Messages are decoded with :mod:`..bag.cdr_read` (fast, numpy); SI units
 throughout; the figures convert to degrees and kN.
@@ -22,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.prediction_skill import PredictionSet, Series
-from ..analysis.replay_plot import QUANTITIES, Quantity
+from ..analysis.replay_plot import QUANTITIES, Quantity, section_quantity
 from ..bag.cdr_read import read_joint_state, read_joint_trajectory, read_point_stamped
 from ..bag.errors import BagError
 from ..bag.reader import BagReader
@@ -32,11 +37,13 @@ __all__ = ["ReplayData", "PlotResult", "load_replay_bag", "make_plots", "parse_w
 NS = 1_000_000_000
 
 _STATE_TOPICS = {"truth": {"motions": "/motions/confirmed", "loads": "/loads/confirmed",
-                           "payload": "/payload/confirmed"},
-                 "nowcast": {"motions": "/motions", "loads": "/loads", "payload": "/payload"}}
+                           "payload": "/payload/confirmed", "sections": "/sectional_loads/confirmed"},
+                 "nowcast": {"motions": "/motions", "loads": "/loads", "payload": "/payload",
+                             "sections": "/sectional_loads"}}
 _PREDICTION_TOPICS = {"motions": ("/prediction", "/prediction/std"),
                       "loads": ("/prediction/loads", "/prediction/loads_std"),
-                      "payload": ("/prediction/loads", "/prediction/loads_std")}
+                      "payload": ("/prediction/loads", "/prediction/loads_std"),
+                      "sections": ("/prediction/sectional_loads", "/prediction/sectional_loads_std")}
 
 
 @dataclass
@@ -51,11 +58,20 @@ class ReplayData:
     nowcast: dict[str, Series] = field(default_factory=dict)
     predictions: dict[str, PredictionSet] = field(default_factory=dict)
     custom_data: dict[str, str] = field(default_factory=dict)
+    section_quantities: list[Quantity] = field(default_factory=list)
 
     @property
     def quantities(self) -> list[Quantity]:
-        """The quantities of :data:`QUANTITIES` this bag has a truth for."""
-        return [q for q in QUANTITIES if q.name in self.truth]
+        """The quantities of :data:`QUANTITIES`, then the sectional loads, this bag has a truth for."""
+        return [q for q in (*QUANTITIES, *self.section_quantities) if q.name in self.truth]
+
+    def midship_section_quantities(self, loads) -> list[Quantity]:
+        """The sectional ``loads`` of the section nearest x = 0 (empty without sections)."""
+        if not self.section_quantities:
+            return []
+        xs = sorted({float(q.name.partition("@x=")[2]) for q in self.section_quantities}, key=abs)
+        names = [f"{load}@x={xs[0]:g}" for load in loads]
+        return [q for q in self.section_quantities if q.name in names and q.name in self.truth]
 
     def first_band_ns(self) -> int | None:
         """The first prediction with finite bands (the wave forecast is ready), or None."""
@@ -68,7 +84,7 @@ class ReplayData:
 
 
 def _field(state, kind: str) -> np.ndarray:
-    return state.effort if kind == "loads" else state.position
+    return state.effort if kind in ("loads", "sections") else state.position
 
 
 def load_replay_bag(path: str | Path) -> ReplayData:
@@ -111,7 +127,9 @@ def load_replay_bag(path: str | Path) -> ReplayData:
             t = np.array([m.stamp_ns for m in msgs], np.int64)
             names = msgs[0].name
             values = np.array([_field(m, kind) for m in msgs])
-            for q in QUANTITIES:
+            if kind == "sections" and role == "truth":
+                data.section_quantities = [q for q in map(section_quantity, names) if q is not None]
+            for q in (data.section_quantities if kind == "sections" else QUANTITIES):
                 if q.kind == kind and q.name in names:
                     target[q.name] = Series(t, values[:, names.index(q.name)])
     for kind, (mean_topic, std_topic) in _PREDICTION_TOPICS.items():
@@ -124,7 +142,7 @@ def load_replay_bag(path: str | Path) -> ReplayData:
         offsets = first.time_from_start_ns / 1e9
         mean = np.array([means[s].positions for s in stamps])            # (n_pred, n_pts, n_joints)
         std = np.array([stds[s].positions for s in stamps])
-        for q in QUANTITIES:
+        for q in (data.section_quantities if kind == "sections" else QUANTITIES):
             if q.kind == kind and q.name in first.joint_names:
                 j = first.joint_names.index(q.name)
                 data.predictions[q.name] = PredictionSet(np.array(stamps, np.int64), offsets,
@@ -210,6 +228,7 @@ def make_plots(bag: str | Path, output: str | Path, window_s: tuple[float, float
     rows = rp.summary_rows(quantities, data.truth, skills, t_min_ns=t_min)
     title = _title(data)
     shown = [rp.BY_NAME[n] for n in rp.TIME_SERIES if n in data.truth]
+    shown += data.midship_section_quantities(rp.SECTION_TIME_SERIES)
     w_ns = (data.start_ns + int(window[0] * NS), data.start_ns + int(window[1] * NS))
     figures = [out / "time_series.png", out / "spectra.png", out / "skill.png"]
     rp.time_series_figure(shown, data.truth, data.nowcast, data.predictions, data.start_ns, w_ns, figures[0],

@@ -28,14 +28,11 @@ from ..bag.errors import BagError
 from ..bag.reader import BagReader
 from ..core.errors import FloatingBodyError
 from ..node import conversions as cv
-from ..node.pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PREDICTION_TOPICS, VesselPipeline
+from ..node.pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, PREDICTION_TOPICS, VesselPipeline
 from ..node.recorder import Recorder, best_effort_profiles
 
 ELEVATION_TYPE = INPUT_TOPICS["wave_elevation"]
 FORECAST_TYPE = INPUT_TOPICS["wave_forecast"]
-HINDCAST_TOPICS = ("motions", "loads", "payload", "crane_tip_wrench", "vessel_pose")
-
-
 @dataclass(frozen=True)
 class ReplaySummary:
     """What a replay did."""
@@ -152,8 +149,9 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     out_topics = {wave_topic: ELEVATION_TYPE}
     if forecast_topic:
         out_topics[forecast_topic] = FORECAST_TYPE
-    names = HINDCAST_TOPICS if hindcast else tuple(OUTPUT_TOPICS)
-    out_topics.update({prefix + t: OUTPUT_TOPICS[t] for t in names})
+    topics_of_vessel = pipe.output_topics
+    names = pipe.now_topics if hindcast else tuple(topics_of_vessel)
+    out_topics.update({prefix + t: topics_of_vessel[t] for t in names})
     if not hindcast:
         out_topics[DIAGNOSTICS_TOPIC] = "diagnostic_msgs/msg/DiagnosticArray"
     # the sea state the wave bag describes travels on (the plot titles use it), then what the replay did
@@ -167,7 +165,8 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                         log=lambda level, message: None,
                         qos={t: best_effort_profiles() for t in (wave_topic, forecast_topic) if t},
                         custom_data=custom,
-                        decimate={prefix + t: params["record_prediction_period"] for t in PREDICTION_TOPICS})
+                        decimate={prefix + t: params["record_prediction_period"] for t in PREDICTION_TOPICS
+                                  if t in topics_of_vessel})
     if not recorder.recording:
         raise FloatingBodyError(f"cannot write the output bag: {recorder.state.removeprefix('stopped: ')}")
     total = sum(1 for _ in reader.messages([wave_topic])) if progress else 1
