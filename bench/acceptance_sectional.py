@@ -1,8 +1,9 @@
 """Sectional loads of the elastic barge in the time domain against the frequency domain (issue 6).
 
-    .venv/bin/python bench/acceptance_sectional.py [--headings 0,120,150] [--sections 0] [--step 0.1] [--speed]
+    .venv/bin/python bench/acceptance_sectional.py [--headings 0,120,150] [--sections 0] [--step 0.04] [--speed]
 
-For each heading and regular-wave frequency (0.3 to 2.2 rad/s by ``--step``), a
+For each heading and regular-wave frequency (0.3 to 2.2 rad/s by ``--step``, on the database
+grid), a
 whole-record time-domain run of the simulator (``steady_sea_run``: no transient,
 120 s) with the sectional outputs; the complex amplitude of each load by a
 least-squares fit of ``cos`` and ``sin`` at the wave frequency, against the
@@ -62,7 +63,8 @@ def main() -> None:
     parser.add_argument("--database", default=str(ROOT / "config" / "elastic_barge.npz"))
     parser.add_argument("--headings", default="0,120,150")
     parser.add_argument("--sections", default="0")
-    parser.add_argument("--step", type=float, default=0.1)
+    parser.add_argument("--step", type=float, default=0.04, help="on the 0.02 rad/s database grid, where the "
+                        "frequency domain is exact (between its points it interpolates linearly)")
     parser.add_argument("--speed", action="store_true")
     args = parser.parse_args()
     db = load_database(args.database)

@@ -182,7 +182,7 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     whole = sim.simulate_elevation(eta)
     confirmed = listener.messages["motions/confirmed"]
     c_stamps = stamps(confirmed)
-    before = c_stamps < t_in[n_phase1 - 1] - int(29.4 * NS)
+    before = c_stamps < t_in[n_phase1 - 1] - int(30.0 * NS)          # more than the 28.5 s lead time
     assert before.sum() > 300
     k = (c_stamps[before] - grid[0]) // (NS // 20)
     got = np.array([list(m.position) for m in np.array(confirmed, dtype=object)[before]])

@@ -195,6 +195,7 @@ class SectionalOutputs:
     b: np.ndarray                 # (n_s, N)
     c: np.ndarray                 # (n_out, n_s)
     wave: np.ndarray              # (n_omega, n_heading, n_out) complex F^s - W F per metre of wave amplitude
+    wave_scale: np.ndarray        # (n_out,) largest |F^s| (the whole wave load) over frequencies and headings
     omega: np.ndarray             # (n_omega,) of ``wave`` [rad/s]
     heading_deg: np.ndarray       # (n_heading,)
     fit_error: np.ndarray         # (N,) largest relative misfit of each column's fit in the band
@@ -342,7 +343,8 @@ def sectional_outputs(db: HydroDatabase, x_sections: Sequence[float] | None = No
     b = np.vstack(blocks_b) if blocks_b else np.zeros((0, n))
     c = np.hstack(blocks_c) if blocks_c else np.zeros((n_out, 0))
     wave = hydro.excitation[:, :, idx].reshape(len(db.omega), len(hydro.heading_deg), n_out)
+    scale = np.max(np.abs(wave), axis=(0, 1))
     wave = wave - np.einsum("oi,whi->who", share, db.excitation)
     return SectionalOutputs(xs, names, share, mass_rows, a_inf, mats.stiffness.reshape(n_out, n),
-                            a, b, c, wave, np.asarray(db.omega, float), np.asarray(hydro.heading_deg, float),
+                            a, b, c, wave, scale, np.asarray(db.omega, float), np.asarray(hydro.heading_deg, float),
                             fit_error, orders)

@@ -192,7 +192,7 @@ class Simulator:
         if sec is None:
             return excitation_filter(self.db, heading_deg, self.dt)
         return excitation_filter(self.db, heading_deg, self.dt, extra=sec.excitation(heading_deg),
-                                 extra_scale=np.max(np.abs(sec.wave), axis=(0, 1)))
+                                 extra_scale=sec.wave_scale)
 
     def set_heading(self, heading_deg: float) -> None:
         """New wave heading: a new excitation filter (the motion state is untouched)."""
