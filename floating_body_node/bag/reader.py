@@ -1,7 +1,12 @@
 """Read rosbag2-layout MCAP bags (a directory, or a single ``.mcap`` file), also unfinished ones.
 
-A file with a summary is read through its chunk indexes, in log-time order.
-A file without one (the last file of a bag whose recorder was SIGKILLed, or
+A file with a summary is read through its chunk indexes, in log-time order:
+each chunk that holds a wanted channel is read and decompressed once, its
+Message records are parsed here (``struct``, no record objects), and the
+chunks' messages are merged lazily on (log time, chunk offset, position in the
+chunk) -- the order of ``mcap``'s ``iter_messages(log_time_order=True)``, at a
+tenth of its cost (its queue compares Python wrappers per message).  A file
+without one (the last file of a bag whose recorder was SIGKILLed, or
 cut back after a full disk) is read with the ``mcap`` library's streaming
 reader, record by record, up to the first incomplete record; what was
 recovered is in :attr:`BagReader.recovery`.  Messages of all files are merged
@@ -57,6 +62,19 @@ class _McapFile:
     path: Path
     has_summary: bool
     channels: dict[int, tuple[str, str]] = field(default_factory=dict)  # id -> (topic, type)
+    chunk_indexes: list = field(default_factory=list)                   # mcap ChunkIndex records
+    counts: dict[int, int] | None = None                                # channel id -> messages (statistics)
+
+
+# MCAP layouts (https://mcap.dev/spec): a record is opcode u8, length u64, then its fields.
+_OP_MESSAGE = 0x05
+_RECORD_HEAD = struct.Struct("<BQ")
+#: Message fields up to its data: channel_id u16, sequence u32, log_time u64, publish_time u64.
+_MESSAGE_FIELDS = struct.Struct("<HIQQ")
+#: Chunk fields up to its compression string: message_start_time, message_end_time,
+#: uncompressed_size u64, uncompressed_crc u32, then the compression string's length u32.
+_CHUNK_FIELDS = struct.Struct("<QQQII")
+_U64 = struct.Struct("<Q")
 
 
 class BagReader:
@@ -121,8 +139,28 @@ class BagReader:
         """
         wanted = None if topics is None else set(topics)
         streams = [self._iter_file(i, f, wanted) for i, f in enumerate(self._files)]
+        if len(streams) == 1:
+            for _, _, item in streams[0]:
+                yield item
+            return
         for _, _, item in heapq.merge(*streams, key=lambda x: (x[0], x[1])):
             yield item
+
+    def message_count(self, topics: Iterable[str] | None = None) -> int:
+        """How many messages :meth:`messages` yields for ``topics`` (default: all).
+
+        From the files' statistics where they have a summary; a file without
+        one (an unfinished recording) is read through.
+        """
+        wanted = None if topics is None else set(topics)
+        count = 0
+        for i, f in enumerate(self._files):
+            if f.counts is not None:
+                count += sum(n for cid, n in f.counts.items()
+                             if wanted is None or f.channels.get(cid, ("",))[0] in wanted)
+            else:
+                count += sum(1 for _ in self._iter_file(i, f, wanted))
+        return count
 
     @staticmethod
     def deserialize(type_name: str, data: bytes) -> Any:
@@ -155,10 +193,12 @@ class BagReader:
             except (McapError, struct.error, ValueError, EOFError, OSError):
                 summary = None
             if summary is not None:
-                mf = _McapFile(path, True)
+                mf = _McapFile(path, True, chunk_indexes=list(summary.chunk_indexes))
                 for cid, ch in summary.channels.items():
                     schema = summary.schemas.get(ch.schema_id)
                     mf.channels[cid] = (ch.topic, schema.name if schema else "")
+                if summary.statistics is not None:
+                    mf.counts = dict(summary.statistics.channel_message_counts)
                 return mf
         mf = _McapFile(path, False)
         rec = FileRecovery(path)
@@ -210,7 +250,11 @@ class BagReader:
 
     def _iter_file(self, index: int, mf: _McapFile, wanted: set[str] | None
                    ) -> Iterator[tuple[int, int, Message]]:
-        if mf.has_summary:
+        if mf.has_summary and mf.chunk_indexes:
+            for log_time, msg in self._iter_indexed(mf, wanted):
+                yield log_time, index, msg
+        elif mf.has_summary:
+            # A summary without chunk indexes (unchunked messages): mcap reads it linearly.
             from mcap.reader import make_reader
             with open(mf.path, "rb") as fh:
                 reader = make_reader(fh)
@@ -224,6 +268,90 @@ class BagReader:
             items = sorted(self._stream(mf, None, wanted), key=lambda x: x[0])
             for log_time, msg in items:
                 yield log_time, index, msg
+
+    def _iter_indexed(self, mf: _McapFile, wanted: set[str] | None) -> Iterator[tuple[int, Message]]:
+        """The messages of a file with chunk indexes, in (log time, chunk offset, position) order.
+
+        A chunk is read when the next message could come from it (its start time
+        is not after the earliest message waiting), so memory holds the chunks
+        that overlap in time, not the file.
+        """
+        ids = {cid for cid, (topic, _) in mf.channels.items() if wanted is None or topic in wanted}
+        # a chunk without message indexes may hold any channel (mcap's rule)
+        chunks = sorted((c for c in mf.chunk_indexes
+                         if not c.message_index_offsets or not ids.isdisjoint(c.message_index_offsets)),
+                        key=lambda c: (c.message_start_time, c.chunk_start_offset))
+        channels = mf.channels
+        runs: list = []     # heap of [log time, chunk offset, position, messages]: one per open chunk
+        with open(mf.path, "rb") as fh:
+            i = 0
+            while i < len(chunks) or runs:
+                while i < len(chunks) and (not runs or chunks[i].message_start_time <= runs[0][0]):
+                    chunk = chunks[i]
+                    i += 1
+                    messages = self._chunk_messages(fh, mf.path, chunk, ids)
+                    if messages:
+                        heapq.heappush(runs, [messages[0][0], chunk.chunk_start_offset, 0, messages])
+                run = runs[0]
+                log_time, _, position, messages = run
+                channel_id, data = messages[position][1], messages[position][2]
+                topic, type_name = channels[channel_id]
+                yield log_time, (topic, type_name, data, log_time)
+                position += 1
+                if position < len(messages):
+                    run[0], run[2] = messages[position][0], position
+                    heapq.heapreplace(runs, run)
+                else:
+                    heapq.heappop(runs)
+
+    @staticmethod
+    def _chunk_messages(fh, path: Path, chunk, ids: set[int]) -> list[tuple[int, int, bytes]]:
+        """(log time, channel id, data) of the chunk's messages on ``ids``, in log-time order (stable)."""
+        fh.seek(chunk.chunk_start_offset)
+        record = fh.read(chunk.chunk_length)
+        try:
+            opcode, _ = _RECORD_HEAD.unpack_from(record, 0)
+            _, _, size, _, name_length = _CHUNK_FIELDS.unpack_from(record, 9)
+            pos = 9 + _CHUNK_FIELDS.size
+            compression = record[pos:pos + name_length].decode()
+            pos += name_length
+            (length,) = _U64.unpack_from(record, pos)
+            data = record[pos + 8:pos + 8 + length]
+            if opcode != 0x06 or len(data) != length:
+                raise ValueError("not a complete Chunk record")
+            if compression == "zstd":
+                import zstandard
+                records = zstandard.decompress(data, max_output_size=size)
+            elif compression == "lz4":
+                import lz4.frame
+                records = lz4.frame.decompress(data)
+            elif compression == "":
+                records = data
+            else:
+                raise BagError(f"{path}: chunk compression {compression!r} is not supported (zstd, lz4, none)")
+            if len(records) != size:
+                raise ValueError(f"chunk holds {len(records)} bytes, its header says {size}")
+            out = []
+            pos, end = 0, len(records)
+            head, fields = _RECORD_HEAD.unpack_from, _MESSAGE_FIELDS.unpack_from
+            while pos < end:
+                opcode, length = head(records, pos)
+                body = pos + 9
+                pos = body + length
+                if opcode == _OP_MESSAGE:
+                    channel_id, _, log_time, _ = fields(records, body)
+                    if channel_id in ids:
+                        out.append((log_time, channel_id, records[body + 22:pos]))
+            if pos != end:
+                raise ValueError("the last record runs past the end of the chunk")
+        except BagError:
+            raise
+        except Exception as exc:  # struct.error, ValueError, zstd/lz4 errors
+            raise BagError(f"{path}: the chunk at offset {chunk.chunk_start_offset} cannot be read "
+                           f"({type(exc).__name__}: {exc}); the file is damaged") from None
+        if any(out[k][0] > out[k + 1][0] for k in range(len(out) - 1)):
+            out.sort(key=lambda m: m[0])       # stable: equal log times keep their order in the chunk
+        return out
 
 
 def _file_index(path: Path) -> tuple[int, str]:
