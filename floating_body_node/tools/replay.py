@@ -146,8 +146,8 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     else:
         source = "the parameters"
     pipe = pipeline or VesselPipeline(params, log=log)
-    if pipeline is not None:
-        pipe.set_parameters({"heading_deg": params["heading_deg"]})
+    if pipeline is not None and pipe.params["heading_deg"] != params["heading_deg"]:
+        pipe.set_parameters({"heading_deg": params["heading_deg"]})   # a new excitation filter: 0.3 s
     prefix = "/"
     out_topics = {wave_topic: ELEVATION_TYPE}
     if forecast_topic:
@@ -170,7 +170,7 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                         decimate={prefix + t: params["record_prediction_period"] for t in PREDICTION_TOPICS})
     if not recorder.recording:
         raise FloatingBodyError(f"cannot write the output bag: {recorder.state.removeprefix('stopped: ')}")
-    total = sum(1 for _ in reader.messages([wave_topic])) if progress else 1
+    total = reader.message_count([wave_topic]) if progress else 1
     bar = _Progress(total, progress)
     samples = forecasts = 0
     first_stamp = last_stamp = None
