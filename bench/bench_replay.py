@@ -1,12 +1,13 @@
 """Replay speed: real-time factor of replaying a 20-minute wave bag end to end (read, node pipeline, write).
 
-    .venv/bin/python bench/bench_replay.py [--bag bags/jonswap_beam] [--repeats 3]
+    .venv/bin/python bench/bench_replay.py [--bag bags/jonswap_beam] [--repeats 3] [--set NAME=VALUE ...]
 
 Prints, for the live replay (the node's pipeline: nowcast every sample, a 20 s prediction
 with bands at 2 Hz) and for the hindcast (the whole record known), the wall time of
 `floating_body_node.tools.replay.replay` including opening and reading the input bag,
 fitting nothing (the pipeline's radiation fit is done once beforehand and reported apart),
 and writing and closing the output bag; the median of the repeats and the real-time factor.
+``--set`` overrides a parameter as the replay command does (e.g. what the bag records).
 """
 
 from __future__ import annotations
@@ -22,9 +23,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from floating_body_node.cli import _overrides  # noqa: E402
 from floating_body_node.core.database import load_database  # noqa: E402
 from floating_body_node.core.radiation import fit_database  # noqa: E402
-from floating_body_node.node.parameters import load_parameter_file  # noqa: E402
+from floating_body_node.node.parameters import load_parameter_file, merge  # noqa: E402
 from floating_body_node.node.pipeline import VesselPipeline, resolve_database  # noqa: E402
 from floating_body_node.resources import ensure_ament_prefix  # noqa: E402
 from floating_body_node.tools.replay import replay  # noqa: E402
@@ -35,9 +37,11 @@ def main() -> None:
     parser.add_argument("--bag", default=str(ROOT / "bags" / "jonswap_beam"))
     parser.add_argument("--params", default=str(ROOT / "config" / "params.yaml"))
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a parameter of the file, as `floating-body replay --set`")
     args = parser.parse_args()
     ensure_ament_prefix()
-    params = load_parameter_file(args.params)
+    params = merge(load_parameter_file(args.params), _overrides(args.set))
     t0 = time.perf_counter()
     db = load_database(resolve_database(params["database"]))
     radiation = fit_database(db)
