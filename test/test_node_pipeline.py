@@ -219,13 +219,15 @@ def test_parameter_file_errors_say_what_to_fix(tmp_path):
 def test_trajectory_bytes_equal_the_serialized_message():
     from floating_body_node.bag.cdr import serialize
     rng = np.random.default_rng(3)
-    offsets = np.arange(201) * 0.1
-    for cols, with_rates in ((8, True), (9, False), (0, False)):
-        pos = rng.normal(size=(201, cols))
-        rates = (pos * 2, pos * 3) if with_rates else (None, None)
-        names = [f"joint_{i}" * (i % 3 + 1) for i in range(cols)]
-        msg = cv.trajectory(1_797_000_000_123_456_789, "vessel", names, offsets, pos, *rates)
-        assert cv.trajectory_cdr(1_797_000_000_123_456_789, "vessel", names, offsets, pos, *rates) == serialize(msg)
+    # the first point's alignment varies with the frame's and the names' lengths; later points are one block
+    for n_points, frame in ((201, "vessel"), (0, "vessel"), (1, "ab"), (2, "abc"), (7, "")):
+        offsets = np.arange(n_points) * 0.1
+        for cols, with_rates in ((8, True), (9, False), (0, False), (1, True)):
+            pos = rng.normal(size=(n_points, cols))
+            rates = (pos * 2, pos * 3) if with_rates else (None, None)
+            names = [f"joint_{i}" * (i % 3 + 1) for i in range(cols)]
+            msg = cv.trajectory(1_797_000_000_123_456_789, frame, names, offsets, pos, *rates)
+            assert cv.trajectory_cdr(1_797_000_000_123_456_789, frame, names, offsets, pos, *rates) == serialize(msg)
 
 
 def test_per_step_bytes_equal_the_serialized_messages():

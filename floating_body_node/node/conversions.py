@@ -195,26 +195,26 @@ def trajectory(t_ns: int, frame_id: str, names: Sequence[str], offsets_s: np.nda
 _U32 = struct.Struct("<I")
 _TIME = struct.Struct("<iI")
 _CDR_HEADER = b"\x00\x01\x00\x00"
-
+_NS = 1_000_000_000
+_F6 = struct.Struct("<6d")
+_F7 = struct.Struct("<7d")
 
 # alignment and strings as the exact serializer writes them (one implementation)
 _pad = _cdr_pad
 _string = _cdr_string
 
+# The messages below are built from cached templates: the bytes that depend only on the frame, the
+# names and the lengths of the arrays (strings, counts, padding) are laid out once, by the same
+# _pad/_string as the exact serializer, and each message joins them with its stamp and its numbers.
+
 
 def _header(buf: bytearray, t_ns: int, frame_id: str) -> None:
-    buf += _TIME.pack(*divmod(int(t_ns), 1_000_000_000))
+    buf += _TIME.pack(*divmod(int(t_ns), _NS))
     _string(buf, frame_id)
 
 
-def _doubles(buf: bytearray, values) -> None:
-    """A ``float64[]`` field: count, then (8-aligned) the values; an empty one is its count alone."""
-    data = np.ascontiguousarray(values, dtype="<f8")
-    _pad(buf, 4)
-    buf += _U32.pack(len(data))
-    if len(data):
-        _pad(buf, 8)
-        buf += data.tobytes()
+def _f8(values) -> np.ndarray:
+    return np.ascontiguousarray(() if values is None else values, dtype="<f8")
 
 
 @functools.lru_cache(maxsize=256)
@@ -231,65 +231,135 @@ def _named_prefix(frame_id: str, names: tuple[str, ...]) -> bytes:
 
 def _with_names(t_ns: int, frame_id: str, names: Sequence[str]) -> bytearray:
     buf = bytearray(_named_prefix(frame_id, tuple(names)))
-    _TIME.pack_into(buf, 4, *divmod(int(t_ns), 1_000_000_000))
+    _TIME.pack_into(buf, 4, *divmod(int(t_ns), _NS))
     return buf
+
+
+@functools.lru_cache(maxsize=256)
+def _joint_state_template(frame_id: str, names: tuple[str, ...], counts: tuple[int, int, int]
+                          ) -> tuple[bytes, bytes, bytes, bytes]:
+    """The constant bytes of a JointState around its stamp and its three arrays of ``counts`` values."""
+    buf = bytearray(_named_prefix(frame_id, names))
+    pieces, mark = [], 12                       # the stamp is bytes 4..12
+    for n in counts:
+        _pad(buf, 4)
+        buf += _U32.pack(n)
+        if n:
+            _pad(buf, 8)
+        pieces.append(bytes(buf[mark:]))
+        buf += bytes(8 * n)                     # where the values go
+        mark = len(buf)
+    return pieces[0], pieces[1], pieces[2], bytes(buf[mark:])
 
 
 def joint_state_cdr(t_ns: int, frame_id: str, names: Sequence[str], position=(), velocity=(), effort=()
                     ) -> bytes:
     """The CDR bytes of :func:`joint_state`'s message, built directly (equal bytes: tested)."""
-    buf = _with_names(t_ns, frame_id, names)
-    for values in (position, velocity, effort):
-        _doubles(buf, () if values is None else values)
-    return bytes(buf)
+    p, v, e = _f8(position), _f8(velocity), _f8(effort)
+    head, between_pv, between_ve, tail = _joint_state_template(frame_id, tuple(names), (len(p), len(v), len(e)))
+    return b"".join((_CDR_HEADER, _TIME.pack(*divmod(int(t_ns), _NS)), head, p.tobytes(), between_pv,
+                     v.tobytes(), between_ve, e.tobytes(), tail))
+
+
+@functools.lru_cache(maxsize=64)
+def _frame_template(frame_id: str) -> bytes:
+    """The frame id of a header and the padding to the 8-aligned body of a Stamped message."""
+    buf = bytearray(_CDR_HEADER)
+    _header(buf, 0, frame_id)
+    _pad(buf, 8)
+    return bytes(buf[12:])
 
 
 def wrench_cdr(t_ns: int, frame_id: str, force) -> bytes:
     """The CDR bytes of :func:`wrench`'s message."""
-    buf = bytearray(_CDR_HEADER)
-    _header(buf, t_ns, frame_id)
-    _pad(buf, 8)
-    buf += np.concatenate([np.asarray(force, dtype="<f8"), np.zeros(3)]).astype("<f8").tobytes()
-    return bytes(buf)
+    fx, fy, fz = (float(v) for v in force)
+    return b"".join((_CDR_HEADER, _TIME.pack(*divmod(int(t_ns), _NS)), _frame_template(frame_id),
+                     _F6.pack(fx, fy, fz, 0.0, 0.0, 0.0)))
 
 
 def vessel_pose_cdr(t_ns: int, frame_id: str, q_rigid: Sequence[float], centre_of_gravity: Sequence[float]
                     ) -> bytes:
     """The CDR bytes of :func:`vessel_pose`'s message."""
     position, quaternion = _pose(q_rigid, centre_of_gravity)
-    buf = bytearray(_CDR_HEADER)
-    _header(buf, t_ns, frame_id)
-    _pad(buf, 8)
-    buf += struct.pack("<7d", *position, *quaternion)
-    return bytes(buf)
+    return b"".join((_CDR_HEADER, _TIME.pack(*divmod(int(t_ns), _NS)), _frame_template(frame_id),
+                     _F7.pack(*position, *quaternion)))
+
+
+def _append_point(buf: bytearray, columns: list, i: int, offset_ns: int) -> tuple[list[int], int]:
+    """One JointTrajectoryPoint (positions, velocities, accelerations, effort, time_from_start).
+
+    Returns where its arrays' values and its time went in ``buf``.
+    """
+    starts = []
+    for column in columns:
+        _pad(buf, 4)
+        if column is None or not column.shape[1]:
+            buf += _U32.pack(0)               # an empty sequence is its count alone
+            starts.append(-1)
+            continue
+        buf += _U32.pack(column.shape[1])
+        _pad(buf, 8)
+        starts.append(len(buf))
+        buf += column[i].tobytes()
+    _pad(buf, 4)
+    time_at = len(buf)
+    buf += _TIME.pack(*divmod(int(offset_ns), _NS))
+    return starts, time_at
+
+
+@functools.lru_cache(maxsize=64)
+def _point_template(alignment: int, widths: tuple[int, ...]) -> tuple[bytes, tuple[int, ...], int]:
+    """A point starting ``alignment`` bytes past an 8-byte boundary: its bytes with zero values, where
+    each array's values start (-1: empty) and where its time goes, relative to the point's start."""
+    buf = bytearray(4 + alignment)              # the encapsulation header, then the alignment
+    columns = [np.zeros((1, w)) if w else None for w in widths]
+    starts, time_at = _append_point(buf, columns, 0, 0)
+    base = 4 + alignment
+    return bytes(buf[base:]), tuple(s - base if s >= 0 else -1 for s in starts), time_at - base
 
 
 def trajectory_cdr(t_ns: int, frame_id: str, names: Sequence[str], offsets_s: np.ndarray, positions: np.ndarray,
                    velocities: np.ndarray | None = None, accelerations: np.ndarray | None = None) -> bytes:
-    """The CDR bytes of :func:`trajectory`'s message, built directly (5x faster than the message object).
+    """The CDR bytes of :func:`trajectory`'s message, built directly.
+
+    ~30 us for 101 points of 8 modes with rates, where the message object
+    through :func:`..bag.cdr.serialize` takes ~1 ms.
 
     Byte for byte what :func:`..bag.cdr.serialize` gives for the message (a
     test checks it); rclpy publishes and the recorder writes these bytes as
-    they are.  A 201-point prediction is built in well under a millisecond,
-    which keeps the horizon out of the way of the samples.
+    they are.  The first point is laid out one value at a time; every later
+    one starts at the alignment the first one ends at (after a non-empty
+    array the offset is 8-aligned, so where a point ends does not depend on
+    where it starts; with only empty arrays a point is a multiple of 8 bytes),
+    so the rest are one numpy block of identical rows.
     """
     buf = _with_names(t_ns, frame_id, names)
     offsets_ns = np.round(np.asarray(offsets_s) * 1e9).astype(np.int64)
+    n = len(offsets_ns)
     _pad(buf, 4)
-    buf += _U32.pack(len(offsets_ns))
-    fields = [None if a is None else np.ascontiguousarray(a, dtype="<f8")
-              for a in (positions, velocities, accelerations)] + [None]      # effort: empty
-    for i, offset_ns in enumerate(offsets_ns):
-        for column in fields:
-            _pad(buf, 4)
-            if column is None or not column.shape[1]:
-                buf += _U32.pack(0)               # an empty sequence is its count alone
-                continue
-            buf += _U32.pack(column.shape[1])
-            _pad(buf, 8)
-            buf += column[i].tobytes()
-        _pad(buf, 4)
-        buf += _TIME.pack(*divmod(int(offset_ns), 1_000_000_000))
+    buf += _U32.pack(n)
+    columns = [None if a is None else np.ascontiguousarray(a, dtype="<f8")
+               for a in (positions, velocities, accelerations)] + [None]      # effort: empty
+    if n == 0:
+        return bytes(buf)
+    _append_point(buf, columns, 0, offsets_ns[0])
+    if n == 1:
+        return bytes(buf)
+    widths = tuple(0 if c is None else c.shape[1] for c in columns)
+    row, starts, time_at = _point_template((len(buf) - 4) % 8, widths)
+    if len(row) % 8:                            # cannot happen (see above); the general way, then
+        for i in range(1, n):
+            _append_point(buf, columns, i, offsets_ns[i])
+        return bytes(buf)
+    block = np.empty((n - 1, len(row)), dtype=np.uint8)
+    block[:] = np.frombuffer(row, dtype=np.uint8)
+    for column, start, width in zip(columns, starts, widths):
+        if width:
+            block[:, start:start + 8 * width] = column[1:].view(np.uint8).reshape(n - 1, 8 * width)
+    sec, nanosec = np.divmod(offsets_ns[1:], _NS)
+    block[:, time_at:time_at + 4] = sec.astype("<i4").view(np.uint8).reshape(n - 1, 4)
+    block[:, time_at + 4:time_at + 8] = nanosec.astype("<u4").view(np.uint8).reshape(n - 1, 4)
+    buf += block.tobytes()
     return bytes(buf)
 
 
