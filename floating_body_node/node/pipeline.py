@@ -380,9 +380,9 @@ class VesselPipeline:
         The excitation at each step uses the elevation ahead of it too (the
         record is known), so this is the yardstick for the live predictions.
         """
-        sim = Simulator(self.db, self.radiation, dt=self.sim.dt, heading_deg=self.sim.heading_deg,
-                        extra_damping=self.sim.extra_damping, crane=self.sim.crane)
-        return sim.simulate_elevation(np.asarray(elevations, dtype=float), fast=True)
+        # the pipeline's own simulator: a whole-record run starts from rest and leaves its state as it
+        # was, so a second Simulator (its excitation filter alone takes 0.3-0.5 s) is not needed
+        return self.sim.simulate_elevation(np.asarray(elevations, dtype=float), fast=True)
 
     def _predict(self, predictor: Predictor, t_ns: int, forecast: np.ndarray | None, trajectories: bool = True
                  ) -> list[Outgoing]:
