@@ -36,6 +36,8 @@ floating_body:
     record_compression: zstd
     record_max_file_size: 0      # roll over to a new .mcap after this many bytes (0: never)
     record_max_duration: 0.0     # ... or after this many seconds (0: never)
-    record_prediction_period: 10.0  # keep one prediction per this many seconds in the bag (0: all)
+    record_prediction_period: 60.0  # keep one prediction per this many seconds in the bag (0: all)
+    record_output_period: 0.5    # ... and the per-sample outputs once per this many seconds (0: all;
+                                 # the input is kept whole: a replay of the bag gives them back)
     record_flush_interval: 1.0   # the bag reaches the disk at least this often [s]
     diagnostics_period: 1.0      # /diagnostics period [s]

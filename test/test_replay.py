@@ -143,3 +143,52 @@ def test_replay_errors_are_one_line_and_exit_2(tmp_path, capsys):
         assert cli.main(argv) == 2, argv
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, err
+
+
+PER_SAMPLE = ("/motions", "/motions/confirmed", "/loads/confirmed", "/payload/confirmed", "/loads", "/payload",
+              "/crane_tip_wrench", "/vessel_pose")
+PREDICTIONS = ("/prediction", "/prediction/std", "/prediction/loads", "/prediction/loads_std")
+
+
+@pytest.mark.parametrize("hindcast", [False, True])
+def test_the_bag_holds_the_full_rate_messages_at_its_record_periods(tmp_path, bundled_db, radiation, hindcast):
+    """The default bag = the full-rate bag's messages whose stamp opens a record period; the input whole."""
+    import struct
+
+    from floating_body_node.node.parameters import load_parameter_file, merge
+    from floating_body_node.node.pipeline import VesselPipeline
+    from floating_body_node.tools.replay import replay
+    from floating_body_node.tools.waves import jonswap_record, write_wave_bag
+
+    write_wave_bag(tmp_path / "waves", jonswap_record(2.0, 9.0, 3.3, 5, 90.0, 10.0, 150.0), rate_hz=10.0)
+    params = load_parameter_file(PARAMS)
+    full = merge(params, {"record_output_period": 0.0, "record_prediction_period": 0.0})
+    bags = {}
+    for name, p in (("default", params), ("full", full)):
+        bags[name] = tmp_path / name
+        replay(str(tmp_path / "waves"), str(bags[name]), p, hindcast=hindcast,
+               pipeline=VesselPipeline(p, database=bundled_db, radiation=radiation))
+    got, every = read_all(bags["default"]), read_all(bags["full"])
+    assert set(got) == set(every)
+    periods = {t: params["record_output_period"] for t in PER_SAMPLE}
+    periods.update({t: params["record_prediction_period"] for t in PREDICTIONS})
+    assert params["record_output_period"] > 0 and params["record_prediction_period"] > 0
+    assert len(got["/wave_elevation"]) == 1500
+    for topic, messages in every.items():
+        period_ns = int(round(periods.get(topic, 0.0) * 1e9))
+        if not period_ns:
+            assert len(got[topic]) == len(messages), topic              # kept whole
+            if topic != "/diagnostics":                               # (it names the bag's path)
+                assert got[topic] == messages, topic
+            continue
+        expected, cell = [], None
+        for log_time, raw in messages:
+            sec, nanosec = struct.unpack_from("<iI", raw, 4)          # header.stamp
+            if (sec * 1_000_000_000 + nanosec) // period_ns != cell:
+                cell = (sec * 1_000_000_000 + nanosec) // period_ns
+                expected.append((log_time, raw))
+        assert got[topic] == expected and 0 < len(expected) < len(messages), topic
+    from floating_body_node.bag.reader import BagReader
+    said = BagReader(bags["default"]).metadata["custom_data"]["decimation"]
+    assert f"one per {params['record_output_period']:g} s of stamp: /crane_tip_wrench" in said
+    assert hindcast or f"one per {params['record_prediction_period']:g} s of stamp: /prediction" in said

@@ -104,9 +104,13 @@ SPECS: tuple[ParameterSpec, ...] = (
                   0, None, read_only=True),
     ParameterSpec("record_max_duration", 0.0, "start a new .mcap file after this many seconds; 0: never",
                   0.0, None, read_only=True),
-    ParameterSpec("record_prediction_period", 10.0, "keep one prediction (all its topics) per this many "
-                  "seconds in the bag; 0: every one published (they are most of a bag's size)", 0.0, 3600.0,
-                  read_only=True),
+    ParameterSpec("record_prediction_period", 60.0, "keep one prediction (all its topics) per this many "
+                  "seconds of its stamp in the bag; 0: every one published (at 2 Hz they would be 95 % of "
+                  "a bag)", 0.0, 3600.0, read_only=True),
+    ParameterSpec("record_output_period", 0.5, "keep the outputs published with every sample (motions, loads, "
+                  "payload, their /confirmed, crane_tip_wrench, vessel_pose) once per this many seconds of "
+                  "their stamp in the bag; 0: every sample's. The inputs are kept whole, so a replay of the "
+                  "bag gives them all back", 0.0, 3600.0, read_only=True),
     ParameterSpec("record_flush_interval", 1.0, "longest time between flushes of the bag to disk [s]",
                   0.05, 10.0, read_only=True),
     ParameterSpec("diagnostics_period", 1.0, "period of the /diagnostics messages [s]", 0.1, 60.0,

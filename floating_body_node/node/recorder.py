@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import queue
+import struct
 import threading
 import time
 from pathlib import Path
@@ -24,6 +25,7 @@ from ..bag.errors import BagError
 from ..bag.writer import BagWriter, default_qos_profiles
 from . import conversions as cv
 
+_STAMP = struct.Struct("<iI")
 
 def best_effort_profiles(depth: int = 100) -> list[dict]:
     """The offered QoS of a sensor-data publisher (best effort, keep last ``depth``), rosbag2 form."""
@@ -38,25 +40,88 @@ def default_bag_path(now: _dt.datetime | None = None) -> str:
 
 
 class Decimator:
-    """Keeps one message of each listed topic per period of log time (the predictions: most of a bag)."""
+    """Keeps one message of each listed topic per period of its stamp (the predictions, the per-sample outputs).
+
+    The periods are cells of the stamps (``stamp // period``): the first
+    message in a cell is kept.  Every message of one sample shares its stamp,
+    so the topics of a sample are kept or left together, and the exact
+    response (``*/confirmed``, stamped ``lead_time`` behind) is kept at the
+    same stamps as the nowcast; jitter in the arrival does not change the
+    rate.  ``stamp_ns`` is the message's ``header.stamp``
+    (:func:`message_stamp_ns`).
+    """
 
     def __init__(self, periods_s: dict[str, float] | None = None) -> None:
         self._period = {t: int(round(p * 1e9)) for t, p in (periods_s or {}).items() if p > 0}
         self._last: dict[str, int] = {}
 
-    def would_keep(self, topic: str, log_time_ns: int) -> bool:
-        """Whether a message of ``topic`` at ``log_time_ns`` would be kept, without counting it."""
-        period = self._period.get(topic)
-        last = self._last.get(topic)
-        return period is None or last is None or log_time_ns - last >= period
+    def __contains__(self, topic: str) -> bool:
+        return topic in self._period
 
-    def keep(self, topic: str, log_time_ns: int) -> bool:
-        """Whether to keep it; a kept message starts the next period."""
-        if not self.would_keep(topic, log_time_ns):
+    def would_keep(self, topic: str, stamp_ns: int) -> bool:
+        """Whether a message of ``topic`` stamped ``stamp_ns`` would be kept, without counting it."""
+        period = self._period.get(topic)
+        return period is None or self._last.get(topic) != stamp_ns // period
+
+    def keep(self, topic: str, stamp_ns: int) -> bool:
+        """Whether to keep it; a kept message fills its cell."""
+        period = self._period.get(topic)
+        if period is None:
+            return True
+        cell = stamp_ns // period
+        if self._last.get(topic) == cell:
             return False
-        if topic in self._period:
-            self._last[topic] = log_time_ns
+        self._last[topic] = cell
         return True
+
+    def describe(self) -> str:
+        """What is decimated, for the bag's ``custom_data`` (empty: nothing)."""
+        groups: dict[int, list[str]] = {}
+        for topic, period in self._period.items():
+            groups.setdefault(period, []).append(topic)
+        return "; ".join(f"one per {period * 1e-9:g} s of stamp: {' '.join(sorted(topics))}"
+                         for period, topics in sorted(groups.items()))
+
+
+def message_stamp_ns(msg: Any, default: int) -> int:
+    """``header.stamp`` [ns] of a message object or of its CDR bytes; ``default`` if it has no header.
+
+    In CDR the header of a stamped message is its first field: int32 sec and
+    uint32 nanosec right after the 4-byte encapsulation header.
+    """
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        if len(msg) < 12:
+            return default
+        sec, nanosec = _STAMP.unpack_from(msg, 4)
+        return sec * 1_000_000_000 + nanosec
+    stamp = getattr(getattr(msg, "header", None), "stamp", None)
+    return default if stamp is None else cv.from_time(stamp)
+
+
+def record_periods(params: dict[str, Any]) -> dict[str, float]:
+    """Relative topic -> recording period [s] for :class:`Decimator`, from the ``record_*_period`` parameters.
+
+    The predictions (their four trajectories) every ``record_prediction_period``;
+    the outputs published with every sample (motions, loads, payload, their
+    ``/confirmed``, crane_tip_wrench, vessel_pose) every ``record_output_period``.
+    The inputs, the lift windows and /diagnostics are kept whole: with the inputs
+    whole, a replay of the bag gives every output back.
+    """
+    # here, not at the top: the writer process imports this module and needs no simulator
+    from .pipeline import OUTPUT_TOPICS, PREDICTION_TOPICS
+
+    periods = {t: params["record_prediction_period"] for t in PREDICTION_TOPICS}
+    periods.update({t: params["record_output_period"] for t in OUTPUT_TOPICS
+                    if t not in PREDICTION_TOPICS and t != "lift_window"})
+    return periods
+
+
+def with_decimation(custom_data: dict[str, str] | None, decimator: Decimator) -> dict[str, str] | None:
+    """``custom_data`` with what ``decimator`` leaves out said (key ``decimation``), so the bag tells."""
+    text = decimator.describe()
+    if not text:
+        return custom_data
+    return {**(custom_data or {}), "decimation": text}
 
 
 class Recorder:
@@ -79,7 +144,8 @@ class Recorder:
     threaded
         Queue the writes for a background thread (the live node).
     decimate
-        Topic -> period [s]: keep one message of the topic per period of log time.
+        Topic -> period [s]: keep one message of the topic per period of its stamp
+        (:class:`Decimator`); ``custom_data`` then says so (key ``decimation``).
     """
 
     def __init__(self, path: str, topics: dict[str, str], *, compression: str = "zstd",
@@ -96,12 +162,12 @@ class Recorder:
         self._writer: BagWriter | None = None
         self._queue: queue.Queue | None = None
         self.batch_delay_s = 0.004
-        self._decimator = Decimator(decimate)
+        self._decimator = Decimator({t: p for t, p in (decimate or {}).items() if t in topics})
         self._thread: threading.Thread | None = None
         try:
             self._writer = BagWriter(self.path, compression=compression, max_file_size_bytes=max_file_size_bytes,
                                      max_duration_s=max_duration_s, flush_interval_s=flush_interval_s,
-                                     custom_data=custom_data)
+                                     custom_data=with_decimation(custom_data, self._decimator))
             for name, type_name in topics.items():
                 self._writer.add_topic(name, type_name, offered_qos_profiles=(qos or {}).get(name))
             self.state = "recording"
@@ -171,13 +237,13 @@ class Recorder:
         except (BagError, OSError) as exc:
             self._fail(exc)
 
-    def would_keep(self, topic: str, log_time_ns: int) -> bool:
-        """Whether a message of ``topic`` at ``log_time_ns`` would be kept (decimation), without writing it."""
-        return self._decimator.would_keep(topic, log_time_ns)
+    def would_keep(self, topic: str, stamp_ns: int) -> bool:
+        """Whether a message of ``topic`` stamped ``stamp_ns`` would be kept (decimation), without writing it."""
+        return self._decimator.would_keep(topic, stamp_ns)
 
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
         """Record a message object (serialized exactly, :mod:`..bag.cdr`) or its CDR bytes."""
-        if not self._decimator.keep(topic, log_time_ns):
+        if topic in self._decimator and not self._decimator.keep(topic, message_stamp_ns(msg, log_time_ns)):
             return
         if self._queue is not None:
             self._put(topic, msg, log_time_ns)

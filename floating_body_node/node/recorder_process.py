@@ -28,7 +28,7 @@ from typing import Any, Callable
 from ..bag import cdr
 from ..bag.writer import _qos_to_dict
 from . import conversions as cv
-from .recorder import Decimator, Recorder
+from .recorder import Decimator, Recorder, message_stamp_ns, with_decimation
 
 FRAME = struct.Struct("<HqI")            # topic index, log time [ns], length of the CDR bytes
 _PIPE_SIZE = 1 << 20                     # the pipe's buffer [bytes] (Linux default max)
@@ -51,14 +51,14 @@ class RecorderProcess:
         self._child_messages = 0
         self._names = list(topics)
         self._index = {name: i for i, name in enumerate(self._names)}
-        self._decimator = Decimator(decimate)
+        self._decimator = Decimator({t: p for t, p in (decimate or {}).items() if t in topics})
         config = {
             "path": self.path,
             "topics": [[name, topics[name], [_qos_to_dict(p) for p in (qos or {}).get(name) or []] or None]
                        for name in self._names],
             "compression": compression, "max_file_size_bytes": int(max_file_size_bytes),
             "max_duration_s": float(max_duration_s), "flush_interval_s": float(flush_interval_s),
-            "custom_data": custom_data or {},
+            "custom_data": with_decimation(custom_data, self._decimator) or {},
         }
         self._proc = subprocess.Popen([sys.executable, "-m", "floating_body_node.node.recorder_process",
                                        json.dumps(config)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -95,9 +95,9 @@ class RecorderProcess:
             if self.state != "closed":
                 self.state = state
 
-    def would_keep(self, topic: str, log_time_ns: int) -> bool:
-        """Whether a message at ``log_time_ns`` would be kept (decimation), without writing it."""
-        return self._decimator.would_keep(topic, log_time_ns)
+    def would_keep(self, topic: str, stamp_ns: int) -> bool:
+        """Whether a message stamped ``stamp_ns`` would be kept (decimation), without writing it."""
+        return self._decimator.would_keep(topic, stamp_ns)
 
     def write_raw(self, topic: str, data: bytes, log_time_ns: int) -> None:
         """Send serialized CDR bytes to the writer process."""
@@ -127,8 +127,8 @@ class RecorderProcess:
                 self.log("error", f"recording to {self.path} stopped: {exc}; the node goes on without recording")
 
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
-        """Record a message object or its CDR bytes (decimated topics: one per period)."""
-        if not self._decimator.keep(topic, log_time_ns):
+        """Record a message object or its CDR bytes (decimated topics: one per period of their stamp)."""
+        if topic in self._decimator and not self._decimator.keep(topic, message_stamp_ns(msg, log_time_ns)):
             return
         self.write_raw(topic, msg if isinstance(msg, (bytes, bytearray)) else cdr.serialize(msg), log_time_ns)
 

@@ -32,8 +32,8 @@ from rclpy.serialization import deserialize_message
 from ..core.errors import FloatingBodyError
 from . import conversions as cv
 from .parameters import NODE_NAME, SPECS, ParameterSpec, check_value
-from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PREDICTION_TOPICS, Timing, VesselPipeline
-from .recorder import Recorder, default_bag_path
+from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, Timing, VesselPipeline
+from .recorder import Recorder, default_bag_path, record_periods
 from .recorder_process import RecorderProcess
 
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -93,8 +93,7 @@ class FloatingBodyNode(Node):
                            max_file_size_bytes=values["record_max_file_size"],
                            max_duration_s=values["record_max_duration"],
                            flush_interval_s=values["record_flush_interval"], log=self._log, qos=qos,
-                           decimate={self._resolved[t]: values["record_prediction_period"]
-                                     for t in PREDICTION_TOPICS})
+                           decimate={self._resolved[t]: period for t, period in record_periods(values).items()})
             path = values["record_path"] or default_bag_path()
             # in a writer process of its own (default) or in a thread of this one
             self.recorder = (RecorderProcess(path, topics, **options) if values["record_process"]

@@ -29,7 +29,7 @@ from ..bag.reader import BagReader
 from ..core.errors import FloatingBodyError
 from ..node import conversions as cv
 from ..node.pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PREDICTION_TOPICS, VesselPipeline
-from ..node.recorder import Recorder, best_effort_profiles
+from ..node.recorder import Recorder, best_effort_profiles, record_periods
 
 ELEVATION_TYPE = INPUT_TOPICS["wave_elevation"]
 FORECAST_TYPE = INPUT_TOPICS["wave_forecast"]
@@ -167,7 +167,7 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                         log=lambda level, message: None,
                         qos={t: best_effort_profiles() for t in (wave_topic, forecast_topic) if t},
                         custom_data=custom,
-                        decimate={prefix + t: params["record_prediction_period"] for t in PREDICTION_TOPICS})
+                        decimate={prefix + t: period for t, period in record_periods(params).items()})
     if not recorder.recording:
         raise FloatingBodyError(f"cannot write the output bag: {recorder.state.removeprefix('stopped: ')}")
     total = reader.message_count([wave_topic]) if progress else 1
@@ -211,7 +211,7 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                 outgoing = pipe.on_sample(stamp, z, frame, arrival_ns=log_time)
                 if pipe.prediction_due:
                     # the same prediction as live; its trajectories are built only if the bag keeps them
-                    keep = recorder.would_keep(prefix + PREDICTION_TOPICS[0], log_time)
+                    keep = recorder.would_keep(prefix + PREDICTION_TOPICS[0], pipe.stream.latest_grid_time_ns)
                     outgoing += pipe.prediction_job(trajectories=keep)()
                 for out_topic, out in outgoing:
                     recorder.write(prefix + out_topic, out, log_time)
@@ -241,7 +241,8 @@ def _write_hindcast(pipe: VesselPipeline, recorder: Recorder, times: list, eleva
                     ) -> None:
     outputs = pipe.hindcast(np.asarray(times), np.asarray(elevations))
     for t_ns, row, log_time in zip(times, outputs, log_times):
-        if log_time is None:
+        # a sample's messages share its stamp and its recording period: built only if the bag keeps them
+        if log_time is None or not recorder.would_keep("/" + HINDCAST_TOPICS[0], int(t_ns)):
             continue
         for topic, msg in pipe.now_messages(int(t_ns), row):
             recorder.write("/" + topic, msg, log_time)
