@@ -9,7 +9,10 @@ VENV="${VENV:-.venv}"
 OUT="${OUT:-out}"
 mkdir -p "$OUT"
 rm -rf "$OUT/replay_jonswap_beam" "$OUT/figures"
-"$VENV/bin/floating-body" replay bags/jonswap_beam --params config/params.yaml --output "$OUT/replay_jonswap_beam"
+# one prediction every 10 s for the figures (the default bag keeps one a minute: the skill table would
+# rest on 15 predictions and the time series would show two)
+"$VENV/bin/floating-body" replay bags/jonswap_beam --params config/params.yaml --output "$OUT/replay_jonswap_beam" \
+  --set record_prediction_period=10
 "$VENV/bin/floating-body" plot "$OUT/replay_jonswap_beam" --output "$OUT/figures"
 "$VENV/bin/floating-body" rao --heading 90 --omega-min 0.2 --omega-max 1.5 --omega-step 0.02 \
   --params config/params.yaml --csv "$OUT/rao.csv" --plot "$OUT/rao.png" > /dev/null
