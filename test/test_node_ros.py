@@ -200,6 +200,11 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     live = listener.messages["motions"]
     assert len(live) == len(offline)
     assert np.array_equal(stamps(live), stamps(offline))
+    # the bag holds the published motions whose stamp opens a record_output_period, the input whole
+    period = int(round(params["record_output_period"] * NS))
+    cells = stamps(live) // period
+    opening = stamps(live)[np.concatenate([[True], cells[1:] != cells[:-1]])]
+    assert period > 0 and np.array_equal(stamps([m for _, m in recorded["/motions"]]), opening)
     a = np.array([list(m.position) for m in live])
     b = np.array([list(m.position) for m in offline])
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
@@ -218,7 +223,9 @@ def test_sigkill_leaves_a_readable_bag(domain, tmp_path, record_process):
     from floating_body_node.bag.reader import BagReader
 
     bag = tmp_path / "bag"
-    node = NodeProcess(domain, "-p", f"record_path:={bag}", "-p", f"record_process:={str(record_process).lower()}")
+    # every sample's outputs recorded (record_output_period 0), so that what survived can be counted per sample
+    node = NodeProcess(domain, "-p", f"record_path:={bag}", "-p", f"record_process:={str(record_process).lower()}",
+                       "-p", "record_output_period:=0.0")
     try:
         node.wait_for("floating_body: 8 modes")
         t, z = wave_record(500.0, 30.0)
