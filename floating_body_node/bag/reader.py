@@ -27,6 +27,7 @@ from typing import Any, Iterable, Iterator
 import yaml
 
 from floating_body_node.bag.errors import BagError
+from floating_body_node.bag.mcap_layout import CHUNK_HEAD, MESSAGE_HEAD, OP_CHUNK, OP_MESSAGE, RECORD_HEAD, U64
 from floating_body_node.bag.schema import split_type_name
 
 __all__ = ["BagReader", "FileRecovery"]
@@ -66,15 +67,6 @@ class _McapFile:
     counts: dict[int, int] | None = None                                # channel id -> messages (statistics)
 
 
-# MCAP layouts (https://mcap.dev/spec): a record is opcode u8, length u64, then its fields.
-_OP_MESSAGE = 0x05
-_RECORD_HEAD = struct.Struct("<BQ")
-#: Message fields up to its data: channel_id u16, sequence u32, log_time u64, publish_time u64.
-_MESSAGE_FIELDS = struct.Struct("<HIQQ")
-#: Chunk fields up to its compression string: message_start_time, message_end_time,
-#: uncompressed_size u64, uncompressed_crc u32, then the compression string's length u32.
-_CHUNK_FIELDS = struct.Struct("<QQQII")
-_U64 = struct.Struct("<Q")
 
 
 class BagReader:
@@ -310,14 +302,13 @@ class BagReader:
         fh.seek(chunk.chunk_start_offset)
         record = fh.read(chunk.chunk_length)
         try:
-            opcode, _ = _RECORD_HEAD.unpack_from(record, 0)
-            _, _, size, _, name_length = _CHUNK_FIELDS.unpack_from(record, 9)
-            pos = 9 + _CHUNK_FIELDS.size
+            opcode, _, _, _, size, _, name_length = CHUNK_HEAD.unpack_from(record, 0)
+            pos = CHUNK_HEAD.size
             compression = record[pos:pos + name_length].decode()
             pos += name_length
-            (length,) = _U64.unpack_from(record, pos)
+            (length,) = U64.unpack_from(record, pos)
             data = record[pos + 8:pos + 8 + length]
-            if opcode != 0x06 or len(data) != length:
+            if opcode != OP_CHUNK or len(data) != length:
                 raise ValueError("not a complete Chunk record")
             if compression == "zstd":
                 import zstandard
@@ -333,15 +324,14 @@ class BagReader:
                 raise ValueError(f"chunk holds {len(records)} bytes, its header says {size}")
             out = []
             pos, end = 0, len(records)
-            head, fields = _RECORD_HEAD.unpack_from, _MESSAGE_FIELDS.unpack_from
+            head, message = RECORD_HEAD.unpack_from, MESSAGE_HEAD.unpack_from
             while pos < end:
                 opcode, length = head(records, pos)
-                body = pos + 9
-                pos = body + length
-                if opcode == _OP_MESSAGE:
-                    channel_id, _, log_time, _ = fields(records, body)
+                start, pos = pos, pos + RECORD_HEAD.size + length
+                if opcode == OP_MESSAGE:
+                    _, _, channel_id, _, log_time, _ = message(records, start)
                     if channel_id in ids:
-                        out.append((log_time, channel_id, records[body + 22:pos]))
+                        out.append((log_time, channel_id, records[start + MESSAGE_HEAD.size:pos]))
             if pos != end:
                 raise ValueError("the last record runs past the end of the chunk")
         except BagError:

@@ -67,6 +67,8 @@ import yaml
 
 from floating_body_node import __version__
 from floating_body_node.bag.errors import BagError
+from floating_body_node.bag.mcap_layout import (CHUNK_HEAD, INDEX_HEAD, MESSAGE_FIXED, MESSAGE_HEAD,
+                                                 OP_CHUNK, OP_MESSAGE, OP_MESSAGE_INDEX, U64)
 from floating_body_node.bag.schema import message_definition, type_description_hash
 
 __all__ = ["BagWriter", "default_qos_profiles", "METADATA_VERSION"]
@@ -83,17 +85,7 @@ _YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 # MCAP records written here rather than through mcap.writer.Writer.add_message, whose
 # per-message Python path (a Message dataclass, a RecordBuilder, a MessageIndex object)
-# cost ~15 us a message.  Layouts: https://mcap.dev/spec (opcode, uint64 record length,
-# then the fields, little-endian).
-_OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX = 0x05, 0x06, 0x07
-#: Message: opcode, length, channel_id u16, sequence u32, log_time u64, publish_time u64.
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
-_MESSAGE_FIXED = 2 + 4 + 8 + 8
-#: Chunk up to its compression string: opcode, length, message_start_time,
-#: message_end_time, uncompressed_size, uncompressed_crc u32, compression length u32.
-_CHUNK_HEAD = struct.Struct("<BQQQQII")
-#: MessageIndex up to its records: opcode, length, channel_id u16, records length u32.
-_INDEX_HEAD = struct.Struct("<BQHI")
+# cost ~15 us a message; their layouts are in .mcap_layout.
 
 
 def default_qos_profiles() -> list[dict[str, Any]]:
@@ -413,7 +405,7 @@ class BagWriter:
                 chunk.channels.append(info)
             index.append(log_time_ns)
             index.append(len(buffer))
-            buffer += _MESSAGE_HEAD.pack(_OP_MESSAGE, _MESSAGE_FIXED + len(data),
+            buffer += MESSAGE_HEAD.pack(OP_MESSAGE, MESSAGE_FIXED + len(data),
                                          info.channel_id, 0, log_time_ns, publish_time_ns)
             buffer += data
             if chunk.count:
@@ -630,10 +622,10 @@ class BagWriter:
             name, data = b"lz4", self._compress(records)
         else:
             name, data = b"", records
-        head = _CHUNK_HEAD.pack(_OP_CHUNK, 8 + 8 + 8 + 4 + 4 + len(name) + 8 + len(data),
+        head = CHUNK_HEAD.pack(OP_CHUNK, 8 + 8 + 8 + 4 + 4 + len(name) + 8 + len(data),
                                 chunk.start, chunk.end, len(records), zlib.crc32(records),
                                 len(name))
-        head += name + struct.pack("<Q", len(data))
+        head += name + U64.pack(len(data))
         chunk_start = self._file.tell()
         chunk_length = len(head) + len(data)
         indexes = bytearray()
@@ -641,7 +633,7 @@ class BagWriter:
         for topic in chunk.channels:
             entries = topic.index
             offsets[topic.channel_id] = chunk_start + chunk_length + len(indexes)
-            indexes += _INDEX_HEAD.pack(_OP_MESSAGE_INDEX, 2 + 4 + 8 * len(entries),
+            indexes += INDEX_HEAD.pack(OP_MESSAGE_INDEX, 2 + 4 + 8 * len(entries),
                                         topic.channel_id, 8 * len(entries))
             indexes += struct.pack(f"<{len(entries)}Q", *entries)
         self._file.write(head)
