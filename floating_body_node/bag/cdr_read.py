@@ -18,7 +18,8 @@ import numpy as np
 
 from .errors import BagError
 
-__all__ = ["Trajectory", "JointStateArrays", "read_joint_trajectory", "read_joint_state", "read_point_stamped"]
+__all__ = ["Trajectory", "JointStateArrays", "read_joint_trajectory", "read_joint_state", "read_point_stamped",
+           "read_stamp"]
 
 _U32 = struct.Struct("<I")
 _TIME = struct.Struct("<iI")
@@ -135,3 +136,15 @@ def read_point_stamped(data: bytes) -> tuple[int, str, float, float, float]:
     except (struct.error, ValueError, IndexError) as exc:
         raise BagError(f"cannot decode a PointStamped ({exc})") from None
     return stamp, frame, x, y, z
+
+
+def read_stamp(data: bytes) -> int:
+    """``header.stamp`` [ns] of the CDR bytes of a message whose first field is a ``std_msgs/Header``.
+
+    The stamp is the payload's first 8 bytes (int32 sec, uint32 nanosec), read
+    in place: the recorder reads it from every message it decimates.
+    """
+    if len(data) < 12 or data[1] != 1:
+        raise BagError("cannot decode a header stamp: not 12 bytes of little-endian plain CDR")
+    sec, nanosec = _TIME.unpack_from(data, 4)
+    return sec * 1_000_000_000 + nanosec

@@ -14,18 +14,17 @@ from __future__ import annotations
 
 import datetime as _dt
 import queue
-import struct
 import threading
 import time
 from pathlib import Path
 from typing import Any, Callable
 
 from ..bag import cdr
+from ..bag.cdr_read import read_stamp
 from ..bag.errors import BagError
 from ..bag.writer import BagWriter, default_qos_profiles
 from . import conversions as cv
 
-_STAMP = struct.Struct("<iI")
 
 def best_effort_profiles(depth: int = 100) -> list[dict]:
     """The offered QoS of a sensor-data publisher (best effort, keep last ``depth``), rosbag2 form."""
@@ -45,9 +44,9 @@ class Decimator:
     The periods are cells of the stamps (``stamp // period``): the first
     message in a cell is kept.  Every message of one sample shares its stamp,
     so the topics of a sample are kept or left together, and the exact
-    response (``*/confirmed``, stamped ``lead_time`` behind) is kept at the
-    same stamps as the nowcast; jitter in the arrival does not change the
-    rate.  ``stamp_ns`` is the message's ``header.stamp``
+    response (``*/confirmed``, stamped ``lead_time`` behind) is kept on the
+    same grid of stamps as the nowcast; jitter in the arrival does not change
+    the rate.  ``stamp_ns`` is the message's ``header.stamp``
     (:func:`message_stamp_ns`).
     """
 
@@ -84,16 +83,12 @@ class Decimator:
 
 
 def message_stamp_ns(msg: Any, default: int) -> int:
-    """``header.stamp`` [ns] of a message object or of its CDR bytes; ``default`` if it has no header.
-
-    In CDR the header of a stamped message is its first field: int32 sec and
-    uint32 nanosec right after the 4-byte encapsulation header.
-    """
+    """``header.stamp`` [ns] of a message object or of its CDR bytes; ``default`` if it has none."""
     if isinstance(msg, (bytes, bytearray, memoryview)):
-        if len(msg) < 12:
+        try:
+            return read_stamp(bytes(msg))
+        except BagError:
             return default
-        sec, nanosec = _STAMP.unpack_from(msg, 4)
-        return sec * 1_000_000_000 + nanosec
     stamp = getattr(getattr(msg, "header", None), "stamp", None)
     return default if stamp is None else cv.from_time(stamp)
 
