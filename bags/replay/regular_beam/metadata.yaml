@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 1199900000000
   starting_time:
     nanoseconds_since_epoch: 1767225600000000000
-  message_count: 111198
+  message_count: 34706
   topics_with_message_count:
   - topic_metadata:
       name: /wave_elevation
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 12000
+    message_count: 2400
   - topic_metadata:
       name: /motions/confirmed
       type: sensor_msgs/msg/JointState
@@ -72,7 +72,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 11706
+    message_count: 2342
   - topic_metadata:
       name: /loads/confirmed
       type: sensor_msgs/msg/JointState
@@ -94,7 +94,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 11706
+    message_count: 2342
   - topic_metadata:
       name: /payload/confirmed
       type: sensor_msgs/msg/JointState
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 11706
+    message_count: 2342
   - topic_metadata:
       name: /loads
       type: sensor_msgs/msg/JointState
@@ -138,7 +138,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 12000
+    message_count: 2400
   - topic_metadata:
       name: /payload
       type: sensor_msgs/msg/JointState
@@ -160,7 +160,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 12000
+    message_count: 2400
   - topic_metadata:
       name: /crane_tip_wrench
       type: geometry_msgs/msg/WrenchStamped
@@ -182,7 +182,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
-    message_count: 12000
+    message_count: 2400
   - topic_metadata:
       name: /vessel_pose
       type: geometry_msgs/msg/PoseStamped
@@ -204,7 +204,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-    message_count: 12000
+    message_count: 2400
   - topic_metadata:
       name: /prediction
       type: trajectory_msgs/msg/JointTrajectory
@@ -226,7 +226,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 120
+    message_count: 20
   - topic_metadata:
       name: /prediction/std
       type: trajectory_msgs/msg/JointTrajectory
@@ -248,7 +248,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 120
+    message_count: 20
   - topic_metadata:
       name: /prediction/loads
       type: trajectory_msgs/msg/JointTrajectory
@@ -270,7 +270,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 120
+    message_count: 20
   - topic_metadata:
       name: /prediction/loads_std
       type: trajectory_msgs/msg/JointTrajectory
@@ -292,7 +292,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 120
+    message_count: 20
   - topic_metadata:
       name: /lift_window
       type: diagnostic_msgs/msg/DiagnosticArray
@@ -347,7 +347,7 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 1767225600000000000
     duration:
       nanoseconds: 1199900000000
-    message_count: 111198
+    message_count: 34706
   custom_data:
     created_by: floating-body waves
     wave_heading_deg: '90.0'
@@ -366,4 +366,7 @@ rosbag2_bagfile_information:
     mode: live
     heading_deg: '90'
     database: crane_barge.npz
+    decimation: 'one per 0.5 s of stamp: /crane_tip_wrench /loads /loads/confirmed
+      /motions /motions/confirmed /payload /payload/confirmed /vessel_pose; one per
+      60 s of stamp: /prediction /prediction/loads /prediction/loads_std /prediction/std'
   ros_distro: jazzy
