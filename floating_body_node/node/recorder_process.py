@@ -6,6 +6,12 @@ the node frames each recorded message (topic index, log time, CDR bytes) into
 a pipe; a child process (``python -m floating_body_node.node.recorder_process``)
 runs the same :class:`.recorder.Recorder` over :class:`..bag.writer.BagWriter`.
 
+The frames are sent in batches, every ``send_interval_s`` (0.1 s) or 256 kB:
+a write per message would wake the child at every sample, and on a 2-core
+machine the child's work then competes with the node and its subscribers
+exactly when a sample's outputs go out.  A SIGKILL of the node loses what it
+had not sent yet, at most ``send_interval_s`` of messages.
+
 The child is in a session of its own: a Ctrl-C in the terminal reaches the
 node, which closes the pipe; the child then finalizes the bag and exits. If
 the node dies (SIGKILL), the child sees the pipe close and finalizes the bag
@@ -23,6 +29,7 @@ import struct
 import subprocess
 import sys
 import threading
+import time
 from typing import Any, Callable
 
 from ..bag import cdr
@@ -33,6 +40,7 @@ from .recorder import Decimator, Recorder, message_stamp_ns, with_decimation
 FRAME = struct.Struct("<HqI")            # topic index, log time [ns], length of the CDR bytes
 _PIPE_SIZE = 1 << 20                     # the pipe's buffer [bytes] (Linux default max)
 _MAX_PENDING = 64 << 20                  # bytes kept in the node while the child is behind
+_BATCH_BYTES = 256 << 10                 # send at once when this much is waiting
 
 
 class RecorderProcess:
@@ -41,8 +49,11 @@ class RecorderProcess:
     def __init__(self, path: str, topics: dict[str, str], *, compression: str = "zstd",
                  max_file_size_bytes: int = 0, max_duration_s: float = 0.0, flush_interval_s: float = 1.0,
                  log: Callable[[str, str], None] | None = None, qos: dict[str, list] | None = None,
-                 custom_data: dict[str, str] | None = None, decimate: dict[str, float] | None = None) -> None:
+                 custom_data: dict[str, str] | None = None, decimate: dict[str, float] | None = None,
+                 send_interval_s: float = 0.1) -> None:
         self.path = str(path)
+        self.send_interval_s = float(send_interval_s)
+        self._last_send = time.monotonic()
         self.log = log or (lambda level, message: None)
         self.messages = 0
         self.errors = 0
@@ -110,9 +121,11 @@ class RecorderProcess:
             self._out += FRAME.pack(self._index[topic], int(log_time_ns), len(data))
             self._out += data
             self.messages += 1
-            self._send()
+            if len(self._out) >= _BATCH_BYTES or time.monotonic() - self._last_send >= self.send_interval_s:
+                self._send()
 
     def _send(self) -> None:
+        self._last_send = time.monotonic()
         try:
             while self._out:
                 n = os.write(self._fd, self._out)
@@ -133,7 +146,7 @@ class RecorderProcess:
         self.write_raw(topic, msg if isinstance(msg, (bytes, bytearray)) else cdr.serialize(msg), log_time_ns)
 
     def flush_pending(self) -> None:
-        """Pass on what the full pipe held back (called from a timer)."""
+        """Pass on what is waiting: a batch not sent yet, or what a full pipe held back (called from a timer)."""
         with self._lock:
             if self._out and self.state == "recording":
                 self._send()

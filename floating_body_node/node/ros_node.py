@@ -111,6 +111,9 @@ class FloatingBodyNode(Node):
                                  INPUT_QOS, raw=True)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(values["diagnostics_period"], self._publish_diagnostics)
+        if isinstance(self.recorder, RecorderProcess):
+            # the batch of recorded messages goes to the writer process at least this often
+            self.create_timer(self.recorder.send_interval_s, self.recorder.flush_pending)
         sim = self.pipeline.sim
         self.get_logger().info(
             f"floating_body: {len(self.pipeline.dof_names)} modes, {sim.model.n_states} states, dt {sim.dt} s, "
