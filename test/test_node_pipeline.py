@@ -269,3 +269,17 @@ def test_raw_samples_decode_as_the_messages_and_garbage_is_refused(params, bundl
         assert a.process(msg) == b.process(serialize(msg))
     with pytest.raises(ValueError, match="PointStamped"):
         b.on_elevation(b"\x00\x01\x00\x00\x07")
+
+
+def test_a_recorded_parameter_event_gives_back_the_changes_of_this_node_only():
+    from rclpy.serialization import deserialize_message
+
+    from floating_body_node.bag import cdr
+    from floating_body_node.bag.reader import message_class
+    from floating_body_node.node.pipeline import PARAMETER_EVENT_TYPE, parameter_changes, parameter_event
+
+    changes = {"wire_length": 30.0, "extra_damping": [0.0] * 3 + [1e8] + [0.0] * 4, "heading_deg": 120.0}
+    event = parameter_event(changes, 5 * NS, "/vessel_a/floating_body")
+    back = deserialize_message(cdr.serialize(event), message_class(PARAMETER_EVENT_TYPE))   # as a bag holds it
+    assert parameter_changes(back, "floating_body") == changes
+    assert parameter_changes(parameter_event(changes, 0, "/other_node"), "floating_body") == {}

@@ -209,6 +209,18 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     a = np.array([list(m.position) for m in live])
     b = np.array([list(m.position) for m in offline])
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+    # the bag holds the accepted change (not the refused ones), and a replay of the bag applies it where it
+    # happened among the samples: the replay's motions are the live ones
+    from floating_body_node.tools.replay import replay
+    events = recorded["/parameter_events"]
+    assert len(events) == 1 and [p.name for p in events[0][1].changed_parameters] == ["wire_length"]
+    replay(str(bag), str(tmp_path / "replayed"), dict(params, ar_window=120.0))
+    replayed = [m for _, m in read_bag(tmp_path / "replayed")["/motions"]]
+    live_at = dict(zip(stamps(live).tolist(), live))
+    assert len(replayed) > 100 and all(s in live_at for s in stamps(replayed).tolist())
+    r = np.array([list(m.position) for m in replayed])
+    l_ = np.array([list(live_at[s].position) for s in stamps(replayed).tolist()])
+    assert np.max(np.abs(r - l_)) <= 1e-12 * np.max(np.abs(l_))
     # and the change mattered: the pendulum after it differs from a run without it
     pipe_same = VesselPipeline(dict(params, ar_window=120.0), database=bundled_db, radiation=radiation)
     same = [deserialize_message(m, JointState) for t, z in zip(t_in, z_in)

@@ -52,6 +52,10 @@ INPUT_TOPICS = {
     "wave_elevation": "geometry_msgs/msg/PointStamped",
     "wave_forecast": "trajectory_msgs/msg/JointTrajectory",
 }
+#: Run-time parameter changes, recorded by the node (the standard topic and type) so that a replay
+#: of its bag applies them where they happened: :func:`parameter_changes`.
+PARAMETER_EVENTS_TOPIC = "/parameter_events"
+PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 OUTPUT_TOPICS = {
     "motions": "sensor_msgs/msg/JointState",
     "motions/confirmed": "sensor_msgs/msg/JointState",
@@ -118,6 +122,28 @@ def resolve_database(path: str) -> str:
         if shared.is_file():
             return str(shared)
     return path
+
+
+def parameter_event(changes: dict[str, Any], stamp_ns: int, node: str):
+    """A ``rcl_interfaces/msg/ParameterEvent`` saying that ``node`` changed ``changes`` at ``stamp_ns``."""
+    from rclpy.parameter import Parameter
+
+    from rcl_interfaces.msg import ParameterEvent
+    return ParameterEvent(stamp=cv.to_time(stamp_ns), node=node,
+                          changed_parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in changes.items()])
+
+
+def parameter_changes(event, node_name: str) -> dict[str, Any]:
+    """The node's parameters an event sets (new or changed), by name; empty if it is another node's."""
+    from rclpy.parameter import Parameter
+
+    if event.node.rstrip("/").split("/")[-1] != node_name:
+        return {}
+    out = {}
+    for p in list(event.new_parameters) + list(event.changed_parameters):
+        value = Parameter.from_parameter_msg(p).value
+        out[p.name] = list(value) if hasattr(value, "tolist") or type(value).__name__ == "array" else value
+    return {k: v for k, v in out.items() if k in SPEC_BY_NAME}
 
 
 class VesselPipeline:

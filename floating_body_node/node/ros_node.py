@@ -32,7 +32,8 @@ from rclpy.serialization import deserialize_message
 from ..core.errors import FloatingBodyError
 from . import conversions as cv
 from .parameters import NODE_NAME, SPECS, ParameterSpec, check_value
-from .pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, Timing, VesselPipeline
+from .pipeline import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_TOPIC, Timing,
+                       VesselPipeline, parameter_event)
 from .recorder import Recorder, default_bag_path, record_periods
 from .recorder_process import RecorderProcess
 
@@ -89,6 +90,7 @@ class FloatingBodyNode(Node):
         if values["record"]:
             topics = {self._resolved[t]: ty for t, ty in {**INPUT_TOPICS, **output_topics}.items()}
             topics[self._resolved[DIAGNOSTICS_TOPIC]] = "diagnostic_msgs/msg/DiagnosticArray"
+            topics[PARAMETER_EVENTS_TOPIC] = PARAMETER_EVENT_TYPE
             qos = {self._resolved[t]: [INPUT_QOS] for t in INPUT_TOPICS}
             options = dict(compression=values["record_compression"],
                            max_file_size_bytes=values["record_max_file_size"],
@@ -138,6 +140,11 @@ class FloatingBodyNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         if changes:
             self.get_logger().info(self.pipeline.last_event)
+            if self.recorder is not None:
+                # in the bag where it happened among the samples, so that a replay applies it there
+                now = self._now_ns()
+                self.recorder.write(PARAMETER_EVENTS_TOPIC,
+                                    parameter_event(changes, now, self.get_fully_qualified_name()), now)
         return SetParametersResult(successful=True)
 
     # -- callbacks -------------------------------------------------------------------------------

@@ -28,7 +28,9 @@ from ..bag.errors import BagError
 from ..bag.reader import BagReader
 from ..core.errors import FloatingBodyError
 from ..node import conversions as cv
-from ..node.pipeline import DIAGNOSTICS_TOPIC, INPUT_TOPICS, PREDICTION_TOPICS, VesselPipeline
+from ..node.parameters import NODE_NAME, ParameterError
+from ..node.pipeline import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PREDICTION_TOPICS,
+                             VesselPipeline, parameter_changes)
 from ..node.recorder import Recorder, best_effort_profiles, record_periods
 
 ELEVATION_TYPE = INPUT_TOPICS["wave_elevation"]
@@ -149,6 +151,10 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     out_topics = {wave_topic: ELEVATION_TYPE}
     if forecast_topic:
         out_topics[forecast_topic] = FORECAST_TYPE
+    # the run-time parameter changes a node recorded: applied where they happened (not in a hindcast)
+    events_topic = None if hindcast else next((t for t, ty in topics.items() if ty == PARAMETER_EVENT_TYPE), None)
+    if events_topic:
+        out_topics[events_topic] = PARAMETER_EVENT_TYPE
     topics_of_vessel = pipe.output_topics
     names = pipe.now_topics if hindcast else tuple(topics_of_vessel)
     out_topics.update({prefix + t: topics_of_vessel[t] for t in names})
@@ -174,13 +180,20 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     first_stamp = last_stamp = None
     diag_period = int(round(params["diagnostics_period"] * 1e9))
     next_diag = None
-    wanted = [wave_topic] + ([forecast_topic] if forecast_topic else [])
+    wanted = [wave_topic] + [t for t in (forecast_topic, events_topic) if t]
     record_t, record_z, record_log = [], [], []
     try:
         for t, type_name, data, log_time in reader.messages(wanted):
             if not recorder.recording:
                 raise FloatingBodyError(f"writing {output_path} failed: {recorder.state.removeprefix('stopped: ')}")
             recorder.write_raw(t, data, log_time)
+            if t == events_topic:
+                changes = parameter_changes(BagReader.deserialize(type_name, data), NODE_NAME)
+                try:
+                    pipe.set_parameters(changes)
+                except ParameterError as exc:
+                    log("warn", f"recorded parameter change at {log_time * 1e-9:.3f} s not applied: {exc}")
+                continue
             if t == forecast_topic:
                 forecasts += 1
                 try:
