@@ -30,6 +30,7 @@ The topics a vessel has are :attr:`VesselPipeline.output_topics`.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -211,11 +212,10 @@ class VesselPipeline:
         """The relative topics this vessel publishes and their types (the sectional ones with sections)."""
         return {**OUTPUT_TOPICS, **(SECTIONAL_TOPICS if self.has_sections else {})}
 
-    @property
+    @functools.cached_property
     def now_topics(self) -> tuple[str, ...]:
-        """The topics of :meth:`now_messages` (what a hindcast writes)."""
-        return ("motions",) + (("loads", "payload", "crane_tip_wrench") if self.has_crane else ()) + \
-            ("vessel_pose",) + (("sectional_loads",) if self.has_sections else ())
+        """The topics of :meth:`now_messages` (what a hindcast writes), in its order."""
+        return tuple(topic for topic, _ in self.now_messages(0, np.zeros(len(self.names))))
 
     # -- configuration ---------------------------------------------------------------------------
     def _crane_from(self, params: dict[str, Any]) -> Crane | None:
