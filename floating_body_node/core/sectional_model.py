@@ -194,9 +194,8 @@ class SectionalOutputs:
     a: np.ndarray                 # (n_s, n_s) remainder memory states
     b: np.ndarray                 # (n_s, N)
     c: np.ndarray                 # (n_out, n_s)
-    wave: np.ndarray              # (n_omega, n_heading, n_out) complex F^s - W F per metre of wave amplitude
+    wave: np.ndarray              # (n_omega, n_heading, n_out) F^s - W F per metre of wave, database omegas
     wave_scale: np.ndarray        # (n_out,) largest |F^s| (the whole wave load) over frequencies and headings
-    omega: np.ndarray             # (n_omega,) of ``wave`` [rad/s]
     heading_deg: np.ndarray       # (n_heading,)
     fit_error: np.ndarray         # (N,) largest relative misfit of each column's fit in the band
     orders: np.ndarray            # (N,) states of each column
@@ -346,5 +345,5 @@ def sectional_outputs(db: HydroDatabase, x_sections: Sequence[float] | None = No
     scale = np.max(np.abs(wave), axis=(0, 1))
     wave = wave - np.einsum("oi,whi->who", share, db.excitation)
     return SectionalOutputs(xs, names, share, mass_rows, a_inf, mats.stiffness.reshape(n_out, n),
-                            a, b, c, wave, scale, np.asarray(db.omega, float), np.asarray(hydro.heading_deg, float),
+                            a, b, c, wave, scale, np.asarray(hydro.heading_deg, float),
                             fit_error, orders)

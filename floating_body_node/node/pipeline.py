@@ -136,14 +136,16 @@ def parameter_event(changes: dict[str, Any], stamp_ns: int, node: str):
 
 def parameter_changes(event, node_name: str) -> dict[str, Any]:
     """The node's parameters an event sets (new or changed), by name; empty if it is another node's."""
+    import array
+
     from rclpy.parameter import Parameter
 
     if event.node.rstrip("/").split("/")[-1] != node_name:
         return {}
     out = {}
     for p in list(event.new_parameters) + list(event.changed_parameters):
-        value = Parameter.from_parameter_msg(p).value
-        out[p.name] = list(value) if hasattr(value, "tolist") or type(value).__name__ == "array" else value
+        value = Parameter.from_parameter_msg(p).value          # a double array comes as array.array
+        out[p.name] = list(value) if isinstance(value, array.array) else value
     return {k: v for k, v in out.items() if k in SPEC_BY_NAME}
 
 

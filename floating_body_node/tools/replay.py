@@ -35,6 +35,8 @@ from ..node.recorder import Recorder, best_effort_profiles, record_periods
 
 ELEVATION_TYPE = INPUT_TOPICS["wave_elevation"]
 FORECAST_TYPE = INPUT_TOPICS["wave_forecast"]
+
+
 @dataclass(frozen=True)
 class ReplaySummary:
     """What a replay did."""
