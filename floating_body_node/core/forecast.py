@@ -27,6 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import lfilter
 
 from .errors import FloatingBodyError
 
@@ -117,13 +118,10 @@ class ArForecaster:
 
     def psi(self, n_coarse: int) -> np.ndarray:
         """Impulse response of the AR model: ``psi[0] = 1``, then the weights of past innovations."""
-        coef = self.fit_result.coef
-        out = np.zeros(n_coarse)
-        out[0] = 1.0
-        for i in range(1, n_coarse):
-            m = min(i, len(coef))
-            out[i] = coef[:m] @ out[i - 1::-1][:m]
-        return out
+        impulse = np.zeros(n_coarse)
+        impulse[:1] = 1.0
+        # psi[i] = sum_j coef[j] psi[i - 1 - j]: the recursion as a filter
+        return lfilter([1.0], np.concatenate([[1.0], -self.fit_result.coef]), impulse)
 
     def _stencil(self, n_fine: int) -> tuple[np.ndarray, np.ndarray, int]:
         """Interpolation of the fine offsets ``1 .. n_fine`` from the coarse values around them.

@@ -20,14 +20,15 @@ Arrays are (horizon step, output); outputs as :mod:`.model`; times in seconds.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.fft as sfft
 from scipy.fft import next_fast_len
 from scipy.special import ndtr
 
 from .errors import FloatingBodyError
-from .forecast import ArForecaster
+from .forecast import ArFit, ArForecaster
 from .model import payload_maps
 from .simulator import Simulator
 
@@ -55,17 +56,54 @@ class LiftWindow:
 
 @dataclass(frozen=True)
 class Prediction:
-    """Predicted outputs: ``mean`` and ``std`` (n_points, n_outputs) at ``time_offsets`` [s] from now."""
+    """Predicted outputs: ``mean`` and ``std`` (n_points, n_outputs) at ``time_offsets`` [s] from now.
+
+    A prediction asked for its lift window only (``trajectories=False`` in
+    :meth:`Predictor.predictions`) has ``mean`` and ``std`` None.
+    """
 
     time_offsets: np.ndarray
-    mean: np.ndarray
-    std: np.ndarray
+    mean: np.ndarray | None
+    std: np.ndarray | None
     output_names: tuple[str, ...]
     lift_window: LiftWindow | None
 
 
+@dataclass(frozen=True)
+class ArProducts:
+    """What one AR fit gives the predictor; replaced, never changed, at each refit (snapshots share it)."""
+
+    fit: ArFit
+    weights: np.ndarray          # (m_total, p): the coarse state -> the fine samples ahead
+    g_ar: np.ndarray             # (ny, p): the coarse state -> the nowcast
+    g_mean: np.ndarray           # (ny,): the fitted mean -> the nowcast
+    std_table: np.ndarray        # (m_total, ny): std of each output m steps after the confirmed state
+    std_cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class StatePoint:
+    """The predictor at one step: samples so far, confirmed state ``xi_c`` and the AR model then.
+
+    :meth:`Predictor.advance` returns them at the steps asked for; a nowcast or a
+    prediction of a point is that of the predictor when it stood there (the
+    history it needs is kept until the next :meth:`Predictor.advance`).
+    """
+
+    count: int
+    xi: np.ndarray
+    ar: ArProducts | None
+    refits: int = 0              # AR refits so far
+
+
 class _History:
-    """A fixed-length window of the latest samples, contiguous in memory."""
+    """A window of the latest samples, contiguous in memory.
+
+    Sample ``s`` (0-based) of ``count`` is at ``_buf[_pos - count + s]``.  After
+    :meth:`extend` by ``k`` samples, the ``length`` samples before them are
+    still there, so windows ending anywhere in the block can be read
+    (:meth:`end_positions`).  Before the first sample the buffer holds zeros.
+    """
 
     def __init__(self, length: int) -> None:
         self.length = length
@@ -74,16 +112,50 @@ class _History:
         self.count = 0
 
     def push(self, value: float) -> None:
-        if self._pos == 2 * self.length:
-            self._buf[:self.length] = self._buf[self.length:]
-            self._pos = self.length
+        if self._pos == len(self._buf):
+            self._make_room(1)
         self._buf[self._pos] = value
         self._pos += 1
         self.count += 1
 
+    def extend(self, values: np.ndarray) -> None:
+        k = len(values)
+        if self._pos + k > len(self._buf):
+            self._make_room(k)
+        self._buf[self._pos:self._pos + k] = values
+        self._pos += k
+        self.count += k
+
+    def _make_room(self, k: int) -> None:
+        keep = self._buf[self._pos - self.length:self._pos]
+        if self.length + k > len(self._buf):
+            self._buf = np.zeros(2 * (self.length + k))
+        self._buf[:self.length] = keep
+        self._pos = self.length
+
     def last(self, n: int) -> np.ndarray:
         """The last ``n`` samples, oldest first (zeros before the first sample)."""
         return self._buf[self._pos - n:self._pos]
+
+    def end_positions(self, counts: np.ndarray) -> np.ndarray:
+        """Buffer index just after the last sample when there were ``counts`` samples."""
+        return self._pos - (self.count - np.asarray(counts, dtype=np.int64))
+
+    def windows(self, n: int, counts: np.ndarray) -> np.ndarray:
+        """The last ``n`` samples at each of ``counts`` (len(counts), n), oldest first (a view if contiguous)."""
+        ends = self.end_positions(counts)
+        step = np.diff(ends)
+        if len(ends) and (len(ends) == 1 or (step[0] > 0 and np.all(step == step[0]))):
+            # evenly spaced windows: a strided view of the buffer, no copy
+            item = self._buf.strides[0]
+            return np.lib.stride_tricks.as_strided(self._buf[ends[0] - n:], (len(ends), n),
+                                                   (item * int(step[0] if len(step) else 1), item), writeable=False)
+        return self._buf[(ends - n)[:, None] + np.arange(n)[None, :]]
+
+    def coarse(self, counts: np.ndarray, order: int, k: int) -> np.ndarray:
+        """Every ``k``-th sample back from the latest at each of ``counts`` (len(counts), order), newest first."""
+        ends = self.end_positions(counts)
+        return self._buf[ends[:, None] - 1 - k * np.arange(order)[None, :]]
 
 
 def _output_basis(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
@@ -123,8 +195,31 @@ def _apply(h_spec: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
     return out
 
 
+def _apply_many(h_spec: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
+    """:func:`_apply` for many force spectra at once: ``u_spec`` (n, f, a) -> (n, f, y)."""
+    out = h_spec[0][None] * u_spec[:, :, 0, None]
+    for a in range(1, len(h_spec)):
+        out += h_spec[a][None] * u_spec[:, :, a, None]
+    return out
+
+
+def _lift_rows(sim: Simulator) -> np.ndarray | None:
+    """Rows of the wire angles and the tension among the outputs, in that order (None without a crane)."""
+    names = sim.output_names
+    wanted = ("wire_angle_x", "wire_angle_y", "wire_tension")
+    if sim.crane is None or not all(n in names for n in wanted):
+        return None
+    return np.array([names.index(n) for n in wanted])
+
+
 class Predictor:
     """Live predictor over one :class:`.simulator.Simulator` (whose state it advances).
+
+    Samples come one at a time (:meth:`push`, the node) or by blocks
+    (:meth:`advance`, the replay); nowcasts and predictions of the points a
+    block passed are then made all at once (:meth:`nowcasts`,
+    :meth:`predictions`).  Both routes do the same arithmetic on arrays of
+    one or many rows: they agree to round-off.
 
     Parameters
     ----------
@@ -171,7 +266,7 @@ class Predictor:
         # F[c] = last(n_taps) @ taps_rev, on the modes this heading excites only
         self._active = np.nonzero(np.any(exc.taps != 0.0, axis=0))[0]
         self._taps_rev = exc.taps[::-1][:, self._active].copy()
-        self._force = np.zeros(exc.taps.shape[1])
+        self._n_inputs = exc.taps.shape[1]
         m = self.m_total
         act = self._active
         # Some outputs are fixed combinations of others (the payload, wire angles, tension and
@@ -206,10 +301,9 @@ class Predictor:
         for i in range(self.n_lead):
             lead_map[:, self.n_lead - 1 - i] = cols
             cols = sysd.phi @ cols
-        self._phi_lead = np.linalg.matrix_power(sysd.phi, self.n_lead)
-        self._lead_map = lead_map.reshape(nx, -1)
-        self._free_points = free_points.reshape(-1, nx)              # from the state at now
-        self._free_now = sysd.c @ self._phi_lead
+        self._phi_lead_t = np.linalg.matrix_power(sysd.phi, self.n_lead).T.copy()
+        self._lead_map_t = lead_map.reshape(nx, -1).T.copy()
+        self._free_points_t = free_points.reshape(-1, nx).T.copy()    # from the state at now
         # FFT lengths: a circular convolution equals the linear one on the samples kept
         n_ahead = m - self.n_lead                                     # steps now .. now + horizon
         self._n_fft_u = next_fast_len(self.n_taps + m - 1, real=True)    # eta_ext (n_taps + m - 1) * taps
@@ -220,6 +314,14 @@ class Predictor:
             np.fft.rfft(h[:n_ahead], self._n_fft_h, axis=0).transpose(2, 0, 1))   # (n_a, nf, n_b)
         self._h_spec_err = np.ascontiguousarray(
             np.fft.rfft(h, self._n_fft_e, axis=0).transpose(2, 0, 1))
+        # The lift window needs three outputs only (the wire angles and tension): their rows of
+        # the horizon, kept apart, give it without the rest (a replay keeps the lift window of
+        # every prediction but the trajectories of few), the same way whatever else is asked.
+        self._lift_rows = _lift_rows(sim)
+        if self._lift_rows is not None:
+            w_lift = self._w_out_t[:, self._lift_rows]                # (n_b, 3)
+            self._h_spec_lift = np.ascontiguousarray(self._h_spec_ahead @ w_lift)
+            self._free_lift_t = np.einsum("pbx,bl->xpl", free_points, w_lift).reshape(nx, -1).copy()
         # nowcast y[n] = y[c + n_lead] = c phi^n_lead xi_c + sum_j h[n_lead - j] U[c + j], where
         # U[c + j] = sum_k taps[k] eta[n + j - k]: linear in the last n_taps samples and the next n_lead.
         n_known = self.n_taps
@@ -230,48 +332,54 @@ class Predictor:
             idx = n_known - 1 + j - np.arange(self.n_taps)            # into [known..., future...]
             g_now[:, idx] += h[self.n_lead - j] @ taps_t
         g_now = w_out @ g_now
-        self._g_now_known = g_now[:, :n_known]
+        self._free_now_t = (sysd.c @ self._phi_lead_t.T).T.copy()      # (nx, ny)
+        self._g_now_known_t = g_now[:, :n_known].T.copy()              # (n_known, ny)
         self._g_now_future = g_now[:, n_known:]
         self.history = _History(max(self.forecaster.n_history, n_known + 1))
-        self._xi_confirmed = self.sim.xi.copy()
-        self._std_table = None
-        self._g_ar = None
+        self._point = StatePoint(0, self.sim.xi.copy(), None)
+        self._ar: ArProducts | None = None
+
+    @property
+    def _xi_confirmed(self) -> np.ndarray:
+        """The confirmed state ``xi_c`` at the latest step (before the force at ``c``)."""
+        return self._point.xi
 
     def snapshot(self) -> "Predictor":
         """A copy that predicts from the current state while this one steps on (e.g. in a worker thread).
 
-        The matrices are shared (they are replaced, never changed in place, on
-        a rebuild or a refit); the state, the history and the simulator's
-        current system are copied or pinned.
+        The matrices and the AR products are shared (they are replaced, never
+        changed in place, on a rebuild or a refit); the history and the
+        simulator's current system are copied or pinned.
         """
         snap = copy.copy(self)
         snap.history = copy.copy(self.history)
         snap.history._buf = self.history._buf.copy()
-        snap._xi_confirmed = self._xi_confirmed.copy()
         snap.forecaster = copy.copy(self.forecaster)
         snap.sim = copy.copy(self.sim)
         return snap
 
     def rebuild(self) -> None:
         """Recompute after the simulator changed (damping, crane, heading); the history is kept."""
-        old = self.history
+        old, point = self.history, self._point
         self._build()
         self.history = old
         if self.forecaster.ready:
-            self._refit_products()
+            self._ar = self._products(self.forecaster.fit_result)
+        self._point = StatePoint(point.count, point.xi, self._ar, point.refits)
 
     # -- AR model -------------------------------------------------------------------------------
-    def _refit(self) -> None:
-        if self.forecaster.fit(self.history.last(min(self.history.count, self.forecaster.n_history))):
+    def _refit(self, count: int) -> None:
+        fc = self.forecaster
+        n = min(count, fc.n_history)
+        end = int(self.history.end_positions([count])[0])
+        if fc.fit(self.history._buf[end - n:end]):
             self.refit_count += 1
-            self._refit_products()
+            self._ar = self._products(fc.fit_result)
 
-    def _refit_products(self) -> None:
+    def _products(self, fit: ArFit) -> ArProducts:
         fc = self.forecaster
         n_f = self.m_total
-        self._ar_weights = fc.forecast_weights(n_f)                   # (n_f, p)
-        self._g_ar = self._g_now_future @ self._ar_weights[:self.n_lead]
-        self._g_mean = self._g_now_future.sum(axis=1)
+        weights = fc.forecast_weights(n_f)                            # (n_f, p)
         # error response to a unit innovation at the first AR step: the elevation
         # error e[s] at n + s (s >= 1) enters U[c + j] through taps[j - s]
         error = np.concatenate([[0.0], fc.error_pattern(n_f - 1)])   # e[0] = 0: eta[n] is known
@@ -283,122 +391,250 @@ class Predictor:
         k = fc.k
         for r in range(k):
             var[r::k] = np.cumsum(dy[r::k] ** 2, axis=0)
-        self._std_table = fc.fit_result.sigma * np.sqrt(var)
-        self._std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
+        std_table = fit.sigma * np.sqrt(var)
+        std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
+        return ArProducts(fit, weights, self._g_now_future @ weights[:self.n_lead],
+                          self._g_now_future.sum(axis=1), std_table)
 
-    # -- live stepping --------------------------------------------------------------------------
+    # -- stepping -------------------------------------------------------------------------------
     def push(self, eta: float) -> np.ndarray:
         """Take the next elevation sample [m]; advance the confirmed state; return its outputs.
 
         The outputs returned are those of the confirmed step ``n - n_lead``
-        (exact given the samples so far).  Use :meth:`nowcast` or
-        :meth:`predict` for now and ahead.
+        (exact given the samples so far; NaN while that step is before the
+        first sample).  Use :meth:`nowcast` or :meth:`predict` for now and ahead.
         """
-        if not np.isfinite(eta):
-            raise FloatingBodyError(f"elevation sample must be finite, found {eta}")
-        self.history.push(float(eta))
-        if self.history.count <= self.n_lead:
-            # the confirmed time n - n_lead is before the first sample: the vessel is
-            # at rest there, as in a whole-record run that starts with this sample
-            return np.full(len(self.sim.system.y0), np.nan)
-        force = self._force.copy()
-        force[self._active] = self.history.last(self.n_taps) @ self._taps_rev
-        self.sim.align(force)
-        self._xi_confirmed = self.sim.xi.copy()       # xi_c, before the force at c is applied
-        y = self.sim.step(force)
-        self._since_refit += 1
-        enough_history = self.history.count >= self.forecaster.n_history // 2
-        if enough_history and (self._since_refit >= self.refit_steps or not self.forecaster.ready):
+        return self.advance(np.array([eta], dtype=float))[0][0]
+
+    def advance(self, etas: np.ndarray, marks=None) -> tuple[np.ndarray, list[StatePoint]]:
+        """Take the next elevation samples [m] (one per step): the confirmed outputs and the points asked for.
+
+        Returns the outputs (len(etas), ny) of the confirmed step after each
+        sample (NaN rows while it is before the first sample: the vessel is at
+        rest there, as in a whole-record run that starts with that sample), and
+        the :class:`StatePoint` after each sample of ``marks`` (indices into
+        ``etas``), whose nowcasts and predictions can be made until the next call.
+        Nothing is taken if a sample is not finite.
+        """
+        etas = np.asarray(etas, dtype=float).ravel()
+        if not np.all(np.isfinite(etas)):
+            bad = etas[~np.isfinite(etas)][0]
+            raise FloatingBodyError(f"elevation sample must be finite, found {bad}")
+        k_all = len(etas)
+        ny = len(self.sim.system.y0)
+        hist = self.history
+        start = hist.count
+        hist.extend(etas)
+        counts = start + 1 + np.arange(k_all)
+        # the confirmed time n - n_lead is before the first sample while count <= n_lead: no step
+        first = int(np.searchsorted(counts, self.n_lead + 1))
+        out = np.full((k_all, ny), np.nan)
+        xi_before = np.empty((k_all, len(self.sim.xi)))
+        xi_before[:first] = self._point.xi
+        if first < k_all:
+            windows = hist.windows(self.n_taps, counts[first:])          # (K, n_taps), a strided view
+            forces = np.zeros((k_all - first, self._n_inputs))
+            for lo in range(0, len(windows), 512):                         # bounded copies
+                forces[lo:lo + 512, self._active] = windows[lo:lo + 512] @ self._taps_rev
+            xi_before[first:], out[first:] = self.sim.advance(forces)
+        # refits where the one-sample route would have made them, and the AR model at each step
+        ar_at = [self._ar] * k_all
+        refits_at = [self.refit_count] * k_all
+        enough = self.forecaster.n_history // 2
+        i = first
+        while i < k_all:
+            # the next step that refits: every refit_steps steps, or each step from `enough` on until
+            # a fit succeeds
+            if self.forecaster.ready:
+                due = i + max(self.refit_steps - self._since_refit - 1, 0)
+                due = max(due, int(np.searchsorted(counts, enough)))
+            else:
+                due = max(i, int(np.searchsorted(counts, enough)))
+            if due >= k_all:
+                self._since_refit += k_all - i
+                break
             self._since_refit = 0
-            self._refit()
-        return y
+            self._refit(int(counts[due]))
+            ar_at[due:] = [self._ar] * (k_all - due)
+            refits_at[due:] = [self.refit_count] * (k_all - due)
+            i = due + 1
+        if k_all:
+            self._point = StatePoint(int(counts[-1]), xi_before[-1].copy(), ar_at[-1], refits_at[-1])
+        marks = [] if marks is None else marks
+        return out, [StatePoint(int(counts[i]), xi_before[i].copy(), ar_at[i], refits_at[i]) for i in marks]
+
+    @property
+    def point(self) -> StatePoint:
+        """The predictor at the latest sample."""
+        return self._point
 
     @property
     def ready(self) -> bool:
         """True once the AR model is fitted (before that, predictions assume a calm sea ahead)."""
         return self.forecaster.ready
 
+    # -- the elevation ahead --------------------------------------------------------------------
+    def _futures(self, points: list[StatePoint], n_future: int, forecasts) -> np.ndarray:
+        """The elevation after each point's latest sample (len(points), n_future): forecast samples, then AR."""
+        out = np.zeros((len(points), n_future))
+        fc = self.forecaster
+        counts = np.array([p.count for p in points], dtype=np.int64)
+        for ar in {id(p.ar): p.ar for p in points}.values():
+            rows = [i for i, p in enumerate(points) if p.ar is ar and (forecasts is None or forecasts[i] is None)]
+            if ar is None or not rows:
+                continue
+            states = self.history.coarse(counts[rows], fc.order, fc.k) - ar.fit.mean
+            out[rows] = states @ ar.weights[:n_future].T + ar.fit.mean
+        for i, p in enumerate(points):
+            known = None if forecasts is None else forecasts[i]
+            if known is None:
+                continue
+            known = np.asarray(known, dtype=float)[:n_future]
+            out[i, :len(known)] = known
+            rest = n_future - len(known)
+            if p.ar is None or rest <= 0:
+                continue
+            recent = np.concatenate([self.history.windows(fc.order * fc.k, [p.count])[0], known])
+            state = recent[::-1][::fc.k][:fc.order] - p.ar.fit.mean
+            weights = p.ar.weights[:rest] if rest <= len(p.ar.weights) else fc.forecast_weights(rest)
+            out[i, len(known):] = weights @ state + p.ar.fit.mean
+        return out
+
     def _future(self, n_future: int, forecast: np.ndarray | None) -> np.ndarray:
         """The elevation after the latest sample: forecast samples first, then the AR forecast."""
-        known = np.zeros(0) if forecast is None else np.asarray(forecast, dtype=float)[:n_future]
-        if not self.forecaster.ready:
-            return np.concatenate([known, np.zeros(n_future - len(known))])
-        rest = n_future - len(known)
-        if rest <= 0:
-            return known
-        fc = self.forecaster
-        state = fc.coarse_state(np.concatenate([self.history.last(fc.order * fc.k), known]))
-        weights = self._ar_weights[:rest] if rest <= len(self._ar_weights) else fc.forecast_weights(rest)
-        return np.concatenate([known, weights @ state + fc.fit_result.mean])
+        return self._futures([self._point], n_future, [forecast])[0]
 
+    # -- now --------------------------------------------------------------------------------------
     def nowcast(self, forecast: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Outputs at the latest sample time (mean, std), (n_outputs,) each."""
-        known = self.history.last(self._n_known)
-        base = self._free_now @ self._xi_confirmed + self._g_now_known @ known + self.sim.system.y0
-        if forecast is None and self._g_ar is not None:
-            fc = self.forecaster
-            state = fc.coarse_state(self.history.last(fc.order * fc.k))
-            mean = base + self._g_ar @ state + self._g_mean * fc.fit_result.mean
-        else:
-            mean = base + self._g_now_future @ self._future(self.n_lead, forecast)
-        return mean, self._std(np.array([self.n_lead]), 0 if forecast is None else len(forecast))[0]
+        mean, std = self.nowcasts([self._point], [forecast], with_std=True)
+        return mean[0], std[0]
 
-    def _std(self, m: np.ndarray, n_forecast: int) -> np.ndarray:
+    def nowcasts(self, points: list[StatePoint], forecasts=None, with_std: bool = False):
+        """Outputs at each point's sample time: mean (len(points), ny), and std (or None)."""
+        counts = np.array([p.count for p in points], dtype=np.int64)
+        xi = np.array([p.xi for p in points])
+        mean = xi @ self._free_now_t + self.sim.system.y0
+        for lo in range(0, len(points), 256):                            # bounded copies of the windows
+            mean[lo:lo + 256] += self.history.windows(self._n_known, counts[lo:lo + 256]) @ self._g_now_known_t
+        fc = self.forecaster
+        plain = [forecasts is None or forecasts[i] is None for i in range(len(points))]
+        for ar in {id(p.ar): p.ar for p in points if p.ar is not None}.values():
+            rows = [i for i, p in enumerate(points) if p.ar is ar and plain[i]]
+            if rows:
+                states = self.history.coarse(counts[rows], fc.order, fc.k) - ar.fit.mean
+                mean[rows] += states @ ar.g_ar.T + ar.g_mean * ar.fit.mean
+        other = [i for i in range(len(points)) if not plain[i]]
+        if other:
+            future = self._futures([points[i] for i in other], self.n_lead, [forecasts[i] for i in other])
+            mean[other] += future @ self._g_now_future.T
+        if not with_std:
+            return mean, None
+        std = np.array([self._std(p.ar, np.array([self.n_lead]),
+                                  0 if forecasts is None or forecasts[i] is None else len(forecasts[i]))[0]
+                        for i, p in enumerate(points)]).reshape(len(points), -1)
+        return mean, std
+
+    def _std(self, ar: ArProducts | None, m: np.ndarray, n_forecast: int) -> np.ndarray:
         ny = len(self.sim.system.y0)
-        if self._std_table is None:
+        if ar is None:
             return np.full((len(m), ny), np.nan)
         # y[c + m] needs the elevation up to n + m: it is uncertain once m passes the known samples
         shifted = m - n_forecast
         out = np.zeros((len(m), ny))
         ok = shifted >= 1
-        out[ok] = self._std_table[np.minimum(shifted[ok], len(self._std_table) - 1)]
+        out[ok] = ar.std_table[np.minimum(shifted[ok], len(ar.std_table) - 1)]
         return out
 
+    def _std_points(self, ar: ArProducts | None, n_forecast: int) -> np.ndarray:
+        """The bands at the published points (the same for every prediction of one AR fit)."""
+        if ar is None:
+            return self._std(None, self._points, n_forecast)
+        table = ar.std_cache.get(n_forecast)
+        if table is None:
+            table = ar.std_cache[n_forecast] = self._std(ar, self._points, n_forecast)
+        return table
+
+    # -- ahead ------------------------------------------------------------------------------------
     def predict(self, forecast: np.ndarray | None = None) -> Prediction:
         """Mean and std of every output from now to the horizon, every ``stride`` steps."""
-        n_f = self.m_total
-        eta_ext = np.concatenate([self.history.last(self._n_known), self._future(n_f - 1, forecast)])
+        return self.predictions([self._point], [forecast])[0]
+
+    def predictions(self, points: list[StatePoint], forecasts=None, trajectories=True) -> list[Prediction]:
+        """The prediction from each point (see :meth:`predict`), all in the same array operations.
+
+        ``trajectories`` (one flag, or one per point) False: the lift window
+        only, from the three rows it needs (``mean``, ``std`` None).
+        """
+        n_p = len(points)
+        if n_p == 0:
+            return []
+        full = np.broadcast_to(np.asarray(trajectories, dtype=bool), (n_p,))
+        n_f, n_known, n_lead = self.m_total, self._n_known, self.n_lead
+        counts = np.array([p.count for p in points], dtype=np.int64)
+        eta_ext = np.empty((n_p, n_known + n_f - 1))
+        eta_ext[:, :n_known] = self.history.windows(n_known, counts)
+        eta_ext[:, n_known:] = self._futures(points, n_f - 1, forecasts)
         n1, n2 = self._n_fft_u, self._n_fft_h
-        u = np.fft.irfft(np.fft.rfft(eta_ext, n1)[:, None] * self._taps_spec, n1, axis=0)
-        u = u[self._n_known - 1:self._n_known - 1 + n_f]             # U[c + j], j = 0..n_f-1 (excited)
-        xi_now = self._phi_lead @ self._xi_confirmed + self._lead_map @ u[:self.n_lead].ravel()
-        y_forced = np.fft.irfft(_apply(self._h_spec_ahead, np.fft.rfft(u[self.n_lead:], n2, axis=0)),
-                                n2, axis=0)
+        workers = 2 if n_p >= 16 else 1          # a replay's batch: both cores (each transform whole)
+        spec = sfft.rfft(eta_ext, n1, axis=1, workers=workers)
+        u = sfft.irfft(spec[:, :, None] * self._taps_spec[None], n1, axis=1, workers=workers)
+        u = u[:, n_known - 1:n_known - 1 + n_f]                      # U[c + j], j = 0..n_f-1 (excited)
+        xi = np.array([p.xi for p in points])
+        xi_now = xi @ self._phi_lead_t + u[:, :n_lead].reshape(n_p, -1) @ self._lead_map_t
+        u_spec = sfft.rfft(u[:, n_lead:], n2, axis=1, workers=workers)    # (n_p, nf, n_a)
         pts = self._points
-        base = (self._free_points @ xi_now).reshape(len(pts), -1) + y_forced[pts - self.n_lead]
-        mean = base @ self._w_out_t + self.sim.system.y0
-        std = self._std(pts, 0 if forecast is None else len(forecast))
-        offsets = (pts - self.n_lead) * self.dt
-        window = None if self.lift is None or self.sim.crane is None else self._lift_window(offsets, mean, std)
-        return Prediction(offsets, mean, std, self.sim.output_names, window)
+        offsets = (pts - n_lead) * self.dt
+        y0 = self.sim.system.y0
+        n_forecast = [0 if forecasts is None or forecasts[i] is None else len(forecasts[i]) for i in range(n_p)]
+        windows = [None] * n_p
+        if self.lift is not None and self._lift_rows is not None:
+            rows = self._lift_rows
+            y_lift = sfft.irfft(_apply_many(self._h_spec_lift, u_spec), n2, axis=1, workers=workers)[:, pts - n_lead]
+            lift_mean = (xi_now @ self._free_lift_t).reshape(n_p, len(pts), -1) + y_lift + y0[rows]
+            lift_std = np.array([self._std_points(p.ar, n_forecast[i])[:, rows] for i, p in enumerate(points)])
+            windows = self._lift_windows(offsets, lift_mean, lift_std)
+        out = [Prediction(offsets, None, None, self.sim.output_names, windows[i]) for i in range(n_p)]
+        for i in np.flatnonzero(full):
+            # one at a time: a prediction's trajectories do not depend on which others were asked for
+            # (a matrix product's rounding can depend on its number of rows)
+            y_forced = np.fft.irfft(_apply(self._h_spec_ahead, u_spec[i]), n2, axis=0)[pts - n_lead]
+            base = (self._free_points_t.T @ xi_now[i]).reshape(len(pts), -1) + y_forced
+            out[i] = Prediction(offsets, base @ self._w_out_t + y0,
+                                self._std_points(points[i].ar, n_forecast[i]).copy(), self.sim.output_names,
+                                windows[i])
+        return out
 
     # -- lift windows ---------------------------------------------------------------------------
-    def _lift_window(self, offsets: np.ndarray, mean: np.ndarray, std: np.ndarray) -> LiftWindow:
+    def _lift_windows(self, offsets: np.ndarray, mean: np.ndarray, std: np.ndarray) -> list[LiftWindow]:
+        """The lift windows of predictions from the wire angles' and the tension's mean and std
+        (n_predictions, n_points, 3), that order: the first run of ``min_duration`` in which all three
+        hold with the required confidence, as long as it lasts."""
         lim = self.lift
-        names = self.sim.output_names
-        crane = self.sim.crane
-        static = crane.payload_mass * self.sim.db.g
-        rows = [(names.index("wire_angle_x"), 0.0, lim.wire_angle),
-                (names.index("wire_angle_y"), 0.0, lim.wire_angle),
-                (names.index("wire_tension"), static, lim.dynamic_tension)]
-        prob = np.ones(len(offsets))
-        for row, centre, limit in rows:
-            mu, sd = mean[:, row] - centre, np.maximum(std[:, row], 1e-12 * max(limit, 1e-300))
-            prob *= np.clip(ndtr((limit - mu) / sd) - ndtr((-limit - mu) / sd), 0.0, 1.0)
+        static = self.sim.crane.payload_mass * self.sim.db.g
+        centre = np.array([0.0, 0.0, static])
+        limit = np.array([lim.wire_angle, lim.wire_angle, lim.dynamic_tension])
+        mu, sd = mean - centre, np.maximum(std, 1e-12 * np.maximum(limit, 1e-300))
+        each = np.clip(ndtr((limit - mu) / sd) - ndtr((-limit - mu) / sd), 0.0, 1.0)
+        prob = each[..., 0] * each[..., 1] * each[..., 2]                  # (n_predictions, n_points)
         good = prob >= lim.confidence
+        n = good.shape[1]
         step = offsets[1] - offsets[0] if len(offsets) > 1 else self.dt
         need = max(1, int(np.ceil(lim.min_duration / step)))
         # the first run of `need` good points: where the run length (points since the last bad one) reaches it
-        idx = np.arange(len(good))
-        run = idx - np.maximum.accumulate(np.where(good, -1, idx))
-        reached = np.flatnonzero(run >= need)
-        if len(reached):
-            start = int(reached[0]) - need + 1
-            bad_after = np.flatnonzero(~good[start:])
-            end = start + int(bad_after[0]) - 1 if len(bad_after) else len(good) - 1
-            return LiftWindow(True, float(offsets[start]), float(offsets[end]),
-                              float(prob[start:end + 1].min()), end == len(good) - 1)
-        return LiftWindow(False, float("nan"), float("nan"), 0.0, False)
+        idx = np.arange(n)
+        run = idx - np.maximum.accumulate(np.where(good, -1, idx), axis=1)
+        reached = run >= need
+        found = reached.any(axis=1)
+        start = np.argmax(reached, axis=1) - need + 1
+        bad_after = ~good & (idx >= start[:, None])
+        end = np.where(bad_after.any(axis=1), np.argmax(bad_after, axis=1) - 1, n - 1)
+        inside = (idx >= start[:, None]) & (idx <= end[:, None])
+        confidence = np.where(inside, prob, np.inf).min(axis=1)
+        return [LiftWindow(True, float(offsets[start[i]]), float(offsets[end[i]]), float(confidence[i]),
+                           bool(end[i] == n - 1)) if found[i] else LiftWindow(False, float("nan"), float("nan"),
+                                                                              0.0, False)
+                for i in range(len(good))]
 
 
 def prediction_errors(predictor: Predictor, eta: np.ndarray, truth: np.ndarray, names, horizons, *,

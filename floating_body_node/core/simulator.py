@@ -229,6 +229,28 @@ class Simulator:
         self.xi = z[:self._nx]
         return z[self._nx:] + self.system.y0
 
+    def advance(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Steps with the forces (K, n_inputs) from the current state: ``xi`` before each step and the outputs.
+
+        The live route by blocks (:meth:`.predictor.Predictor.advance`): only
+        the state recursion runs step by step; the outputs of all steps are one
+        matrix product.  Equal to :meth:`step` on each force in turn to round-off.
+        """
+        forces = np.asarray(forces, dtype=float)
+        n_t = len(forces)
+        xi_before = np.empty((n_t, self._nx))
+        if n_t == 0:
+            return xi_before, np.empty((0, len(self.system.y0)))
+        self.align(forces[0])
+        sysd = self.system
+        drive = forces @ sysd.gamma.T
+        phi, xi = sysd.phi, self.xi
+        for k in range(n_t):
+            xi_before[k] = xi
+            xi = phi @ xi + drive[k]
+        self.xi = xi
+        return xi_before, xi_before @ sysd.c.T + forces @ sysd.d.T + sysd.y0
+
     def simulate_forces(self, forces: np.ndarray, xi0: np.ndarray | None = None) -> np.ndarray:
         """Whole-record run from ``xi0`` (default rest) with forces (n_t, N); outputs (n_t, ny).
 

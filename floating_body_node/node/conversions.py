@@ -363,13 +363,13 @@ def trajectory_cdr(t_ns: int, frame_id: str, names: Sequence[str], offsets_s: np
     return bytes(buf)
 
 
+def _value_text(v) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
 def key_values(values: dict) -> list[KeyValue]:
     """``KeyValue`` pairs, floats with 6 significant digits."""
-    def fmt(v) -> str:
-        if isinstance(v, float):
-            return f"{v:.6g}"
-        return str(v)
-    return [KeyValue(key=str(k), value=fmt(v)) for k, v in values.items()]
+    return [KeyValue(key=str(k), value=_value_text(v)) for k, v in values.items()]
 
 
 def status(name: str, level: int, message: str, values: dict, hardware_id: str = "") -> DiagnosticStatus:
@@ -381,3 +381,42 @@ def status(name: str, level: int, message: str, values: dict, hardware_id: str =
 def diagnostic_array(t_ns: int, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:
     """A ``DiagnosticArray``."""
     return DiagnosticArray(header=header(t_ns, ""), status=list(statuses))
+
+
+def diagnostic_array_cdr(t_ns: int, statuses: Sequence[tuple[str, int, str, dict]]) -> bytes:
+    """The CDR bytes of :func:`diagnostic_array` of :func:`status` (name, level, message, values) each.
+
+    Built directly (equal bytes: tested): the message objects and their
+    serialization take ~0.15 ms for a lift window, which a replay makes 2,400 times.
+    """
+    buf = bytearray(_CDR_HEADER)
+    _header(buf, t_ns, "")
+    _pad(buf, 4)
+    buf += _U32.pack(len(statuses))
+    for name, level, message, values in statuses:
+        buf.append(level)
+        _strings(buf, (name, message, ""))           # hardware_id empty
+        _pad(buf, 4)
+        buf += _U32.pack(len(values))
+        _strings(buf, [text for key, value in values.items() for text in (str(key), _value_text(value))])
+    return bytes(buf)
+
+
+@functools.lru_cache(maxsize=4096)
+def _encoded(text: str) -> bytes:
+    """A CDR string's bytes after its alignment: its length with the NUL, UTF-8, NUL."""
+    data = text.encode("utf-8")
+    return _U32.pack(len(data) + 1) + data + b"\x00"
+
+
+def _strings(buf: bytearray, texts) -> None:
+    """CDR strings one after another (each 4-aligned), as ``_string`` writes them; the diagnostics' keys
+    and most of their values repeat from one message to the next, so their bytes are cached."""
+    for text in texts:
+        rem = (len(buf) - 4) & 3
+        if rem:
+            buf += _ZEROS4[rem]
+        buf += _encoded(text)
+
+
+_ZEROS4 = {1: b"\x00\x00\x00", 2: b"\x00\x00", 3: b"\x00"}

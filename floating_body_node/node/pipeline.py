@@ -34,7 +34,7 @@ import functools
 import time
 from collections import deque
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -83,6 +83,24 @@ PREDICTION_TOPICS = ("prediction", "prediction/std", "prediction/loads", "predic
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
 Outgoing = tuple[str, Any]          # (relative topic, message object or its CDR bytes)
+
+
+@dataclass(frozen=True)
+class SampleOutput:
+    """What one sample of :meth:`VesselPipeline.on_samples` gives: its messages, and statuses if asked."""
+
+    messages: list[Outgoing]
+    statuses: list[tuple[str, int, str, dict]] | None = None
+
+
+@dataclass
+class _Planned:
+    """An accepted sample of a block: its (last) grid time, the index of that step, what is known ahead."""
+
+    t_ns: int
+    step: int
+    forecast: np.ndarray | None
+    predict: bool = False
 
 
 @dataclass
@@ -339,25 +357,102 @@ class VesselPipeline:
         return self.on_sample(t_ns, z, frame, arrival_ns)
 
     def on_sample(self, t_ns: int, z: float, frame: str = "", arrival_ns: int | None = None) -> list[Outgoing]:
-        """One elevation sample: stamp [ns], elevation [m], frame id; the messages to publish."""
+        """One elevation sample: stamp [ns], elevation [m], frame id; the messages to publish.
+
+        A due prediction is left for :meth:`prediction_job` (the node runs it
+        in a worker thread, after the motions are out).
+        """
         t_start = time.perf_counter()
-        update = self.stream.add(t_ns, z, frame, arrival_ns)
-        if update.rejected is not None:
-            return []
-        if update.restarted and update.gap_s > 0:
-            self._reinitialise(update.gap_s)
-        out: list[Outgoing] = []
-        last = len(update.times_ns) - 1
-        for i, (tk, zk) in enumerate(zip(update.times_ns, update.elevations)):
-            out.extend(self._step(tk, zk, publish=i == last))
-        rate = self.params["prediction_rate"]
-        if update.times_ns and rate > 0:
-            t_now = update.times_ns[-1]
-            if self._next_prediction_ns is None or t_now >= self._next_prediction_ns:
-                self._next_prediction_ns = t_now + int(round(1e9 / rate))
-                self._prediction_due = t_now
+        out = next(iter(self._samples([(t_ns, z, frame, arrival_ns)], keep=None, predict=False)))
         self.sample_timing.add(time.perf_counter() - t_start)
-        return out
+        return out.messages
+
+    def on_samples(self, samples, keep: Callable[[str, int], bool] | None = None,
+                   trajectories: Callable[[int], bool] | None = None,
+                   statuses_due: Callable[[int], bool] | None = None) -> Iterator[SampleOutput]:
+        """Many samples (stamp [ns], elevation [m], frame id, arrival [ns]) at once, as a replay has them.
+
+        Gives, for each sample in turn, what :meth:`on_sample` and then
+        :meth:`take_prediction` give it, to round-off: the numerics of the
+        block are done together (:meth:`..core.predictor.Predictor.advance`,
+        ``nowcasts``, ``predictions``).
+
+        - ``keep(topic, stamp_ns)`` False: the caller would not keep a sample's
+          messages of that topic's group (the ones ``now_messages`` gives, or
+          the ``/confirmed`` ones), so they are not built.  Each sample's
+          messages are built when the previous ones were taken, so a ``keep``
+          that looks at what was kept stays right.
+        - ``trajectories(stamp_ns)`` False: a prediction's lift window only.
+        - ``statuses_due(arrival_ns)`` True (asked once per sample, in order):
+          that sample's output carries the diagnostic statuses as they were
+          after it (:meth:`statuses`, without timings), as plain tuples.
+        """
+        return self._samples(samples, keep, True, trajectories, statuses_due)
+
+    def _samples(self, samples, keep, predict: bool, trajectories=None, statuses_due=None
+                 ) -> Iterator[SampleOutput]:
+        etas: list[float] = []
+        plan: list[_Planned | None] = []
+        inputs: dict[int, tuple] = {}               # plan index -> the input's status after that sample
+        rate = self.params["prediction_rate"]
+        for t_ns, z, frame, arrival_ns in samples:
+            update = self.stream.add(t_ns, z, frame, arrival_ns)
+            if update.restarted and update.gap_s > 0 and update.rejected is None:
+                yield from self._run(etas, plan, keep, trajectories, inputs)
+                etas, plan, inputs = [], [], {}
+                self._reinitialise(update.gap_s)
+            entry = None
+            if update.rejected is None and update.times_ns:
+                etas.extend(update.elevations)
+                t_now = update.times_ns[-1]
+                entry = _Planned(t_now, len(etas) - 1, self._forecast_after(t_now))
+                if rate > 0 and (self._next_prediction_ns is None or t_now >= self._next_prediction_ns):
+                    self._next_prediction_ns = t_now + int(round(1e9 / rate))
+                    if predict:
+                        entry.predict = True
+                    else:
+                        self._prediction_due = t_now
+            if statuses_due is not None and arrival_ns is not None and statuses_due(arrival_ns):
+                inputs[len(plan)] = self._input_status(arrival_ns)
+            plan.append(entry)
+        yield from self._run(etas, plan, keep, trajectories, inputs)
+
+    def _run(self, etas: list[float], plan: list, keep, trajectories, inputs: dict
+             ) -> Iterator[SampleOutput]:
+        """The numerics of one block of grid steps, then each sample's messages in turn."""
+        if not plan:
+            return
+        t0 = time.perf_counter()
+        live = [e for e in plan if e is not None]
+        pred = self.predictor
+        latest = pred.point                       # for statuses of samples before the block's first step
+        confirmed, points = (pred.advance(np.asarray(etas, dtype=float), [e.step for e in live]) if etas
+                             else (np.zeros((0, len(self.names))), []))
+        forecasts = [e.forecast for e in live]
+        plain = all(f is None for f in forecasts)
+        now, _ = pred.nowcasts(points, None if plain else forecasts) if live else (None, None)
+        due = [j for j, e in enumerate(live) if e.predict]
+        predictions = {}
+        if due:
+            flags = [True if trajectories is None else bool(trajectories(live[j].t_ns)) for j in due]
+            made = pred.predictions([points[j] for j in due], None if plain else [forecasts[j] for j in due],
+                                    trajectories=flags)
+            predictions = dict(zip(due, made))
+        if live:
+            self.step_timing.add((time.perf_counter() - t0) / len(live))
+        j = 0
+        for i, entry in enumerate(plan):
+            out: list[Outgoing] = []
+            if entry is not None:
+                out = self._sample_messages(entry.t_ns, now[j], confirmed[entry.step], keep)
+                if j in predictions:
+                    out += self._prediction_messages(predictions[j], entry.t_ns, points[j].ar is not None)
+                latest = points[j]
+                j += 1
+            statuses = None
+            if i in inputs:
+                statuses = [inputs[i], self._simulator_status(False, latest)]
+            yield SampleOutput(out, statuses)
 
     @property
     def prediction_due(self) -> bool:
@@ -370,8 +465,7 @@ class VesselPipeline:
         The job predicts from a snapshot of the predictor taken now, so the
         samples that arrive meanwhile do not change it; None if none is due.
         ``trajectories=False`` leaves out the four trajectory messages (the
-        lift window still comes): the replay asks so when its bag would not
-        keep them anyway.
+        lift window still comes).
         """
         if self._prediction_due is None:
             return None
@@ -403,30 +497,27 @@ class VesselPipeline:
                            f"input_gap_bridge = {self.stream.gap_bridge_s} s): the motions restart from rest")
         self.log("warn", self.last_event)
 
-    # -- one step --------------------------------------------------------------------------------
-    def _step(self, t_ns: int, elevation: float, publish: bool = True) -> list[Outgoing]:
-        t0 = time.perf_counter()
-        pred = self.predictor
-        confirmed = pred.push(elevation)
-        if not publish:
-            return []
-        now, _ = pred.nowcast(self._forecast_after(t_ns))
-        out = self.now_messages(t_ns, now)
-        if np.all(np.isfinite(confirmed)):
-            t_c = t_ns - pred.n_lead * self.stream.dt_ns
-            body = self.params["body_frame"]
-            out.append(("motions/confirmed", cv.joint_state_cdr(t_c, body, self.dof_names, confirmed[self._q],
-                                                                confirmed[self._qd])))
-            if self.has_crane:
-                out.append(("loads/confirmed", cv.joint_state_cdr(t_c, body, cv.LOAD_OUTPUTS,
-                                                                  effort=confirmed[self._loads])))
-                out.append(("payload/confirmed", cv.joint_state_cdr(t_c, self.params["earth_frame"],
-                                                                    cv.PAYLOAD_OUTPUTS,
-                                                                    position=confirmed[self._payload])))
-            if self.has_sections:
-                out.append(("sectional_loads/confirmed", cv.joint_state_cdr(t_c, body, self.section_names,
-                                                                            effort=confirmed[self._sectional])))
-        self.step_timing.add(time.perf_counter() - t0)
+    # -- messages --------------------------------------------------------------------------------
+    def _sample_messages(self, t_ns: int, now: np.ndarray, confirmed: np.ndarray, keep=None) -> list[Outgoing]:
+        """A sample's messages: its outputs now and, once there is one, the confirmed step ``lead_time`` behind."""
+        out = self.now_messages(t_ns, now) if keep is None or keep("motions", t_ns) else []
+        if not np.all(np.isfinite(confirmed)):
+            return out
+        t_c = t_ns - self.predictor.n_lead * self.stream.dt_ns
+        if keep is not None and not keep("motions/confirmed", t_c):
+            return out
+        body = self.params["body_frame"]
+        out.append(("motions/confirmed", cv.joint_state_cdr(t_c, body, self.dof_names, confirmed[self._q],
+                                                            confirmed[self._qd])))
+        if self.has_crane:
+            out.append(("loads/confirmed", cv.joint_state_cdr(t_c, body, cv.LOAD_OUTPUTS,
+                                                              effort=confirmed[self._loads])))
+            out.append(("payload/confirmed", cv.joint_state_cdr(t_c, self.params["earth_frame"],
+                                                                cv.PAYLOAD_OUTPUTS,
+                                                                position=confirmed[self._payload])))
+        if self.has_sections:
+            out.append(("sectional_loads/confirmed", cv.joint_state_cdr(t_c, body, self.section_names,
+                                                                        effort=confirmed[self._sectional])))
         return out
 
     def now_messages(self, t_ns: int, outputs: np.ndarray) -> list[Outgoing]:
@@ -462,22 +553,27 @@ class VesselPipeline:
     def _predict(self, predictor: Predictor, t_ns: int, forecast: np.ndarray | None, trajectories: bool = True
                  ) -> list[Outgoing]:
         t0 = time.perf_counter()
-        prediction = predictor.predict(forecast)
-        out = self._trajectory_messages(t_ns, prediction) if trajectories else []
+        prediction = predictor.predictions([predictor.point], [forecast], trajectories=trajectories)[0]
+        out = self._prediction_messages(prediction, t_ns, predictor.ready)
+        self.prediction_timing.add(time.perf_counter() - t0)
+        return out
+
+    def _prediction_messages(self, prediction, t_ns: int, bands_ready: bool) -> list[Outgoing]:
+        """The trajectories of a prediction (if it has them) and its lift window."""
+        out = self._trajectory_messages(t_ns, prediction) if prediction.mean is not None else []
         window = prediction.lift_window
         if window is not None:
             self.last_lift_window = window
             values = {"found": window.found, "start_s": window.start, "end_s": window.end,
                       "confidence": window.confidence, "open_ended": window.open_ended,
-                      "bands_ready": predictor.ready}
+                      "bands_ready": bands_ready}
             if window.found:
                 level, message = 0, (f"lift window in {window.start:.1f} s for "
                                      f"{window.end - window.start:.1f} s{'+' if window.open_ended else ''}")
             else:
                 level, message = 1, f"no lift window within {self.params['horizon']:.0f} s"
-            out.append(("lift_window", cv.diagnostic_array(t_ns, [cv.status("floating_body: lift window", level,
-                                                                           message, values)])))
-        self.prediction_timing.add(time.perf_counter() - t0)
+            out.append(("lift_window", cv.diagnostic_array_cdr(t_ns, [("floating_body: lift window", level, message,
+                                                                        values)])))
         return out
 
     def _trajectory_messages(self, t_ns: int, prediction) -> list[Outgoing]:
@@ -506,6 +602,10 @@ class VesselPipeline:
     # -- diagnostics -----------------------------------------------------------------------------
     def statuses(self, now_ns: int, timings: bool = True) -> list:
         """Diagnostic statuses of the input and of the simulator (``timings``: with processing times)."""
+        return [cv.status(*self._input_status(now_ns)), cv.status(*self._simulator_status(timings))]
+
+    def _input_status(self, now_ns: int) -> tuple[str, int, str, dict]:
+        """The input's status (name, level, message, values) now."""
         st = self.stream.stats
         rejected = sum(st.rejected.values())
         values: dict[str, Any] = {"accepted": st.accepted, "rejected": rejected}
@@ -517,19 +617,22 @@ class VesselPipeline:
                        "last_stamp_s": float("nan") if last is None else last * 1e-9,
                        "forecasts_received": self.forecasts_received, "forecasts_rejected": self.forecasts_rejected})
         if not self.stream.started:
-            input_status = cv.status("floating_body: input", 1, "waiting for wave_elevation", values)
-        elif rejected or st.gaps:
-            input_status = cv.status("floating_body: input", 1,
-                                     f"{rejected} samples refused, {st.gaps} gaps, {st.bridged} holes bridged",
-                                     values)
-        else:
-            input_status = cv.status("floating_body: input", 0, "ok", values)
+            return "floating_body: input", 1, "waiting for wave_elevation", values
+        if rejected or st.gaps:
+            return ("floating_body: input", 1,
+                    f"{rejected} samples refused, {st.gaps} gaps, {st.bridged} holes bridged", values)
+        return "floating_body: input", 0, "ok", values
+
+    def _simulator_status(self, timings: bool, point=None) -> tuple[str, int, str, dict]:
+        """The simulator's status; ``point``: as it stood at that :class:`..core.predictor.StatePoint`."""
         sim = self.sim
+        point = self.predictor.point if point is None else point
+        ready = point.ar is not None
         values = {"modes": " ".join(self.dof_names), "states": sim.model.n_states, "time_step_s": sim.dt,
                   "sections_m": " ".join(f"{x:g}" for x in ([] if self.sections is None else self.sections.x)),
                   "lead_time_s": self.predictor.n_lead * sim.dt, "heading_deg": sim.heading_deg,
-                  "horizon_s": self.params["horizon"], "ar_ready": self.predictor.ready,
-                  "ar_refits": self.predictor.refit_count, "reinitialisations": self.reinitialisations,
+                  "horizon_s": self.params["horizon"], "ar_ready": ready,
+                  "ar_refits": point.refits, "reinitialisations": self.reinitialisations,
                   "database": self.db.source}
         if timings:
             values.update(self.sample_timing.summary(1e6, "us"))
@@ -542,7 +645,6 @@ class VesselPipeline:
             c = self.sim.crane
             values.update({"payload_mass_kg": c.payload_mass, "wire_length_m": c.wire_length,
                            "crane_tip_m": " ".join(f"{v:g}" for v in c.crane_tip)})
-        level, message = 0, "running"
-        if not self.predictor.ready:
-            level, message = 1, "wave forecast warming up: bands not available yet"
-        return [input_status, cv.status("floating_body: simulator", level, message, values)]
+        if not ready:
+            return "floating_body: simulator", 1, "wave forecast warming up: bands not available yet", values
+        return "floating_body: simulator", 0, "running", values

@@ -73,6 +73,12 @@ class Decimator:
         self._last[topic] = cell
         return True
 
+    def planner(self) -> "Decimator":
+        """A copy to plan ahead with: its :meth:`keep` says what this one will keep of messages written in that order."""
+        copy = Decimator()
+        copy._period, copy._last = self._period, dict(self._last)
+        return copy
+
     def describe(self) -> str:
         """What is decimated, for the bag's ``custom_data`` (empty: nothing)."""
         groups: dict[int, list[str]] = {}
@@ -237,6 +243,11 @@ class Recorder:
     def would_keep(self, topic: str, stamp_ns: int) -> bool:
         """Whether a message of ``topic`` stamped ``stamp_ns`` would be kept (decimation), without writing it."""
         return self._decimator.would_keep(topic, stamp_ns)
+
+    def keep_planner(self) -> Callable[[str, int], bool]:
+        """``keep(topic, stamp_ns)`` for messages not built yet: what the recorder will keep of them if they
+        are written in the order asked (a replay builds a prediction's trajectories only then)."""
+        return self._decimator.planner().keep
 
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
         """Record a message object (serialized exactly, :mod:`..bag.cdr`) or its CDR bytes."""

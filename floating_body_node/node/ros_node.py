@@ -256,7 +256,15 @@ def main(args: list[str] | None = None) -> int:
                 print(f"floating_body_node: error: {type(exc).__name__}: {exc}", file=sys.stderr)
                 return 2
             raise
-        rclpy.spin(node)
+        import os
+        if os.environ.get("FB_EXECUTOR", "events") == "events":
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+            executor.add_node(node)
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.5)
+        else:
+            rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -34,6 +34,8 @@ from ..node.pipeline import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TY
 from ..node.recorder import Recorder, best_effort_profiles, record_periods
 
 ELEVATION_TYPE = INPUT_TOPICS["wave_elevation"]
+#: Samples whose numerics the live replay does together (2 minutes at 10 Hz: arrays of a few MB).
+BLOCK_SAMPLES = 1200
 FORECAST_TYPE = INPUT_TOPICS["wave_forecast"]
 
 
@@ -184,11 +186,45 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     next_diag = None
     wanted = [wave_topic] + [t for t in (forecast_topic, events_topic) if t]
     record_t, record_z, record_log = [], [], []
+    # live: the samples are taken by blocks (the numerics of a block at once, :meth:`VesselPipeline.on_samples`),
+    # cut where something else happens: a forecast, a parameter change, a malformed message
+    block: list[tuple[int, float, str, int, bytes]] = []
+
+    def keep(out_topic: str, stamp_ns: int) -> bool:
+        return recorder.would_keep(prefix + out_topic, stamp_ns)
+
+
+    def statuses_due(log_time: int) -> bool:
+        nonlocal next_diag
+        next_diag = log_time if next_diag is None else next_diag
+        if log_time < next_diag:
+            return False
+        next_diag = log_time + diag_period
+        return True
+
+    recorder_status = ("floating_body: recorder", 0, "replay", {"path": recorder.path})
+
+    def run_block() -> None:
+        # the same predictions as live; their trajectories are built only if the bag will keep them
+        planned = recorder.keep_planner()
+        outputs = pipe.on_samples([b[:4] for b in block], keep=keep, statuses_due=statuses_due,
+                                  trajectories=lambda stamp_ns: planned(prefix + PREDICTION_TOPICS[0], stamp_ns))
+        for (_, _, _, log_time, data), output in zip(block, outputs):
+            recorder.write_raw(wave_topic, data, log_time)
+            for out_topic, out in output.messages:
+                recorder.write(prefix + out_topic, out, log_time)
+            if output.statuses is not None:
+                recorder.write(DIAGNOSTICS_TOPIC, cv.diagnostic_array_cdr(log_time, output.statuses + [recorder_status]),
+                               log_time)
+        block.clear()
+
     try:
         for t, type_name, data, log_time in reader.messages(wanted):
             if not recorder.recording:
                 raise FloatingBodyError(f"writing {output_path} failed: {recorder.state.removeprefix('stopped: ')}")
-            recorder.write_raw(t, data, log_time)
+            if t != wave_topic:
+                run_block()
+                recorder.write_raw(t, data, log_time)
             if t == events_topic:
                 changes = parameter_changes(BagReader.deserialize(type_name, data), NODE_NAME)
                 try:
@@ -207,11 +243,14 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
             try:
                 stamp, z, frame = cv.elevation_of_cdr(data)          # the node's own decoding
             except ValueError as exc:
+                run_block()
+                recorder.write_raw(t, data, log_time)
                 log("warn", f"{wave_topic} message at {log_time * 1e-9:.3f} s skipped: {exc}")
                 continue
             first_stamp = stamp if first_stamp is None else first_stamp
             last_stamp = stamp
             if hindcast:
+                recorder.write_raw(t, data, log_time)
                 update = pipe.stream.add(stamp, z, frame, arrival_ns=log_time)
                 if update.restarted and record_t:
                     _write_hindcast(pipe, recorder, record_t, record_z, record_log)
@@ -221,20 +260,11 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                 # outputs once per sample, at its last grid point, as the live node publishes
                 record_log.extend([None] * (len(update.times_ns) - 1) + [log_time] * bool(update.times_ns))
             else:
-                outgoing = pipe.on_sample(stamp, z, frame, arrival_ns=log_time)
-                if pipe.prediction_due:
-                    # the same prediction as live; its trajectories are built only if the bag keeps them
-                    keep = recorder.would_keep(prefix + PREDICTION_TOPICS[0], pipe.stream.latest_grid_time_ns)
-                    outgoing += pipe.prediction_job(trajectories=keep)()
-                for out_topic, out in outgoing:
-                    recorder.write(prefix + out_topic, out, log_time)
-                next_diag = log_time if next_diag is None else next_diag
-                if log_time >= next_diag:
-                    next_diag = log_time + diag_period
-                    statuses = pipe.statuses(log_time, timings=False) + [
-                        cv.status("floating_body: recorder", 0, "replay", {"path": recorder.path})]
-                    recorder.write(DIAGNOSTICS_TOPIC, cv.diagnostic_array(log_time, statuses), log_time)
+                block.append((stamp, z, frame, log_time, data))
+                if len(block) >= BLOCK_SAMPLES:
+                    run_block()
             bar.update(samples)
+        run_block()
         if hindcast and record_t:
             _write_hindcast(pipe, recorder, record_t, record_z, record_log)
     finally:
