@@ -245,6 +245,15 @@ def test_per_step_bytes_equal_the_serialized_messages():
         assert cv.vessel_pose_cdr(t, frame, q[:6], g) == serialize(cv.vessel_pose(t, frame, q[:6], g))
 
 
+def test_diagnostic_bytes_equal_the_serialized_message():
+    from floating_body_node.bag.cdr import serialize
+    statuses = [("floating_body: lift window", 0, "lift window in 3.2 s for 5.0 s+",
+                 {"found": True, "start_s": 3.2, "end_s": float("nan"), "confidence": 0.912345678}),
+                ("a", 2, "", {}), ("floating_body: input", 1, "ünïcode ok", {"k" * n: n for n in range(7)})]
+    for t, some in ((0, statuses), (1_797_000_000_123_456_789, statuses[::-1]), (5, [])):
+        assert cv.diagnostic_array_cdr(t, some) == serialize(cv.diagnostic_array(t, [cv.status(*s) for s in some]))
+
+
 def test_vessel_pose_moves_the_body_origin_about_g():
     from floating_body_node.bag.reader import BagReader
     g = (2.0, -1.0, 3.0)
@@ -283,3 +292,91 @@ def test_a_recorded_parameter_event_gives_back_the_changes_of_this_node_only():
     back = deserialize_message(cdr.serialize(event), message_class(PARAMETER_EVENT_TYPE))   # as a bag holds it
     assert parameter_changes(back, "floating_body") == changes
     assert parameter_changes(parameter_event(changes, 0, "/other_node"), "floating_body") == {}
+
+
+def _flat(value) -> list:
+    """A message's fields, depth first: numbers as floats, text that reads as a number as its float."""
+    if hasattr(value, "get_fields_and_field_types"):
+        return [x for name in value.get_fields_and_field_types() for x in _flat(getattr(value, name))]
+    if isinstance(value, str):
+        try:
+            return [float(value)]
+        except ValueError:
+            return [value]
+    if isinstance(value, (bytes, bytearray)):
+        return [bytes(value)]
+    if isinstance(value, (int, float, np.floating, np.integer)):
+        return [float(value)]
+    return [x for item in value for x in _flat(item)]
+
+
+def _same(a: list, b: list) -> bool:
+    if len(a) != len(b):
+        return False
+    for x, y in zip(a, b):
+        if isinstance(x, float) and isinstance(y, float):
+            if not (x == y or (math.isnan(x) and math.isnan(y)) or abs(x - y) <= 1e-10 * max(abs(x), abs(y), 1e-3)):
+                return False
+        elif x != y:
+            return False
+    return True
+
+
+def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bundled_db, radiation):
+    """on_samples (the replay's route) = on_sample + take_prediction per sample (the node's), to round-off:
+    the messages of each sample, with refused samples, a bridged hole and a gap that re-initialises on
+    the way; the statuses asked for are those after that sample; a keep() that refuses leaves a
+    sample's messages out, a trajectories() that refuses leaves the lift window alone."""
+    t, z = wave(2300)
+    t = t.copy()
+    t[1100:] += 60 * NS                                                  # a gap: re-initialise
+    t[400:] += NS // 2                                                   # a hole of 0.6 s: bridged
+    z = z.copy()
+    z[[100, 700, 1300]] = [math.nan, 50.0, math.inf]                     # refused
+    samples = [(int(ti), float(zi), "", int(ti) + 3_000_000) for ti, zi in zip(t, z)]
+    one = make(params, bundled_db, radiation, ar_window=100.0)
+    blk = make(params, bundled_db, radiation, ar_window=100.0)
+    ask = set(range(5, 2300, 37)) | {100, 1099, 1100}
+    expected, statuses = [], {}
+    for i, s in enumerate(samples):
+        expected.append(one.on_sample(*s) + one.take_prediction())
+        if i in ask:
+            statuses[i] = [(st.name, st.level[0], st.message, {kv.key: kv.value for kv in st.values})
+                           for st in one.statuses(s[3], timings=False)]
+    asked = iter(sorted(ask))
+    pending = {"next": next(asked)}
+    arrivals = {s[3]: i for i, s in enumerate(samples)}
+
+    def due(arrival):
+        i = arrivals[arrival]
+        if i == pending["next"]:
+            pending["next"] = next(asked, None)
+            return True
+        return False
+
+    got = []
+    for lo, hi in ((0, 1), (1, 333), (333, 1050), (1050, 2300)):
+        got += list(blk.on_samples(samples[lo:hi], statuses_due=due))
+    assert len(got) == len(expected)
+    n_predictions = n_refused = 0
+    for i, (out, ref) in enumerate(zip(got, expected)):
+        assert [topic for topic, _ in out.messages] == [topic for topic, _ in ref], i
+        n_refused += not ref
+        for (topic, a), (_, b) in zip(out.messages, ref):
+            assert _same(_flat(as_message(topic, a)), _flat(as_message(topic, b))), (i, topic)
+            n_predictions += topic == "prediction"
+        if i in ask:
+            mine = [(name, level, message, {k: cv._value_text(v) for k, v in values.items()})
+                    for name, level, message, values in out.statuses]
+            assert mine == statuses[i], i
+        else:
+            assert out.statuses is None
+    assert blk.reinitialisations == one.reinitialisations == 1
+    assert n_refused >= 3 and n_predictions > 50 and blk.predictor.ready
+    assert blk.stream.stats.bridged == one.stream.stats.bridged >= 1
+    # what the caller will not keep is not built
+    again = make(params, bundled_db, radiation, ar_window=100.0)
+    out = list(again.on_samples(samples[:1100], keep=lambda topic, stamp: topic == "motions/confirmed",
+                                trajectories=lambda stamp: False))
+    topics = {topic for o in out for topic, _ in o.messages}
+    assert topics == {"motions/confirmed", "loads/confirmed", "payload/confirmed", "lift_window"}

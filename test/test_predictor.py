@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -189,3 +190,71 @@ def test_prediction_equals_a_step_by_step_run_from_the_confirmed_state(bundled_d
         assert w.found == (loop is not None)
         if loop is not None:
             assert (w.start, w.end) == (p.time_offsets[loop[0]], p.time_offsets[loop[1]])
+
+
+def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, sea):
+    """advance() by uneven blocks (refits inside them, the first one while the AR warms up) gives the
+    confirmed outputs, nowcasts, bands and predictions of push() / nowcast() / predict() sample by
+    sample, to round-off, and the same refits; a prediction's trajectories do not depend on the
+    others of its batch, nor its lift window on whether the trajectories were asked for."""
+    lift = LiftThresholds(wire_angle=np.radians(4.0), dynamic_tension=5e5)     # found in some, not all
+    sea = 0.3 * sea
+    one, blocks = (Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), stride=4, lift=lift,
+                             ar_window_s=120.0) for _ in range(2))
+    n = 3600
+    marks = list(range(1190, n, 7))            # nowcasts from before the first fit (tried from 1200 on)
+    due = set(marks[::9])                      # and predictions
+    y_one, now_one, std_one, pred_one = np.empty((n, len(one.sim.system.y0))), {}, {}, {}
+    for k in range(n):
+        y_one[k] = one.push(sea[k])
+        if k in marks:
+            now_one[k], std_one[k] = one.nowcast()
+        if k in due:
+            pred_one[k] = one.predict()
+    sizes = [1, 2, 597, 1, 1000, 1, 1998]
+    assert sum(sizes) == n
+    y_blk, points = [], {}
+    start = 0
+    for size in sizes:
+        inside = [k - start for k in marks if start <= k < start + size]
+        y, pts = blocks.advance(sea[start:start + size], inside)
+        y_blk.append(y)
+        got = dict(zip([start + i for i in inside], pts))
+        if got:
+            ks = sorted(got)
+            mean, std = blocks.nowcasts([got[k] for k in ks], with_std=True)
+            for j, k in enumerate(ks):
+                scale = np.maximum(np.abs(now_one[k]), 1.0)
+                assert np.all(np.abs(mean[j] - now_one[k]) <= 1e-11 * scale), k
+                np.testing.assert_array_equal(np.isnan(std[j]), np.isnan(std_one[k]))
+                np.testing.assert_allclose(std[j], std_one[k], rtol=1e-12, atol=0.0)
+            ks = [k for k in ks if k in due]
+            full = [bool(j % 2) for j in range(len(ks))]
+            made = blocks.predictions([got[k] for k in ks], trajectories=full)
+            lift_only = blocks.predictions([got[k] for k in ks], trajectories=False)
+            every = blocks.predictions([got[k] for k in ks], trajectories=True)
+            for j, k in enumerate(ks):
+                ref = pred_one[k]
+                w, w_ref = made[j].lift_window, ref.lift_window
+                np.testing.assert_equal(dataclasses.astuple(w), dataclasses.astuple(lift_only[j].lift_window))
+                np.testing.assert_equal((w.found, w.start, w.end, w.open_ended),
+                                        (w_ref.found, w_ref.start, w_ref.end, w_ref.open_ended))
+                assert abs(w.confidence - w_ref.confidence) < 1e-9
+                if full[j]:
+                    scale = np.abs(ref.mean - blocks.sim.system.y0).max(axis=0) + 1e-300
+                    assert np.max(np.abs(made[j].mean - ref.mean) / scale) < 1e-11
+                    np.testing.assert_allclose(made[j].std, ref.std, rtol=1e-12, atol=0.0)
+                    np.testing.assert_array_equal(every[j].mean, made[j].mean)
+                else:
+                    assert made[j].mean is None and made[j].std is None
+        start += size
+    y_blk = np.concatenate(y_blk)
+    np.testing.assert_array_equal(np.isnan(y_blk), np.isnan(y_one))
+    ok = ~np.isnan(y_one[:, 0])
+    assert ok.sum() == n - one.n_lead
+    scale = np.abs(y_one[ok] - one.sim.system.y0).max(axis=0) + 1e-300
+    assert np.max(np.abs(y_blk[ok] - y_one[ok]) / scale) < 1e-11
+    assert blocks.refit_count == one.refit_count >= 8          # the first once 4 p coarse samples are in
+    np.testing.assert_allclose(blocks.forecaster.fit_result.coef, one.forecaster.fit_result.coef, rtol=1e-12)
+    found = sum(p.lift_window.found for p in pred_one.values())
+    assert len(pred_one) >= 20 and 0 < found < len(pred_one)

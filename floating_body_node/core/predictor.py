@@ -596,8 +596,9 @@ class Predictor:
             windows = self._lift_windows(offsets, lift_mean, lift_std)
         out = [Prediction(offsets, None, None, self.sim.output_names, windows[i]) for i in range(n_p)]
         for i in np.flatnonzero(full):
-            # one at a time: a prediction's trajectories do not depend on which others were asked for
-            # (a matrix product's rounding can depend on its number of rows)
+            # one at a time: a prediction's trajectories do not depend on which others of the batch have
+            # theirs (a matrix product's rounding can depend on its number of rows), so a replay that
+            # keeps a few gives them byte for byte as one that keeps all
             y_forced = np.fft.irfft(_apply(self._h_spec_ahead, u_spec[i]), n2, axis=0)[pts - n_lead]
             base = (self._free_points_t.T @ xi_now[i]).reshape(len(pts), -1) + y_forced
             out[i] = Prediction(offsets, base @ self._w_out_t + y0,
