@@ -124,6 +124,13 @@ class ArForecaster:
         return lfilter([1.0], np.concatenate([[1.0], -self.fit_result.coef]), impulse)
 
     def _stencil(self, n_fine: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """:meth:`_stencil_of`, kept per length (it does not depend on the fit)."""
+        cache = self.__dict__.setdefault("_stencils", {})
+        if n_fine not in cache:
+            cache[n_fine] = self._stencil_of(n_fine)
+        return cache[n_fine]
+
+    def _stencil_of(self, n_fine: int) -> tuple[np.ndarray, np.ndarray, int]:
         """Interpolation of the fine offsets ``1 .. n_fine`` from the coarse values around them.
 
         Returns, per fine offset, the coarse offsets of its stencil (n_fine, n_st)
@@ -153,14 +160,13 @@ class ArForecaster:
         p = self.order
         index, weights, n_back = self._stencil(n_fine)
         n_values = int(index.max()) + 1
-        # values[n_back + i]: the coarse value at offset i as a combination of the state
-        values = np.zeros((n_values, p))
-        window = np.eye(p)                      # window[j]: coarse value at offset -j
-        values[:n_back + 1] = window[n_back::-1]
-        for i in range(n_back + 1, n_values):
-            new = coef @ window
-            values[i] = new
-            window = np.vstack([new, window[:-1]])
+        # rows[p - 1 + i]: the coarse value at offset i as a combination of the state (offsets -p+1 .. 0
+        # are the state itself, newest first); each later one is the AR recursion of the p before it
+        rows = np.zeros((p + n_values - n_back - 1, p))
+        rows[:p] = np.eye(p)[::-1]
+        for i in range(p, len(rows)):
+            rows[i] = coef @ rows[i - 1:i - 1 - p:-1] if i - 1 - p >= 0 else coef @ rows[i - 1::-1]
+        values = rows[p - 1 - n_back:]          # values[n_back + i]: offset i
         return np.einsum("so,sop->sp", weights, values[index])
 
     def coarse_state(self, history: np.ndarray) -> np.ndarray:

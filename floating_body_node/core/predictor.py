@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.fft as sfft
 from scipy.fft import next_fast_len
+from scipy.signal import oaconvolve
 from scipy.special import ndtr
 
 from .errors import FloatingBodyError
@@ -212,6 +213,12 @@ def _lift_rows(sim: Simulator) -> np.ndarray | None:
     return np.array([names.index(n) for n in wanted])
 
 
+#: Batches of predictions this large or larger take the lift window's rows through :meth:`Predictor._lift_map`.
+LIFT_MAP_MIN_BATCH = 8
+#: ... if that matrix and the unit responses it is built from take no more than this [bytes].
+LIFT_MAP_MAX_BYTES = 128 * 2 ** 20
+
+
 class Predictor:
     """Live predictor over one :class:`.simulator.Simulator` (whose state it advances).
 
@@ -321,6 +328,7 @@ class Predictor:
         if self._lift_rows is not None:
             w_lift = self._w_out_t[:, self._lift_rows]                # (n_b, 3)
             self._h_spec_lift = np.ascontiguousarray(self._h_spec_ahead @ w_lift)
+            self._h_lift = np.einsum("mba,bl->mal", h[:n_ahead], w_lift)    # (n_ahead, n_a, 3)
             self._free_lift_t = np.einsum("pbx,bl->xpl", free_points, w_lift).reshape(nx, -1).copy()
         # nowcast y[n] = y[c + n_lead] = c phi^n_lead xi_c + sum_j h[n_lead - j] U[c + j], where
         # U[c + j] = sum_k taps[k] eta[n + j - k]: linear in the last n_taps samples and the next n_lead.
@@ -336,6 +344,7 @@ class Predictor:
         self._g_now_known_t = g_now[:, :n_known].T.copy()              # (n_known, ny)
         self._g_now_future = g_now[:, n_known:]
         self.history = _History(max(self.forecaster.n_history, n_known + 1))
+        self._lift_map_cache = None
         self._point = StatePoint(0, self.sim.xi.copy(), None)
         self._ar: ArProducts | None = None
 
@@ -387,10 +396,12 @@ class Predictor:
         du = np.fft.irfft(np.fft.rfft(error, n1)[:, None] * self._taps_spec, n1, axis=0)[:n_f]
         dy = np.fft.irfft(_apply(self._h_spec_err, np.fft.rfft(du, n2, axis=0)), n2, axis=0)[:n_f]
         dy = dy @ self._w_out_t                                      # (n_f, ny)
-        var = np.zeros_like(dy)
+        # var[m] = sum_q dy[m - q k]^2: a cumulative sum along each residue of m mod k
         k = fc.k
-        for r in range(k):
-            var[r::k] = np.cumsum(dy[r::k] ** 2, axis=0)
+        rows = -(-n_f // k) * k
+        squares = np.zeros((rows, dy.shape[1]))
+        squares[:n_f] = dy ** 2
+        var = np.cumsum(squares.reshape(rows // k, k, -1), axis=0).reshape(rows, -1)[:n_f]
         std_table = fit.sigma * np.sqrt(var)
         std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
         return ArProducts(fit, weights, self._g_now_future @ weights[:self.n_lead],
@@ -432,10 +443,14 @@ class Predictor:
         xi_before = np.empty((k_all, len(self.sim.xi)))
         xi_before[:first] = self._point.xi
         if first < k_all:
-            windows = hist.windows(self.n_taps, counts[first:])          # (K, n_taps), a strided view
             forces = np.zeros((k_all - first, self._n_inputs))
-            for lo in range(0, len(windows), 512):                         # bounded copies
-                forces[lo:lo + 512, self._active] = windows[lo:lo + 512] @ self._taps_rev
+            if k_all - first < 64:
+                windows = hist.windows(self.n_taps, counts[first:])      # (K, n_taps), a strided view
+                forces[:, self._active] = windows @ self._taps_rev
+            else:                                                      # a replay's block: by FFT
+                end = int(hist.end_positions([counts[-1]])[0])
+                segment = hist._buf[end - (k_all - first) - self.n_taps + 1:end]
+                forces[:, self._active] = oaconvolve(segment[:, None], self._taps_rev[::-1], mode="valid", axes=0)
             xi_before[first:], out[first:] = self.sim.advance(forces)
         # refits where the one-sample route would have made them, and the AR model at each step
         ar_at = [self._ar] * k_all
@@ -564,7 +579,9 @@ class Predictor:
         """The prediction from each point (see :meth:`predict`), all in the same array operations.
 
         ``trajectories`` (one flag, or one per point) False: the lift window
-        only, from the three rows it needs (``mean``, ``std`` None).
+        only, from the three rows it needs (``mean``, ``std`` None).  A batch
+        of :data:`LIFT_MAP_MIN_BATCH` or more (a replay's) takes the state
+        now and the lift rows through one matrix, :meth:`_lift_map`.
         """
         n_p = len(points)
         if n_p == 0:
@@ -575,36 +592,98 @@ class Predictor:
         eta_ext = np.empty((n_p, n_known + n_f - 1))
         eta_ext[:, :n_known] = self.history.windows(n_known, counts)
         eta_ext[:, n_known:] = self._futures(points, n_f - 1, forecasts)
-        n1, n2 = self._n_fft_u, self._n_fft_h
-        workers = 2 if n_p >= 16 else 1          # a replay's batch: both cores (each transform whole)
-        spec = sfft.rfft(eta_ext, n1, axis=1, workers=workers)
-        u = sfft.irfft(spec[:, :, None] * self._taps_spec[None], n1, axis=1, workers=workers)
-        u = u[:, n_known - 1:n_known - 1 + n_f]                      # U[c + j], j = 0..n_f-1 (excited)
         xi = np.array([p.xi for p in points])
-        xi_now = xi @ self._phi_lead_t + u[:, :n_lead].reshape(n_p, -1) @ self._lead_map_t
-        u_spec = sfft.rfft(u[:, n_lead:], n2, axis=1, workers=workers)    # (n_p, nf, n_a)
         pts = self._points
         offsets = (pts - n_lead) * self.dt
         y0 = self.sim.system.y0
+        lift = self.lift is not None and self._lift_rows is not None
+        lift_map = self._lift_map() if lift and n_p >= LIFT_MAP_MIN_BATCH else None
+        u_spec = None
+        if lift_map is not None:
+            response = eta_ext @ lift_map[0] + xi @ lift_map[1]
+            nx = xi.shape[1]
+            xi_now, lift_mean = response[:, :nx], response[:, nx:].reshape(n_p, len(pts), -1)
+        else:
+            xi_now, u_spec = self._state_now(eta_ext, xi)
+            lift_mean = self._lift_forced(xi_now, u_spec) if lift else None
         n_forecast = [0 if forecasts is None or forecasts[i] is None else len(forecasts[i]) for i in range(n_p)]
         windows = [None] * n_p
-        if self.lift is not None and self._lift_rows is not None:
+        if lift:
             rows = self._lift_rows
-            y_lift = sfft.irfft(_apply_many(self._h_spec_lift, u_spec), n2, axis=1, workers=workers)[:, pts - n_lead]
-            lift_mean = (xi_now @ self._free_lift_t).reshape(n_p, len(pts), -1) + y_lift + y0[rows]
             lift_std = np.array([self._std_points(p.ar, n_forecast[i])[:, rows] for i, p in enumerate(points)])
-            windows = self._lift_windows(offsets, lift_mean, lift_std)
+            windows = self._lift_windows(offsets, lift_mean + y0[rows], lift_std)
         out = [Prediction(offsets, None, None, self.sim.output_names, windows[i]) for i in range(n_p)]
+        n2 = self._n_fft_h
         for i in np.flatnonzero(full):
             # one at a time: a prediction's trajectories do not depend on which others of the batch have
             # theirs (a matrix product's rounding can depend on its number of rows), so a replay that
             # keeps a few gives them byte for byte as one that keeps all
-            y_forced = np.fft.irfft(_apply(self._h_spec_ahead, u_spec[i]), n2, axis=0)[pts - n_lead]
+            spec = u_spec[i] if u_spec is not None else self._state_now(eta_ext[i:i + 1], xi[i:i + 1])[1][0]
+            y_forced = np.fft.irfft(_apply(self._h_spec_ahead, spec), n2, axis=0)[pts - n_lead]
             base = (self._free_points_t.T @ xi_now[i]).reshape(len(pts), -1) + y_forced
             out[i] = Prediction(offsets, base @ self._w_out_t + y0,
                                 self._std_points(points[i].ar, n_forecast[i]).copy(), self.sim.output_names,
                                 windows[i])
         return out
+
+    def _state_now(self, eta_ext: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """From the elevation (n, n_known + m_total - 1) and the confirmed states (n, nx): the states now
+        (n, nx) and the spectra of the forces from now on (n, nf, n_active), by FFT convolutions."""
+        n_p = len(eta_ext)
+        n_f, n_known, n_lead = self.m_total, self._n_known, self.n_lead
+        n1, n2 = self._n_fft_u, self._n_fft_h
+        workers = 2 if n_p >= 16 else 1          # many at once: both cores (each transform whole)
+        spec = sfft.rfft(eta_ext, n1, axis=1, workers=workers)
+        u = sfft.irfft(spec[:, :, None] * self._taps_spec[None], n1, axis=1, workers=workers)
+        u = u[:, n_known - 1:n_known - 1 + n_f]                      # U[c + j], j = 0..n_f-1 (excited)
+        xi_now = xi @ self._phi_lead_t + u[:, :n_lead].reshape(n_p, -1) @ self._lead_map_t
+        return xi_now, sfft.rfft(u[:, n_lead:], n2, axis=1, workers=workers)
+
+    def _lift_forced(self, xi_now: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
+        """The lift rows at the points (n, n_points, 3), without ``y0``, from the states now and the force spectra."""
+        pts, n2 = self._points, self._n_fft_h
+        workers = 2 if len(xi_now) >= 16 else 1
+        y_lift = sfft.irfft(_apply_many(self._h_spec_lift, u_spec), n2, axis=1, workers=workers)
+        return (xi_now @ self._free_lift_t).reshape(len(xi_now), len(pts), -1) + y_lift[:, pts - self.n_lead]
+
+    def _lift_map(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``[xi_now, lift rows] = eta_ext @ m_eta + xi_c @ m_xi``: the lift-window route as one matrix.
+
+        The FFT route costs a few hundred microseconds per prediction on this
+        2-core machine, most of it in transforms; the map (built once per
+        system and filter from the taps and the Markov parameters, whose
+        Toeplitz products it is) makes a batch one matrix product.
+        None if it would take more than :data:`LIFT_MAP_MAX_BYTES` (a fine time step).
+        """
+        if self._lift_map_cache is not None:
+            return self._lift_map_cache or None
+        n_known, n_f, n_lead = self._n_known, self.m_total, self.n_lead
+        n_eta = n_known + n_f - 1
+        nx = self._phi_lead_t.shape[0]
+        n_a = len(self._active)
+        width = nx + 3 * len(self._points)
+        if 8 * (width * (n_eta + nx) + n_eta * n_f * n_a) > LIFT_MAP_MAX_BYTES:
+            self._lift_map_cache = ()
+            return None
+        # A unit elevation at eta_ext[i] gives the forces U[c + j] = taps[n_known - 1 + j - i]: row i of
+        # the Toeplitz matrix u_unit (n_eta, n_f, n_a), from a zero-padded copy of the taps.
+        taps = self.sim.excitation.taps[:, self._active]
+        padded = np.zeros((n_known + 2 * n_f - 2, n_a))
+        padded[n_f - 1:n_f - 1 + self.n_taps] = taps
+        u_unit = np.lib.stride_tricks.sliding_window_view(padded, n_f, axis=0)[::-1]   # (n_eta, n_a, n_f)
+        u_unit = u_unit.transpose(0, 2, 1)
+        xi_now = u_unit[:, :n_lead].reshape(n_eta, -1) @ self._lead_map_t
+        # the forced lift rows: y[p] = sum_{j <= p'} h_lift[p' - j] U[now + j], p' = the point's offset
+        offsets = self._points - n_lead
+        lag = offsets[None, :] - np.arange(n_f - n_lead)[:, None]              # (j, point)
+        h_at = np.where((lag >= 0)[:, :, None, None], self._h_lift[np.maximum(lag, 0)], 0.0)   # (j, pt, a, r)
+        h_mat = h_at.transpose(0, 2, 1, 3).reshape((n_f - n_lead) * n_a, -1)
+        m_eta = np.empty((n_eta, width))
+        m_eta[:, :nx] = xi_now
+        m_eta[:, nx:] = xi_now @ self._free_lift_t + u_unit[:, n_lead:].reshape(n_eta, -1) @ h_mat
+        m_xi = np.hstack([self._phi_lead_t, self._phi_lead_t @ self._free_lift_t])
+        self._lift_map_cache = (m_eta, m_xi)
+        return self._lift_map_cache
 
     # -- lift windows ---------------------------------------------------------------------------
     def _lift_windows(self, offsets: np.ndarray, mean: np.ndarray, std: np.ndarray) -> list[LiftWindow]:
