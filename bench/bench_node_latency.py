@@ -1,12 +1,15 @@
 """Latency of the floating_body node over real DDS, beside a trivial echo node measured in the same run.
 
-    .venv/bin/python bench/bench_node_latency.py [--duration 60] [--rates 20 100]
+    .venv/bin/python bench/bench_node_latency.py [--duration 60] [--segment 5] [--rates 20 100]
+                                                 [--set executor:=single_threaded]
 
-For each input rate, first the echo node (subscribes to ``wave_elevation`` with
+For each input rate, the echo node (subscribes to ``wave_elevation`` with
 the node's QoS, publishes each sample as a JointState: the floor that rclpy
-and DDS set on this machine), then the floating_body node, each in its own
-process; this process publishes ``wave_elevation`` at the rate (stamps = the
-send time) and subscribes to ``motions``.  Printed per run: round trip from
+and DDS set on this machine) and the floating_body node run side by side, each
+in its own process on its own DDS domain; this process publishes
+``wave_elevation`` to one and then the other, ``--segment`` seconds at a time
+(so that what else the machine does falls on both alike), and subscribes to
+their ``motions``.  Printed per run: round trip from
 publishing a sample to receiving its motions (p50, p99, max), samples without
 motions (dropped), the node's own callback time (from its /diagnostics:
 receive -> motions published, p50/p99/max), and the rate of ``prediction``
@@ -59,107 +62,147 @@ ECHO = textwrap.dedent("""
 """)
 
 
-def measure(env: dict[str, str], rate_hz: float, duration_s: float, expect_predictions: bool) -> dict:
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PointStamped
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import JointState
-    from trajectory_msgs.msg import JointTrajectory
+class _Target:
+    """The bench's publisher and listener on one target's DDS domain (a context of its own)."""
 
-    for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
-        os.environ[key] = env[key]
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("latency_bench", context=ctx)
-    sent: dict[int, float] = {}
-    received: dict[int, float] = {}
-    predictions = []
-    diagnostics = []
-    reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    node.create_subscription(JointState, "motions", lambda m: received.setdefault(
-        m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, time.perf_counter()), reliable)
-    node.create_subscription(JointTrajectory, "prediction", lambda m: predictions.append(time.perf_counter()),
-                             reliable)
-    node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diagnostics.append(m), reliable)
-    pub = node.create_publisher(PointStamped, "wave_elevation", reliable)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    stop = threading.Event()
-    spinner = threading.Thread(target=lambda: [executor.spin_once(0.01) for _ in iter(stop.is_set, True)],
-                               daemon=True)
-    spinner.start()
+    def __init__(self, env: dict[str, str], name: str) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PointStamped
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
+
+        self.name = name
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+        self.node = rclpy.create_node(f"latency_bench_{name}", context=self.ctx)
+        self.sent: dict[int, float] = {}
+        self.received: dict[int, float] = {}
+        self.predictions: list[float] = []
+        self.diagnostics: list = []
+        self.active_s = 0.0
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(JointState, "motions", lambda m: self.received.setdefault(
+            m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, time.perf_counter()), reliable)
+        self.node.create_subscription(JointTrajectory, "prediction",
+                                      lambda m: self.predictions.append(time.perf_counter()), reliable)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, reliable)
+        self.pub = self.node.create_publisher(PointStamped, "wave_elevation", reliable)
+        self.message = PointStamped
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.stop = threading.Event()
+        self.spinner = threading.Thread(
+            target=lambda: [self.executor.spin_once(0.01) for _ in iter(self.stop.is_set, True)], daemon=True)
+        self.spinner.start()
+
+    def matched(self) -> bool:
+        return self.pub.get_subscription_count() > 0 and self.node.count_publishers("motions") > 0
+
+    def close(self) -> None:
+        import rclpy
+        self.stop.set()
+        self.spinner.join(5)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.ctx)
+
+    def result(self, expect_predictions: bool, windows: list[tuple[float, float]]) -> dict:
+        lat = np.array([self.received[s] - self.sent[s] for s in self.sent if s in self.received]) * 1e3
+        out = {"sent": len(self.sent), "with_motions": len(lat), "dropped": len(self.sent) - len(lat),
+               "rt_p50_ms": np.median(lat) if len(lat) else np.nan,
+               "rt_p99_ms": np.quantile(lat, 0.99) if len(lat) else np.nan,
+               "rt_max_ms": lat.max() if len(lat) else np.nan}
+        if expect_predictions:
+            inside = sum(1 for t in self.predictions if any(lo <= t <= hi for lo, hi in windows))
+            out["prediction_hz"] = inside / sum(hi - lo for lo, hi in windows)
+            for msg in reversed(self.diagnostics):
+                values = {kv.key: kv.value for st in msg.status for kv in st.values}
+                if "callback_p99_us" in values:
+                    out.update({k: float(values[k]) / 1e3 for k in ("callback_p50_us", "callback_p99_us",
+                                                                    "callback_max_us")})
+                    out["accepted"] = int(values.get("accepted", -1))
+                    out["predictions_skipped"] = int(values.get("predictions_skipped", -1))
+                    break
+        return out
+
+
+def measure(envs: dict[str, dict[str, str]], rate_hz: float, duration_s: float, segment_s: float) -> dict:
+    """Publish at ``rate_hz`` to the echo node and to the floating_body node in turn, ``segment_s`` at a
+    time, ``duration_s`` each: whatever else the machine does then falls on both alike."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    targets = {name: _Target(env, name) for name, env in envs.items()}
     t_end = time.monotonic() + 30
-    while (pub.get_subscription_count() == 0 or node.count_publishers("motions") == 0) and time.monotonic() < t_end:
+    while not all(t.matched() for t in targets.values()) and time.monotonic() < t_end:
         time.sleep(0.05)
     time.sleep(1.0)
     period = 1.0 / rate_hz
-    n = int(duration_s * rate_hz)
-    t0 = time.perf_counter()
+    per_segment = max(1, int(round(segment_s * rate_hz)))
+    n_total = int(duration_s * rate_hz)
     stamp0 = 1_000_000_000_000
-    for i in range(n):
-        target = t0 + i * period
-        while True:
-            delay = target - time.perf_counter()
-            if delay <= 0:
-                break
-            time.sleep(min(delay, 0.002))
-        stamp = stamp0 + int(round(i * period * 1e9))
-        msg = PointStamped()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-        msg.point.z = 0.5 * np.sin(0.6 * i * period)
-        sent[stamp] = time.perf_counter()
-        pub.publish(msg)
+    count = {name: 0 for name in targets}
+    windows: dict[str, list] = {name: [] for name in targets}
+    order = list(targets)
+    k = 0
+    while any(count[name] < n_total for name in order):
+        target = targets[order[k % len(order)]]
+        k += 1
+        n = min(per_segment, n_total - count[target.name])
+        if n <= 0:
+            continue
+        t0 = time.perf_counter()
+        for i in range(n):
+            while True:
+                delay = t0 + i * period - time.perf_counter()
+                if delay <= 0:
+                    break
+                time.sleep(min(delay, 0.002))
+            j = count[target.name] + i                   # each target's stamps run on without gaps
+            stamp = stamp0 + int(round(j * period * 1e9))
+            msg = target.message()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+            msg.point.z = 0.5 * np.sin(0.6 * j * period)
+            target.sent[stamp] = time.perf_counter()
+            target.pub.publish(msg)
+        count[target.name] += n
+        time.sleep(0.2)                                   # the segment's last replies
+        windows[target.name].append((t0, time.perf_counter()))
     time.sleep(2.0)
-    stop.set()
-    spinner.join(5)
-    node.destroy_node()
-    rclpy.try_shutdown(context=ctx)
-    lat = np.array([received[s] - sent[s] for s in sent if s in received]) * 1e3
-    out = {"sent": len(sent), "with_motions": len(lat), "dropped": len(sent) - len(lat),
-           "rt_p50_ms": np.median(lat) if len(lat) else np.nan,
-           "rt_p99_ms": np.quantile(lat, 0.99) if len(lat) else np.nan, "rt_max_ms": lat.max() if len(lat) else np.nan}
-    if expect_predictions:
-        span = duration_s
-        out["prediction_hz"] = sum(1 for t in predictions if t0 <= t <= t0 + span) / span
-        for msg in reversed(diagnostics):
-            values = {kv.key: kv.value for st in msg.status for kv in st.values}
-            if "callback_p99_us" in values:
-                out.update({k: float(values[k]) / 1e3 for k in ("callback_p50_us", "callback_p99_us",
-                                                                "callback_max_us")})
-                out["accepted"] = int(values.get("accepted", -1))
-                out["predictions_skipped"] = int(values.get("predictions_skipped", -1))
-                break
+    out = {name: t.result(name == "floating_body", windows[name]) for name, t in targets.items()}
+    for t in targets.values():
+        t.close()
     return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--duration", type=float, default=60.0, help="seconds per run")
+    parser.add_argument("--duration", type=float, default=60.0, help="seconds of input per target and rate")
+    parser.add_argument("--segment", type=float, default=5.0, help="seconds per turn of each target")
     parser.add_argument("--rates", type=float, nargs="+", default=[20.0, 100.0], help="input rates [Hz]")
     parser.add_argument("--no-record", action="store_true", help="run the node without recording")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME:=VALUE",
+                        help="another parameter of the node (e.g. executor:=single_threaded)")
     args = parser.parse_args()
     rows = []
     for k, rate in enumerate(args.rates):
+        envs = {"echo": ros_env(180 + 2 * k), "floating_body": ros_env(181 + 2 * k)}
+        echo = subprocess.Popen([sys.executable, "-c", ECHO], env=envs["echo"], stdout=subprocess.PIPE, text=True)
+        assert "echo ready" in echo.stdout.readline()
+        dt = "0.01" if rate > 20 else "0.05"
+        extra = [a for item in args.set for a in ("-p", item)]
+        node = NodeProcess(envs["floating_body"], "-p", f"record:={'false' if args.no_record else 'true'}",
+                           "-p", f"record_path:=/tmp/latency_bag_{os.getpid()}_{k}",
+                           "-p", f"time_step:={dt}", "-p", "ar_window:=120.0", *extra)
+        node.wait_for("floating_body: 8 modes")
+        results = measure(envs, rate, args.duration, args.segment)
+        node.stop()
+        echo.send_signal(signal.SIGINT)
+        echo.wait(30)
         for target in ("echo", "floating_body"):
-            env = ros_env(180 + 2 * k + (target == "floating_body"))
-            if target == "echo":
-                proc = subprocess.Popen([sys.executable, "-c", ECHO], env=env, stdout=subprocess.PIPE, text=True)
-                assert "echo ready" in proc.stdout.readline()
-                result = measure(env, rate, args.duration, False)
-                proc.send_signal(signal.SIGINT)
-                proc.wait(30)
-            else:
-                dt = "0.01" if rate > 20 else "0.05"
-                node = NodeProcess(env, "-p", f"record:={'false' if args.no_record else 'true'}", "-p", f"record_path:=/tmp/latency_bag_{os.getpid()}_{k}",
-                                   "-p", f"time_step:={dt}", "-p", "ar_window:=120.0")
-                node.wait_for("floating_body: 8 modes")
-                result = measure(env, rate, args.duration, True)
-                node.stop()
-            result.update(target=target, rate_hz=rate)
+            result = dict(results[target], target=target, rate_hz=rate)
             rows.append(result)
-            print({k: (round(v, 3) if isinstance(v, float) else v) for k, v in result.items()}, flush=True)
+            print({key: (round(v, 3) if isinstance(v, float) else v) for key, v in result.items()}, flush=True)
     print("\nrate  target         sent  dropped  rt_p50  rt_p99  rt_max [ms]   callback p50/p99/max [ms]  "
           "prediction [Hz]")
     for r in rows:
@@ -167,6 +210,10 @@ def main() -> None:
               if "callback_p99_us" in r else "-")
         print(f"{r['rate_hz']:4.0f}  {r['target']:13s} {r['sent']:5d}  {r['dropped']:7d}  {r['rt_p50_ms']:6.2f}  "
               f"{r['rt_p99_ms']:6.2f}  {r['rt_max_ms']:6.2f}        {cb:24s}  {r.get('prediction_hz', float('nan')):.2f}")
+    for rate in args.rates:
+        e, n = (next(r for r in rows if r["rate_hz"] == rate and r["target"] == t) for t in ("echo", "floating_body"))
+        print(f"{rate:4.0f} Hz: round trip p99 node / echo = {n['rt_p99_ms'] / e['rt_p99_ms']:.2f}, "
+              f"p50 {n['rt_p50_ms'] / e['rt_p50_ms']:.2f}")
 
 
 if __name__ == "__main__":

@@ -41,3 +41,4 @@ floating_body:
                                  # the input is kept whole: a replay of the bag gives them back)
     record_flush_interval: 1.0   # the bag reaches the disk at least this often [s]
     diagnostics_period: 1.0      # /diagnostics period [s]
+    executor: events             # events: rclpy's C++ EventsExecutor; single_threaded: the Python one

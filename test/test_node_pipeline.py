@@ -325,7 +325,8 @@ def _same(a: list, b: list) -> bool:
 def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bundled_db, radiation):
     """on_samples (the replay's route) = on_sample + take_prediction per sample (the node's), to round-off:
     the messages of each sample, with refused samples, a bridged hole and a gap that re-initialises on
-    the way; the statuses asked for are those after that sample; a keep() that refuses leaves a
+    the way and a wave radar's forecast at the end; the statuses asked for are those after that sample;
+    a keep() that refuses leaves a
     sample's messages out, a trajectories() that refuses leaves the lift window alone."""
     t, z = wave(2300)
     t = t.copy()
@@ -338,7 +339,12 @@ def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bu
     blk = make(params, bundled_db, radiation, ar_window=100.0)
     ask = set(range(5, 2300, 37)) | {100, 1099, 1100}
     expected, statuses = [], {}
+    # a wave radar's forecast, 30 s ahead of sample 2150 (after the re-initialised AR is fitted again)
+    radar = cv.forecast_message(int(t[2150]), [k * NS // 10 for k in range(1, 301)],
+                                [float(v) for v in 0.8 * np.sin(0.6 * np.arange(1, 301) / 10)])
     for i, s in enumerate(samples):
+        if i == 2150:
+            one.on_forecast(radar)
         expected.append(one.on_sample(*s) + one.take_prediction())
         if i in ask:
             statuses[i] = [(st.name, st.level[0], st.message, {kv.key: kv.value for kv in st.values})
@@ -355,7 +361,9 @@ def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bu
         return False
 
     got = []
-    for lo, hi in ((0, 1), (1, 333), (333, 1050), (1050, 2300)):
+    for lo, hi in ((0, 1), (1, 333), (333, 1050), (1050, 2150), (2150, 2300)):
+        if lo == 2150:
+            blk.on_forecast(radar)                 # a replay cuts its block where a forecast comes
         got += list(blk.on_samples(samples[lo:hi], statuses_due=due))
     assert len(got) == len(expected)
     n_predictions = n_refused = 0
@@ -372,7 +380,7 @@ def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bu
         else:
             assert out.statuses is None
     assert blk.reinitialisations == one.reinitialisations == 1
-    assert n_refused >= 3 and n_predictions > 50 and blk.predictor.ready
+    assert n_refused >= 3 and n_predictions > 50 and blk.predictor.ready and blk.forecasts_received == 1
     assert blk.stream.stats.bridged == one.stream.stats.bridged >= 1
     # what the caller will not keep is not built
     again = make(params, bundled_db, radiation, ar_window=100.0)

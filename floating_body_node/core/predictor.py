@@ -222,11 +222,12 @@ LIFT_MAP_MAX_BYTES = 128 * 2 ** 20
 class Predictor:
     """Live predictor over one :class:`.simulator.Simulator` (whose state it advances).
 
-    Samples come one at a time (:meth:`push`, the node) or by blocks
+    Samples come one at a time (:meth:`push`, :meth:`nowcast`: the node,
+    which must answer each sample within a millisecond) or by blocks
     (:meth:`advance`, the replay); nowcasts and predictions of the points a
     block passed are then made all at once (:meth:`nowcasts`,
-    :meth:`predictions`).  Both routes do the same arithmetic on arrays of
-    one or many rows: they agree to round-off.
+    :meth:`predictions`).  The two routes are the same equations, the block
+    one in fewer, larger array operations: they agree to round-off (tested).
 
     Parameters
     ----------
@@ -414,8 +415,30 @@ class Predictor:
         The outputs returned are those of the confirmed step ``n - n_lead``
         (exact given the samples so far; NaN while that step is before the
         first sample).  Use :meth:`nowcast` or :meth:`predict` for now and ahead.
+        The one-sample route of :meth:`advance` (the live node's): the same
+        steps with as few array operations as one sample needs.
         """
-        return self.advance(np.array([eta], dtype=float))[0][0]
+        if not np.isfinite(eta):
+            raise FloatingBodyError(f"elevation sample must be finite, found {eta}")
+        hist = self.history
+        hist.push(float(eta))
+        if hist.count <= self.n_lead:
+            # the confirmed time n - n_lead is before the first sample: the vessel is
+            # at rest there, as in a whole-record run that starts with this sample
+            self._point = StatePoint(hist.count, self._point.xi, self._ar, self.refit_count)
+            return np.full(len(self.sim.system.y0), np.nan)
+        force = np.zeros(self._n_inputs)
+        force[self._active] = hist.last(self.n_taps) @ self._taps_rev
+        self.sim.align(force)
+        xi_c = self.sim.xi.copy()                     # xi_c, before the force at c is applied
+        y = self.sim.step(force)
+        self._since_refit += 1
+        if hist.count >= self.forecaster.n_history // 2 and (self._since_refit >= self.refit_steps
+                                                             or not self.forecaster.ready):
+            self._since_refit = 0
+            self._refit(hist.count)
+        self._point = StatePoint(hist.count, xi_c, self._ar, self.refit_count)
+        return y
 
     def advance(self, etas: np.ndarray, marks=None) -> tuple[np.ndarray, list[StatePoint]]:
         """Take the next elevation samples [m] (one per step): the confirmed outputs and the points asked for.
@@ -520,10 +543,24 @@ class Predictor:
         return self._futures([self._point], n_future, [forecast])[0]
 
     # -- now --------------------------------------------------------------------------------------
-    def nowcast(self, forecast: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Outputs at the latest sample time (mean, std), (n_outputs,) each."""
-        mean, std = self.nowcasts([self._point], [forecast], with_std=True)
-        return mean[0], std[0]
+    def nowcast(self, forecast: np.ndarray | None = None, with_std: bool = True
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Outputs at the latest sample time (mean, std), (n_outputs,) each (std None if not asked for).
+
+        The one-point route of :meth:`nowcasts` (the live node's, at every sample).
+        """
+        point, fc = self._point, self.forecaster
+        mean = (point.xi @ self._free_now_t + self.history.last(self._n_known) @ self._g_now_known_t
+                + self.sim.system.y0)
+        ar = point.ar
+        if forecast is not None:
+            mean += self._futures([point], self.n_lead, [forecast])[0] @ self._g_now_future.T
+        elif ar is not None:
+            recent = self.history.last(fc.order * fc.k)[::-1][::fc.k]
+            mean += (recent - ar.fit.mean) @ ar.g_ar.T + ar.g_mean * ar.fit.mean
+        if not with_std:
+            return mean, None
+        return mean, self._std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast))[0]
 
     def nowcasts(self, points: list[StatePoint], forecasts=None, with_std: bool = False):
         """Outputs at each point's sample time: mean (len(points), ny), and std (or None)."""

@@ -36,6 +36,7 @@ class ParameterSpec:
     read_only: bool = False
     length: int | None = None        # for lists of fixed length
     kind_if_unset: str = ""          # the type of a parameter whose default is None (not set)
+    choices: tuple[str, ...] = ()    # for strings: the values allowed (empty: any)
 
     @property
     def kind(self) -> str:
@@ -103,7 +104,8 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "thread of the node", read_only=True),
     ParameterSpec("record_path", "", "bag directory to create; empty: floating_body_<UTC date-time> in the "
                   "working directory", read_only=True),
-    ParameterSpec("record_compression", "zstd", "chunk compression: zstd or none", read_only=True),
+    ParameterSpec("record_compression", "zstd", "chunk compression: zstd or none", read_only=True,
+                  choices=("zstd", "none")),
     ParameterSpec("record_max_file_size", 0, "start a new .mcap file after this many bytes; 0: never",
                   0, None, read_only=True),
     ParameterSpec("record_max_duration", 0.0, "start a new .mcap file after this many seconds; 0: never",
@@ -119,6 +121,9 @@ SPECS: tuple[ParameterSpec, ...] = (
                   0.05, 10.0, read_only=True),
     ParameterSpec("diagnostics_period", 1.0, "period of the /diagnostics messages [s]", 0.1, 60.0,
                   read_only=True),
+    ParameterSpec("executor", "events", "how the node waits for its callbacks: events (rclpy's C++ "
+                  "EventsExecutor: the sample reaches the callback sooner) or single_threaded (rclpy's "
+                  "Python SingleThreadedExecutor)", read_only=True, choices=("events", "single_threaded")),
 )
 
 SPEC_BY_NAME = {spec.name: spec for spec in SPECS}
@@ -141,6 +146,8 @@ def check_value(name: str, value: Any) -> Any:
     if kind == "str":
         if not isinstance(value, str):
             raise ParameterError(f"{where} must be a string, found {value!r}")
+        if spec.choices and value not in spec.choices:
+            raise ParameterError(f"{where} must be one of {', '.join(spec.choices)}, found {value!r}")
         return value
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):

@@ -356,16 +356,43 @@ class VesselPipeline:
             t_ns, z, frame = cv.elevation_of(msg)
         return self.on_sample(t_ns, z, frame, arrival_ns)
 
-    def on_sample(self, t_ns: int, z: float, frame: str = "", arrival_ns: int | None = None) -> list[Outgoing]:
+    def on_sample(self, t_ns: int, z: float, frame: str = "", arrival_ns: int | None = None,
+                  early: Callable[[str, Any], None] | None = None) -> list[Outgoing]:
         """One elevation sample: stamp [ns], elevation [m], frame id; the messages to publish.
 
         A due prediction is left for :meth:`prediction_job` (the node runs it
-        in a worker thread, after the motions are out).
+        in a worker thread, after the motions are out).  ``early(topic, msg)``
+        is given ``motions`` as soon as it is built, before the other messages
+        are (the node publishes it there: the round trip an operator sees);
+        it is in the list returned too.
         """
         t_start = time.perf_counter()
-        out = next(iter(self._samples([(t_ns, z, frame, arrival_ns)], keep=None, predict=False)))
+        update = self.stream.add(t_ns, z, frame, arrival_ns)
+        if update.rejected is not None or not update.times_ns:
+            return []
+        if update.restarted and update.gap_s > 0:
+            self._reinitialise(update.gap_s)
+        # the one-sample route of on_samples (tested equal): the steps, then the nowcast of the last
+        pred = self.predictor
+        for zk in update.elevations:
+            confirmed = pred.push(zk)
+        t_now = update.times_ns[-1]
+        t0 = time.perf_counter()
+        now, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
+        out = self._sample_messages(t_now, now, confirmed, early=early)
+        if self._prediction_now(t_now):
+            self._prediction_due = t_now
+        self.step_timing.add(time.perf_counter() - t0)
         self.sample_timing.add(time.perf_counter() - t_start)
-        return out.messages
+        return out
+
+    def _prediction_now(self, t_now: int) -> bool:
+        """Whether a prediction is due at the grid time ``t_now`` (every 1 / prediction_rate of input time)."""
+        rate = self.params["prediction_rate"]
+        if rate > 0 and (self._next_prediction_ns is None or t_now >= self._next_prediction_ns):
+            self._next_prediction_ns = t_now + int(round(1e9 / rate))
+            return True
+        return False
 
     def on_samples(self, samples, keep: Callable[[str, int], bool] | None = None,
                    trajectories: Callable[[int], bool] | None = None,
@@ -387,14 +414,12 @@ class VesselPipeline:
           that sample's output carries the diagnostic statuses as they were
           after it (:meth:`statuses`, without timings), as plain tuples.
         """
-        return self._samples(samples, keep, True, trajectories, statuses_due)
+        return self._samples(samples, keep, trajectories, statuses_due)
 
-    def _samples(self, samples, keep, predict: bool, trajectories=None, statuses_due=None
-                 ) -> Iterator[SampleOutput]:
+    def _samples(self, samples, keep, trajectories, statuses_due) -> Iterator[SampleOutput]:
         etas: list[float] = []
         plan: list[_Planned | None] = []
         inputs: dict[int, tuple] = {}               # plan index -> the input's status after that sample
-        rate = self.params["prediction_rate"]
         for t_ns, z, frame, arrival_ns in samples:
             update = self.stream.add(t_ns, z, frame, arrival_ns)
             if update.restarted and update.gap_s > 0 and update.rejected is None:
@@ -405,13 +430,7 @@ class VesselPipeline:
             if update.rejected is None and update.times_ns:
                 etas.extend(update.elevations)
                 t_now = update.times_ns[-1]
-                entry = _Planned(t_now, len(etas) - 1, self._forecast_after(t_now))
-                if rate > 0 and (self._next_prediction_ns is None or t_now >= self._next_prediction_ns):
-                    self._next_prediction_ns = t_now + int(round(1e9 / rate))
-                    if predict:
-                        entry.predict = True
-                    else:
-                        self._prediction_due = t_now
+                entry = _Planned(t_now, len(etas) - 1, self._forecast_after(t_now), self._prediction_now(t_now))
             if statuses_due is not None and arrival_ns is not None and statuses_due(arrival_ns):
                 inputs[len(plan)] = self._input_status(arrival_ns)
             plan.append(entry)
@@ -498,9 +517,10 @@ class VesselPipeline:
         self.log("warn", self.last_event)
 
     # -- messages --------------------------------------------------------------------------------
-    def _sample_messages(self, t_ns: int, now: np.ndarray, confirmed: np.ndarray, keep=None) -> list[Outgoing]:
+    def _sample_messages(self, t_ns: int, now: np.ndarray, confirmed: np.ndarray, keep=None, early=None
+                         ) -> list[Outgoing]:
         """A sample's messages: its outputs now and, once there is one, the confirmed step ``lead_time`` behind."""
-        out = self.now_messages(t_ns, now) if keep is None or keep("motions", t_ns) else []
+        out = self.now_messages(t_ns, now, early) if keep is None or keep("motions", t_ns) else []
         if not np.all(np.isfinite(confirmed)):
             return out
         t_c = t_ns - self.predictor.n_lead * self.stream.dt_ns
@@ -520,13 +540,14 @@ class VesselPipeline:
                                                                         effort=confirmed[self._sectional])))
         return out
 
-    def now_messages(self, t_ns: int, outputs: np.ndarray) -> list[Outgoing]:
+    def now_messages(self, t_ns: int, outputs: np.ndarray, early=None) -> list[Outgoing]:
         """The per-step messages (CDR bytes) of one row of outputs (:mod:`..core.model` order) at ``t_ns``."""
         p = self.params
         body, earth = p["body_frame"], p["earth_frame"]
-        out: list[Outgoing] = [
-            ("motions", cv.joint_state_cdr(t_ns, body, self.dof_names, outputs[self._q], outputs[self._qd])),
-        ]
+        motions = cv.joint_state_cdr(t_ns, body, self.dof_names, outputs[self._q], outputs[self._qd])
+        if early is not None:
+            early("motions", motions)
+        out: list[Outgoing] = [("motions", motions)]
         if self.has_crane:
             loads = outputs[self._loads]
             out.append(("loads", cv.joint_state_cdr(t_ns, body, cv.LOAD_OUTPUTS, effort=loads)))

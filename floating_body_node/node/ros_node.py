@@ -11,6 +11,7 @@ effort, which matches both sensor-data (best-effort) and reliable publishers.
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import threading
@@ -164,20 +165,32 @@ class FloatingBodyNode(Node):
 
     def _handle_elevation(self, data: bytes) -> None:
         now = self._now_ns()
-        if self.recorder is not None:
-            self.recorder.write_raw(self._resolved["wave_elevation"], data, now)
+        try:
+            self._process_elevation(data, now)
+        finally:
+            # what arrived is recorded whatever became of it (after the motions are out)
+            if self.recorder is not None:
+                self.recorder.write_raw(self._resolved["wave_elevation"], data, now)
+
+    def _process_elevation(self, data: bytes, now: int) -> None:
         try:
             t_ns, z, frame = cv.elevation_of_cdr(data)            # the replay decodes with the same code
         except ValueError as exc:  # a malformed message must not stop the node
             self.get_logger().warning(f"wave_elevation: cannot decode a message: {exc}", throttle_duration_sec=5.0)
             return
         before = self.pipeline.stream.stats.rejected.copy()
-        outgoing = self.pipeline.on_sample(t_ns, z, frame, arrival_ns=now)
+        early: list[str] = []
+
+        def publish_now(topic: str, msg) -> None:
+            self._output_publishers[topic].publish(msg)
+            early.append(topic)
+
+        outgoing = self.pipeline.on_sample(t_ns, z, frame, arrival_ns=now, early=publish_now)
+        self._publish(outgoing, now, published=len(early))
         if self.pipeline.stream.stats.rejected != before:
             reason = (self.pipeline.stream.stats.rejected - before).most_common(1)[0][0]
             self.get_logger().warning(f"wave_elevation sample refused ({reason}): stamp {t_ns * 1e-9:.3f} s, "
                                       f"z = {z}, frame '{frame}'", throttle_duration_sec=5.0)
-        self._publish(outgoing, now)
         if self.pipeline.prediction_due:
             job = self.pipeline.prediction_job()
             if self._prediction_busy.is_set():
@@ -203,8 +216,9 @@ class FloatingBodyNode(Node):
         except Exception as exc:  # noqa: BLE001 - a bad forecast is ignored, said, counted
             self.get_logger().warning(f"wave_forecast ignored: {exc}", throttle_duration_sec=5.0)
 
-    def _publish(self, outgoing, now_ns: int) -> None:
-        for topic, msg in outgoing:
+    def _publish(self, outgoing, now_ns: int, published: int = 0) -> None:
+        """Publish the messages (but the first ``published``, out already) and record them all."""
+        for topic, msg in outgoing[published:]:
             self._output_publishers[topic].publish(msg)
         if self.recorder is not None:
             for topic, msg in outgoing:
@@ -229,6 +243,26 @@ class FloatingBodyNode(Node):
         self._prediction_worker.shutdown(wait=True)
         if self.recorder is not None:
             self.recorder.close()
+
+
+def spin(node: Node, executor: str) -> None:
+    """Run the node's callbacks until shutdown, with the executor the ``executor`` parameter names.
+
+    rclpy's ``EventsExecutor`` (C++, experimental in Jazzy) takes a sample to
+    its callback sooner than the Python ``SingleThreadedExecutor``, which
+    rebuilds its wait set of every subscription, timer and parameter service
+    at each wake.  Its ``spin()`` polls without sleeping in this rclpy
+    (a core at 100 %), so it is driven by ``spin_once`` with a timeout.
+    """
+    if executor == "single_threaded":
+        rclpy.spin(node)
+        return
+    from rclpy.experimental import EventsExecutor
+
+    events = EventsExecutor(context=node.context)
+    events.add_node(node)
+    while node.context.ok():
+        events.spin_once(timeout_sec=0.5)
 
 
 def main(args: list[str] | None = None) -> int:
@@ -256,15 +290,10 @@ def main(args: list[str] | None = None) -> int:
                 print(f"floating_body_node: error: {type(exc).__name__}: {exc}", file=sys.stderr)
                 return 2
             raise
-        import os
-        if os.environ.get("FB_EXECUTOR", "events") == "events":
-            from rclpy.experimental import EventsExecutor
-            executor = EventsExecutor()
-            executor.add_node(node)
-            while rclpy.ok():
-                executor.spin_once(timeout_sec=0.5)
-        else:
-            rclpy.spin(node)
+        # the objects built so far (the model, its matrices, rclpy's) live as long as the node: out of
+        # the cyclic collector's way, so that its passes stay short beside the sample callbacks
+        gc.freeze()
+        spin(node, node.pipeline.params["executor"])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
