@@ -346,6 +346,8 @@ def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bu
         if i == 2150:
             one.on_forecast(radar)
         expected.append(one.on_sample(*s) + one.take_prediction())
+        if i % 3:
+            one.prepare_next()                     # as the node: the next nowcast summed ahead (mostly)
         if i in ask:
             statuses[i] = [(st.name, st.level[0], st.message, {kv.key: kv.value for kv in st.values})
                            for st in one.statuses(s[3], timings=False)]

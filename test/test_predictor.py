@@ -213,7 +213,7 @@ def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, 
             pred_one[k] = one.predict()
     sizes = [1, 2, 597, 1, 1000, 1, 1998]
     assert sum(sizes) == n
-    y_blk, points = [], {}
+    y_blk = []
     start = 0
     for size in sizes:
         inside = [k - start for k in marks if start <= k < start + size]
@@ -258,3 +258,28 @@ def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, 
     np.testing.assert_allclose(blocks.forecaster.fit_result.coef, one.forecaster.fit_result.coef, rtol=1e-12)
     found = sum(p.lift_window.found for p in pred_one.values())
     assert len(pred_one) >= 20 and 0 < found < len(pred_one)
+
+
+def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, radiation, sea):
+    """next_nowcast() before a sample z, a + b z, is push(z) then nowcast(), to round-off; None where the
+    next push is not a plain step (before the lead time is filled, a refit due, a rebuild pending)."""
+    from floating_body_node.core.model import Crane
+
+    pred = Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), ar_window_s=120.0)
+    checked = skipped = 0
+    for k, eta in enumerate(sea[:3000]):
+        if k == 2500:
+            pred.sim.set_crane(Crane(400000.0, 31.0, (30.0, 12.0, 45.0)))
+            pred.rebuild()
+        ahead = pred.next_nowcast()
+        pred.push(eta)
+        if ahead is None:
+            skipped += 1
+            assert k < pred.n_lead or pred._since_refit == 0 or k == 2500 or not pred.ready
+            continue
+        mean, _ = pred.nowcast()
+        scale = np.maximum(np.abs(mean), 1.0)
+        assert np.all(np.abs(ahead[0] + ahead[1] * eta - mean) <= 1e-11 * scale), k
+        checked += 1
+    # skipped: the lead time, the steps that try a first fit (from 60 s until 4 p coarse samples), the refits
+    assert checked > 1500 and pred.n_lead < skipped < pred.n_lead + 800

@@ -440,6 +440,34 @@ class Predictor:
         self._point = StatePoint(hist.count, xi_c, self._ar, self.refit_count)
         return y
 
+    def next_nowcast(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(a, b)``: the nowcast after the next sample ``z`` is ``a + b z`` (ny each), made ahead.
+
+        The nowcast is linear in the confirmed state, the known samples and the
+        AR state, and the next sample enters it through the newest tap and the
+        newest AR lag only, so everything else can be summed before the sample
+        comes (the node does so after publishing a sample, to answer the next
+        one sooner).  None when the next :meth:`push` is not a plain step: the
+        confirmed time still before the first sample, a refit due, a rebuild
+        pending.  Equal to :meth:`push` then :meth:`nowcast` to round-off.
+        """
+        hist, fc = self.history, self.forecaster
+        count = hist.count + 1
+        refit = count >= fc.n_history // 2 and (self._since_refit + 1 >= self.refit_steps or not fc.ready)
+        if count <= self.n_lead or refit or self.sim._pending_g2 is not None:
+            return None
+        g = self._g_now_known_t                                          # (n_known, ny)
+        a = self.sim.xi @ self._free_now_t + hist.last(self._n_known - 1) @ g[:-1] + self.sim.system.y0
+        b = g[-1].copy()
+        ar = self._ar
+        if ar is not None:
+            # the AR state after z: z, then every k-th sample back from k samples before it
+            older = hist.last(fc.order * fc.k)[::-1][fc.k - 1::fc.k][:fc.order - 1]
+            m = ar.fit.mean
+            a += (older - m) @ ar.g_ar[:, 1:].T - m * ar.g_ar[:, 0] + ar.g_mean * m
+            b += ar.g_ar[:, 0]
+        return a, b
+
     def advance(self, etas: np.ndarray, marks=None) -> tuple[np.ndarray, list[StatePoint]]:
         """Take the next elevation samples [m] (one per step): the confirmed outputs and the points asked for.
 

@@ -215,6 +215,7 @@ class VesselPipeline:
         self.has_sections = bool(self.section_names)
         self._sectional = np.array([idx[k] for k in self.section_names], dtype=int)
         self._forecast: tuple[np.ndarray, np.ndarray] | None = None
+        self._next_nowcast: tuple | None = None       # (predictor, samples so far, a, b): prepare_next
         self._next_prediction_ns: int | None = None
         self._prediction_due: int | None = None
         self.step_timing = Timing.new("step")
@@ -295,6 +296,7 @@ class VesselPipeline:
         extra = self._extra_damping_from(new) if "extra_damping" in checked else None
         t0 = time.perf_counter()
         self.params = new
+        self._next_nowcast = None
         if crane is not None:
             self.sim.set_crane(crane)
         if extra is not None:
@@ -374,17 +376,37 @@ class VesselPipeline:
             self._reinitialise(update.gap_s)
         # the one-sample route of on_samples (tested equal): the steps, then the nowcast of the last
         pred = self.predictor
+        t_now = update.times_ns[-1]
+        ahead, self._next_nowcast = self._next_nowcast, None
+        now = out = None
+        if (ahead is not None and ahead[0] is pred and ahead[1] == pred.history.count
+                and len(update.elevations) == 1 and self._forecast is None):
+            # made after the previous sample: the motions go out before the step is taken
+            now = ahead[2] + ahead[3] * update.elevations[0]
+            out = self.now_messages(t_now, now, early)
         for zk in update.elevations:
             confirmed = pred.push(zk)
-        t_now = update.times_ns[-1]
         t0 = time.perf_counter()
-        now, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
-        out = self._sample_messages(t_now, now, confirmed, early=early)
+        if now is None:
+            now, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
+            out = self._sample_messages(t_now, now, confirmed, early=early)
+        else:
+            out += self._sample_messages(t_now, now, confirmed, keep=lambda topic, stamp: topic != "motions")
         if self._prediction_now(t_now):
             self._prediction_due = t_now
         self.step_timing.add(time.perf_counter() - t0)
         self.sample_timing.add(time.perf_counter() - t_start)
         return out
+
+    def prepare_next(self) -> None:
+        """Sum ahead what the next sample's nowcast needs (:meth:`..core.predictor.Predictor.next_nowcast`).
+
+        The node calls it after a sample's messages are out; :meth:`on_sample`
+        uses it if nothing changed meanwhile (a parameter, a forecast, a gap).
+        """
+        pred = self.predictor
+        ahead = pred.next_nowcast() if self._forecast is None else None
+        self._next_nowcast = None if ahead is None else (pred, pred.history.count, *ahead)
 
     def _prediction_now(self, t_now: int) -> bool:
         """Whether a prediction is due at the grid time ``t_now`` (every 1 / prediction_rate of input time)."""

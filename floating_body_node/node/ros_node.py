@@ -198,6 +198,7 @@ class FloatingBodyNode(Node):
             else:
                 self._prediction_busy.set()
                 self._prediction_worker.submit(self._run_prediction, job, now)
+        self.pipeline.prepare_next()                   # the next sample's nowcast, summed ahead
 
     def _run_prediction(self, job, now_ns: int) -> None:
         try:
