@@ -53,6 +53,9 @@ class RecorderProcess:
                  send_interval_s: float = 0.1) -> None:
         self.path = str(path)
         self.send_interval_s = float(send_interval_s)
+        # True: a write sends the batch once it is due; the node sets False and sends it itself between
+        # samples (flush_pending), so that the writer never wakes while a sample's outputs go out
+        self.send_inline = True
         self._last_send = time.monotonic()
         self.log = log or (lambda level, message: None)
         self.messages = 0
@@ -121,8 +124,14 @@ class RecorderProcess:
             self._out += FRAME.pack(self._index[topic], int(log_time_ns), len(data))
             self._out += data
             self.messages += 1
-            if len(self._out) >= _BATCH_BYTES or time.monotonic() - self._last_send >= self.send_interval_s:
+            if len(self._out) >= _BATCH_BYTES or (self.send_inline and
+                                                   time.monotonic() - self._last_send >= self.send_interval_s):
                 self._send()
+
+    @property
+    def send_due(self) -> bool:
+        """True when a batch waits longer than ``send_interval_s`` (the node then sends it at a quiet moment)."""
+        return bool(self._out) and time.monotonic() - self._last_send >= self.send_interval_s
 
     def _send(self) -> None:
         self._last_send = time.monotonic()

@@ -47,6 +47,8 @@ _ROS_TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARA
               "str": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
               "float_list": ParameterType.PARAMETER_DOUBLE_ARRAY}
 _UNSET = {"float": Parameter.Type.DOUBLE, "float_list": Parameter.Type.DOUBLE_ARRAY}
+#: How long after a sample its background work (a prediction, a batch for the writer process) starts [s].
+QUIET_DELAY_S = 0.002
 
 
 def _message_class(type_name: str):
@@ -108,6 +110,7 @@ class FloatingBodyNode(Node):
         self._prediction_busy = threading.Event()
         self.predictions_skipped = 0
         self.callback_timing = Timing.new("callback")
+        self._last_sample = time.monotonic()
         self.create_subscription(self._input_types["wave_elevation"], "wave_elevation", self._on_elevation,
                                  INPUT_QOS, raw=True)
         self.create_subscription(self._input_types["wave_forecast"], "wave_forecast", self._on_forecast,
@@ -115,8 +118,10 @@ class FloatingBodyNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(values["diagnostics_period"], self._publish_diagnostics)
         if isinstance(self.recorder, RecorderProcess):
-            # the batch of recorded messages goes to the writer process at least this often
-            self.create_timer(self.recorder.send_interval_s, self.recorder.flush_pending)
+            # the batch of recorded messages goes to the writer process between samples (_after_sample),
+            # and from this timer when no samples come
+            self.recorder.send_inline = False
+            self.create_timer(self.recorder.send_interval_s, self._flush_if_idle)
         sim = self.pipeline.sim
         self.get_logger().info(
             f"floating_body: {len(self.pipeline.dof_names)} modes, {sim.model.n_states} states, dt {sim.dt} s, "
@@ -157,6 +162,7 @@ class FloatingBodyNode(Node):
         return self.get_clock().now().nanoseconds
 
     def _on_elevation(self, data: bytes) -> None:
+        self._last_sample = time.monotonic()
         t_start = time.perf_counter()
         try:
             self._handle_elevation(data)
@@ -191,14 +197,35 @@ class FloatingBodyNode(Node):
             reason = (self.pipeline.stream.stats.rejected - before).most_common(1)[0][0]
             self.get_logger().warning(f"wave_elevation sample refused ({reason}): stamp {t_ns * 1e-9:.3f} s, "
                                       f"z = {z}, frame '{frame}'", throttle_duration_sec=5.0)
+        job = None
         if self.pipeline.prediction_due:
             job = self.pipeline.prediction_job()
             if self._prediction_busy.is_set():
                 self.predictions_skipped += 1          # the last one is still running: skip, say so
+                job = None
             else:
                 self._prediction_busy.set()
-                self._prediction_worker.submit(self._run_prediction, job, now)
+        send = isinstance(self.recorder, RecorderProcess) and self.recorder.send_due
+        if job is not None or send:
+            self._prediction_worker.submit(self._after_sample, job, send, now)
         self.pipeline.prepare_next()                   # the next sample's nowcast, summed ahead
+
+    def _after_sample(self, job, send: bool, now_ns: int) -> None:
+        """A sample's background work, once its outputs had time to reach their subscribers.
+
+        On two cores, a prediction (milliseconds) or the writer process woken
+        by a batch, started at once, would compete with the subscribers taking
+        the motions just published; :data:`QUIET_DELAY_S` later they are done.
+        """
+        time.sleep(QUIET_DELAY_S)
+        if send:
+            self.recorder.flush_pending()
+        if job is not None:
+            self._run_prediction(job, now_ns)
+
+    def _flush_if_idle(self) -> None:
+        if time.monotonic() - self._last_sample > 2 * self.recorder.send_interval_s:
+            self.recorder.flush_pending()
 
     def _run_prediction(self, job, now_ns: int) -> None:
         try:
