@@ -108,15 +108,16 @@ class _Target:
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.ctx)
 
-    def result(self, expect_predictions: bool, windows: list[tuple[float, float]]) -> dict:
+    def result(self, expect_predictions: bool, windows: list[tuple[float, float]], rate_hz: float) -> dict:
         lat = np.array([self.received[s] - self.sent[s] for s in self.sent if s in self.received]) * 1e3
         out = {"sent": len(self.sent), "with_motions": len(lat), "dropped": len(self.sent) - len(lat),
                "rt_p50_ms": np.median(lat) if len(lat) else np.nan,
                "rt_p99_ms": np.quantile(lat, 0.99) if len(lat) else np.nan,
                "rt_max_ms": lat.max() if len(lat) else np.nan}
         if expect_predictions:
+            # per second of input (the node's stamps run on only while it is sent samples)
             inside = sum(1 for t in self.predictions if any(lo <= t <= hi for lo, hi in windows))
-            out["prediction_hz"] = inside / sum(hi - lo for lo, hi in windows)
+            out["prediction_hz"] = inside / (len(self.sent) / rate_hz)
             for msg in reversed(self.diagnostics):
                 values = {kv.key: kv.value for st in msg.status for kv in st.values}
                 if "callback_p99_us" in values:
@@ -169,7 +170,7 @@ def measure(envs: dict[str, dict[str, str]], rate_hz: float, duration_s: float, 
         time.sleep(0.2)                                   # the segment's last replies
         windows[target.name].append((t0, time.perf_counter()))
     time.sleep(2.0)
-    out = {name: t.result(name == "floating_body", windows[name]) for name, t in targets.items()}
+    out = {name: t.result(name == "floating_body", windows[name], rate_hz) for name, t in targets.items()}
     for t in targets.values():
         t.close()
     return out
