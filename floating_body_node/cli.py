@@ -131,8 +131,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     summary = replay(args.input, args.output, params, hindcast=args.hindcast, heading_deg=args.heading,
                      topic=args.topic, progress=not args.no_progress and sys.stderr.isatty())
     rejected = sum(summary.rejected.values())
-    print(f"replayed {summary.samples} samples ({summary.record_s:.0f} s of record) in {summary.wall_s:.1f} s "
-          f"(x{summary.real_time_factor:.0f} real time), heading {summary.heading_deg:g} deg from "
+    print(f"replayed {summary.samples} samples ({summary.record_s:.0f} s of record) in {summary.wall_s:.1f} s: "
+          f"{summary.setup_s:.1f} s to load the database and build the model, then x"
+          f"{summary.replay_real_time_factor:.0f} real time; heading {summary.heading_deg:g} deg from "
           f"{summary.heading_source}; {rejected} samples refused; wrote {summary.messages_written} messages "
           f"to {summary.output}")
     return 0

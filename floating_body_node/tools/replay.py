@@ -52,11 +52,18 @@ class ReplaySummary:
     heading_deg: float
     heading_source: str
     rejected: dict
+    setup_s: float = 0.0     # of wall_s: loading the database and building the model (0 for a given pipeline)
 
     @property
     def real_time_factor(self) -> float:
         """Seconds of record replayed per second of wall time."""
         return self.record_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+    @property
+    def replay_real_time_factor(self) -> float:
+        """The same without the set-up: the replay itself (reading, the node's pipeline, writing)."""
+        run = self.wall_s - self.setup_s
+        return self.record_s / run if run > 0 else float("inf")
 
 
 def _topic(topics: dict[str, str], wanted: str | None, type_name: str, suffix: str) -> str | None:
@@ -148,7 +155,9 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
         params["heading_deg"], source = bag_heading(reader), "the input bag's custom_data"
     else:
         source = "the parameters"
+    t_setup = time.perf_counter()
     pipe = pipeline or VesselPipeline(params, log=log)
+    setup_s = time.perf_counter() - t_setup if pipeline is None else 0.0
     if pipeline is not None and pipe.params["heading_deg"] != params["heading_deg"]:
         pipe.set_parameters({"heading_deg": params["heading_deg"]})   # a new excitation filter: 0.3 s
     prefix = "/"
@@ -277,7 +286,7 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     st = pipe.stream.stats
     return ReplaySummary(str(output_path), samples, forecasts, recorder.messages,
                          (last_stamp - first_stamp) * 1e-9, time.perf_counter() - t_wall,
-                         float(params["heading_deg"]), source, dict(st.rejected))
+                         float(params["heading_deg"]), source, dict(st.rejected), setup_s)
 
 
 def _write_hindcast(pipe: VesselPipeline, recorder: Recorder, times: list, elevations: list, log_times: list
