@@ -189,18 +189,11 @@ def _output_basis(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _apply(h_spec: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
-    """``sum_a h_spec[a, f, y] u_spec[f, a]``: the frequency response on the excited force columns."""
-    out = h_spec[0] * u_spec[:, 0, None]
+    """``sum_a h_spec[a, f, y] u_spec[..., f, a]``: the frequency response on the excited force columns,
+    for one force spectrum (f, a) or many (n, f, a)."""
+    out = h_spec[0] * u_spec[..., 0, None]
     for a in range(1, len(h_spec)):
-        out += h_spec[a] * u_spec[:, a, None]
-    return out
-
-
-def _apply_many(h_spec: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
-    """:func:`_apply` for many force spectra at once: ``u_spec`` (n, f, a) -> (n, f, y)."""
-    out = h_spec[0][None] * u_spec[:, :, 0, None]
-    for a in range(1, len(h_spec)):
-        out += h_spec[a][None] * u_spec[:, :, a, None]
+        out += h_spec[a] * u_spec[..., a, None]
     return out
 
 
@@ -708,7 +701,7 @@ class Predictor:
         """The lift rows at the points (n, n_points, 3), without ``y0``, from the states now and the force spectra."""
         pts, n2 = self._points, self._n_fft_h
         workers = 2 if len(xi_now) >= 16 else 1
-        y_lift = sfft.irfft(_apply_many(self._h_spec_lift, u_spec), n2, axis=1, workers=workers)
+        y_lift = sfft.irfft(_apply(self._h_spec_lift, u_spec), n2, axis=1, workers=workers)
         return (xi_now @ self._free_lift_t).reshape(len(xi_now), len(pts), -1) + y_lift[:, pts - self.n_lead]
 
     def _lift_map(self) -> tuple[np.ndarray, np.ndarray] | None:
