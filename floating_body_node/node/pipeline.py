@@ -391,7 +391,7 @@ class VesselPipeline:
             now, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
             out = self._sample_messages(t_now, now, confirmed, early=early)
         else:
-            out += self._sample_messages(t_now, now, confirmed, keep=lambda topic, stamp: topic != "motions")
+            out += self._confirmed_messages(t_now, confirmed)
         if self._prediction_now(t_now):
             self._prediction_due = t_now
         self.step_timing.add(time.perf_counter() - t0)
@@ -500,20 +500,18 @@ class VesselPipeline:
         """True when :meth:`take_prediction` has a prediction to make."""
         return self._prediction_due is not None
 
-    def prediction_job(self, trajectories: bool = True) -> Callable[[], list[Outgoing]] | None:
+    def prediction_job(self) -> Callable[[], list[Outgoing]] | None:
         """The prediction due after the last sample, as a job that may run in another thread.
 
         The job predicts from a snapshot of the predictor taken now, so the
         samples that arrive meanwhile do not change it; None if none is due.
-        ``trajectories=False`` leaves out the four trajectory messages (the
-        lift window still comes).
         """
         if self._prediction_due is None:
             return None
         t_ns, self._prediction_due = self._prediction_due, None
         snapshot = self.predictor.snapshot()
         forecast = self._forecast_after(t_ns)
-        return lambda: self._predict(snapshot, t_ns, forecast, trajectories)
+        return lambda: self._predict(snapshot, t_ns, forecast)
 
     def take_prediction(self) -> list[Outgoing]:
         """The prediction messages due after the last sample (none if none is due), computed now.
@@ -543,12 +541,17 @@ class VesselPipeline:
                          ) -> list[Outgoing]:
         """A sample's messages: its outputs now and, once there is one, the confirmed step ``lead_time`` behind."""
         out = self.now_messages(t_ns, now, early) if keep is None or keep("motions", t_ns) else []
+        return out + self._confirmed_messages(t_ns, confirmed, keep)
+
+    def _confirmed_messages(self, t_ns: int, confirmed: np.ndarray, keep=None) -> list[Outgoing]:
+        """The ``/confirmed`` messages of the step ``lead_time`` behind the sample at ``t_ns`` (none before one)."""
         if not np.all(np.isfinite(confirmed)):
-            return out
+            return []
         t_c = t_ns - self.predictor.n_lead * self.stream.dt_ns
         if keep is not None and not keep("motions/confirmed", t_c):
-            return out
+            return []
         body = self.params["body_frame"]
+        out: list[Outgoing] = []
         out.append(("motions/confirmed", cv.joint_state_cdr(t_c, body, self.dof_names, confirmed[self._q],
                                                             confirmed[self._qd])))
         if self.has_crane:
@@ -593,10 +596,9 @@ class VesselPipeline:
         # was, so a second Simulator (its excitation filter alone takes 0.3-0.5 s) is not needed
         return self.sim.simulate_elevation(np.asarray(elevations, dtype=float), fast=True)
 
-    def _predict(self, predictor: Predictor, t_ns: int, forecast: np.ndarray | None, trajectories: bool = True
-                 ) -> list[Outgoing]:
+    def _predict(self, predictor: Predictor, t_ns: int, forecast: np.ndarray | None) -> list[Outgoing]:
         t0 = time.perf_counter()
-        prediction = predictor.predictions([predictor.point], [forecast], trajectories=trajectories)[0]
+        prediction = predictor.predictions([predictor.point], [forecast])[0]
         out = self._prediction_messages(prediction, t_ns, predictor.ready)
         self.prediction_timing.add(time.perf_counter() - t0)
         return out
