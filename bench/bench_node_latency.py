@@ -86,8 +86,10 @@ class _Target:
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.node.create_subscription(JointState, "motions", lambda m: self.received.setdefault(
             m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, time.perf_counter()), reliable)
+        # counted, not read: deserializing a trajectory of ~1200 points in Python takes milliseconds of
+        # this process's interpreter, which would delay the motions it times (during the node's turns only)
         self.node.create_subscription(JointTrajectory, "prediction",
-                                      lambda m: self.predictions.append(time.perf_counter()), reliable)
+                                      lambda m: self.predictions.append(time.perf_counter()), reliable, raw=True)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, reliable)
         self.pub = self.node.create_publisher(PointStamped, "wave_elevation", reliable)
         self.message = PointStamped

@@ -7,6 +7,7 @@ floating_body:
     time_step: 0.05              # simulator step [s]; the input is resampled to it
     horizon: 20.0                # prediction horizon [s]
     prediction_rate: 2.0         # predictions published per second [Hz]
+    prediction_process: true     # predictions in a process of their own, at low CPU priority (false: a thread)
     prediction_stride: 4         # simulator steps between published prediction points (0.2 s)
     # linear damping added per mode, in the database's mode order
     # (surge, sway, heave, roll, pitch, yaw, pendulum_alpha, pendulum_gamma) [N s/m, N m s/rad]:

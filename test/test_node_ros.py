@@ -41,6 +41,7 @@ class Listener:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
 
         for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
             os.environ[key] = env[key]
@@ -49,9 +50,10 @@ class Listener:
         self.node = rclpy.create_node("test_listener", context=self.context)
         qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
         self.messages: dict[str, list] = {"motions": [], "motions/confirmed": [], "/diagnostics": [],
-                                          "sectional_loads": []}
+                                          "sectional_loads": [], "prediction": []}
         for topic, kind in (("motions", JointState), ("motions/confirmed", JointState),
-                            ("/diagnostics", DiagnosticArray), ("sectional_loads", JointState)):
+                            ("/diagnostics", DiagnosticArray), ("sectional_loads", JointState),
+                            ("prediction", JointTrajectory)):
             self.node.create_subscription(kind, topic, lambda m, t=topic: self.messages[t].append(m), qos)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -126,6 +128,7 @@ def domain():
 def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bundled_db, radiation):
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
 
     from floating_body_node.core.simulator import Simulator
     from floating_body_node.node import conversions as cv
@@ -156,10 +159,12 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
         listener.wait(lambda: listener.diagnostic("floating_body: simulator", "wire_length_m") == "30",
                       what="the new wire length on /diagnostics")
         time.sleep(1.0)
+        process_state = listener.diagnostic("floating_body: simulator", "prediction_process")
     finally:
         code = node.stop(signal.SIGINT)
         listener.close()
     assert code == 0, node.output
+    assert process_state == "running"
     assert "Traceback" not in node.output, node.output
 
     # the bag is finalized: the strict reader opens it; what the node received is in it
@@ -191,13 +196,16 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
 
     # every nowcast = an offline pipeline, the same samples, the change after the same sample
     pipe = VesselPipeline(dict(params, ar_window=120.0), database=bundled_db, radiation=radiation)
-    offline = []
+    offline, offline_predictions = [], {}
     for i, (t, z) in enumerate(zip(t_in, z_in)):
         if i == n_phase1:
             pipe.set_parameters({"wire_length": 30.0})
-        offline.extend(deserialize_message(m, JointState)
-                       for topic, m in pipe.process(cv.elevation_message(int(t), float(z), "world"))
-                       if topic == "motions")
+        for topic, m in pipe.process(cv.elevation_message(int(t), float(z), "world")):
+            if topic == "motions":
+                offline.append(deserialize_message(m, JointState))
+            elif topic == "prediction":
+                msg = deserialize_message(m, JointTrajectory)
+                offline_predictions[int(stamps([msg])[0])] = msg
     live = listener.messages["motions"]
     assert len(live) == len(offline)
     assert np.array_equal(stamps(live), stamps(offline))
@@ -209,6 +217,18 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     a = np.array([list(m.position) for m in live])
     b = np.array([list(m.position) for m in offline])
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+    # the predictions (made in the node's prediction process) = the offline pipeline's at the same sample,
+    # before and after the change (one may be skipped while the one before is still being made)
+    live_predictions = listener.messages["prediction"]
+    assert len(live_predictions) >= 0.9 * len(offline_predictions) and len(offline_predictions) > 200
+    after_change = 0
+    for msg in live_predictions:
+        ref = offline_predictions[int(stamps([msg])[0])]
+        got_p = np.array([list(pt.positions) for pt in msg.points])
+        ref_p = np.array([list(pt.positions) for pt in ref.points])
+        assert got_p.shape == ref_p.shape and np.max(np.abs(got_p - ref_p)) <= 1e-12 * np.max(np.abs(ref_p))
+        after_change += int(stamps([msg])[0]) >= t_in[n_phase1]
+    assert after_change > 50
     # the bag holds the accepted change (not the refused ones), and a replay of the bag applies it where it
     # happened among the samples: the replay's motions are the live ones
     from floating_body_node.tools.replay import replay

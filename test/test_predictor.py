@@ -283,3 +283,32 @@ def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, ra
         checked += 1
     # skipped: the lead time, the steps that try a first fit (from 60 s until 4 p coarse samples), the refits
     assert checked > 1500 and pred.n_lead < skipped < pred.n_lead + 800
+
+
+def test_a_predictor_standing_at_a_pickled_input_predicts_what_the_original_does(bundled_db, radiation, sea):
+    """prediction_input() -> pickle -> standing_at() of a second predictor of the same vessel and settings
+    (the node's prediction process) gives the original's prediction and bands, with a radar forecast too;
+    the AR products are remade from the fit once per fit."""
+    import pickle
+
+    lift = LiftThresholds(wire_angle=np.radians(1.0), dynamic_tension=2e5)
+    original, other = (Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), ar_window_s=120.0,
+                                 lift=lift) for _ in range(2))
+    checked = 0
+    for k, eta in enumerate(sea[:3000]):
+        original.push(eta)
+        if k % 250 != 249:
+            continue
+        state = pickle.loads(pickle.dumps(original.prediction_input()))
+        assert state.products is None and (state.fit is None) == (not original.ready)
+        assert len(pickle.dumps(state)) < 200_000
+        for forecast in (None, sea[k + 1:k + 41]):
+            want = original.predict(forecast)
+            got = other.standing_at(state).predict(forecast)
+            assert np.array_equal(got.mean, want.mean) and np.array_equal(got.std, want.std, equal_nan=True)
+            assert repr(got.lift_window) == repr(want.lift_window)      # NaN start, end when none is found
+        checked += 1
+    assert checked == 12 and original.ready and original.refit_count > 5
+    # one remade products per fit seen, not per prediction
+    kept = other._products_kept
+    assert kept is not None and kept is other.standing_at(state)._ar

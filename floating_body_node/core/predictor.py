@@ -97,6 +97,30 @@ class StatePoint:
     refits: int = 0              # AR refits so far
 
 
+@dataclass(frozen=True)
+class PredictionInput:
+    """What a prediction from one point needs besides the predictor's matrices: a few arrays, ~100 kB.
+
+    :meth:`Predictor.prediction_input` takes it; :meth:`Predictor.standing_at`
+    of a predictor with the same matrices (in another process, say) predicts
+    from it as the predictor it was taken from would.  ``window`` holds the
+    last samples (oldest first) that the excitation and the AR state reach
+    back to; ``fit`` is the AR model then.  ``products`` are that fit's
+    products where they are at hand; a pickled input leaves them out (they
+    are MB, and a few ms to remake from the fit).
+    """
+
+    count: int                   # samples so far
+    xi: np.ndarray               # (nx,) the confirmed state xi_c
+    window: np.ndarray           # (n_window,) the latest samples [m], oldest first
+    fit: ArFit | None
+    refits: int = 0
+    products: ArProducts | None = field(default=None, compare=False, repr=False)
+
+    def __reduce__(self):
+        return PredictionInput, (self.count, self.xi, self.window, self.fit, self.refits)
+
+
 class _History:
     """A window of the latest samples, contiguous in memory.
 
@@ -111,6 +135,16 @@ class _History:
         self._buf = np.zeros(2 * length)
         self._pos = length
         self.count = 0
+
+    @classmethod
+    def of_window(cls, window: np.ndarray, count: int) -> "_History":
+        """A history holding only ``window``, the latest samples when there were ``count``."""
+        hist = cls.__new__(cls)
+        hist.length = len(window)
+        hist._buf = np.array(window, dtype=float)
+        hist._pos = hist.length
+        hist.count = int(count)
+        return hist
 
     def push(self, value: float) -> None:
         if self._pos == len(self._buf):
@@ -157,6 +191,11 @@ class _History:
         """Every ``k``-th sample back from the latest at each of ``counts`` (len(counts), order), newest first."""
         ends = self.end_positions(counts)
         return self._buf[ends[:, None] - 1 - k * np.arange(order)[None, :]]
+
+
+def _same_fit(a: ArFit, b: ArFit) -> bool:
+    return (a.sigma == b.sigma and a.mean == b.mean and a.n_samples == b.n_samples
+            and np.array_equal(a.coef, b.coef))
 
 
 def _output_basis(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
@@ -339,6 +378,7 @@ class Predictor:
         self._g_now_future = g_now[:, n_known:]
         self.history = _History(max(self.forecaster.n_history, n_known + 1))
         self._lift_map_cache = None
+        self._products_kept: ArProducts | None = None     # standing_at: of the last fit taken elsewhere
         self._point = StatePoint(0, self.sim.xi.copy(), None)
         self._ar: ArProducts | None = None
 
@@ -360,6 +400,44 @@ class Predictor:
         snap.forecaster = copy.copy(self.forecaster)
         snap.sim = copy.copy(self.sim)
         return snap
+
+    def prediction_input(self) -> PredictionInput:
+        """What a prediction from the latest sample needs (:class:`PredictionInput`), copied out."""
+        point, fc = self._point, self.forecaster
+        n_window = max(self._n_known, fc.order * fc.k)
+        return PredictionInput(point.count, point.xi.copy(), self.history.last(n_window).copy(),
+                               None if point.ar is None else point.ar.fit, point.refits, point.ar)
+
+    def standing_at(self, state: PredictionInput) -> "Predictor":
+        """A copy of this predictor standing where ``state`` was taken, to predict from (:meth:`predict`).
+
+        ``state`` comes from a predictor with the same matrices (the same
+        simulator and settings), here or in another process.  The AR products
+        of its fit are remade if it does not carry them, once per fit.
+        """
+        snap = copy.copy(self)
+        snap.history = _History.of_window(state.window, state.count)
+        snap.forecaster = copy.copy(self.forecaster)
+        snap.forecaster.fit_result = state.fit
+        products = state.products
+        if products is None and state.fit is not None:
+            products = self._products_of(state.fit)
+        snap._ar = products
+        snap._point = StatePoint(state.count, state.xi, products, state.refits)
+        snap.sim = copy.copy(self.sim)
+        return snap
+
+    def _products_of(self, fit: ArFit) -> ArProducts:
+        """The products of a fit taken elsewhere: kept for the next predictions of the same fit."""
+        kept = self._products_kept
+        if kept is not None and _same_fit(kept.fit, fit):
+            return kept
+        fc = copy.copy(self.forecaster)
+        fc.fit_result = fit
+        owner = copy.copy(self)
+        owner.forecaster = fc
+        self._products_kept = owner._products(fit)
+        return self._products_kept
 
     def rebuild(self) -> None:
         """Recompute after the simulator changed (damping, crane, heading); the history is kept."""

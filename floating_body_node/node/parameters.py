@@ -60,6 +60,9 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("horizon", 20.0, "prediction horizon after now [s]", 1.0, 120.0, read_only=True),
     ParameterSpec("prediction_rate", 2.0, "predictions published per second of input time [Hz]; 0: none",
                   0.0, 20.0),
+    ParameterSpec("prediction_process", True, "make the predictions in a process of their own at low CPU "
+                  "priority (node/prediction_process.py), so that on a small machine they do not hold up the "
+                  "sample callbacks; false: in a thread of the node", read_only=True),
     ParameterSpec("prediction_stride", 4, "simulator steps between published prediction points", 1, 100,
                   read_only=True),
     ParameterSpec("extra_damping", None, "linear damping added per mode, in the database's mode order "

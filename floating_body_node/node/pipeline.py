@@ -42,7 +42,7 @@ from ..core.database import HydroDatabase, load_database
 from ..core.elevation_stream import ElevationStream
 from ..core.errors import FloatingBodyError
 from ..core.model import Crane, case_from_database, crane_matrices, crane_of
-from ..core.predictor import LiftThresholds, Predictor
+from ..core.predictor import LiftThresholds, PredictionInput, Predictor
 from ..core.radiation import fit_database
 from ..core.sectional_model import sectional_outputs
 from ..core.simulator import Simulator
@@ -91,6 +91,15 @@ class SampleOutput:
 
     messages: list[Outgoing]
     statuses: list[tuple[str, int, str, dict]] | None = None
+
+
+@dataclass(frozen=True)
+class PredictionRequest:
+    """A prediction due after a sample: the sample's time [ns], the predictor's state then, the forecast ahead."""
+
+    t_ns: int
+    state: PredictionInput
+    forecast: np.ndarray | None
 
 
 @dataclass
@@ -512,6 +521,26 @@ class VesselPipeline:
         snapshot = self.predictor.snapshot()
         forecast = self._forecast_after(t_ns)
         return lambda: self._predict(snapshot, t_ns, forecast)
+
+    def skip_prediction(self) -> None:
+        """Drop the prediction due (the node's last one is still being made)."""
+        self._prediction_due = None
+
+    def prediction_request(self) -> PredictionRequest | None:
+        """The prediction due after the last sample, as data for another process (None if none is due).
+
+        That process's pipeline, built on the same database and parameters
+        and given the same parameter changes in the same order, makes it with
+        :meth:`predict_request`: the messages :meth:`prediction_job` gives.
+        """
+        if self._prediction_due is None:
+            return None
+        t_ns, self._prediction_due = self._prediction_due, None
+        return PredictionRequest(t_ns, self.predictor.prediction_input(), self._forecast_after(t_ns))
+
+    def predict_request(self, request: PredictionRequest) -> list[Outgoing]:
+        """The messages of a :meth:`prediction_request` (made here, or by another pipeline)."""
+        return self._predict(self.predictor.standing_at(request.state), request.t_ns, request.forecast)
 
     def take_prediction(self) -> list[Outgoing]:
         """The prediction messages due after the last sample (none if none is due), computed now.

@@ -33,9 +33,10 @@ from rclpy.serialization import deserialize_message
 from ..core.errors import FloatingBodyError
 from . import conversions as cv
 from .parameters import NODE_NAME, SPECS, ParameterSpec, check_value
-from .pipeline import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_TOPIC, Timing,
-                       VesselPipeline, parameter_event)
+from .pipeline import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_TOPIC,
+                       PredictionRequest, Timing, VesselPipeline, parameter_event)
 from .recorder import Recorder, default_bag_path, record_periods
+from .prediction_process import PredictionProcess
 from .recorder_process import RecorderProcess
 
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -105,10 +106,15 @@ class FloatingBodyNode(Node):
             # in a writer process of its own (default) or in a thread of this one
             self.recorder = (RecorderProcess(path, topics, **options) if values["record_process"]
                              else Recorder(path, topics, threaded=True, **options))
-        # the horizon (milliseconds) runs beside the samples, from a snapshot of the predictor
+        # the horizon (milliseconds) runs beside the samples: in a process of its own that the worker
+        # thread sends requests to (default), or in that thread, from a snapshot of the predictor
         self._prediction_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="prediction")
         self._prediction_busy = threading.Event()
         self.predictions_skipped = 0
+        self.predictions: PredictionProcess | None = None
+        if values["prediction_process"]:
+            self.predictions = PredictionProcess(self.pipeline, self._on_prediction_result,
+                                                 self._on_prediction_failure, log=self._log)
         self.callback_timing = Timing.new("callback")
         self._last_sample = time.monotonic()
         self.create_subscription(self._input_types["wave_elevation"], "wave_elevation", self._on_elevation,
@@ -146,6 +152,9 @@ class FloatingBodyNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         if changes:
             self.get_logger().info(self.pipeline.last_event)
+            if self.predictions is not None:
+                # after the requests of the samples before it, on the same thread
+                self._prediction_worker.submit(self.predictions.set_parameters, changes)
             if self.recorder is not None:
                 # in the bag where it happened among the samples, so that a replay applies it there
                 now = self._now_ns()
@@ -199,12 +208,13 @@ class FloatingBodyNode(Node):
                                       f"z = {z}, frame '{frame}'", throttle_duration_sec=5.0)
         job = None
         if self.pipeline.prediction_due:
-            job = self.pipeline.prediction_job()
             if self._prediction_busy.is_set():
+                self.pipeline.skip_prediction()
                 self.predictions_skipped += 1          # the last one is still running: skip, say so
-                job = None
             else:
                 self._prediction_busy.set()
+                job = (self.pipeline.prediction_request() if self.predictions is not None
+                       and self.predictions.running else self.pipeline.prediction_job())
         send = isinstance(self.recorder, RecorderProcess) and self.recorder.send_due
         if job is not None or send:
             self._prediction_worker.submit(self._after_sample, job, send, now)
@@ -216,12 +226,32 @@ class FloatingBodyNode(Node):
         On two cores, a prediction (milliseconds) or the writer process woken
         by a batch, started at once, would compete with the subscribers taking
         the motions just published; :data:`QUIET_DELAY_S` later they are done.
+        ``job``: a request for the prediction process, or a prediction to make here.
         """
         time.sleep(QUIET_DELAY_S)
         if send:
             self.recorder.flush_pending()
-        if job is not None:
+        if isinstance(job, PredictionRequest):
+            if not self.predictions.submit(job, now_ns):
+                # the process has just stopped: this one is made here, the next ones are jobs
+                self._run_prediction(lambda: self.pipeline.predict_request(job), now_ns)
+        elif job is not None:
             self._run_prediction(job, now_ns)
+
+    def _on_prediction_result(self, messages, now_ns: int, seconds: float, lift_window) -> None:
+        """A prediction made by the prediction process (its reader thread): published and recorded."""
+        try:
+            if messages:
+                self._publish(messages, now_ns)
+            self.pipeline.prediction_timing.add(seconds)
+            if lift_window is not None:
+                self.pipeline.last_lift_window = lift_window
+        finally:
+            self._prediction_busy.clear()
+
+    def _on_prediction_failure(self, reason: str) -> None:
+        self.get_logger().error(f"{reason}; the predictions go on in a thread of the node")
+        self._prediction_busy.clear()                  # what it had been sent is lost
 
     def _flush_if_idle(self) -> None:
         if time.monotonic() - self._last_sample > 2 * self.recorder.send_interval_s:
@@ -258,6 +288,8 @@ class FloatingBodyNode(Node):
             self.recorder.flush_pending()
         statuses = self.pipeline.statuses(now)
         extra = {"predictions_skipped": self.predictions_skipped, **self.callback_timing.summary(1e6, "us")}
+        if self.predictions is not None:
+            extra.update(self.predictions.values())
         statuses[1].values.extend(cv.key_values(extra))
         statuses.append(self.recorder.status() if self.recorder is not None
                         else cv.status("floating_body: recorder", 0, "off", {"state": "off"}))
@@ -269,6 +301,8 @@ class FloatingBodyNode(Node):
     def close(self) -> None:
         """Finish the running prediction, then finalize the recording."""
         self._prediction_worker.shutdown(wait=True)
+        if self.predictions is not None:
+            self.predictions.close()
         if self.recorder is not None:
             self.recorder.close()
 
