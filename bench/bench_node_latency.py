@@ -9,11 +9,13 @@ and DDS set on this machine) and the floating_body node run side by side, each
 in its own process on its own DDS domain; this process publishes
 ``wave_elevation`` to one and then the other, ``--segment`` seconds at a time
 (so that what else the machine does falls on both alike), and subscribes to
-their ``motions``.  Printed per run: round trip from
-publishing a sample to receiving its motions (p50, p99, max), samples without
-motions (dropped), the node's own callback time (from its /diagnostics:
-receive -> motions published, p50/p99/max), and the rate of ``prediction``
-messages received alongside.  At 100 Hz the node runs with a 0.01 s time step
+their ``motions``; a third process subscribes to the node's ``prediction``
+(so that taking them does not load the process that times the motions).
+Printed per run: round trip from publishing a sample to receiving its
+motions (p50, p99, max), samples without motions (dropped), the node's own
+callback time (from its /diagnostics: the whole sample callback, receive to
+return, p50/p99/max), the rate of ``prediction`` messages received, and the
+node's prediction times (made, in its prediction process; published).  At 100 Hz the node runs with a 0.01 s time step
 so that every sample closes a simulator step (at 0.05 s, 4 samples in 5 only
 refine the interpolation and have no motions of their own).
 """
@@ -21,6 +23,7 @@ refine the interpolation and have no motions of their own).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import subprocess
@@ -62,6 +65,28 @@ ECHO = textwrap.dedent("""
 """)
 
 
+COUNTER = textwrap.dedent("""
+    import json, sys, time
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from trajectory_msgs.msg import JointTrajectory
+    rclpy.init()
+    node = rclpy.create_node("prediction_counter")
+    arrivals = []
+    node.create_subscription(JointTrajectory, "prediction", lambda m: arrivals.append(time.perf_counter()),
+                             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+    print("counter ready", flush=True)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        print(json.dumps(arrivals), flush=True)
+        node.destroy_node()
+        rclpy.try_shutdown()
+""")
+
+
 class _Target:
     """The bench's publisher and listener on one target's DDS domain (a context of its own)."""
 
@@ -72,11 +97,10 @@ class _Target:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
-        from trajectory_msgs.msg import JointTrajectory
 
         self.name = name
         self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+        rclpy.init(args=[], context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))   # not the bench's argv
         self.node = rclpy.create_node(f"latency_bench_{name}", context=self.ctx)
         self.sent: dict[int, float] = {}
         self.received: dict[int, float] = {}
@@ -86,10 +110,6 @@ class _Target:
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.node.create_subscription(JointState, "motions", lambda m: self.received.setdefault(
             m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, time.perf_counter()), reliable)
-        # counted, not read: deserializing a trajectory of ~1200 points in Python takes milliseconds of
-        # this process's interpreter, which would delay the motions it times (during the node's turns only)
-        self.node.create_subscription(JointTrajectory, "prediction",
-                                      lambda m: self.predictions.append(time.perf_counter()), reliable, raw=True)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, reliable)
         self.pub = self.node.create_publisher(PointStamped, "wave_elevation", reliable)
         self.message = PointStamped
@@ -127,11 +147,15 @@ class _Target:
                                                                     "callback_max_us")})
                     out["accepted"] = int(values.get("accepted", -1))
                     out["predictions_skipped"] = int(values.get("predictions_skipped", -1))
+                    out.update({k: float(values[k]) for k in ("prediction_p50_ms", "prediction_p99_ms",
+                                                              "prediction_publish_p50_ms",
+                                                              "prediction_publish_p99_ms") if k in values})
                     break
         return out
 
 
-def measure(envs: dict[str, dict[str, str]], rate_hz: float, duration_s: float, segment_s: float) -> dict:
+def measure(envs: dict[str, dict[str, str]], rate_hz: float, duration_s: float, segment_s: float,
+            counter: subprocess.Popen) -> dict:
     """Publish at ``rate_hz`` to the echo node and to the floating_body node in turn, ``segment_s`` at a
     time, ``duration_s`` each: whatever else the machine does then falls on both alike."""
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -172,6 +196,8 @@ def measure(envs: dict[str, dict[str, str]], rate_hz: float, duration_s: float, 
         time.sleep(0.2)                                   # the segment's last replies
         windows[target.name].append((t0, time.perf_counter()))
     time.sleep(2.0)
+    counter.send_signal(signal.SIGINT)
+    targets["floating_body"].predictions = json.loads(counter.communicate(timeout=30)[0].strip().splitlines()[-1])
     out = {name: t.result(name == "floating_body", windows[name], rate_hz) for name, t in targets.items()}
     for t in targets.values():
         t.close()
@@ -198,7 +224,12 @@ def main() -> None:
                            "-p", f"record_path:=/tmp/latency_bag_{os.getpid()}_{k}",
                            "-p", f"time_step:={dt}", "-p", "ar_window:=120.0", *extra)
         node.wait_for("floating_body: 8 modes")
-        results = measure(envs, rate, args.duration, args.segment)
+        # the predictions are counted by a process of their own: in this one, taking ~300 kB trajectories
+        # at 2 Hz (at dt 0.01) would load the interpreter that times the motions, in the node's turns only
+        counter = subprocess.Popen([sys.executable, "-c", COUNTER], env=envs["floating_body"],
+                                   stdout=subprocess.PIPE, text=True)
+        assert "counter ready" in counter.stdout.readline()
+        results = measure(envs, rate, args.duration, args.segment, counter)
         node.stop()
         echo.send_signal(signal.SIGINT)
         echo.wait(30)

@@ -116,6 +116,7 @@ class FloatingBodyNode(Node):
             self.predictions = PredictionProcess(self.pipeline, self._on_prediction_result,
                                                  self._on_prediction_failure, log=self._log)
         self.callback_timing = Timing.new("callback")
+        self.publish_timing = Timing.new("prediction_publish", 200)    # a prediction's messages, published
         self._last_sample = time.monotonic()
         self.create_subscription(self._input_types["wave_elevation"], "wave_elevation", self._on_elevation,
                                  INPUT_QOS, raw=True)
@@ -242,7 +243,9 @@ class FloatingBodyNode(Node):
         """A prediction made by the prediction process (its reader thread): published and recorded."""
         try:
             if messages:
+                t0 = time.perf_counter()
                 self._publish(messages, now_ns)
+                self.publish_timing.add(time.perf_counter() - t0)
             self.pipeline.prediction_timing.add(seconds)
             if lift_window is not None:
                 self.pipeline.last_lift_window = lift_window
@@ -290,6 +293,7 @@ class FloatingBodyNode(Node):
         extra = {"predictions_skipped": self.predictions_skipped, **self.callback_timing.summary(1e6, "us")}
         if self.predictions is not None:
             extra.update(self.predictions.values())
+            extra.update(self.publish_timing.summary(1e3, "ms"))
         statuses[1].values.extend(cv.key_values(extra))
         statuses.append(self.recorder.status() if self.recorder is not None
                         else cv.status("floating_body: recorder", 0, "off", {"state": "off"}))
