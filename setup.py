@@ -21,7 +21,8 @@ setup(
         if d.rstrip("/") != "bags/replay"
     ],
     install_requires=["setuptools", "numpy", "scipy", "pyyaml", "matplotlib", "sympy",
-                      "mcap>=1.1,<2", "zstandard"],
+                      "mcap>=1.1,<2", "zstandard",
+                      "threadpoolctl>=3"],
     extras_require={
         "bem": ["capytaine==3.0.0"],
         "test": ["pytest", "rosbags"],

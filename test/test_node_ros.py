@@ -386,3 +386,38 @@ def test_the_elastic_barge_runs_from_its_database_and_publishes_sectional_loads(
     a = np.array([list(m.effort) for m in live])
     b = np.array([list(m.effort) for m in offline])
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b)) and np.max(np.abs(b)) > 0.0
+
+
+def test_a_killed_prediction_process_leaves_the_node_predicting(domain, tmp_path):
+    """The prediction process dies (SIGKILL): the node says so on /diagnostics and in its log, and goes
+    on publishing motions and predictions (made in its worker thread from then on)."""
+    import os
+
+    node = NodeProcess(domain, "-p", "record:=false")
+    listener = Listener(domain)
+    try:
+        node.wait_for("floating_body: 8 modes")
+        t, z = wave_record(2000.0, 20.0)
+        assert publish_record(domain, t, z, 50.0, tmp_path, "before").returncode == 0
+        listener.wait(lambda: listener.diagnostic("floating_body: simulator", "prediction_process") == "running"
+                      and len(listener.messages["prediction"]) >= 5, what="predictions from the process")
+        pid = int(listener.diagnostic("floating_body: simulator", "prediction_process_pid"))
+        assert pid != node.proc.pid
+        os.kill(pid, signal.SIGKILL)
+        listener.wait(lambda: (listener.diagnostic("floating_body: simulator", "prediction_process") or "")
+                      .startswith("stopped"), what="the stopped prediction process on /diagnostics")
+        n_motions, n_predictions = len(listener.messages["motions"]), len(listener.messages["prediction"])
+        t2, z2 = wave_record(2020.0, 20.0)
+        assert publish_record(domain, t2, z2, 50.0, tmp_path, "after").returncode == 0
+        listener.wait(lambda: len(listener.messages["motions"]) >= n_motions + len(t2) - 5,
+                      what="the motions after the kill")
+        listener.wait(lambda: len(listener.messages["prediction"]) >= n_predictions + 20,
+                      what="predictions after the kill (20 s of input at 2 Hz: 40)")
+        after = stamps(listener.messages["prediction"][n_predictions:])
+        assert after.min() >= t2[0] - int(1e9) and len(np.unique(after)) == len(after)
+    finally:
+        code = node.stop(signal.SIGINT)
+        listener.close()
+    assert code == 0, node.output
+    assert "the predictions go on in a thread of the node" in node.output
+    assert "Traceback" not in node.output, node.output

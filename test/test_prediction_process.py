@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 import pytest
+from threadpoolctl import threadpool_limits
 
 from floating_body_node.node.parameters import load_parameter_file
 from floating_body_node.node.pipeline import PredictionRequest, VesselPipeline
@@ -64,6 +65,8 @@ def test_the_child_makes_the_in_thread_predictions_byte_for_byte(params, bundled
     unchanged = VesselPipeline(params, database=bundled_db, radiation=radiation)
     results = Results()
     child = PredictionProcess(node_side, results.on_result, results.on_failure)
+    # as in the node once it runs: BLAS in one thread, as in the child (the same arithmetic, the same bytes)
+    blas = threadpool_limits(limits=1, user_api="blas")
     try:
         expected, without_change, sent = [], [], 0
         t, z = samples(2400)
@@ -96,6 +99,7 @@ def test_the_child_makes_the_in_thread_predictions_byte_for_byte(params, bundled
         assert dict(results.made[-1][0])["prediction"] != dict(without_change[-1])["prediction"]
         assert dict(results.made[0][0])["prediction"] == dict(without_change[0])["prediction"]
     finally:
+        blas.restore_original_limits()
         child.close()
     assert child.state == "closed"
 

@@ -49,6 +49,22 @@ _PIPE_SIZE = 1 << 20                     # a request (up to ~110 kB) goes in one
 CHILD_NICE = 19
 
 
+def one_blas_thread() -> None:
+    """From now on, numpy's BLAS in this process runs in the calling thread only.
+
+    OpenBLAS splits a large enough product (the node's per-sample nowcast
+    sums 8,851 taps at a 0.01 s step, a prediction far more) over every
+    core and then keeps its helper threads spinning for a while.  On a
+    2-core machine that takes the core the subscribers and the other
+    process need: at 100 Hz the round trip's p99 went from 1.0-1.2 times the
+    echo node's to 1.2-1.5 (README, "Latency").  Both the node and its
+    prediction process call this once they are built.
+    """
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
+
+
 def _write_frame(stream, obj: Any) -> None:
     data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
     stream.write(LENGTH.pack(len(data)))
@@ -95,8 +111,6 @@ class PredictionProcess:
         self.errors = 0
         self.made = 0
         self.startup_s = float("nan")
-        # the child's numpy keeps the node's threads: the same BLAS arithmetic, so the same bytes as a
-        # prediction made in the node or in a replay
         self._proc = subprocess.Popen([sys.executable, "-m", "floating_body_node.node.prediction_process"],
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, start_new_session=True)
         try:
@@ -218,6 +232,7 @@ def _child() -> int:
         os.nice(CHILD_NICE)
     except OSError:
         pass
+    one_blas_thread()
     _write_frame(results, ("ready", time.perf_counter() - t0))
     while True:
         frame = _read_frame(requests)

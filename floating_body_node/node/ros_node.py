@@ -2,7 +2,9 @@
 
 ``ros2 run floating_body_node floating_body_node --ros-args --params-file config/params.yaml``
 (or ``.venv/bin/floating_body_node ...``).  The work is :class:`.pipeline.VesselPipeline`;
-this module wires it to topics, parameters, /diagnostics and the recorder.
+this module wires it to topics, parameters, /diagnostics, the recorder
+(:mod:`.recorder_process`) and the process that makes the predictions
+(:mod:`.prediction_process`).
 
 Subscriptions take raw CDR bytes (``raw=True``): the recorder stores exactly
 what arrived, and the node deserializes it once.  The input QoS is best
@@ -36,7 +38,7 @@ from .parameters import NODE_NAME, SPECS, ParameterSpec, check_value
 from .pipeline import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_TOPIC,
                        PredictionRequest, Timing, VesselPipeline, parameter_event)
 from .recorder import Recorder, default_bag_path, record_periods
-from .prediction_process import PredictionProcess
+from .prediction_process import PredictionProcess, one_blas_thread
 from .recorder_process import RecorderProcess
 
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -359,6 +361,7 @@ def main(args: list[str] | None = None) -> int:
         # the objects built so far (the model, its matrices, rclpy's) live as long as the node: out of
         # the cyclic collector's way, so that its passes stay short beside the sample callbacks
         gc.freeze()
+        one_blas_thread()
         spin(node, node.pipeline.params["executor"])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
