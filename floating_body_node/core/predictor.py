@@ -99,7 +99,7 @@ class StatePoint:
 
 @dataclass(frozen=True)
 class PredictionInput:
-    """What a prediction from one point needs besides the predictor's matrices: a few arrays, ~100 kB.
+    """What a prediction from one point needs besides the predictor's matrices: a few arrays, 15-72 kB.
 
     :meth:`Predictor.prediction_input` takes it; :meth:`Predictor.standing_at`
     of a predictor with the same matrices (in another process, say) predicts

@@ -9,7 +9,7 @@ process (``python -m floating_body_node.node.prediction_process``) holds a
 pipeline of its own, built from the node's database, fitted radiation model
 and parameters, and the node sends it per prediction only what changes:
 :class:`.pipeline.PredictionRequest` (the confirmed state, the latest
-samples, the AR fit: 15-110 kB).  The child makes the messages with
+samples, the AR fit: 15 kB at a 0.05 s step, 72 kB at 0.01 s).  The child makes the messages with
 :meth:`.pipeline.VesselPipeline.predict_request`, the same code and
 arithmetic as in the node (tested byte for byte), and sends their CDR bytes
 back; the node publishes and records them.
@@ -44,7 +44,7 @@ import time
 from typing import Any, Callable
 
 LENGTH = struct.Struct("<I")
-_PIPE_SIZE = 1 << 20                     # a request (up to ~110 kB) goes in one write
+_PIPE_SIZE = 1 << 20                     # a request (72 kB at a 0.01 s step) goes in one write
 #: The child's CPU priority (``nice``: 19 is the lowest).
 CHILD_NICE = 19
 
@@ -56,9 +56,10 @@ def one_blas_thread() -> None:
     sums 8,851 taps at a 0.01 s step, a prediction far more) over every
     core and then keeps its helper threads spinning for a while.  On a
     2-core machine that takes the core the subscribers and the other
-    process need: at 100 Hz the round trip's p99 went from 1.0-1.2 times the
-    echo node's to 1.2-1.5 (README, "Latency").  Both the node and its
-    prediction process call this once they are built.
+    process need: at 100 Hz the round trip's p99 was 1.3-1.4 times the echo
+    node's with OpenBLAS's threads, 1.0-1.2 with one (README, "Latency").
+    Both the node and its prediction process call this once they are built
+    (the start-up, the radiation fit and the matrices, keeps all threads).
     """
     from threadpoolctl import threadpool_limits
 
