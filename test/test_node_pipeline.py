@@ -386,7 +386,42 @@ def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bu
     assert blk.stream.stats.bridged == one.stream.stats.bridged >= 1
     # what the caller will not keep is not built
     again = make(params, bundled_db, radiation, ar_window=100.0)
-    out = list(again.on_samples(samples[:1100], keep=lambda topic, stamp: topic == "motions/confirmed",
+    out = list(again.on_samples(samples[:1100], keep=lambda topic, stamp: topic in ("motions/confirmed", "payload"),
                                 trajectories=lambda stamp: False))
     topics = {topic for o in out for topic, _ in o.messages}
-    assert topics == {"motions/confirmed", "loads/confirmed", "payload/confirmed", "lift_window"}
+    assert topics == {"motions/confirmed", "payload", "lift_window"}
+
+
+def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db, radiation):
+    """``on_sample(wanted=...)`` (the node asks its subscribers and its bag): the messages wanted, the
+    same bytes as without it, and ``early`` given motions only when motions is wanted."""
+    from floating_body_node.node.recorder import message_stamp_ns
+
+    t, z = wave(1200, rate_hz=20.0)                 # a sample per step: the nowcast can be summed ahead
+    full = make(params, bundled_db, radiation, ar_window=100.0)      # fitted after 50 s
+    gated = make(params, bundled_db, radiation, ar_window=100.0)
+    asked: list[tuple[str, int]] = []
+
+    def wanted(topic, stamp_ns):
+        asked.append((topic, stamp_ns))
+        # a subscriber to payload/confirmed only, and a bag that keeps one sample in 20 of everything
+        return topic == "payload/confirmed" or (stamp_ns // (NS // 10)) % 20 == 0
+
+    n_confirmed = n_cells = 0
+    for i, (ti, zi) in enumerate(zip(t, z)):
+        early: list[str] = []
+        ref = full.on_sample(int(ti), float(zi), "")
+        got = gated.on_sample(int(ti), float(zi), "", early=lambda topic, msg: early.append(topic), wanted=wanted)
+        if i % 2:
+            full.prepare_next()                     # the route with the nowcast summed ahead, in both
+            gated.prepare_next()
+        keep = [(topic, m) for topic, m in ref
+                if topic == "payload/confirmed" or (message_stamp_ns(m, -1) // (NS // 10)) % 20 == 0]
+        assert got == keep, i
+        assert early == (["motions"] if any(topic == "motions" for topic, _ in keep) else []), i
+        n_confirmed += any(topic == "payload/confirmed" for topic, _ in got)
+        n_cells += any(topic == "motions" for topic, _ in got)
+    # every topic was asked about, and each kind of sample came: a cell, a confirmed step, neither
+    assert {topic for topic, _ in asked} == set(gated.now_topics) | {"motions/confirmed", "loads/confirmed",
+                                                                    "payload/confirmed"}
+    assert n_cells == np.sum((t // (NS // 10)) % 20 == 0) > 50 and n_confirmed > 500

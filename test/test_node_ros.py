@@ -214,6 +214,13 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     cells = stamps(live) // period
     opening = stamps(live)[np.concatenate([[True], cells[1:] != cells[:-1]])]
     assert period > 0 and np.array_equal(stamps([m for _, m in recorded["/motions"]]), opening)
+    # the node builds a sample's other messages for their takers only: loads has no subscriber here and is
+    # in the bag at the same stamps; motions/confirmed has one (this listener) and came at every step
+    assert np.array_equal(stamps([m for _, m in recorded["/loads"]]), opening)
+    assert np.array_equal(stamps([m for _, m in recorded["/loads/confirmed"]]),
+                          stamps([m for _, m in recorded["/motions/confirmed"]]))
+    lead = int(round(28.5 * NS))
+    assert len(c_stamps) > 800 and np.array_equal(c_stamps + lead, t_in[t_in - t_in[0] >= lead])
     a = np.array([list(m.position) for m in live])
     b = np.array([list(m.position) for m in offline])
     assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))

@@ -61,6 +61,7 @@ class StreamStatistics:
     accepted: int = 0
     grid_steps: int = 0
     rejected: Counter = field(default_factory=Counter)
+    last_rejection: str = ""        # the reason of the latest refusal (a key of ``rejected``)
     gaps: int = 0                   # restarts after a gap
     bridged: int = 0                # holes longer than 1.5 typical intervals, bridged
     longest_gap_s: float = 0.0
@@ -158,6 +159,7 @@ class ElevationStream:
             reason = Rejection.NOT_AFTER_PREVIOUS
         if reason is not None:
             self.stats.rejected[reason.value] += 1
+            self.stats.last_rejection = reason.value
             return StreamUpdate(rejected=reason)
         self.stats.accepted += 1
         if self._last_t_ns is None:

@@ -368,14 +368,17 @@ class VesselPipeline:
         return self.on_sample(t_ns, z, frame, arrival_ns)
 
     def on_sample(self, t_ns: int, z: float, frame: str = "", arrival_ns: int | None = None,
-                  early: Callable[[str, Any], None] | None = None) -> list[Outgoing]:
+                  early: Callable[[str, Any], None] | None = None,
+                  wanted: Callable[[str, int], bool] | None = None) -> list[Outgoing]:
         """One elevation sample: stamp [ns], elevation [m], frame id; the messages to publish.
 
         A due prediction is left for :meth:`prediction_job` (the node runs it
         in a worker thread, after the motions are out).  ``early(topic, msg)``
         is given ``motions`` as soon as it is built, before the other messages
         are (the node publishes it there: the round trip an operator sees);
-        it is in the list returned too.
+        it is in the list returned too.  ``wanted(topic, stamp_ns)`` False: a
+        message of that topic and stamp has no taker, so it is not built (the
+        node asks its subscribers and its bag; default: all are built).
         """
         t_start = time.perf_counter()
         update = self.stream.add(t_ns, z, frame, arrival_ns)
@@ -392,15 +395,14 @@ class VesselPipeline:
                 and len(update.elevations) == 1 and self._forecast is None):
             # made after the previous sample: the motions go out before the step is taken
             now = ahead[2] + ahead[3] * update.elevations[0]
-            out = self.now_messages(t_now, now, early)
+            out = self.now_messages(t_now, now, early, wanted)
         for zk in update.elevations:
             confirmed = pred.push(zk)
         t0 = time.perf_counter()
         if now is None:
             now, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
-            out = self._sample_messages(t_now, now, confirmed, early=early)
-        else:
-            out += self._confirmed_messages(t_now, confirmed)
+            out = self.now_messages(t_now, now, early, wanted)
+        out += self._confirmed_messages(t_now, confirmed, wanted)
         if self._prediction_now(t_now):
             self._prediction_due = t_now
         self.step_timing.add(time.perf_counter() - t0)
@@ -436,10 +438,10 @@ class VesselPipeline:
         ``nowcasts``, ``predictions``).
 
         - ``keep(topic, stamp_ns)`` False: the caller would not keep a sample's
-          messages of that topic's group (the ones ``now_messages`` gives, or
-          the ``/confirmed`` ones), so they are not built.  Each sample's
-          messages are built when the previous ones were taken, so a ``keep``
-          that looks at what was kept stays right.
+          message of that topic (one of those ``now_messages`` gives, or of the
+          ``/confirmed`` ones), so it is not built.  Each sample's messages are
+          built when the previous ones were taken, so a ``keep`` that looks at
+          what was kept stays right.
         - ``trajectories(stamp_ns)`` False: a prediction's lift window only.
         - ``statuses_due(arrival_ns)`` True (asked once per sample, in order):
           that sample's output carries the diagnostic statuses as they were
@@ -566,51 +568,65 @@ class VesselPipeline:
         self.log("warn", self.last_event)
 
     # -- messages --------------------------------------------------------------------------------
-    def _sample_messages(self, t_ns: int, now: np.ndarray, confirmed: np.ndarray, keep=None, early=None
-                         ) -> list[Outgoing]:
+    def _sample_messages(self, t_ns: int, now: np.ndarray, confirmed: np.ndarray, keep=None) -> list[Outgoing]:
         """A sample's messages: its outputs now and, once there is one, the confirmed step ``lead_time`` behind."""
-        out = self.now_messages(t_ns, now, early) if keep is None or keep("motions", t_ns) else []
-        return out + self._confirmed_messages(t_ns, confirmed, keep)
+        return self.now_messages(t_ns, now, wanted=keep) + self._confirmed_messages(t_ns, confirmed, keep)
 
-    def _confirmed_messages(self, t_ns: int, confirmed: np.ndarray, keep=None) -> list[Outgoing]:
-        """The ``/confirmed`` messages of the step ``lead_time`` behind the sample at ``t_ns`` (none before one)."""
+    def _confirmed_messages(self, t_ns: int, confirmed: np.ndarray, wanted=None) -> list[Outgoing]:
+        """The ``/confirmed`` messages of the step ``lead_time`` behind the sample at ``t_ns`` (none before one).
+
+        ``wanted(topic, stamp_ns)``: as in :meth:`now_messages`.
+        """
         if not np.all(np.isfinite(confirmed)):
             return []
         t_c = t_ns - self.predictor.n_lead * self.stream.dt_ns
-        if keep is not None and not keep("motions/confirmed", t_c):
-            return []
         body = self.params["body_frame"]
         out: list[Outgoing] = []
-        out.append(("motions/confirmed", cv.joint_state_cdr(t_c, body, self.dof_names, confirmed[self._q],
-                                                            confirmed[self._qd])))
+        if wanted is None or wanted("motions/confirmed", t_c):
+            out.append(("motions/confirmed", cv.joint_state_cdr(t_c, body, self.dof_names, confirmed[self._q],
+                                                                confirmed[self._qd])))
         if self.has_crane:
-            out.append(("loads/confirmed", cv.joint_state_cdr(t_c, body, cv.LOAD_OUTPUTS,
-                                                              effort=confirmed[self._loads])))
-            out.append(("payload/confirmed", cv.joint_state_cdr(t_c, self.params["earth_frame"],
-                                                                cv.PAYLOAD_OUTPUTS,
-                                                                position=confirmed[self._payload])))
-        if self.has_sections:
+            if wanted is None or wanted("loads/confirmed", t_c):
+                out.append(("loads/confirmed", cv.joint_state_cdr(t_c, body, cv.LOAD_OUTPUTS,
+                                                                  effort=confirmed[self._loads])))
+            if wanted is None or wanted("payload/confirmed", t_c):
+                out.append(("payload/confirmed", cv.joint_state_cdr(t_c, self.params["earth_frame"],
+                                                                    cv.PAYLOAD_OUTPUTS,
+                                                                    position=confirmed[self._payload])))
+        if self.has_sections and (wanted is None or wanted("sectional_loads/confirmed", t_c)):
             out.append(("sectional_loads/confirmed", cv.joint_state_cdr(t_c, body, self.section_names,
                                                                         effort=confirmed[self._sectional])))
         return out
 
-    def now_messages(self, t_ns: int, outputs: np.ndarray, early=None) -> list[Outgoing]:
-        """The per-step messages (CDR bytes) of one row of outputs (:mod:`..core.model` order) at ``t_ns``."""
+    def now_messages(self, t_ns: int, outputs: np.ndarray, early=None, wanted=None) -> list[Outgoing]:
+        """The per-step messages (CDR bytes) of one row of outputs (:mod:`..core.model` order) at ``t_ns``.
+
+        ``early(topic, msg)`` is given ``motions`` as soon as it is built.
+        ``wanted(topic, stamp_ns)`` False: that topic's message has no taker
+        (no subscriber, and the bag would not keep it), so it is not built;
+        None: all are.
+        """
         p = self.params
         body, earth = p["body_frame"], p["earth_frame"]
-        motions = cv.joint_state_cdr(t_ns, body, self.dof_names, outputs[self._q], outputs[self._qd])
-        if early is not None:
-            early("motions", motions)
-        out: list[Outgoing] = [("motions", motions)]
+        out: list[Outgoing] = []
+        if wanted is None or wanted("motions", t_ns):
+            motions = cv.joint_state_cdr(t_ns, body, self.dof_names, outputs[self._q], outputs[self._qd])
+            if early is not None:
+                early("motions", motions)
+            out.append(("motions", motions))
         if self.has_crane:
             loads = outputs[self._loads]
-            out.append(("loads", cv.joint_state_cdr(t_ns, body, cv.LOAD_OUTPUTS, effort=loads)))
-            out.append(("payload", cv.joint_state_cdr(t_ns, earth, cv.PAYLOAD_OUTPUTS,
-                                                      position=outputs[self._payload])))
-            out.append(("crane_tip_wrench", cv.wrench_cdr(t_ns, p["crane_tip_frame"], loads[1:4])))
-        out.append(("vessel_pose", cv.vessel_pose_cdr(t_ns, earth, outputs[self._q][:6],
-                                                      self.case.centre_of_gravity)))
-        if self.has_sections:
+            if wanted is None or wanted("loads", t_ns):
+                out.append(("loads", cv.joint_state_cdr(t_ns, body, cv.LOAD_OUTPUTS, effort=loads)))
+            if wanted is None or wanted("payload", t_ns):
+                out.append(("payload", cv.joint_state_cdr(t_ns, earth, cv.PAYLOAD_OUTPUTS,
+                                                          position=outputs[self._payload])))
+            if wanted is None or wanted("crane_tip_wrench", t_ns):
+                out.append(("crane_tip_wrench", cv.wrench_cdr(t_ns, p["crane_tip_frame"], loads[1:4])))
+        if wanted is None or wanted("vessel_pose", t_ns):
+            out.append(("vessel_pose", cv.vessel_pose_cdr(t_ns, earth, outputs[self._q][:6],
+                                                          self.case.centre_of_gravity)))
+        if self.has_sections and (wanted is None or wanted("sectional_loads", t_ns)):
             out.append(("sectional_loads", cv.joint_state_cdr(t_ns, body, self.section_names,
                                                               effort=outputs[self._sectional])))
         return out

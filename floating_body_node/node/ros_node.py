@@ -196,17 +196,18 @@ class FloatingBodyNode(Node):
         except ValueError as exc:  # a malformed message must not stop the node
             self.get_logger().warning(f"wave_elevation: cannot decode a message: {exc}", throttle_duration_sec=5.0)
             return
-        before = self.pipeline.stream.stats.rejected.copy()
+        rejected = self.pipeline.stream.stats.rejected
+        before = rejected.total()
         early: list[str] = []
 
         def publish_now(topic: str, msg) -> None:
             self._output_publishers[topic].publish(msg)
             early.append(topic)
 
-        outgoing = self.pipeline.on_sample(t_ns, z, frame, arrival_ns=now, early=publish_now)
+        outgoing = self.pipeline.on_sample(t_ns, z, frame, arrival_ns=now, early=publish_now, wanted=self._wanted)
         self._publish(outgoing, now, published=len(early))
-        if self.pipeline.stream.stats.rejected != before:
-            reason = (self.pipeline.stream.stats.rejected - before).most_common(1)[0][0]
+        if rejected.total() != before:
+            reason = self.pipeline.stream.stats.last_rejection
             self.get_logger().warning(f"wave_elevation sample refused ({reason}): stamp {t_ns * 1e-9:.3f} s, "
                                       f"z = {z}, frame '{frame}'", throttle_duration_sec=5.0)
         job = None
@@ -222,6 +223,16 @@ class FloatingBodyNode(Node):
         if job is not None or send:
             self._prediction_worker.submit(self._after_sample, job, send, now)
         self.pipeline.prepare_next()                   # the next sample's nowcast, summed ahead
+
+    def _wanted(self, topic: str, stamp_ns: int) -> bool:
+        """Whether a sample's message on ``topic`` (relative) stamped ``stamp_ns`` has a taker.
+
+        A subscriber matched now (the output QoS is volatile: one that matches
+        later would not be sent it anyway), or the bag, which keeps one per
+        ``record_output_period`` of stamp.  Messages without a taker are not built.
+        """
+        return (self._output_publishers[topic].get_subscription_count() > 0
+                or (self.recorder is not None and self.recorder.would_keep(self._resolved[topic], stamp_ns)))
 
     def _after_sample(self, job, send: bool, now_ns: int) -> None:
         """A sample's background work, once its outputs had time to reach their subscribers.
