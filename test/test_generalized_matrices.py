@@ -103,7 +103,7 @@ def test_condensed_roll_stiffness_has_the_payload_at_the_tip(case):
     _, _, C = case_matrices(case)
     r, p = [3, 4], [6, 7]
     condensed = C[np.ix_(r, r)] - C[np.ix_(r, p)] @ np.linalg.solve(C[np.ix_(p, p)], C[np.ix_(p, r)])
-    m, mp, g = case.total_mass, case.payload.mass, case.g
+    mp, g = case.payload.mass, case.g
     shift = mp * g * (case.payload.crane_tip[2] - case.payload.position[2])
     expected = analytic_rigid_stiffness(case)[3:5, 3:5] - shift * np.eye(2)
     np.testing.assert_allclose(condensed, expected, rtol=1e-10, atol=1e-12 * np.abs(expected).max())

@@ -393,35 +393,53 @@ def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bu
 
 
 def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db, radiation):
-    """``on_sample(wanted=...)`` (the node asks its subscribers and its bag): the messages wanted, the
-    same bytes as without it, and ``early`` given motions only when motions is wanted."""
+    """``on_sample(wanted=...)`` (the node asks its subscribers and its bag): the messages wanted, as without
+    it (the same bytes, or to round-off where ``prepare_next(wanted)`` summed fewer outputs ahead)."""
     from floating_body_node.node.recorder import message_stamp_ns
 
     t, z = wave(1200, rate_hz=20.0)                 # a sample per step: the nowcast can be summed ahead
-    full = make(params, bundled_db, radiation, ar_window=100.0)      # fitted after 50 s
-    gated = make(params, bundled_db, radiation, ar_window=100.0)
+    full = make(params, bundled_db, radiation, ar_window=100.0, ar_order=8)     # fitted after 50 s
+    gated = make(params, bundled_db, radiation, ar_window=100.0, ar_order=8)
     asked: list[tuple[str, int]] = []
 
     def wanted(topic, stamp_ns):
         asked.append((topic, stamp_ns))
-        # a subscriber to payload/confirmed only, and a bag that keeps one sample in 20 of everything
-        return topic == "payload/confirmed" or (stamp_ns // (NS // 10)) % 20 == 0
+        # subscribers to motions, payload and payload/confirmed, and a bag that keeps one sample in 20 of all
+        return topic in subscribed or (stamp_ns // (NS // 10)) % 20 == 0
+
+    subscribed = ("motions", "payload", "payload/confirmed")
+    fallbacks = []                                   # the nowcasts not summed ahead
+    nowcast = gated.predictor.nowcast
+    gated.predictor.nowcast = lambda *a, **k: fallbacks.append(1) or nowcast(*a, **k)
 
     n_confirmed = n_cells = 0
+    none_after: list[bool] = []
     for i, (ti, zi) in enumerate(zip(t, z)):
         early: list[str] = []
         ref = full.on_sample(int(ti), float(zi), "")
         got = gated.on_sample(int(ti), float(zi), "", early=lambda topic, msg: early.append(topic), wanted=wanted)
         if i % 2:
-            full.prepare_next()                     # the route with the nowcast summed ahead, in both
-            gated.prepare_next()
+            full.prepare_next()                     # the route with the nowcast summed ahead, some of the time
+        gated.prepare_next(wanted)                  # here of the outputs of the next step's topics only
+        none_after.append(gated._next_nowcast is None)  # the predictor could not sum the next one ahead
         keep = [(topic, m) for topic, m in ref
-                if topic == "payload/confirmed" or (message_stamp_ns(m, -1) // (NS // 10)) % 20 == 0]
-        assert got == keep, i
-        assert early == (["motions"] if any(topic == "motions" for topic, _ in keep) else []), i
+                if topic in subscribed or (message_stamp_ns(m, -1) // (NS // 10)) % 20 == 0]
+        assert [topic for topic, _ in got] == [topic for topic, _ in keep], i
+        for (topic, a), (_, b) in zip(got, keep):
+            if a != b:                              # the sum ahead of fewer outputs: equal to round-off
+                fa, fb = _flat(as_message(topic, a)), _flat(as_message(topic, b))
+                assert [type(v) for v in fa] == [type(v) for v in fb], (i, topic)
+                assert all(x == y if not isinstance(x, float) else abs(x - y) <= 1e-12 * max(1.0, abs(y))
+                           for x, y in zip(fa, fb)), (i, topic)
+        assert early == ["motions"], i
         n_confirmed += any(topic == "payload/confirmed" for topic, _ in got)
-        n_cells += any(topic == "motions" for topic, _ in got)
+        n_cells += any(topic == "loads" for topic, _ in got)
     # every topic was asked about, and each kind of sample came: a cell, a confirmed step, neither
     assert {topic for topic, _ in asked} == set(gated.now_topics) | {"motions/confirmed", "loads/confirmed",
                                                                     "payload/confirmed"}
     assert n_cells == np.sum((t // (NS // 10)) % 20 == 0) > 50 and n_confirmed > 500
+    # every sample took the sum made ahead (of the outputs of the topics wanted at its stamp: motions and
+    # payload, all of them at the bag's cells) where the predictor could make one: not at the first, nor
+    # where a refit was due or the confirmed step was still before the first sample; with the AR model
+    # and before it
+    assert len(fallbacks) == 1 + sum(none_after[:-1]) < len(t) - 500 and gated.predictor.refit_count >= 1

@@ -261,18 +261,22 @@ def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, 
 
 
 def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, radiation, sea):
-    """next_nowcast() before a sample z, a + b z, is push(z) then nowcast(), to round-off; None where the
-    next push is not a plain step (before the lead time is filled, a refit due, a rebuild pending)."""
+    """next_nowcast() before a sample z, a + b z, is push(z) then nowcast(), to round-off, and so is its sum of
+    some outputs only; None where the next push is not a plain step (before the lead time is filled, a
+    refit due, a rebuild pending)."""
     from floating_body_node.core.model import Crane
 
     pred = Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), ar_window_s=120.0)
     checked = skipped = 0
+    some = np.array([0, 3, 7, 8, 11, 24, 25, 30])         # next_nowcast(outputs): of those outputs only
     for k, eta in enumerate(sea[:3000]):
         if k == 2500:
             pred.sim.set_crane(Crane(400000.0, 31.0, (30.0, 12.0, 45.0)))
             pred.rebuild()
         ahead = pred.next_nowcast()
+        ahead_some = pred.next_nowcast(some)
         pred.push(eta)
+        assert (ahead is None) == (ahead_some is None)
         if ahead is None:
             skipped += 1
             assert k < pred.n_lead or pred._since_refit == 0 or k == 2500 or not pred.ready
@@ -280,6 +284,8 @@ def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, ra
         mean, _ = pred.nowcast()
         scale = np.maximum(np.abs(mean), 1.0)
         assert np.all(np.abs(ahead[0] + ahead[1] * eta - mean) <= 1e-11 * scale), k
+        assert ahead_some[0].shape == (len(some),)
+        assert np.all(np.abs(ahead_some[0] + ahead_some[1] * eta - mean[some]) <= 1e-11 * scale[some]), k
         checked += 1
     # skipped: the lead time, the steps that try a first fit (from 60 s until 4 p coarse samples), the refits
     assert checked > 1500 and pred.n_lead < skipped < pred.n_lead + 800

@@ -376,6 +376,7 @@ class Predictor:
         self._free_now_t = (sysd.c @ self._phi_lead_t.T).T.copy()      # (nx, ny)
         self._g_now_known_t = g_now[:, :n_known].T.copy()              # (n_known, ny)
         self._g_now_future = g_now[:, n_known:]
+        self._nowcast_columns: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}   # next_nowcast's, per outputs
         self.history = _History(max(self.forecaster.n_history, n_known + 1))
         self._lift_map_cache = None
         self._products_kept: ArProducts | None = None     # standing_at: of the last fit taken elsewhere
@@ -511,7 +512,7 @@ class Predictor:
         self._point = StatePoint(hist.count, xi_c, self._ar, self.refit_count)
         return y
 
-    def next_nowcast(self) -> tuple[np.ndarray, np.ndarray] | None:
+    def next_nowcast(self, outputs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
         """``(a, b)``: the nowcast after the next sample ``z`` is ``a + b z`` (ny each), made ahead.
 
         The nowcast is linear in the confirmed state, the known samples and the
@@ -521,23 +522,41 @@ class Predictor:
         one sooner).  None when the next :meth:`push` is not a plain step: the
         confirmed time still before the first sample, a refit due, a rebuild
         pending.  Equal to :meth:`push` then :meth:`nowcast` to round-off.
+
+        ``outputs``: the indices of the outputs wanted (default: all); ``a``
+        and ``b`` are then of those only.  The sum over the known samples (the
+        bulk of the work: n_taps x ny) then reads their columns only, kept
+        apart per set of outputs.
         """
         hist, fc = self.history, self.forecaster
         count = hist.count + 1
         refit = count >= fc.n_history // 2 and (self._since_refit + 1 >= self.refit_steps or not fc.ready)
         if count <= self.n_lead or refit or self.sim._pending_g2 is not None:
             return None
-        g = self._g_now_known_t                                          # (n_known, ny)
-        a = self.sim.xi @ self._free_now_t + hist.last(self._n_known - 1) @ g[:-1] + self.sim.system.y0
+        free, g, y0 = self._nowcast_terms(outputs)                      # (nx, n_o), (n_known, n_o), (n_o,)
+        a = self.sim.xi @ free + hist.last(self._n_known - 1) @ g[:-1] + y0
         b = g[-1].copy()
         ar = self._ar
         if ar is not None:
             # the AR state after z: z, then every k-th sample back from k samples before it
             older = hist.last(fc.order * fc.k)[::-1][fc.k - 1::fc.k][:fc.order - 1]
             m = ar.fit.mean
-            a += (older - m) @ ar.g_ar[:, 1:].T - m * ar.g_ar[:, 0] + ar.g_mean * m
-            b += ar.g_ar[:, 0]
+            g_ar, g_mean = (ar.g_ar, ar.g_mean) if outputs is None else (ar.g_ar[outputs], ar.g_mean[outputs])
+            a += (older - m) @ g_ar[:, 1:].T - m * g_ar[:, 0] + g_mean * m
+            b += g_ar[:, 0]
         return a, b
+
+    def _nowcast_terms(self, outputs: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The nowcast's matrices from the state and the known samples, and y0, for ``outputs`` (None: all)."""
+        if outputs is None:
+            return self._free_now_t, self._g_now_known_t, self.sim.system.y0
+        key = np.asarray(outputs, dtype=np.intp).tobytes()
+        terms = self._nowcast_columns.get(key)
+        if terms is None:           # made with the matrices (_build), so never older than they are
+            terms = (np.ascontiguousarray(self._free_now_t[:, outputs]),
+                     np.ascontiguousarray(self._g_now_known_t[:, outputs]))
+            self._nowcast_columns[key] = terms
+        return (*terms, self.sim.system.y0[outputs])
 
     def advance(self, etas: np.ndarray, marks=None) -> tuple[np.ndarray, list[StatePoint]]:
         """Take the next elevation samples [m] (one per step): the confirmed outputs and the points asked for.

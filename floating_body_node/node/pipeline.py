@@ -113,6 +113,21 @@ class _Planned:
 
 
 @dataclass
+class _Ahead:
+    """The next sample's nowcast summed ahead (prepare_next): ``a + b z`` at ``t_ns`` for the topics ``topics``
+    (None: all), whose outputs are ``outputs`` (None: all), if the predictor is then still ``predictor`` after
+    ``count`` samples."""
+
+    predictor: Predictor
+    count: int
+    t_ns: int
+    topics: tuple[str, ...] | None
+    outputs: np.ndarray | None
+    a: np.ndarray
+    b: np.ndarray
+
+
+@dataclass
 class Timing:
     """Recent processing times [s] of one kind of work."""
 
@@ -223,8 +238,13 @@ class VesselPipeline:
         self.section_names = () if self.sections is None else self.sections.names
         self.has_sections = bool(self.section_names)
         self._sectional = np.array([idx[k] for k in self.section_names], dtype=int)
+        # the outputs each per-sample topic reads (now_messages): a nowcast summed ahead for some topics
+        # sums those outputs only
+        self._topic_outputs = {"motions": np.concatenate([self._q, self._qd]), "loads": self._loads,
+                               "payload": self._payload, "crane_tip_wrench": self._loads, "vessel_pose": self._q,
+                               "sectional_loads": self._sectional}
         self._forecast: tuple[np.ndarray, np.ndarray] | None = None
-        self._next_nowcast: tuple | None = None       # (predictor, samples so far, a, b): prepare_next
+        self._next_nowcast: _Ahead | None = None      # prepare_next's
         self._next_prediction_ns: int | None = None
         self._prediction_due: int | None = None
         self.step_timing = Timing.new("step")
@@ -391,11 +411,17 @@ class VesselPipeline:
         t_now = update.times_ns[-1]
         ahead, self._next_nowcast = self._next_nowcast, None
         now = out = None
-        if (ahead is not None and ahead[0] is pred and ahead[1] == pred.history.count
-                and len(update.elevations) == 1 and self._forecast is None):
+        if (ahead is not None and ahead.predictor is pred and ahead.count == pred.history.count
+                and ahead.t_ns == t_now and len(update.elevations) == 1 and self._forecast is None):
             # made after the previous sample: the motions go out before the step is taken
-            now = ahead[2] + ahead[3] * update.elevations[0]
-            out = self.now_messages(t_now, now, early, wanted)
+            topics = None if wanted is None else tuple(t for t in self.now_topics if wanted(t, t_now))
+            if ahead.topics is None or (topics is not None and set(topics) <= set(ahead.topics)):
+                now = ahead.a + ahead.b * update.elevations[0]
+                if ahead.outputs is not None:           # the outputs of the topics wanted, the others NaN
+                    now, some = np.full(len(self.names), np.nan), now
+                    now[ahead.outputs] = some
+                out = self.now_messages(t_now, now, early, None if topics is None else
+                                        (lambda topic, stamp_ns: topic in topics))
         for zk in update.elevations:
             confirmed = pred.push(zk)
         t0 = time.perf_counter()
@@ -409,15 +435,28 @@ class VesselPipeline:
         self.sample_timing.add(time.perf_counter() - t_start)
         return out
 
-    def prepare_next(self) -> None:
+    def prepare_next(self, wanted: Callable[[str, int], bool] | None = None) -> None:
         """Sum ahead what the next sample's nowcast needs (:meth:`..core.predictor.Predictor.next_nowcast`).
 
         The node calls it after a sample's messages are out; :meth:`on_sample`
         uses it if nothing changed meanwhile (a parameter, a forecast, a gap).
+        ``wanted(topic, stamp_ns)`` (as in :meth:`on_sample`), asked of the
+        next step's stamp: the sum is of the outputs of those topics only
+        (most samples: the motions), and :meth:`on_sample` uses it if the
+        next sample wants no other.
         """
         pred = self.predictor
-        ahead = pred.next_nowcast() if self._forecast is None else None
-        self._next_nowcast = None if ahead is None else (pred, pred.history.count, *ahead)
+        self._next_nowcast = None
+        t_last = self.stream.latest_grid_time_ns
+        if self._forecast is None and t_last is not None:
+            t_next = t_last + self.stream.dt_ns
+            topics = outputs = None
+            if wanted is not None:
+                topics = tuple(t for t in self.now_topics if wanted(t, t_next))
+                outputs = np.unique(np.concatenate([self._topic_outputs[t] for t in topics] + [np.zeros(0, int)]))
+            ahead = pred.next_nowcast(outputs)
+            if ahead is not None:
+                self._next_nowcast = _Ahead(pred, pred.history.count, t_next, topics, outputs, *ahead)
 
     def _prediction_now(self, t_now: int) -> bool:
         """Whether a prediction is due at the grid time ``t_now`` (every 1 / prediction_rate of input time)."""

@@ -222,7 +222,7 @@ class FloatingBodyNode(Node):
         send = isinstance(self.recorder, RecorderProcess) and self.recorder.send_due
         if job is not None or send:
             self._prediction_worker.submit(self._after_sample, job, send, now)
-        self.pipeline.prepare_next()                   # the next sample's nowcast, summed ahead
+        self.pipeline.prepare_next(self._wanted)       # the next sample's nowcast, summed ahead
 
     def _wanted(self, topic: str, stamp_ns: int) -> bool:
         """Whether a sample's message on ``topic`` (relative) stamped ``stamp_ns`` has a taker.
