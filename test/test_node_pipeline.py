@@ -278,6 +278,19 @@ def test_raw_samples_decode_as_the_messages_and_garbage_is_refused(params, bundl
         assert a.process(msg) == b.process(serialize(msg))
     with pytest.raises(ValueError, match="PointStamped"):
         b.on_elevation(b"\x00\x01\x00\x00\x07")
+    # the decode reads rclpy's bytes for every frame_id length (the point's alignment after it), and
+    # refuses any cut short of the point
+    from rclpy.serialization import serialize_message
+    for frame in ("", "w", "wor", "world", "sea_sensor_7", "vågbøye"):
+        msg = cv.elevation_message(123 * NS + 456, -1.25, frame)
+        msg.point.x, msg.point.y = 0.5, 2.0
+        data = serialize_message(msg)
+        assert cv.elevation_of_cdr(data) == (123 * NS + 456, -1.25, frame)
+        for cut in (3, 12, 16, len(data) - 1):
+            with pytest.raises(ValueError, match="PointStamped"):
+                cv.elevation_of_cdr(data[:cut])
+    with pytest.raises(ValueError, match="little-endian"):
+        cv.elevation_of_cdr(b"\x01\x00\x00\x00" + serialize_message(cv.elevation_message(0, 1.0))[4:])
 
 
 def test_a_recorded_parameter_event_gives_back_the_changes_of_this_node_only():

@@ -126,16 +126,26 @@ def read_joint_state(data: bytes) -> JointStateArrays:
     return JointStateArrays(stamp, frame, names, position.copy(), velocity.copy(), effort.copy())
 
 
+_STAMP_AND_LENGTH = struct.Struct("<iII")      # header.stamp (sec, nanosec), then the frame_id's length
+_XYZ = struct.Struct("<3d")
+
+
 def read_point_stamped(data: bytes) -> tuple[int, str, float, float, float]:
-    """Decode ``geometry_msgs/msg/PointStamped`` CDR bytes: (stamp [ns], frame, x, y, z)."""
+    """Decode ``geometry_msgs/msg/PointStamped`` CDR bytes: (stamp [ns], frame, x, y, z).
+
+    The live node's per-sample decode: the fields at their offsets, without a cursor.
+    """
     try:
-        c = _Cursor(data)
-        stamp, frame = _header(c)
-        c.align(8)
-        x, y, z = struct.unpack_from("<3d", c.data, c.pos)
-    except (struct.error, ValueError, IndexError) as exc:
+        if len(data) < 4 or data[1] != 1:
+            raise BagError("not little-endian plain CDR (encapsulation header 00 01 00 00)")
+        sec, nanosec, n = _STAMP_AND_LENGTH.unpack_from(data, 4)
+        frame = bytes(data[16:16 + n - 1]).decode("utf-8") if n > 1 else ""
+        pos = 16 + n
+        pos += -(pos - 4) % 8                     # point: 8-aligned from the end of the encapsulation header
+        x, y, z = _XYZ.unpack_from(data, pos)
+    except (struct.error, ValueError, IndexError) as exc:     # BagError is a ValueError
         raise BagError(f"cannot decode a PointStamped ({exc})") from None
-    return stamp, frame, x, y, z
+    return sec * 1_000_000_000 + nanosec, frame, x, y, z
 
 
 def read_stamp(data: bytes) -> int:
