@@ -428,6 +428,8 @@ def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db,
     n_confirmed = n_cells = 0
     none_after: list[bool] = []
     for i, (ti, zi) in enumerate(zip(t, z)):
+        if i == 811:
+            subscribed += ("loads",)                 # a subscriber comes after the sum ahead was made
         early: list[str] = []
         ref = full.on_sample(int(ti), float(zi), "")
         got = gated.on_sample(int(ti), float(zi), "", early=lambda topic, msg: early.append(topic), wanted=wanted)
@@ -446,7 +448,7 @@ def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db,
                            for x, y in zip(fa, fb)), (i, topic)
         assert early == ["motions"], i
         n_confirmed += any(topic == "payload/confirmed" for topic, _ in got)
-        n_cells += any(topic == "loads" for topic, _ in got)
+        n_cells += any(topic == "crane_tip_wrench" for topic, _ in got)
     # every topic was asked about, and each kind of sample came: a cell, a confirmed step, neither
     assert {topic for topic, _ in asked} == set(gated.now_topics) | {"motions/confirmed", "loads/confirmed",
                                                                     "payload/confirmed"}
@@ -455,4 +457,6 @@ def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db,
     # payload, all of them at the bag's cells) where the predictor could make one: not at the first, nor
     # where a refit was due or the confirmed step was still before the first sample; with the AR model
     # and before it
-    assert len(fallbacks) == 1 + sum(none_after[:-1]) < len(t) - 500 and gated.predictor.refit_count >= 1
+    # and sample 811, for loads: summed ahead without it, its nowcast came after the motions were out
+    assert not none_after[810] and any(topic == "loads" for topic, _ in got)
+    assert len(fallbacks) == 2 + sum(none_after[:-1]) < len(t) - 500 and gated.predictor.refit_count >= 1

@@ -411,23 +411,31 @@ class VesselPipeline:
         t_now = update.times_ns[-1]
         ahead, self._next_nowcast = self._next_nowcast, None
         now = out = None
+        later: tuple[str, ...] = ()                   # topics wanted now that the sum ahead left out
         if (ahead is not None and ahead.predictor is pred and ahead.count == pred.history.count
                 and ahead.t_ns == t_now and len(update.elevations) == 1 and self._forecast is None):
             # made after the previous sample: the motions go out before the step is taken
-            topics = None if wanted is None else tuple(t for t in self.now_topics if wanted(t, t_now))
-            if ahead.topics is None or (topics is not None and set(topics) <= set(ahead.topics)):
-                now = ahead.a + ahead.b * update.elevations[0]
-                if ahead.outputs is not None:           # the outputs of the topics wanted, the others NaN
-                    now, some = np.full(len(self.names), np.nan), now
-                    now[ahead.outputs] = some
-                out = self.now_messages(t_now, now, early, None if topics is None else
-                                        (lambda topic, stamp_ns: topic in topics))
+            now = ahead.a + ahead.b * update.elevations[0]
+            summed = ahead.topics
+            if summed is None:
+                out = self.now_messages(t_now, now, early, wanted)
+            else:
+                now, some = np.full(len(self.names), np.nan), now     # the outputs summed, the others NaN
+                now[ahead.outputs] = some
+                out = self.now_messages(t_now, now, early, lambda topic, stamp_ns: topic in summed and (
+                    wanted is None or wanted(topic, stamp_ns)))
+                # asked after the motions are out: a subscriber that came since prepare_next
+                later = tuple(t for t in self.now_topics if t not in summed and (wanted is None or wanted(t, t_now)))
         for zk in update.elevations:
             confirmed = pred.push(zk)
         t0 = time.perf_counter()
-        if now is None:
-            now, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
-            out = self.now_messages(t_now, now, early, wanted)
+        if now is None or later:
+            full, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
+            if now is None:
+                out = self.now_messages(t_now, full, early, wanted)
+            else:                                      # in now_messages' order, motions (out already) first
+                out += self.now_messages(t_now, full, None, lambda topic, stamp_ns: topic in later)
+                out.sort(key=lambda message: self.now_topics.index(message[0]))
         out += self._confirmed_messages(t_now, confirmed, wanted)
         if self._prediction_now(t_now):
             self._prediction_due = t_now
