@@ -112,6 +112,11 @@ class _Planned:
     predict: bool = False
 
 
+def _every_topic(topic: str, stamp_ns: int) -> bool:
+    """The default ``wanted``: every message has a taker."""
+    return True
+
+
 @dataclass
 class _Ahead:
     """The next sample's nowcast summed ahead (prepare_next): ``a + b z`` at ``t_ns`` for the topics ``topics``
@@ -422,10 +427,11 @@ class VesselPipeline:
             else:
                 now, some = np.full(len(self.names), np.nan), now     # the outputs summed, the others NaN
                 now[ahead.outputs] = some
-                out = self.now_messages(t_now, now, early, lambda topic, stamp_ns: topic in summed and (
-                    wanted is None or wanted(topic, stamp_ns)))
+                wanted = wanted or _every_topic
+                out = self.now_messages(t_now, now, early,
+                                        lambda topic, stamp_ns: topic in summed and wanted(topic, stamp_ns))
                 # asked after the motions are out: a subscriber that came since prepare_next
-                later = tuple(t for t in self.now_topics if t not in summed and (wanted is None or wanted(t, t_now)))
+                later = tuple(t for t in self.now_topics if t not in summed and wanted(t, t_now))
         for zk in update.elevations:
             confirmed = pred.push(zk)
         t0 = time.perf_counter()
@@ -628,19 +634,20 @@ class VesselPipeline:
             return []
         t_c = t_ns - self.predictor.n_lead * self.stream.dt_ns
         body = self.params["body_frame"]
+        wanted = wanted or _every_topic
         out: list[Outgoing] = []
-        if wanted is None or wanted("motions/confirmed", t_c):
+        if wanted("motions/confirmed", t_c):
             out.append(("motions/confirmed", cv.joint_state_cdr(t_c, body, self.dof_names, confirmed[self._q],
                                                                 confirmed[self._qd])))
         if self.has_crane:
-            if wanted is None or wanted("loads/confirmed", t_c):
+            if wanted("loads/confirmed", t_c):
                 out.append(("loads/confirmed", cv.joint_state_cdr(t_c, body, cv.LOAD_OUTPUTS,
                                                                   effort=confirmed[self._loads])))
-            if wanted is None or wanted("payload/confirmed", t_c):
+            if wanted("payload/confirmed", t_c):
                 out.append(("payload/confirmed", cv.joint_state_cdr(t_c, self.params["earth_frame"],
                                                                     cv.PAYLOAD_OUTPUTS,
                                                                     position=confirmed[self._payload])))
-        if self.has_sections and (wanted is None or wanted("sectional_loads/confirmed", t_c)):
+        if self.has_sections and wanted("sectional_loads/confirmed", t_c):
             out.append(("sectional_loads/confirmed", cv.joint_state_cdr(t_c, body, self.section_names,
                                                                         effort=confirmed[self._sectional])))
         return out
@@ -655,25 +662,26 @@ class VesselPipeline:
         """
         p = self.params
         body, earth = p["body_frame"], p["earth_frame"]
+        wanted = wanted or _every_topic
         out: list[Outgoing] = []
-        if wanted is None or wanted("motions", t_ns):
+        if wanted("motions", t_ns):
             motions = cv.joint_state_cdr(t_ns, body, self.dof_names, outputs[self._q], outputs[self._qd])
             if early is not None:
                 early("motions", motions)
             out.append(("motions", motions))
         if self.has_crane:
             loads = outputs[self._loads]
-            if wanted is None or wanted("loads", t_ns):
+            if wanted("loads", t_ns):
                 out.append(("loads", cv.joint_state_cdr(t_ns, body, cv.LOAD_OUTPUTS, effort=loads)))
-            if wanted is None or wanted("payload", t_ns):
+            if wanted("payload", t_ns):
                 out.append(("payload", cv.joint_state_cdr(t_ns, earth, cv.PAYLOAD_OUTPUTS,
                                                           position=outputs[self._payload])))
-            if wanted is None or wanted("crane_tip_wrench", t_ns):
+            if wanted("crane_tip_wrench", t_ns):
                 out.append(("crane_tip_wrench", cv.wrench_cdr(t_ns, p["crane_tip_frame"], loads[1:4])))
-        if wanted is None or wanted("vessel_pose", t_ns):
+        if wanted("vessel_pose", t_ns):
             out.append(("vessel_pose", cv.vessel_pose_cdr(t_ns, earth, outputs[self._q][:6],
                                                           self.case.centre_of_gravity)))
-        if self.has_sections and (wanted is None or wanted("sectional_loads", t_ns)):
+        if self.has_sections and wanted("sectional_loads", t_ns):
             out.append(("sectional_loads", cv.joint_state_cdr(t_ns, body, self.section_names,
                                                               effort=outputs[self._sectional])))
         return out
