@@ -39,6 +39,17 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "test"))
 from ros_processes import NodeProcess, ros_env  # noqa: E402
 
+# the end of the bench's embedded ROS scripts: spin ``node`` until SIGINT, then shut down
+SPIN_UNTIL_SIGINT = textwrap.dedent("""
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+""")
+
 ECHO = textwrap.dedent("""
     import rclpy
     from rclpy.node import Node
@@ -55,14 +66,7 @@ ECHO = textwrap.dedent("""
                              QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
                                         history=HistoryPolicy.KEEP_LAST))
     print("echo ready", flush=True)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-""")
+""") + SPIN_UNTIL_SIGINT
 
 
 COUNTER = textwrap.dedent("""
@@ -76,15 +80,7 @@ COUNTER = textwrap.dedent("""
     node.create_subscription(JointTrajectory, "prediction", lambda m: arrivals.append(time.perf_counter()),
                              QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
     print("counter ready", flush=True)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        print(json.dumps(arrivals), flush=True)
-        node.destroy_node()
-        rclpy.try_shutdown()
-""")
+""") + SPIN_UNTIL_SIGINT + "print(json.dumps(arrivals), flush=True)\n"   # what it took, once it is down
 
 
 class _Target:
