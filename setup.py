@@ -20,12 +20,14 @@ setup(
         for d in sorted(glob("bags/*/") + glob("bags/replay/*/"))
         if d.rstrip("/") != "bags/replay"
     ],
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "matplotlib", "sympy",
-                      "mcap>=1.1,<2", "zstandard",
-                      "threadpoolctl>=3"],
+    # bounded to the releases the test suite has passed with (a new major or minor release of numpy or
+    # scipy changes round-off that some comparisons are close to): widen after the suite passes on it
+    install_requires=["setuptools", "numpy>=2.4,<2.5", "scipy>=1.17,<1.18", "pyyaml>=6,<7",
+                      "matplotlib>=3.11,<3.12", "sympy>=1.14,<1.15", "mcap>=1.1,<2", "zstandard>=0.26,<1",
+                      "threadpoolctl>=3,<4"],
     extras_require={
         "bem": ["capytaine==3.0.0"],
-        "test": ["pytest", "rosbags"],
+        "test": ["pytest>=9,<10", "rosbags>=0.11,<0.12"],
     },
     zip_safe=True,
     maintainer="Floating Body Engineering",

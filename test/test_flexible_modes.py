@@ -71,18 +71,54 @@ def test_bending_shapes_are_free_free(n, nodes):
         np.testing.assert_allclose(w(x, order), fd, atol=1e-6 * w.beta ** order)
 
 
+def _central_difference_tolerance(mode, points: np.ndarray, h: float) -> float:
+    """The error bound of ``(f(x + h) - f(x - h)) / 2h`` for the displacements of ``mode`` at ``points``.
+
+    ``|fd - f'| <= h^2 / 6 max|f'''| + 2 delta / h``: the truncation of the scheme, then the rounding
+    ``delta`` of one evaluation of ``f``.  Both follow from the shape's own scales, not from the code
+    under test: a bending shape ``cosh + cos - sigma (sinh + sin)`` of wavenumber ``beta`` sums terms
+    of up to ``T = scale (cosh(beta L) + 1) (1 + sigma)``, which cancel (the rounding is a few ulps of
+    ``T``, not of the result); a torsion shape is a cosine of wavenumber ``k``.  The displacements are
+    the shape and its slope times the lever ``|c - c_a|``, so their k-th derivatives along x are
+    bounded by ``T beta^k (1 + R beta)``, with ``R`` the largest lever at the points.
+    """
+    shape = mode.shape
+    eps = np.finfo(float).eps
+    lever = np.abs(points[:, 1:] - np.asarray(mode.axis)).max()
+    if isinstance(shape, BendingShape):
+        bl = shape.beta * shape.length
+        beta = shape.beta
+        terms = (abs(shape.scale) * (np.cosh(bl) + 1.0) * (1.0 + abs(shape.sigma))
+                 + abs(shape.rotation) * shape.length)
+    else:
+        beta, terms = shape.k, 1.0
+    bound = terms * (1.0 + lever * beta)                  # times beta^k for the k-th derivative
+    truncation = h ** 2 / 6.0 * beta ** 3 * bound
+    # a few ulps of the four terms summed, and half an ulp of the argument x + h (|x| up to L / 2)
+    # times the slope
+    delta = 4 * eps * bound + 0.5 * eps * (0.5 * shape.length) * beta * bound
+    return truncation + 2.0 * delta / h
+
+
 def test_mode_jacobians_are_the_gradients_of_the_displacements(elastic):
-    """[grad h] (eqs. 12-14) against central differences of h, at points of the hull and inside it."""
+    """[grad h] (eqs. 12-14) against central differences of h, at points of the hull and inside it.
+
+    The tolerance is the difference scheme's own error bound (:func:`_central_difference_tolerance`,
+    about 1e-7 at h = 1e-5 for the second bending modes); a wrong term of the Jacobian is off by the
+    order of the slope itself (1e-2), which the bound must be far below (asserted).
+    """
     rng = np.random.default_rng(0)
     pts = rng.uniform([-50, -15, -6], [50, 15, 4], size=(200, 3))
     h = 1e-5
     for mode in beam_modes(elastic.structure):
         jac = mode.gradient(pts, HULL)
+        tol = _central_difference_tolerance(mode, pts, h)
+        assert tol < 1e-3 * np.abs(jac).max(), f"{mode.name}: a bound of {tol:.2g} could not tell a wrong Jacobian"
         for b in range(3):
             e = np.zeros(3)
             e[b] = h
             fd = (mode.displacement(pts + e, HULL) - mode.displacement(pts - e, HULL)) / (2 * h)
-            np.testing.assert_allclose(jac[:, :, b], fd, atol=1e-8, err_msg=f"{mode.name}, d/dx_{b}")
+            np.testing.assert_allclose(jac[:, :, b], fd, rtol=0, atol=tol, err_msg=f"{mode.name}, d/dx_{b}")
 
 
 def test_rigid_block_of_the_mass_is_classical(elastic, parts):
