@@ -1,6 +1,8 @@
 """Latency of the floating_body node over real DDS, beside a trivial echo node measured in the same run.
 
     .venv/bin/python bench/bench_node_latency.py [--duration 60] [--segment 5] [--rates 20 100]
+                                                 [--dropouts 1,5,60 [--after 5] [--before 5]]
+                                                 [--jitter 0.2 [--seed 0]]
                                                  [--set executor:=single_threaded]
 
 For each input rate, the echo node (subscribes to ``wave_elevation`` with
@@ -17,13 +19,46 @@ callback time (from its /diagnostics: the whole sample callback, receive to
 return, p50/p99/max), the rate of ``prediction`` messages received, and the
 node's prediction times (made, in its prediction process; published).  At 100 Hz the node runs with a 0.01 s time step
 so that every sample closes a simulator step (at 0.05 s, 4 samples in 5 only
-refine the interpolation and have no motions of their own).
+refine the interpolation and have no motions of their own).  At the end of
+each rate: the counters of the node's input (the "floating_body: input" status
+of its last /diagnostics: accepted, rejected_<reason>, gaps_reinitialised,
+holes_bridged, longest_gap_s), and the first of the node's warnings and errors.
+
+The stamps are a sensor's: from the wall clock at the start of the run
+(``time.time_ns()``), on each target's own nominal grid (a target's clock runs
+while it is sent samples and through its dropouts, not while the other target
+is: so the alternation shows no gap to either).  Each target's stamps thus fall
+behind the wall clock by the time spent on the other target (printed: the
+largest lag), up to the whole run; the node is started with a
+``stamp_tolerance`` above the run's length so that it refuses none of them for
+that (``--set stamp_tolerance:=...`` to choose another).
+
+``--dropouts 1,5,60``: the input pauses for each of these durations [s] in
+turn, at evenly spaced moments of each target's input, the same for the echo
+and the node (a pause inside the target's segment: nothing is published
+meanwhile); the sensor's stamps run on through the pause (the stamp after it
+is the previous one plus the pause plus the interval).  The input per target
+is at least ``(dropouts + 1) x (--before + --after)`` seconds (``--before``
+seconds of samples before each dropout and ``--after`` after it; the pauses
+come on top); the expected length of the run is printed at the start.
+Printed per rate and dropout: over the samples of the first ``--after``
+seconds after it, round trip p50/p99/max of the echo and of the node, their
+p99 ratio with PASS/FAIL against the target (node p99 <= 1.2 x the echo's,
+over the samples with motions), and the samples without motions.
+
+``--jitter 0.2``: each sample's stamp is the grid's plus a uniform random
+offset within +-jitter x interval (a sensor's clock jitter; the same offsets
+for both targets; the publishing stays on the grid).  Printed per rate: the
+fraction of samples answered by one ``motions`` message with their stamp
+(PASS: 100 %, none answered twice), and the motions with a stamp that was
+not sent.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import subprocess
@@ -31,6 +66,8 @@ import sys
 import textwrap
 import threading
 import time
+from collections import Counter
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -83,6 +120,88 @@ COUNTER = textwrap.dedent("""
 """) + SPIN_UNTIL_SIGINT + "print(json.dumps(arrivals), flush=True)\n"   # what it took, once it is down
 
 
+# the node's input counters printed at the end of each rate (and every rejected_<reason>)
+INPUT_KEYS = ("accepted", "rejected", "gaps_reinitialised", "holes_bridged", "longest_gap_s", "reacquired")
+SETTLE_S = 1.0          # after the targets matched, before the first sample
+TAIL_S = 2.0            # after the last segment, before the predictions are counted
+REPLY_WAIT_S = 0.2      # after each segment: its last replies
+P99_RATIO_TARGET = 1.2  # node p99 / echo p99 over the samples after a dropout
+
+
+@dataclass
+class Plan:
+    """One rate's input, the same for each target: its samples, the dropouts among them, its stamps' jitter.
+
+    Attributes
+    ----------
+    rate_hz, n_samples, per_segment
+        Input rate, samples per target, samples per turn of a target.
+    pause_at
+        Sample index -> (dropout number, pause [s]): the pause comes before that sample.
+    after_samples
+        Samples in the ``--after`` seconds after a dropout (those its figures are over).
+    jitter_s
+        Offset of each sample's stamp from its grid time [s] (zeros without ``--jitter``).
+    """
+
+    rate_hz: float
+    n_samples: int
+    per_segment: int
+    pause_at: dict[int, tuple[int, float]] = field(default_factory=dict)
+    after_samples: int = 0
+    jitter_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.rate_hz
+
+    @property
+    def input_s(self) -> float:
+        """Seconds of samples per target (pauses not counted)."""
+        return self.n_samples * self.period_s
+
+    @property
+    def pauses_s(self) -> float:
+        return sum(pause for _, pause in self.pause_at.values())
+
+    @property
+    def segments(self) -> int:
+        """Turns of each target."""
+        return math.ceil(self.n_samples / self.per_segment)
+
+    @property
+    def wall_s(self) -> float:
+        """Expected length of :func:`measure` [s] (both targets, their pauses, the waits; not the start-up)."""
+        return SETTLE_S + 2 * (self.input_s + self.pauses_s + self.segments * REPLY_WAIT_S) + TAIL_S
+
+
+def plan(rate_hz: float, duration_s: float, segment_s: float, dropouts_s: list[float], before_s: float,
+         after_s: float, jitter: float, seed: int) -> Plan:
+    """The input of one rate: ``duration_s`` of samples per target, more if the dropouts need it.
+
+    Each dropout has ``before_s`` of samples before it (after the previous one's ``after_s``) and
+    ``after_s`` after it: ``(len(dropouts_s) + 1) * (before_s + after_s)`` seconds of input at least;
+    the dropouts come at evenly spaced moments of it.
+    """
+    n_drop = len(dropouts_s)
+    input_s = max(duration_s, (n_drop + 1) * (before_s + after_s)) if n_drop else duration_s
+    n_samples = int(input_s * rate_hz)
+    spacing = n_samples / (n_drop + 1)
+    pause_at = {int(round((k + 1) * spacing)): (k, float(pause)) for k, pause in enumerate(dropouts_s)}
+    offsets = (np.random.default_rng(seed).uniform(-jitter, jitter, n_samples) / rate_hz if jitter > 0
+               else np.zeros(n_samples))
+    return Plan(rate_hz, n_samples, max(1, int(round(segment_s * rate_hz))), pause_at,
+                int(round(after_s * rate_hz)), offsets)
+
+
+def quantiles_ms(lat_ms: np.ndarray) -> dict[str, float]:
+    """p50, p99 and max of round trips [ms] (nan if there are none)."""
+    if not len(lat_ms):
+        return {"rt_p50_ms": np.nan, "rt_p99_ms": np.nan, "rt_max_ms": np.nan}
+    return {"rt_p50_ms": float(np.median(lat_ms)), "rt_p99_ms": float(np.quantile(lat_ms, 0.99)),
+            "rt_max_ms": float(lat_ms.max())}
+
+
 class _Target:
     """The bench's publisher and listener on one target's DDS domain (a context of its own)."""
 
@@ -100,12 +219,14 @@ class _Target:
         self.node = rclpy.create_node(f"latency_bench_{name}", context=self.ctx)
         self.sent: dict[int, float] = {}
         self.received: dict[int, float] = {}
+        self.replies: Counter = Counter()          # motions messages per stamp (sent or not)
+        self.stamps: list[int] = []                # the stamp of each sample, in order
+        self.paused_s = 0.0                        # this target's dropouts so far (its stamps ran on)
         self.predictions: list[float] = []
         self.diagnostics: list = []
         self.active_s = 0.0
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(JointState, "motions", lambda m: self.received.setdefault(
-            m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, time.perf_counter()), reliable)
+        self.node.create_subscription(JointState, "motions", self._on_motions, reliable)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, reliable)
         self.pub = self.node.create_publisher(PointStamped, "wave_elevation", reliable)
         self.message = PointStamped
@@ -115,6 +236,12 @@ class _Target:
         self.spinner = threading.Thread(
             target=lambda: [self.executor.spin_once(0.01) for _ in iter(self.stop.is_set, True)], daemon=True)
         self.spinner.start()
+
+    def _on_motions(self, msg) -> None:
+        now = time.perf_counter()
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.received.setdefault(stamp, now)
+        self.replies[stamp] += 1
 
     def matched(self) -> bool:
         return self.pub.get_subscription_count() > 0 and self.node.count_publishers("motions") > 0
@@ -126,16 +253,34 @@ class _Target:
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.ctx)
 
-    def result(self, expect_predictions: bool, windows: list[tuple[float, float]], rate_hz: float) -> dict:
-        lat = np.array([self.received[s] - self.sent[s] for s in self.sent if s in self.received]) * 1e3
+    def latencies_ms(self, stamps) -> np.ndarray:
+        """Round trips [ms] of the samples ``stamps`` that got motions."""
+        return np.array([self.received[s] - self.sent[s] for s in stamps if s in self.received]) * 1e3
+
+    def result(self, expect_predictions: bool, windows: list[tuple[float, float]], p: Plan,
+               clock: tuple[int, float]) -> dict:
+        """Figures of the run: all samples, the samples after each dropout, the node's /diagnostics.
+
+        ``clock``: (wall clock [ns], ``time.perf_counter()``) at the same moment, for the stamps' lag.
+        """
+        lat = self.latencies_ms(self.sent)
         out = {"sent": len(self.sent), "with_motions": len(lat), "dropped": len(self.sent) - len(lat),
-               "rt_p50_ms": np.median(lat) if len(lat) else np.nan,
-               "rt_p99_ms": np.quantile(lat, 0.99) if len(lat) else np.nan,
-               "rt_max_ms": lat.max() if len(lat) else np.nan}
+               **quantiles_ms(lat)}
+        out["answered_pct"] = 100.0 * len(lat) / max(1, len(self.sent))
+        out["answered_twice"] = sum(1 for s in self.sent if self.replies[s] > 1)
+        out["motions_not_sent"] = sum(c for s, c in self.replies.items() if s not in self.sent)
+        wall_ns, perf = clock
+        out["stamp_lag_max_s"] = max((wall_ns + (t - perf) * 1e9 - s) * 1e-9 for s, t in self.sent.items())
+        out["dropouts"] = []
+        for j, (k, pause_s) in sorted(p.pause_at.items()):
+            after = self.stamps[j:j + p.after_samples]
+            lat_after = self.latencies_ms(after)
+            out["dropouts"].append({"dropout": k, "pause_s": pause_s, "samples": len(after),
+                                    "dropped": len(after) - len(lat_after), **quantiles_ms(lat_after)})
         if expect_predictions:
             # per second of input (the node's stamps run on only while it is sent samples)
             inside = sum(1 for t in self.predictions if any(lo <= t <= hi for lo, hi in windows))
-            out["prediction_hz"] = inside / (len(self.sent) / rate_hz)
+            out["prediction_hz"] = inside / (len(self.sent) / p.rate_hz)
             for msg in reversed(self.diagnostics):
                 values = {kv.key: kv.value for st in msg.status for kv in st.values}
                 if "callback_p99_us" in values:
@@ -147,75 +292,150 @@ class _Target:
                                                               "prediction_publish_p50_ms",
                                                               "prediction_publish_p99_ms") if k in values})
                     break
+            out["input"] = {}
+            for msg in reversed(self.diagnostics):
+                status = next((st for st in msg.status if st.name == "floating_body: input"), None)
+                if status is not None:
+                    values = {kv.key: kv.value for kv in status.values}
+                    out["input"] = {k: v for k, v in values.items()
+                                    if k in INPUT_KEYS or k.startswith("rejected_")}
+                    out["input_message"] = status.message
+                    break
         return out
 
 
-def measure(envs: dict[str, dict[str, str]], rate_hz: float, duration_s: float, segment_s: float,
-            counter: subprocess.Popen) -> dict:
-    """Publish at ``rate_hz`` to the echo node and to the floating_body node in turn, ``segment_s`` at a
-    time, ``duration_s`` each: whatever else the machine does then falls on both alike."""
+def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen) -> dict:
+    """Publish ``p`` to the echo node and to the floating_body node in turn, ``p.per_segment`` samples at a
+    time, ``p.n_samples`` each: whatever else the machine does then falls on both alike.  Each target
+    pauses before the samples of ``p.pause_at`` (inside its segment, the other waiting)."""
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     targets = {name: _Target(env, name) for name, env in envs.items()}
     t_end = time.monotonic() + 30
     while not all(t.matched() for t in targets.values()) and time.monotonic() < t_end:
         time.sleep(0.05)
-    time.sleep(1.0)
-    period = 1.0 / rate_hz
-    per_segment = max(1, int(round(segment_s * rate_hz)))
-    n_total = int(duration_s * rate_hz)
-    stamp0 = 1_000_000_000_000
+    time.sleep(SETTLE_S)
+    period = p.period_s
+    # a sensor's stamps: the wall clock at the start, then each target's own time (its samples, its pauses)
+    stamp0 = time.time_ns()
+    clock = (stamp0, time.perf_counter())
     count = {name: 0 for name in targets}
     windows: dict[str, list] = {name: [] for name in targets}
     order = list(targets)
     k = 0
-    while any(count[name] < n_total for name in order):
+    while any(count[name] < p.n_samples for name in order):
         target = targets[order[k % len(order)]]
         k += 1
-        n = min(per_segment, n_total - count[target.name])
+        n = min(p.per_segment, p.n_samples - count[target.name])
         if n <= 0:
             continue
         t0 = time.perf_counter()
+        shift_s = 0.0                                     # this segment's pauses so far
+        lo = t0
         for i in range(n):
+            j = count[target.name] + i
+            if j in p.pause_at:                           # a dropout: nothing published for its length
+                pause_s = p.pause_at[j][1]
+                windows[target.name].append((lo, time.perf_counter()))
+                shift_s += pause_s
+                target.paused_s += pause_s
+                lo = None
             while True:
-                delay = t0 + i * period - time.perf_counter()
+                delay = t0 + i * period + shift_s - time.perf_counter()
                 if delay <= 0:
                     break
-                time.sleep(min(delay, 0.002))
-            j = count[target.name] + i                   # each target's stamps run on without gaps
-            stamp = stamp0 + int(round(j * period * 1e9))
+                time.sleep(min(delay, 0.002) if delay < 0.1 else delay - 0.05)
+            if lo is None:
+                lo = time.perf_counter()
+            # each target's stamps run on without gaps, but through its dropouts (+ the sensor's jitter)
+            stamp = stamp0 + int(round((j * period + target.paused_s + p.jitter_s[j]) * 1e9))
             msg = target.message()
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
             msg.point.z = 0.5 * np.sin(0.6 * j * period)
+            target.stamps.append(stamp)
             target.sent[stamp] = time.perf_counter()
             target.pub.publish(msg)
         count[target.name] += n
-        time.sleep(0.2)                                   # the segment's last replies
-        windows[target.name].append((t0, time.perf_counter()))
-    time.sleep(2.0)
+        time.sleep(REPLY_WAIT_S)                          # the segment's last replies
+        windows[target.name].append((lo, time.perf_counter()))
+    time.sleep(TAIL_S)
     counter.send_signal(signal.SIGINT)
     targets["floating_body"].predictions = json.loads(counter.communicate(timeout=30)[0].strip().splitlines()[-1])
-    out = {name: t.result(name == "floating_body", windows[name], rate_hz) for name, t in targets.items()}
+    out = {name: t.result(name == "floating_body", windows[name], p, clock) for name, t in targets.items()}
     for t in targets.values():
         t.close()
     return out
 
 
+def dropout_lines(rate_hz: float, echo: dict, node: dict) -> list[str]:
+    """The table of the samples after each dropout, echo beside node, with the target's PASS/FAIL."""
+    lines = []
+    for e, n in zip(echo["dropouts"], node["dropouts"]):
+        ratio = n["rt_p99_ms"] / e["rt_p99_ms"]
+        verdict = "PASS" if ratio <= P99_RATIO_TARGET else "FAIL"      # nan (no motions at all): FAIL
+        lines.append(f"{rate_hz:4.0f}  {e['pause_s']:7.3g}  {e['samples']:7d}   "
+                     f"{e['rt_p50_ms']:6.2f} {e['rt_p99_ms']:6.2f} {e['rt_max_ms']:7.2f} {e['dropped']:5d}   "
+                     f"{n['rt_p50_ms']:6.2f} {n['rt_p99_ms']:6.2f} {n['rt_max_ms']:7.2f} {n['dropped']:5d}   "
+                     f"{ratio:5.2f}  {verdict} (<= {P99_RATIO_TARGET})")
+    return lines
+
+
+DROPOUT_HEADER = ("rate  dropout  samples   echo p50/p99/max [ms] dropped   node p50/p99/max [ms] dropped   "
+                  "p99 node/echo")
+
+
+def answered_line(rate_hz: float, r: dict) -> str:
+    """The fraction of samples answered by one motions message with their stamp, with PASS/FAIL."""
+    ok = r["with_motions"] == r["sent"] and r["answered_twice"] == 0
+    return (f"{rate_hz:4.0f} Hz {r['target']:13s} answered {r['with_motions']}/{r['sent']} "
+            f"({r['answered_pct']:.2f} %), {r['answered_twice']} twice, {r['motions_not_sent']} motions with a "
+            f"stamp not sent: {'PASS' if ok else 'FAIL'} (100 %, once each)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--duration", type=float, default=60.0, help="seconds of input per target and rate")
+    parser.add_argument("--duration", type=float, default=60.0,
+                        help="seconds of input per target and rate (at least; more if --dropouts needs it)")
     parser.add_argument("--segment", type=float, default=5.0, help="seconds per turn of each target")
     parser.add_argument("--rates", type=float, nargs="+", default=[20.0, 100.0], help="input rates [Hz]")
+    parser.add_argument("--dropouts", type=lambda text: [float(x) for x in text.split(",") if x.strip()],
+                        default=[], metavar="S,S,...", help="pauses of the input [s], in turn (e.g. 1,5,60)")
+    parser.add_argument("--after", type=float, default=5.0,
+                        help="seconds of samples after each dropout that its figures are over")
+    parser.add_argument("--before", type=float, default=5.0, help="seconds of samples before each dropout")
+    parser.add_argument("--jitter", type=float, default=0.0,
+                        help="stamp jitter, a fraction of the interval (uniform within +-; below 0.5)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the jitter")
     parser.add_argument("--no-record", action="store_true", help="run the node without recording")
     parser.add_argument("--set", action="append", default=[], metavar="NAME:=VALUE",
                         help="another parameter of the node (e.g. executor:=single_threaded)")
     args = parser.parse_args()
+    if not 0.0 <= args.jitter < 0.5:
+        parser.error("--jitter must be in [0, 0.5): the stamps must stay in order and unique")
+    if any(not (d > 0 and math.isfinite(d)) for d in args.dropouts):
+        parser.error("--dropouts must be positive durations [s]")
+    if args.dropouts and not (args.after > 0 and args.before >= 0):
+        parser.error("--after must be positive and --before not negative")
+    plans = [plan(rate, args.duration, args.segment, args.dropouts, args.before, args.after, args.jitter,
+                  args.seed) for rate in args.rates]
+    for p in plans:
+        drops = (f", dropouts {', '.join(f'{d:g}' for d in args.dropouts)} s at input "
+                 f"{', '.join(f'{j * p.period_s:.1f}' for j in sorted(p.pause_at))} s" if args.dropouts else "")
+        print(f"{p.rate_hz:g} Hz: {p.input_s:.1f} s of input per target in {p.segments} turns of "
+              f"{p.per_segment * p.period_s:g} s{drops}: about {p.wall_s:.0f} s, plus the node's start-up",
+              flush=True)
+    print(f"all rates: about {sum(p.wall_s for p in plans) / 60:.1f} min, plus a start-up per rate", flush=True)
     rows = []
-    for k, rate in enumerate(args.rates):
+    for k, p in enumerate(plans):
+        rate = p.rate_hz
         envs = {"echo": ros_env(180 + 2 * k), "floating_body": ros_env(181 + 2 * k)}
         echo = subprocess.Popen([sys.executable, "-c", ECHO], env=envs["echo"], stdout=subprocess.PIPE, text=True)
         assert "echo ready" in echo.stdout.readline()
         dt = "0.01" if rate > 20 else "0.05"
         extra = [a for item in args.set for a in ("-p", item)]
+        # the stamps fall behind the node's clock by the time spent on the echo (up to the whole run):
+        # a tolerance above that, unless one is set (a node without the parameter ignores it)
+        if not any(item.startswith("stamp_tolerance:=") for item in args.set):
+            extra = ["-p", f"stamp_tolerance:={math.ceil(p.wall_s + 60.0):.1f}", *extra]
         node = NodeProcess(envs["floating_body"], "-p", f"record:={'false' if args.no_record else 'true'}",
                            "-p", f"record_path:=/tmp/latency_bag_{os.getpid()}_{k}",
                            "-p", f"time_step:={dt}", "-p", "ar_window:=120.0", *extra)
@@ -225,14 +445,30 @@ def main() -> None:
         counter = subprocess.Popen([sys.executable, "-c", COUNTER], env=envs["floating_body"],
                                    stdout=subprocess.PIPE, text=True)
         assert "counter ready" in counter.stdout.readline()
-        results = measure(envs, rate, args.duration, args.segment, counter)
+        t_start = time.monotonic()
+        results = measure(envs, p, counter)
+        elapsed_s = time.monotonic() - t_start
         node.stop()
         echo.send_signal(signal.SIGINT)
         echo.wait(30)
         for target in ("echo", "floating_body"):
             result = dict(results[target], target=target, rate_hz=rate)
             rows.append(result)
-            print({key: (round(v, 3) if isinstance(v, float) else v) for key, v in result.items()}, flush=True)
+            print({key: (round(v, 3) if isinstance(v, float) else v) for key, v in result.items()
+                   if key not in ("dropouts", "input", "input_message")}, flush=True)
+        n = results["floating_body"]
+        complaints = [line for line in node.lines if any(w in line for w in ("WARN", "ERROR", "Traceback", "Error"))]
+        for line in complaints[:5] + (["..."] if len(complaints) > 6 else []) + complaints[5:][-1:]:
+            print(f"{rate:g} Hz node: {line[:300]}", flush=True)
+        print(f"{rate:g} Hz: measured in {elapsed_s:.0f} s; stamps behind the wall clock by up to "
+              f"{n['stamp_lag_max_s']:.1f} s (node)", flush=True)
+        print(f"{rate:g} Hz node input ({n.get('input_message', 'no /diagnostics')}): "
+              + ", ".join(f"{key} {value}" for key, value in n.get("input", {}).items()), flush=True)
+        if args.dropouts:
+            print(DROPOUT_HEADER, *dropout_lines(rate, results["echo"], n), sep="\n", flush=True)
+        if args.jitter > 0:
+            for target in ("echo", "floating_body"):
+                print(answered_line(rate, dict(results[target], target=target)), flush=True)
     print("\nrate  target         sent  dropped  rt_p50  rt_p99  rt_max [ms]   callback p50/p99/max [ms]  "
           "prediction [Hz]")
     for r in rows:
@@ -244,6 +480,16 @@ def main() -> None:
         e, n = (next(r for r in rows if r["rate_hz"] == rate and r["target"] == t) for t in ("echo", "floating_body"))
         print(f"{rate:4.0f} Hz: round trip p99 node / echo = {n['rt_p99_ms'] / e['rt_p99_ms']:.2f}, "
               f"p50 {n['rt_p50_ms'] / e['rt_p50_ms']:.2f}")
+    if args.dropouts:
+        print(f"\nafter each dropout (the first {args.after:g} s of samples)\n{DROPOUT_HEADER}")
+        for rate in args.rates:
+            e, n = (next(r for r in rows if r["rate_hz"] == rate and r["target"] == t)
+                    for t in ("echo", "floating_body"))
+            print(*dropout_lines(rate, e, n), sep="\n")
+    if args.jitter > 0:
+        print(f"\nstamps jittered by up to +-{args.jitter:g} x interval")
+        for r in rows:
+            print(answered_line(r["rate_hz"], r))
 
 
 if __name__ == "__main__":

@@ -27,6 +27,9 @@ floating_body:
     lift_confidence: 0.9
     input_gap_bridge: 2.0        # holes in the input up to this long are bridged [s]; longer: re-initialise
     max_elevation: 20.0          # |elevation| beyond this is refused [m]
+    stamp_tolerance: 10.0        # input stamps farther than this from the node clock are refused [s]
+                                 # (0: not checked; play bags with --clock and use_sim_time:=true)
+    reacquire_samples: 5         # consistent samples behind the stream re-acquire it (a sensor clock reset)
     elevation_frame: ""          # frame id the samples must carry ("" accepts any)
     earth_frame: world           # frames of the outputs
     body_frame: vessel

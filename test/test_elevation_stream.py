@@ -32,7 +32,7 @@ def test_resampling_10_hz_onto_a_20_hz_grid_interpolates_linearly():
     assert gt[-1] == t[-1]
     assert np.allclose(gz[::2], z)                                      # the samples themselves
     assert np.allclose(gz[1::2], 0.5 * (z[:-1] + z[1:]))                 # midpoints
-    assert stream.stats.accepted == 50 and stream.stats.grid_steps == 99
+    assert stream.stats.accepted == 50 and stream.grid_steps == 99
 
 
 def test_incommensurate_rates_hit_every_grid_point_once():

@@ -276,8 +276,11 @@ def test_raw_samples_decode_as_the_messages_and_garbage_is_refused(params, bundl
     for ti, zi in zip(t, z):
         msg = cv.elevation_message(int(ti), float(zi), "world")
         assert a.process(msg) == b.process(serialize(msg))
-    with pytest.raises(ValueError, match="PointStamped"):
-        b.on_elevation(b"\x00\x01\x00\x00\x07")
+    # bytes that are not a PointStamped are refused and counted, the state untouched
+    before = b.stream.stats.accepted
+    assert b.on_elevation(b"\x00\x01\x00\x00\x07") == []
+    assert b.stream.stats.rejected["undecodable"] == 1 and b.stream.stats.accepted == before
+    assert "PointStamped" in b.stream.stats.last_detail
     # the decode reads rclpy's bytes for every frame_id length (the point's alignment after it), and
     # refuses any cut short of the point
     from rclpy.serialization import serialize_message

@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .errors import BagError
+from .errors import BagError, StampError
 
 __all__ = ["Trajectory", "JointStateArrays", "read_joint_trajectory", "read_joint_state", "read_point_stamped",
            "read_stamp"]
@@ -134,17 +134,27 @@ def read_point_stamped(data: bytes) -> tuple[int, str, float, float, float]:
     """Decode ``geometry_msgs/msg/PointStamped`` CDR bytes: (stamp [ns], frame, x, y, z).
 
     The live node's per-sample decode: the fields at their offsets, without a cursor.
+    Raises :class:`.errors.BagError` on bytes that are not a PointStamped (too short, a
+    frame id that overruns the message or lacks its terminating NUL, not UTF-8), and
+    :class:`.errors.StampError` on a stamp no sensor sends.
     """
     try:
         if len(data) < 4 or data[1] != 1:
             raise BagError("not little-endian plain CDR (encapsulation header 00 01 00 00)")
         sec, nanosec, n = _STAMP_AND_LENGTH.unpack_from(data, 4)
+        if n > len(data) - 16:
+            raise BagError(f"frame_id length {n} overruns the {len(data)}-byte message")
+        if n and data[16 + n - 1] != 0:
+            raise BagError("frame_id is not NUL-terminated")
         frame = bytes(data[16:16 + n - 1]).decode("utf-8") if n > 1 else ""
         pos = 16 + n
         pos += -(pos - 4) % 8                     # point: 8-aligned from the end of the encapsulation header
         x, y, z = _XYZ.unpack_from(data, pos)
     except (struct.error, ValueError, IndexError) as exc:     # BagError is a ValueError
         raise BagError(f"cannot decode a PointStamped ({exc})") from None
+    if sec < 0 or nanosec >= 1_000_000_000:
+        raise StampError(f"header.stamp sec = {sec}, nanosec = {nanosec}: not a time (nanosec must be below 1e9, "
+                         "sec not negative)")
     return sec * 1_000_000_000 + nanosec, frame, x, y, z
 
 

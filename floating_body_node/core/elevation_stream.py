@@ -6,65 +6,58 @@ at 2 Hz, a replayed bag); the simulator steps on a fixed grid
 previous sample and itself, with the elevation interpolated linearly between
 the two (the sea has nothing above ~0.5 Hz that a 10 Hz probe could alias).
 
-What is refused, and why (each counted, none changes the state):
+What is refused, and why (each counted by reason, none changes the state): the
+rules of :mod:`.input_checks` that every input shares (undecodable bytes and
+invalid stamps, reported by the caller; a stamp far from the node's clock; a
+stamp at or before the previous accepted one, until a consistent run of them
+re-acquires a sensor whose clock was reset), and the elevation's own:
 
 - a value that is not finite (NaN, inf);
 - a value beyond ``max_elevation_m`` from calm water (no physical sea: a
   sensor fault, a wrong unit);
-- a stamp at or before the previous accepted one (repeated or out of order:
-  the past is already simulated);
 - a frame other than the expected one (when one is set).
 
 A gap (no accepted sample for longer than ``gap_bridge_s``) cannot be
 bridged honestly: the stream reports it and restarts its grid at the new
 sample; the caller re-initialises the simulator (the motions then start from
-rest and are a transient for a while).  Shorter gaps are bridged by the
-linear interpolation, and counted.
+rest and are a transient for a while).  A re-acquisition restarts the grid the
+same way.  Shorter gaps are bridged by the linear interpolation, and counted.
+
+Every accepted sample is reported with its own stamp (:attr:`StreamUpdate.sample_ns`),
+whether or not it closes a grid point: with jittered stamps, or a sensor faster
+than the step, some samples close none (the caller still answers them).
 
 Times are integer nanoseconds (as ROS stamps), elevations metres.
 """
 
 from __future__ import annotations
 
-import enum
 import math
-from collections import Counter, deque
-from dataclasses import dataclass, field
+from collections import deque
+from dataclasses import dataclass
 
 from .errors import FloatingBodyError
+from .input_checks import InputStatistics, Rejection, StampRules
 
-
-class Rejection(str, enum.Enum):
-    """Why a sample was refused."""
-
-    NOT_FINITE = "not_finite"
-    OUT_OF_RANGE = "out_of_range"
-    NOT_AFTER_PREVIOUS = "stamp_not_after_previous"
-    WRONG_FRAME = "wrong_frame"
+__all__ = ["ElevationStream", "StreamUpdate", "Rejection", "InputStatistics"]
 
 
 @dataclass(frozen=True)
 class StreamUpdate:
-    """What one sample did: new grid points (times [ns], elevations [m]), or why it was refused."""
+    """What one sample did: new grid points (times [ns], elevations [m]), or why it was refused.
+
+    ``sample_ns`` is the accepted sample's own stamp (None if refused); the
+    grid points are those after the previous sample up to it (none if it fell
+    between two grid points).
+    """
 
     times_ns: tuple[int, ...] = ()
     elevations: tuple[float, ...] = ()
     rejected: Rejection | None = None
-    restarted: bool = False         # the grid (re)started at this sample (first sample or after a gap)
+    restarted: bool = False         # the grid (re)started at this sample (first sample, gap, re-acquisition)
     gap_s: float = 0.0              # the interval before this sample if it was a gap or a bridged hole
-
-
-@dataclass
-class StreamStatistics:
-    """Counters for diagnostics."""
-
-    accepted: int = 0
-    grid_steps: int = 0
-    rejected: Counter = field(default_factory=Counter)
-    last_rejection: str = ""        # the reason of the latest refusal (a key of ``rejected``)
-    gaps: int = 0                   # restarts after a gap
-    bridged: int = 0                # holes longer than 1.5 typical intervals, bridged
-    longest_gap_s: float = 0.0
+    sample_ns: int | None = None
+    reacquired: bool = False        # the restart re-acquired a sensor whose clock jumped back
 
 
 class ElevationStream:
@@ -81,32 +74,55 @@ class ElevationStream:
         Largest plausible |elevation| [m].
     expected_frame
         The frame id a sample must carry ("" accepts any; an empty frame id is always accepted).
+    stamp_tolerance_s, reacquire_samples
+        The stamp rules of :class:`.input_checks.StampRules`.
     """
 
     def __init__(self, dt: float, *, gap_bridge_s: float = 2.0, max_elevation_m: float = 20.0,
-                 expected_frame: str = "") -> None:
+                 expected_frame: str = "", stamp_tolerance_s: float = 0.0, reacquire_samples: int = 5) -> None:
         if not (math.isfinite(dt) and dt > 0):
             raise FloatingBodyError(f"time step must be positive [s], found {dt}")
         self.dt_ns = int(round(dt * 1e9))
         if abs(self.dt_ns - dt * 1e9) > 1e-3:
             raise FloatingBodyError(f"time step {dt} s is not a whole number of nanoseconds")
-        self.gap_bridge_s = float(gap_bridge_s)
+        self.rules = StampRules("wave_elevation", stamp_tolerance_s=stamp_tolerance_s, gap_bridge_s=gap_bridge_s,
+                                reacquire_samples=reacquire_samples)
         self.max_elevation_m = float(max_elevation_m)
         self.expected_frame = expected_frame
-        self.stats = StreamStatistics()
+        self.grid_steps = 0
         self._t0_ns: int | None = None
         self._k_next = 0                  # next grid index to produce
-        self._last_t_ns: int | None = None
         self._last_z = 0.0
         self._intervals: deque[int] = deque(maxlen=64)
         self._arrivals: deque[int] = deque(maxlen=256)
 
+    @property
+    def stats(self) -> InputStatistics:
+        """The input's counters (:class:`.input_checks.InputStatistics`)."""
+        return self.rules.stats
+
+    @property
+    def gap_bridge_s(self) -> float:
+        """Longest interval bridged by interpolation [s]."""
+        return self.rules.gap_bridge_s
+
+    def configure(self, *, gap_bridge_s: float, max_elevation_m: float, stamp_tolerance_s: float,
+                  reacquire_samples: int) -> None:
+        """New settings (a parameter change), the stream's state kept."""
+        self.rules.configure(stamp_tolerance_s=stamp_tolerance_s, gap_bridge_s=gap_bridge_s,
+                             reacquire_samples=reacquire_samples)
+        self.max_elevation_m = float(max_elevation_m)
+
     def check_settings(self) -> None:
         """Raise :class:`FloatingBodyError` on settings no stream can use."""
-        if not (math.isfinite(self.gap_bridge_s) and self.gap_bridge_s > 0):
-            raise FloatingBodyError(f"gap bridge must be positive [s], found {self.gap_bridge_s}")
         if not (math.isfinite(self.max_elevation_m) and self.max_elevation_m > 0):
             raise FloatingBodyError(f"max elevation must be positive [m], found {self.max_elevation_m}")
+
+    def refuse(self, reason: Rejection, detail: str = "", arrival_ns: int | None = None) -> StreamUpdate:
+        """Count a message refused before it became a sample (undecodable, an invalid stamp)."""
+        if arrival_ns is not None:
+            self._arrivals.append(arrival_ns)
+        return StreamUpdate(rejected=self.rules.refuse(reason, detail))
 
     @property
     def started(self) -> bool:
@@ -116,7 +132,7 @@ class ElevationStream:
     @property
     def last_time_ns(self) -> int | None:
         """Stamp of the last accepted sample."""
-        return self._last_t_ns
+        return self.rules.last_ns
 
     @property
     def last_elevation(self) -> float:
@@ -148,54 +164,53 @@ class ElevationStream:
         if arrival_ns is not None:
             self._arrivals.append(arrival_ns)
         z = float(elevation_m)
-        reason = None
+        rules = self.rules
         if self.expected_frame and frame_id and frame_id != self.expected_frame:
-            reason = Rejection.WRONG_FRAME
-        elif not math.isfinite(z):
-            reason = Rejection.NOT_FINITE
-        elif abs(z) > self.max_elevation_m:
-            reason = Rejection.OUT_OF_RANGE
-        elif self._last_t_ns is not None and t_ns <= self._last_t_ns:
-            reason = Rejection.NOT_AFTER_PREVIOUS
+            return StreamUpdate(rejected=rules.refuse(
+                Rejection.WRONG_FRAME, f"wave_elevation frame '{frame_id}', expected '{self.expected_frame}'"))
+        if not math.isfinite(z):
+            return StreamUpdate(rejected=rules.refuse(Rejection.NOT_FINITE, f"wave_elevation z = {z}"))
+        if abs(z) > self.max_elevation_m:
+            return StreamUpdate(rejected=rules.refuse(
+                Rejection.OUT_OF_RANGE, f"wave_elevation z = {z:g} m beyond max_elevation = {self.max_elevation_m:g} m"))
+        reason, reacquired = rules.check(t_ns, arrival_ns)
         if reason is not None:
-            self.stats.rejected[reason.value] += 1
-            self.stats.last_rejection = reason.value
             return StreamUpdate(rejected=reason)
-        self.stats.accepted += 1
-        if self._last_t_ns is None:
-            return self._restart(t_ns, z, 0.0)
-        interval = t_ns - self._last_t_ns
-        gap_s = interval * 1e-9
-        if gap_s > self.gap_bridge_s:
-            self.stats.gaps += 1
-            self.stats.longest_gap_s = max(self.stats.longest_gap_s, gap_s)
+        last = rules.last_ns
+        rules.accept(t_ns)
+        if last is None or reacquired:
             self._intervals.clear()
-            return self._restart(t_ns, z, gap_s)
+            return self._restart(t_ns, z, 0.0, reacquired)
+        interval = t_ns - last
+        gap_s = interval * 1e-9
+        if gap_s > rules.gap_bridge_s:
+            rules.gap(gap_s)
+            self._intervals.clear()
+            return self._restart(t_ns, z, gap_s, False)
         typical = self.typical_interval_s()
         bridged = math.isfinite(typical) and gap_s > 1.5 * typical
         if bridged:
-            self.stats.bridged += 1
-            self.stats.longest_gap_s = max(self.stats.longest_gap_s, gap_s)
+            rules.bridged(gap_s)
         else:
             self._intervals.append(interval)
         # grid points t_k with last < t_k <= t
         t0, dt = self._t0_ns, self.dt_ns
         k_last = (t_ns - t0) // dt
         times, values = [], []
-        t_prev, z_prev = self._last_t_ns, self._last_z
+        z_prev = self._last_z
         for k in range(self._k_next, k_last + 1):
             tk = t0 + k * dt
-            frac = (tk - t_prev) / interval
+            frac = (tk - last) / interval
             times.append(tk)
             values.append(z_prev + frac * (z - z_prev))
         self._k_next = max(self._k_next, k_last + 1)
-        self._last_t_ns, self._last_z = t_ns, z
-        self.stats.grid_steps += len(times)
-        return StreamUpdate(tuple(times), tuple(values), gap_s=gap_s if bridged else 0.0)
+        self._last_z = z
+        self.grid_steps += len(times)
+        return StreamUpdate(tuple(times), tuple(values), gap_s=gap_s if bridged else 0.0, sample_ns=t_ns)
 
-    def _restart(self, t_ns: int, z: float, gap_s: float) -> StreamUpdate:
+    def _restart(self, t_ns: int, z: float, gap_s: float, reacquired: bool) -> StreamUpdate:
         self._t0_ns = t_ns
         self._k_next = 1
-        self._last_t_ns, self._last_z = t_ns, z
-        self.stats.grid_steps += 1
-        return StreamUpdate((t_ns,), (z,), restarted=True, gap_s=gap_s)
+        self._last_z = z
+        self.grid_steps += 1
+        return StreamUpdate((t_ns,), (z,), restarted=True, gap_s=gap_s, sample_ns=t_ns, reacquired=reacquired)

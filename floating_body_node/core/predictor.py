@@ -377,11 +377,21 @@ class Predictor:
         self._g_now_known_t = g_now[:, :n_known].T.copy()              # (n_known, ny)
         self._g_now_future = g_now[:, n_known:]
         self._nowcast_columns: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}   # next_nowcast's, per outputs
-        self.history = _History(max(self.forecaster.n_history, n_known + 1))
         self._lift_map_cache = None
         self._products_kept: ArProducts | None = None     # standing_at: of the last fit taken elsewhere
+        self.history = _History(max(self.forecaster.n_history, n_known + 1))
         self._point = StatePoint(0, self.sim.xi.copy(), None)
         self._ar: ArProducts | None = None
+
+    def reset(self) -> None:
+        """Back to before the first sample (after a gap in the input): the simulator at rest, no history,
+        no AR model; the matrices are kept (a reset costs what a sample does, not a rebuild)."""
+        self.sim.reset()
+        self.history = _History(max(self.forecaster.n_history, self._n_known + 1))
+        self.forecaster.fit_result = None
+        self._since_refit = 0
+        self._point = StatePoint(0, self.sim.xi.copy(), None)
+        self._ar = None
 
     @property
     def _xi_confirmed(self) -> np.ndarray:

@@ -58,14 +58,23 @@ def elevation_of(msg: PointStamped) -> tuple[int, float, str]:
     return from_time(msg.header.stamp), float(msg.point.z), msg.header.frame_id
 
 
-def elevation_of_cdr(data: bytes) -> tuple[int, float, str]:
-    """(stamp [ns], elevation [m], frame id) of a ``wave_elevation`` sample's CDR bytes (as received).
+def point_stamped_of_cdr(data: bytes) -> tuple[int, str, float, float, float]:
+    """(stamp [ns], frame id, x, y, z) of a ``wave_elevation`` message's CDR bytes (as received).
 
-    Raises :class:`..bag.errors.BagError` (a ValueError) on bytes that are not a PointStamped.
+    Raises :class:`..bag.errors.BagError` (a ValueError) on bytes that are not a
+    PointStamped, and its :class:`..bag.errors.StampError` on a stamp no sensor sends.
     """
     from ..bag.cdr_read import read_point_stamped
 
-    t_ns, frame, _, _, z = read_point_stamped(data)
+    return read_point_stamped(data)
+
+
+def elevation_of_cdr(data: bytes) -> tuple[int, float, str]:
+    """(stamp [ns], elevation [m], frame id) of a ``wave_elevation`` sample's CDR bytes (as received).
+
+    Raises as :func:`point_stamped_of_cdr`.
+    """
+    t_ns, frame, _, _, z = point_stamped_of_cdr(data)
     return t_ns, z, frame
 
 

@@ -94,6 +94,11 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "a longer gap re-initialises the simulator", 0.01, 60.0),
     ParameterSpec("max_elevation", 20.0, "largest plausible |wave elevation| [m]; larger samples are refused",
                   0.1, 100.0),
+    ParameterSpec("stamp_tolerance", 10.0, "largest |stamp - node clock| of an input message [s] (the wall "
+                  "clock, or /clock with use_sim_time; a replay: the log time); farther ones are refused. "
+                  "0: not checked (a sensor clock not synchronised, a bag played without --clock)", 0.0, 1.0e9),
+    ParameterSpec("reacquire_samples", 5, "consistent samples stamped behind the stream after which it is "
+                  "re-acquired (a sensor whose clock jumped back): the simulator re-initialises there", 1, 1000),
     ParameterSpec("elevation_frame", "", "frame id the elevation samples must carry (empty: any); samples "
                   "in another frame are refused", read_only=True),
     ParameterSpec("earth_frame", "world", "earth-fixed frame of the pose and the payload position",

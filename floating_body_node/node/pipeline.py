@@ -31,6 +31,7 @@ The topics a vessel has are :attr:`VesselPipeline.output_topics`.
 from __future__ import annotations
 
 import functools
+import math
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -39,8 +40,10 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from ..core.database import HydroDatabase, load_database
-from ..core.elevation_stream import ElevationStream
+from ..bag.errors import StampError
+from ..core.elevation_stream import ElevationStream, StreamUpdate
 from ..core.errors import FloatingBodyError
+from ..core.input_checks import Rejection, StampRules, valid_stamp
 from ..core.model import Crane, case_from_database, crane_matrices, crane_of
 from ..core.predictor import LiftThresholds, PredictionInput, Predictor
 from ..core.radiation import fit_database
@@ -104,12 +107,26 @@ class PredictionRequest:
 
 @dataclass
 class _Planned:
-    """An accepted sample of a block: its (last) grid time, the index of that step, what is known ahead."""
+    """An accepted sample of a block: its (last) grid time, the index of that step, what is known ahead,
+    and its own stamp (``sample_ns``: at or after ``t_ns``, before the next grid point)."""
 
     t_ns: int
     step: int
     forecast: np.ndarray | None
     predict: bool = False
+    sample_ns: int | None = None
+
+
+@dataclass
+class _Between:
+    """An accepted sample of a block that closes no grid point (its stamp falls before the next one)."""
+
+    sample_ns: int
+
+
+def _restarts(update: StreamUpdate) -> bool:
+    """Whether an accepted sample restarts the vessel (after a gap, or a re-acquired stream)."""
+    return update.restarted and (update.gap_s > 0 or update.reacquired)
 
 
 def _every_topic(topic: str, stamp_ns: int) -> bool:
@@ -229,7 +246,13 @@ class VesselPipeline:
                              extra_damping=extra, crane=crane, sections=self.sections)
         self.stream = ElevationStream(params["time_step"], gap_bridge_s=params["input_gap_bridge"],
                                       max_elevation_m=params["max_elevation"],
-                                      expected_frame=params["elevation_frame"])
+                                      expected_frame=params["elevation_frame"],
+                                      stamp_tolerance_s=params["stamp_tolerance"],
+                                      reacquire_samples=params["reacquire_samples"])
+        # the same rules for the forecasts' stamps (each forecast after the previous one)
+        self.forecast_rules = StampRules("wave_forecast", stamp_tolerance_s=params["stamp_tolerance"],
+                                         gap_bridge_s=params["input_gap_bridge"],
+                                         reacquire_samples=params["reacquire_samples"])
         self.predictor = self._new_predictor()
         self.names = self.sim.output_names
         idx = {n: i for i, n in enumerate(self.names)}
@@ -245,7 +268,8 @@ class VesselPipeline:
         self._sectional = np.array([idx[k] for k in self.section_names], dtype=int)
         # the outputs each per-sample topic reads (now_messages): a nowcast summed ahead for some topics
         # sums those outputs only
-        self._topic_outputs = {"motions": np.concatenate([self._q, self._qd]), "loads": self._loads,
+        # (the motions read the accelerations too: a sample between two steps is answered from them)
+        self._topic_outputs = {"motions": np.concatenate([self._q, self._qd, self._qdd]), "loads": self._loads,
                                "payload": self._payload, "crane_tip_wrench": self._loads, "vessel_pose": self._q,
                                "sectional_loads": self._sectional}
         self._forecast: tuple[np.ndarray, np.ndarray] | None = None
@@ -256,9 +280,11 @@ class VesselPipeline:
         self.sample_timing = Timing.new("sample")
         self.prediction_timing = Timing.new("prediction")
         self.rebuild_timing = Timing.new("rebuild", 100)
+        self._last_now: tuple[int, np.ndarray] | None = None    # the latest step's nowcast (time [ns], outputs)
         self.forecasts_received = 0
-        self.forecasts_rejected = 0
         self.reinitialisations = 0
+        self.settling_time_s = self._settling_time()
+        self.transient_until_ns: int | None = None
         self.last_event = ""
         self.last_lift_window = None
 
@@ -342,22 +368,51 @@ class VesselPipeline:
         if {"lift_max_wire_angle_deg", "lift_max_dynamic_tension", "lift_min_duration",
                 "lift_confidence"} & checked.keys():
             self.predictor.lift = self._lift()
-        self.stream.gap_bridge_s = new["input_gap_bridge"]
-        self.stream.max_elevation_m = new["max_elevation"]
+        rules = dict(gap_bridge_s=new["input_gap_bridge"], stamp_tolerance_s=new["stamp_tolerance"],
+                     reacquire_samples=new["reacquire_samples"])
+        self.stream.configure(max_elevation_m=new["max_elevation"], **rules)
+        self.forecast_rules.configure(**rules)
+        if crane is not None or extra is not None:
+            self.settling_time_s = self._settling_time()
         self.rebuild_timing.add(time.perf_counter() - t0)
         self.last_event = f"parameters set: {', '.join(sorted(checked))}"
 
     # -- input -----------------------------------------------------------------------------------
-    def on_forecast(self, msg) -> None:
-        """Keep a ``wave_forecast`` for the next steps; raises ValueError saying what is wrong with it."""
+    @property
+    def forecasts_rejected(self) -> int:
+        """Forecasts refused so far, whatever the reason."""
+        return sum(self.forecast_rules.stats.rejected.values())
+
+    def on_forecast(self, msg, arrival_ns: int | None = None) -> None:
+        """Keep a ``wave_forecast`` for the next steps (the rules of :mod:`..core.input_checks`).
+
+        ``msg``: the message, or None if its bytes did not decode.  Raises
+        ValueError saying what is wrong with a refused one (counted by reason).
+        """
         self.forecasts_received += 1
+        rules = self.forecast_rules
+        if msg is None:
+            raise ValueError(rules.refuse(Rejection.UNDECODABLE, "wave_forecast: bytes that are not a "
+                                          "JointTrajectory").value)
+        stamp = msg.header.stamp
+        if not valid_stamp(stamp.sec, stamp.nanosec):
+            rules.refuse(Rejection.INVALID_STAMP, f"wave_forecast header.stamp sec = {stamp.sec}, "
+                         f"nanosec = {stamp.nanosec}")
+            raise ValueError(rules.stats.last_detail)
         try:
             times, values = cv.forecast_of(msg)
-            if np.any(np.abs(values) > self.stream.max_elevation_m):
-                raise ValueError(f"wave_forecast elevation beyond max_elevation = {self.stream.max_elevation_m} m")
-        except ValueError:
-            self.forecasts_rejected += 1
+        except ValueError as exc:
+            reason = Rejection.NOT_FINITE if "elevation is" in str(exc) else Rejection.MALFORMED
+            rules.refuse(reason, f"wave_forecast: {exc}")
             raise
+        if np.any(np.abs(values) > self.stream.max_elevation_m):
+            rules.refuse(Rejection.OUT_OF_RANGE, f"wave_forecast elevation beyond max_elevation = "
+                         f"{self.stream.max_elevation_m} m")
+            raise ValueError(rules.stats.last_detail)
+        reason, _ = rules.check(int(times[0]) if len(times) else cv.from_time(stamp), arrival_ns)
+        if reason is not None:
+            raise ValueError(rules.stats.last_detail)
+        rules.accept(int(times[0]) if len(times) else cv.from_time(stamp))
         self._forecast = (times, values) if len(times) else None
 
     def _forecast_after(self, t_ns: int) -> np.ndarray | None:
@@ -384,11 +439,39 @@ class VesselPipeline:
         knots_t = np.concatenate([[t_last], times]).astype(float)
         return np.interp(grid.astype(float), knots_t, np.concatenate([[z_last], values]))
 
+    def decode_elevation(self, data: bytes, arrival_ns: int | None = None) -> tuple[int, float, str] | None:
+        """(stamp [ns], elevation [m], frame id) of a ``wave_elevation`` message's CDR bytes, or None.
+
+        None: the bytes are refused (counted on the input by reason: not a
+        PointStamped, a stamp no sensor sends, a non-finite position); the
+        node and the replay decode with this, so both count alike.
+        """
+        try:
+            t_ns, frame, x, y, z = cv.point_stamped_of_cdr(data)
+        except StampError as exc:
+            self.stream.refuse(Rejection.INVALID_STAMP, f"wave_elevation: {exc}", arrival_ns)
+            return None
+        except ValueError as exc:
+            self.stream.refuse(Rejection.UNDECODABLE, f"wave_elevation: {exc}", arrival_ns)
+            return None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            self.stream.refuse(Rejection.NOT_FINITE, f"wave_elevation point x = {x}, y = {y}", arrival_ns)
+            return None
+        return t_ns, z, frame
+
     def on_elevation(self, msg, arrival_ns: int | None = None) -> list[Outgoing]:
         """One ``wave_elevation`` sample (a message, or its CDR bytes): the messages to publish (none if refused)."""
         if isinstance(msg, (bytes, bytearray, memoryview)):
-            t_ns, z, frame = cv.elevation_of_cdr(bytes(msg))
+            sample = self.decode_elevation(bytes(msg), arrival_ns)
+            if sample is None:
+                return []
+            t_ns, z, frame = sample
         else:
+            stamp = msg.header.stamp
+            if not valid_stamp(stamp.sec, stamp.nanosec):
+                self.stream.refuse(Rejection.INVALID_STAMP, f"wave_elevation header.stamp sec = {stamp.sec}, "
+                                   f"nanosec = {stamp.nanosec}", arrival_ns)
+                return []
             t_ns, z, frame = cv.elevation_of(msg)
         return self.on_sample(t_ns, z, frame, arrival_ns)
 
@@ -407,13 +490,19 @@ class VesselPipeline:
         """
         t_start = time.perf_counter()
         update = self.stream.add(t_ns, z, frame, arrival_ns)
-        if update.rejected is not None or not update.times_ns:
+        if update.rejected is not None:
             return []
-        if update.restarted and update.gap_s > 0:
-            self._reinitialise(update.gap_s)
+        if _restarts(update):
+            self._reinitialise(update)
+        if not update.times_ns:
+            # between two grid points: the motions at its stamp from the latest step's nowcast
+            out = self._between_messages(update.sample_ns, early, wanted)
+            self.sample_timing.add(time.perf_counter() - t_start)
+            return out
         # the one-sample route of on_samples (tested equal): the steps, then the nowcast of the last
         pred = self.predictor
         t_now = update.times_ns[-1]
+        sample_ns = update.sample_ns
         ahead, self._next_nowcast = self._next_nowcast, None
         now = out = None
         later: tuple[str, ...] = ()                   # topics wanted now that the sum ahead left out
@@ -423,13 +512,14 @@ class VesselPipeline:
             now = ahead.a + ahead.b * update.elevations[0]
             summed = ahead.topics
             if summed is None:
-                out = self.now_messages(t_now, now, early, wanted)
+                out = self.now_messages(t_now, now, early, wanted, sample_ns)
             else:
                 now, some = np.full(len(self.names), np.nan), now     # the outputs summed, the others NaN
                 now[ahead.outputs] = some
                 wanted = wanted or _every_topic
                 out = self.now_messages(t_now, now, early,
-                                        lambda topic, stamp_ns: topic in summed and wanted(topic, stamp_ns))
+                                        lambda topic, stamp_ns: topic in summed and wanted(topic, stamp_ns),
+                                        sample_ns)
                 # asked after the motions are out: a subscriber that came since prepare_next
                 later = tuple(t for t in self.now_topics if t not in summed and wanted(t, t_now))
         for zk in update.elevations:
@@ -438,10 +528,12 @@ class VesselPipeline:
         if now is None or later:
             full, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
             if now is None:
-                out = self.now_messages(t_now, full, early, wanted)
+                now = full
+                out = self.now_messages(t_now, full, early, wanted, sample_ns)
             else:                                      # in now_messages' order, motions (out already) first
-                out += self.now_messages(t_now, full, None, lambda topic, stamp_ns: topic in later)
+                out += self.now_messages(t_now, full, None, lambda topic, stamp_ns: topic in later, sample_ns)
                 out.sort(key=lambda message: self.now_topics.index(message[0]))
+        self._last_now = (t_now, now)
         out += self._confirmed_messages(t_now, confirmed, wanted)
         if self._prediction_now(t_now):
             self._prediction_due = t_now
@@ -508,15 +600,18 @@ class VesselPipeline:
         inputs: dict[int, tuple] = {}               # plan index -> the input's status after that sample
         for t_ns, z, frame, arrival_ns in samples:
             update = self.stream.add(t_ns, z, frame, arrival_ns)
-            if update.restarted and update.gap_s > 0 and update.rejected is None:
+            if update.rejected is None and _restarts(update):
                 yield from self._run(etas, plan, keep, trajectories, inputs)
                 etas, plan, inputs = [], [], {}
-                self._reinitialise(update.gap_s)
+                self._reinitialise(update)
             entry = None
             if update.rejected is None and update.times_ns:
                 etas.extend(update.elevations)
                 t_now = update.times_ns[-1]
-                entry = _Planned(t_now, len(etas) - 1, self._forecast_after(t_now), self._prediction_now(t_now))
+                entry = _Planned(t_now, len(etas) - 1, self._forecast_after(t_now), self._prediction_now(t_now),
+                                 update.sample_ns)
+            elif update.rejected is None:
+                entry = _Between(update.sample_ns)
             if statuses_due is not None and arrival_ns is not None and statuses_due(arrival_ns):
                 inputs[len(plan)] = self._input_status(arrival_ns)
             plan.append(entry)
@@ -528,7 +623,7 @@ class VesselPipeline:
         if not plan:
             return
         t0 = time.perf_counter()
-        live = [e for e in plan if e is not None]
+        live = [e for e in plan if isinstance(e, _Planned)]
         pred = self.predictor
         latest = pred.point                       # for statuses of samples before the block's first step
         confirmed, points = (pred.advance(np.asarray(etas, dtype=float), [e.step for e in live]) if etas
@@ -548,8 +643,11 @@ class VesselPipeline:
         j = 0
         for i, entry in enumerate(plan):
             out: list[Outgoing] = []
-            if entry is not None:
-                out = self._sample_messages(entry.t_ns, now[j], confirmed[entry.step], keep)
+            if isinstance(entry, _Between):
+                out = self._between_messages(entry.sample_ns, None, keep)
+            elif entry is not None:
+                out = self._sample_messages(entry.t_ns, now[j], confirmed[entry.step], keep, entry.sample_ns)
+                self._last_now = (entry.t_ns, now[j])
                 if j in predictions:
                     out += self._prediction_messages(predictions[j], entry.t_ns, points[j].ar is not None)
                 latest = points[j]
@@ -610,20 +708,72 @@ class VesselPipeline:
         """:meth:`on_elevation` then :meth:`take_prediction`: every message one sample gives, in order."""
         return self.on_elevation(msg, arrival_ns) + self.take_prediction()
 
-    def _reinitialise(self, gap_s: float) -> None:
+    def _reinitialise(self, update: StreamUpdate) -> None:
+        """After a gap or a re-acquisition: the vessel from rest at this sample, the matrices kept.
+
+        Costs what a sample does (:meth:`..core.predictor.Predictor.reset`).  The
+        motions are then a transient for about :attr:`settling_time_s`, and the
+        bands wait for the AR forecast's first fit (half ``ar_window``).
+        """
         self.reinitialisations += 1
-        self.sim.reset()
-        self.predictor = self._new_predictor()
+        self.predictor.reset()
+        self._next_nowcast = None
+        self._last_now = None
         self._next_prediction_ns = None
         self._prediction_due = None
-        self.last_event = (f"re-initialised after a {gap_s:.3g} s gap in wave_elevation (longer than "
-                           f"input_gap_bridge = {self.stream.gap_bridge_s} s): the motions restart from rest")
+        self.transient_until_ns = update.sample_ns + int(self.settling_time_s * 1e9)
+        if update.reacquired:
+            cause = (f"re-acquired wave_elevation at stamp {update.sample_ns * 1e-9:.3f} s after "
+                     f"{self.stream.rules.reacquire_samples} consistent samples behind the stream (a sensor "
+                     "clock reset)")
+        else:
+            cause = (f"re-initialised after a {update.gap_s:.3g} s gap in wave_elevation (longer than "
+                     f"input_gap_bridge = {self.stream.gap_bridge_s} s)")
+        self.last_event = (f"{cause}: the motions restart from rest and are a transient for "
+                           f"{self.settling_time_s:.0f} s (until stamp {self.transient_until_ns * 1e-9:.3f} s)")
         self.log("warn", self.last_event)
 
+    def _settling_time(self) -> float:
+        """Time [s] for the slowest decaying free motion of the discrete system to fall to 1 %: how long the
+        motions after a restart from rest are a transient.
+
+        Modes without restoring (surge, sway, yaw of a free vessel: poles at 1,
+        decay rates under 1e-6 1/s) drift rather than decay: an offset, not a
+        transient, and not counted.
+        """
+        radii = np.abs(np.linalg.eigvals(self.sim.system.phi))
+        rates = -np.log(np.clip(radii, 1e-300, None)) / self.sim.dt     # decay rates [1/s]
+        decaying = rates[rates > 1e-6]
+        return float(np.log(100.0) / decaying.min()) if len(decaying) else 0.0
+
+    def _motions_at(self, outputs: np.ndarray, tau_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities ``tau_s`` after the step of ``outputs``, from its velocities and
+        accelerations (a second-order Taylor step: under 1e-4 of the amplitude at 0.05 s for 6 s waves)."""
+        q, qd, qdd = outputs[self._q], outputs[self._qd], outputs[self._qdd]
+        return q + tau_s * qd + (0.5 * tau_s * tau_s) * qdd, qd + tau_s * qdd
+
+    def _between_messages(self, sample_ns: int, early, wanted) -> list[Outgoing]:
+        """The ``motions`` of a sample that closes no grid point, at its stamp, from the latest step's nowcast."""
+        wanted = wanted or _every_topic
+        if self._last_now is None or not wanted("motions", sample_ns):
+            return []
+        t_k, row = self._last_now
+        if not np.all(np.isfinite(row[self._topic_outputs["motions"]])):
+            # the latest step summed other outputs only (motions had no taker then): its nowcast, in full
+            row, _ = self.predictor.nowcast(self._forecast_after(t_k), with_std=False)
+            self._last_now = (t_k, row)
+        q, qd = self._motions_at(row, (sample_ns - t_k) * 1e-9)
+        motions = cv.joint_state_cdr(sample_ns, self.params["body_frame"], self.dof_names, q, qd)
+        if early is not None:
+            early("motions", motions)
+        return [("motions", motions)]
+
     # -- messages --------------------------------------------------------------------------------
-    def _sample_messages(self, t_ns: int, now: np.ndarray, confirmed: np.ndarray, keep=None) -> list[Outgoing]:
+    def _sample_messages(self, t_ns: int, now: np.ndarray, confirmed: np.ndarray, keep=None,
+                         sample_ns: int | None = None) -> list[Outgoing]:
         """A sample's messages: its outputs now and, once there is one, the confirmed step ``lead_time`` behind."""
-        return self.now_messages(t_ns, now, wanted=keep) + self._confirmed_messages(t_ns, confirmed, keep)
+        return (self.now_messages(t_ns, now, wanted=keep, sample_ns=sample_ns)
+                + self._confirmed_messages(t_ns, confirmed, keep))
 
     def _confirmed_messages(self, t_ns: int, confirmed: np.ndarray, wanted=None) -> list[Outgoing]:
         """The ``/confirmed`` messages of the step ``lead_time`` behind the sample at ``t_ns`` (none before one).
@@ -652,20 +802,29 @@ class VesselPipeline:
                                                                         effort=confirmed[self._sectional])))
         return out
 
-    def now_messages(self, t_ns: int, outputs: np.ndarray, early=None, wanted=None) -> list[Outgoing]:
+    def now_messages(self, t_ns: int, outputs: np.ndarray, early=None, wanted=None,
+                     sample_ns: int | None = None) -> list[Outgoing]:
         """The per-step messages (CDR bytes) of one row of outputs (:mod:`..core.model` order) at ``t_ns``.
 
         ``early(topic, msg)`` is given ``motions`` as soon as it is built.
         ``wanted(topic, stamp_ns)`` False: that topic's message has no taker
         (no subscriber, and the bag would not keep it), so it is not built;
-        None: all are.
+        None: all are.  ``sample_ns``: the stamp of the sample that closed the
+        step (at or after ``t_ns``, before the next step); ``motions`` is
+        stamped with it and carried there from the step (:meth:`_motions_at`),
+        the others stay at the step.
         """
         p = self.params
         body, earth = p["body_frame"], p["earth_frame"]
         wanted = wanted or _every_topic
         out: list[Outgoing] = []
-        if wanted("motions", t_ns):
-            motions = cv.joint_state_cdr(t_ns, body, self.dof_names, outputs[self._q], outputs[self._qd])
+        t_motions = t_ns if sample_ns is None else sample_ns
+        if wanted("motions", t_motions):
+            if t_motions == t_ns:
+                q, qd = outputs[self._q], outputs[self._qd]
+            else:
+                q, qd = self._motions_at(outputs, (t_motions - t_ns) * 1e-9)
+            motions = cv.joint_state_cdr(t_motions, body, self.dof_names, q, qd)
             if early is not None:
                 early("motions", motions)
             out.append(("motions", motions))
@@ -756,16 +915,36 @@ class VesselPipeline:
         values: dict[str, Any] = {"accepted": st.accepted, "rejected": rejected}
         values.update({f"rejected_{k}": v for k, v in sorted(st.rejected.items())})
         last = self.stream.last_time_ns
-        values.update({"gaps_reinitialised": st.gaps, "holes_bridged": st.bridged,
-                       "longest_gap_s": st.longest_gap_s, "input_rate_hz": self.stream.arrival_rate_hz(now_ns),
+        fst = self.forecast_rules.stats
+        values.update({"gaps_reinitialised": st.gaps, "holes_bridged": st.bridged, "reacquired": st.reacquired,
+                       "longest_gap_s": st.longest_gap_s, "last_gap_s": st.last_gap_s,
+                       "input_rate_hz": self.stream.arrival_rate_hz(now_ns),
                        "typical_interval_s": self.stream.typical_interval_s(),
                        "last_stamp_s": float("nan") if last is None else last * 1e-9,
+                       "stamp_tolerance_s": self.stream.rules.stamp_tolerance_s,
+                       "settling_time_s": self.settling_time_s,
                        "forecasts_received": self.forecasts_received, "forecasts_rejected": self.forecasts_rejected})
+        values.update({f"forecasts_rejected_{k}": v for k, v in sorted(fst.rejected.items())})
+        if st.last_rejection:
+            values["last_rejection"] = st.last_rejection
+            values["last_rejection_detail"] = st.last_detail
+        transient = self.transient_until_ns is not None and last is not None and last < self.transient_until_ns
+        if transient:
+            values["transient_until_s"] = self.transient_until_ns * 1e-9
+            values["transient_remaining_s"] = (self.transient_until_ns - last) * 1e-9
         if not self.stream.started:
-            return "floating_body: input", 1, "waiting for wave_elevation", values
-        if rejected or st.gaps:
+            message = "waiting for wave_elevation"
+            if rejected:
+                message += f": {rejected} messages refused, the last {st.last_rejection} ({st.last_detail})"
+            return "floating_body: input", 1, message, values
+        if transient:
             return ("floating_body: input", 1,
-                    f"{rejected} samples refused, {st.gaps} gaps, {st.bridged} holes bridged", values)
+                    f"motions a transient after a restart for {(self.transient_until_ns - last) * 1e-9:.0f} s more "
+                    f"({st.gaps} gaps, {st.reacquired} re-acquisitions, {rejected} samples refused)", values)
+        if rejected or st.gaps or st.reacquired:
+            return ("floating_body: input", 1,
+                    f"{rejected} samples refused, {st.gaps} gaps, {st.reacquired} re-acquisitions, "
+                    f"{st.bridged} holes bridged", values)
         return "floating_body: input", 0, "ok", values
 
     def _simulator_status(self, timings: bool, point=None) -> tuple[str, int, str, dict]:

@@ -191,13 +191,14 @@ class FloatingBodyNode(Node):
                 self.recorder.write_raw(self._resolved["wave_elevation"], data, now)
 
     def _process_elevation(self, data: bytes, now: int) -> None:
-        try:
-            t_ns, z, frame = cv.elevation_of_cdr(data)            # the replay decodes with the same code
-        except ValueError as exc:  # a malformed message must not stop the node
-            self.get_logger().warning(f"wave_elevation: cannot decode a message: {exc}", throttle_duration_sec=5.0)
-            return
         rejected = self.pipeline.stream.stats.rejected
         before = rejected.total()
+        sample = self.pipeline.decode_elevation(data, now)        # the replay decodes with the same code
+        if sample is None:  # a malformed message must not stop the node: refused, counted by reason
+            self.get_logger().warning(f"wave_elevation message refused: {self.pipeline.stream.stats.last_detail}",
+                                      throttle_duration_sec=5.0)
+            return
+        t_ns, z, frame = sample
         early: list[str] = []
 
         def publish_now(topic: str, msg) -> None:
@@ -207,9 +208,9 @@ class FloatingBodyNode(Node):
         outgoing = self.pipeline.on_sample(t_ns, z, frame, arrival_ns=now, early=publish_now, wanted=self._wanted)
         self._publish(outgoing, now, published=len(early))
         if rejected.total() != before:
-            reason = self.pipeline.stream.stats.last_rejection
-            self.get_logger().warning(f"wave_elevation sample refused ({reason}): stamp {t_ns * 1e-9:.3f} s, "
-                                      f"z = {z}, frame '{frame}'", throttle_duration_sec=5.0)
+            st = self.pipeline.stream.stats
+            self.get_logger().warning(f"wave_elevation sample refused ({st.last_rejection}): {st.last_detail}",
+                                      throttle_duration_sec=5.0)
         job = None
         if self.pipeline.prediction_due:
             if self._prediction_busy.is_set():
@@ -286,8 +287,12 @@ class FloatingBodyNode(Node):
         if self.recorder is not None:
             self.recorder.write_raw(self._resolved["wave_forecast"], data, now)
         try:
-            self.pipeline.on_forecast(deserialize_message(data, self._input_types["wave_forecast"]))
-        except Exception as exc:  # noqa: BLE001 - a bad forecast is ignored, said, counted
+            msg = deserialize_message(data, self._input_types["wave_forecast"])
+        except Exception:  # noqa: BLE001 - bytes that are not a JointTrajectory: refused, counted
+            msg = None
+        try:
+            self.pipeline.on_forecast(msg, now)
+        except ValueError as exc:  # a bad forecast is ignored, said, counted by reason
             self.get_logger().warning(f"wave_forecast ignored: {exc}", throttle_duration_sec=5.0)
 
     def _publish(self, outgoing, now_ns: int, published: int = 0) -> None:

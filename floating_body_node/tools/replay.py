@@ -244,18 +244,22 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
             if t == forecast_topic:
                 forecasts += 1
                 try:
-                    pipe.on_forecast(BagReader.deserialize(type_name, data))
+                    msg = BagReader.deserialize(type_name, data)
+                except Exception:  # noqa: BLE001 - bytes that are not a JointTrajectory: refused, counted
+                    msg = None
+                try:
+                    pipe.on_forecast(msg, log_time)
                 except ValueError as exc:
                     log("warn", f"wave_forecast at {log_time * 1e-9:.3f} s ignored: {exc}")
                 continue
             samples += 1
-            try:
-                stamp, z, frame = cv.elevation_of_cdr(data)          # the node's own decoding
-            except ValueError as exc:
+            sample = pipe.decode_elevation(data, log_time)              # the node's own decoding and rules
+            if sample is None:
                 run_block()
                 recorder.write_raw(t, data, log_time)
-                log("warn", f"{wave_topic} message at {log_time * 1e-9:.3f} s skipped: {exc}")
+                log("warn", f"{wave_topic} message at {log_time * 1e-9:.3f} s refused: {pipe.stream.stats.last_detail}")
                 continue
+            stamp, z, frame = sample
             first_stamp = stamp if first_stamp is None else first_stamp
             last_stamp = stamp
             if hindcast:
