@@ -38,6 +38,9 @@ class NodeProcess:
     """The floating_body node in a subprocess; its stdout/stderr are collected."""
 
     def __init__(self, env: dict[str, str], *ros_args: str, cwd: Path | None = None, params: Path = PARAMS) -> None:
+        if not any(a.startswith("stamp_tolerance:=") for a in ros_args):
+            # the tests' records are stamped from a small time (not the wall clock the node runs on)
+            ros_args = ("-p", "stamp_tolerance:=0.0", *ros_args)
         cmd = [sys.executable, "-m", "floating_body_node.node.ros_node", "--ros-args",
                "--params-file", str(params), *ros_args]
         self.proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

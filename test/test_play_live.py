@@ -53,7 +53,9 @@ def test_play_into_the_live_node_equals_replay(tmp_path, bundled_db, radiation):
                      "--duration", "100", "--heading", "90"]) == 0
     env = ros_env(new_domain_id())
     live = tmp_path / "live"
-    node = NodeProcess(env, "-p", "use_sim_time:=true", "-p", f"record_path:={live}", "-p", "ar_window:=120.0")
+    # the default stamp tolerance: under use_sim_time the node's clock is the bag's, so no sample is refused
+    node = NodeProcess(env, "-p", "use_sim_time:=true", "-p", f"record_path:={live}", "-p", "ar_window:=120.0",
+                       "-p", "stamp_tolerance:=10.0")
     try:
         node.wait_for("floating_body: 8 modes")
         play = subprocess.run([sys.executable, "-m", "floating_body_node.cli", "play", str(waves), "--clock",
