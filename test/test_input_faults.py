@@ -254,14 +254,12 @@ def test_malformed_messages_are_refused_by_reason_and_leave_the_state_untouched(
             dirty.on_elevation(garbage[i - 100], int(ti) + 2000)
             accepted_garbage += dirty.stream.stats.accepted - before
     st = dirty.stream.stats
-    refused = sum(st.rejected.values())
-    # a flipped byte of the elevation itself can still be a plausible sample, stamped after the last: those
-    # are accepted (a sensor could send them); everything else is refused by its reason
-    assert refused + accepted_garbage == len(garbage) and refused >= len(garbage) - 30
-    for reason in ("undecodable", "invalid_stamp", "stamp_far_from_clock", "not_finite"):
+    # the template is stamped at the first sample: a flip that leaves it decodable is still refused (its
+    # stamp is behind the stream, or far from the clock); each refusal is counted by its reason
+    assert accepted_garbage == 0 and sum(st.rejected.values()) == len(garbage)
+    for reason in ("undecodable", "invalid_stamp", "stamp_far_from_clock", "not_finite", "stamp_not_after_previous"):
         assert st.rejected[reason] > 0, reason
-    if accepted_garbage == 0:
-        assert out_dirty == out_clean
+    assert out_dirty == out_clean
     # valid samples after the garbage are all answered
     assert all(len(motions_of(o)) == 1 for o in out_dirty[100 + len(garbage):])
 

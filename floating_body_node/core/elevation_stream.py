@@ -177,7 +177,7 @@ class ElevationStream:
         if reason is not None:
             return StreamUpdate(rejected=reason)
         last = rules.last_ns
-        rules.accept(t_ns)
+        rules.accept(t_ns, arrival_ns)
         if last is None or reacquired:
             self._intervals.clear()
             return self._restart(t_ns, z, 0.0, reacquired)

@@ -13,7 +13,15 @@ carries a stamp.  An input keeps one :class:`StampRules`; each message is
    clock, or /clock under ``use_sim_time``; a replay uses each message's log
    time); a clock that reads 0 (sim time before the first /clock) or a
    tolerance of 0 skips this check;
-3. checked against the previous accepted stamp: a stamp at or before it is
+3. checked against its arrival: a sample cannot be stamped later than it is
+   sent, so its offset ``stamp - arrival`` cannot exceed the stream's recent
+   offsets (the least transport delay) by more than their own spread (at
+   least :data:`AHEAD_SLACK_S`): one that does carries a corrupted stamp a
+   little ahead (within the tolerance), which would otherwise block the valid
+   samples after it; it is refused as :attr:`Rejection.AHEAD_OF_ARRIVAL`
+   (with a clock check only; a consistent run of them re-acquires the stream,
+   as a sensor clock stepped forward);
+4. checked against the previous accepted stamp: a stamp at or before it is
    refused as :attr:`Rejection.NOT_AFTER_PREVIOUS` (the past is already
    simulated), unless it is the ``reacquire_samples``-th of a consistent run
    of such stamps (each after the one before it, by at most ``gap_bridge_s``):
@@ -33,7 +41,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
 
 from .errors import FloatingBodyError
@@ -41,6 +49,10 @@ from .errors import FloatingBodyError
 __all__ = ["Rejection", "InputStatistics", "StampRules", "NS_PER_S"]
 
 NS_PER_S = 1_000_000_000
+#: Least slack [s] of a stamp ahead of the stream's recent offsets to its arrival (rule 3).
+AHEAD_SLACK_S = 0.25
+_OFFSETS_KEPT = 32               # recent accepted offsets (stamp - arrival) the rule compares with
+_OFFSETS_NEEDED = 8
 
 
 class Rejection(str, enum.Enum):
@@ -50,6 +62,7 @@ class Rejection(str, enum.Enum):
     INVALID_STAMP = "invalid_stamp"                      # nanosec >= 1e9, negative seconds
     STAMP_FAR_FROM_CLOCK = "stamp_far_from_clock"        # beyond stamp_tolerance of the node's clock
     NOT_AFTER_PREVIOUS = "stamp_not_after_previous"      # repeated or out of order
+    AHEAD_OF_ARRIVAL = "stamp_ahead_of_arrival"          # later than its arrival allows, against the stream
     NOT_FINITE = "not_finite"                            # NaN or inf in a value
     OUT_OF_RANGE = "out_of_range"                        # a value no sensor of this kind sends
     WRONG_FRAME = "wrong_frame"                          # a frame id other than the expected one
@@ -106,6 +119,8 @@ class StampRules:
         self.stats = InputStatistics()
         self.last_ns: int | None = None
         self._run: list[int] = []        # the latest consistent stamps refused as not after the stream
+        self._offsets: deque[int] = deque(maxlen=_OFFSETS_KEPT)    # stamp - arrival [ns] of recent accepted
+        self._ahead_run: list[int] = []  # offsets of the latest consistent stamps refused as ahead
 
     def configure(self, *, stamp_tolerance_s: float, gap_bridge_s: float, reacquire_samples: int) -> None:
         """New settings (checked), the state kept."""
@@ -137,6 +152,24 @@ class StampRules:
                                    f"{self.name} stamp {t_ns / NS_PER_S:.3f} s is {abs(offset_s):.4g} s {side} the "
                                    f"node clock (stamp_tolerance = {tol:g} s): a sensor clock not synchronised, or "
                                    "a bag played without --clock and use_sim_time?"), False
+        if tol > 0 and arrival_ns is not None and arrival_ns > 0 and len(self._offsets) >= _OFFSETS_NEEDED:
+            offset = t_ns - arrival_ns
+            latest, earliest = max(self._offsets), min(self._offsets)
+            slack = max(AHEAD_SLACK_S * NS_PER_S, 2 * (latest - earliest))
+            if offset - latest > slack:
+                run = self._ahead_run
+                if not (run and abs(offset - run[-1]) <= slack):
+                    run.clear()
+                run.append(offset)
+                if len(run) >= self.reacquire_samples:
+                    run.clear()
+                    self._offsets.clear()
+                    self.stats.reacquired += 1
+                    return None, True
+                return self.refuse(Rejection.AHEAD_OF_ARRIVAL,
+                                   f"{self.name} stamp {t_ns / NS_PER_S:.3f} s is {(offset - latest) / NS_PER_S:.3g} s "
+                                   "later than its arrival allows (against the stream's recent samples): a "
+                                   "corrupted stamp"), False
         last = self.last_ns
         if last is not None and t_ns <= last:
             run = self._run
@@ -153,10 +186,13 @@ class StampRules:
                                f"({last / NS_PER_S:.3f} s)"), False
         return None, False
 
-    def accept(self, t_ns: int) -> None:
-        """Take ``t_ns`` as the latest accepted stamp."""
+    def accept(self, t_ns: int, arrival_ns: int | None = None) -> None:
+        """Take ``t_ns`` (arrived at ``arrival_ns``) as the latest accepted stamp."""
         self.last_ns = t_ns
         self._run.clear()
+        self._ahead_run.clear()
+        if arrival_ns is not None and arrival_ns > 0:
+            self._offsets.append(t_ns - arrival_ns)
         self.stats.accepted += 1
 
     def gap(self, gap_s: float) -> None:

@@ -409,10 +409,11 @@ class VesselPipeline:
             rules.refuse(Rejection.OUT_OF_RANGE, f"wave_forecast elevation beyond max_elevation = "
                          f"{self.stream.max_elevation_m} m")
             raise ValueError(rules.stats.last_detail)
-        reason, _ = rules.check(int(times[0]) if len(times) else cv.from_time(stamp), arrival_ns)
+        issued_ns = cv.from_time(stamp)              # when the forecast was made (its points lie ahead)
+        reason, _ = rules.check(issued_ns, arrival_ns)
         if reason is not None:
             raise ValueError(rules.stats.last_detail)
-        rules.accept(int(times[0]) if len(times) else cv.from_time(stamp))
+        rules.accept(issued_ns, arrival_ns)
         self._forecast = (times, values) if len(times) else None
 
     def _forecast_after(self, t_ns: int) -> np.ndarray | None:
