@@ -241,7 +241,9 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     from floating_body_node.tools.replay import replay
     events = recorded["/parameter_events"]
     assert len(events) == 1 and [p.name for p in events[0][1].changed_parameters] == ["wire_length"]
-    replay(str(bag), str(tmp_path / "replayed"), dict(params, ar_window=120.0))
+    # with the node's parameters (NodeProcess runs it with stamp_tolerance 0: the record is stamped from 100 s
+    # and the bag's log times are the wall clock's)
+    replay(str(bag), str(tmp_path / "replayed"), dict(params, ar_window=120.0, stamp_tolerance=0.0))
     replayed = [m for _, m in read_bag(tmp_path / "replayed")["/motions"]]
     live_at = dict(zip(stamps(live).tolist(), live))
     assert len(replayed) > 100 and all(s in live_at for s in stamps(replayed).tolist())
