@@ -16,6 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..core.input_checks import valid_stamp
 from .errors import BagError, StampError
 
 __all__ = ["Trajectory", "JointStateArrays", "read_joint_trajectory", "read_joint_state", "read_point_stamped",
@@ -152,7 +153,7 @@ def read_point_stamped(data: bytes) -> tuple[int, str, float, float, float]:
         x, y, z = _XYZ.unpack_from(data, pos)
     except (struct.error, ValueError, IndexError) as exc:     # BagError is a ValueError
         raise BagError(f"cannot decode a PointStamped ({exc})") from None
-    if sec < 0 or nanosec >= 1_000_000_000:
+    if not valid_stamp(sec, nanosec):
         raise StampError(f"header.stamp sec = {sec}, nanosec = {nanosec}: not a time (nanosec must be below 1e9, "
                          "sec not negative)")
     return sec * 1_000_000_000 + nanosec, frame, x, y, z

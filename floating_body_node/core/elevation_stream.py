@@ -8,9 +8,10 @@ the two (the sea has nothing above ~0.5 Hz that a 10 Hz probe could alias).
 
 What is refused, and why (each counted by reason, none changes the state): the
 rules of :mod:`.input_checks` that every input shares (undecodable bytes and
-invalid stamps, reported by the caller; a stamp far from the node's clock; a
-stamp at or before the previous accepted one, until a consistent run of them
-re-acquires a sensor whose clock was reset), and the elevation's own:
+invalid stamps, reported by the caller; a stamp far from the node's clock, or
+later than its arrival allows; a stamp at or before the previous accepted one;
+a consistent run of either re-acquires a sensor whose clock was reset), and
+the elevation's own:
 
 - a value that is not finite (NaN, inf);
 - a value beyond ``max_elevation_m`` from calm water (no physical sea: a
@@ -119,7 +120,8 @@ class ElevationStream:
             raise FloatingBodyError(f"max elevation must be positive [m], found {self.max_elevation_m}")
 
     def refuse(self, reason: Rejection, detail: str = "", arrival_ns: int | None = None) -> StreamUpdate:
-        """Count a message refused before it became a sample (undecodable, an invalid stamp)."""
+        """Count a refused message (``arrival_ns``: its arrival, if not counted yet; the caller's for one
+        refused before it became a sample: undecodable, an invalid stamp)."""
         if arrival_ns is not None:
             self._arrivals.append(arrival_ns)
         return StreamUpdate(rejected=self.rules.refuse(reason, detail))
@@ -166,13 +168,13 @@ class ElevationStream:
         z = float(elevation_m)
         rules = self.rules
         if self.expected_frame and frame_id and frame_id != self.expected_frame:
-            return StreamUpdate(rejected=rules.refuse(
-                Rejection.WRONG_FRAME, f"wave_elevation frame '{frame_id}', expected '{self.expected_frame}'"))
+            return self.refuse(Rejection.WRONG_FRAME, f"wave_elevation frame '{frame_id}', expected "
+                               f"'{self.expected_frame}'")
         if not math.isfinite(z):
-            return StreamUpdate(rejected=rules.refuse(Rejection.NOT_FINITE, f"wave_elevation z = {z}"))
+            return self.refuse(Rejection.NOT_FINITE, f"wave_elevation z = {z}")
         if abs(z) > self.max_elevation_m:
-            return StreamUpdate(rejected=rules.refuse(
-                Rejection.OUT_OF_RANGE, f"wave_elevation z = {z:g} m beyond max_elevation = {self.max_elevation_m:g} m"))
+            return self.refuse(Rejection.OUT_OF_RANGE, f"wave_elevation z = {z:g} m beyond max_elevation = "
+                               f"{self.max_elevation_m:g} m")
         reason, reacquired = rules.check(t_ns, arrival_ns)
         if reason is not None:
             return StreamUpdate(rejected=reason)

@@ -144,7 +144,8 @@ class StampRules:
         Nothing is changed by an accepted one until :meth:`accept`.
         """
         tol = self.stamp_tolerance_s
-        if tol > 0 and arrival_ns is not None and arrival_ns > 0:
+        clocked = tol > 0 and arrival_ns is not None and arrival_ns > 0
+        if clocked:
             offset_s = (t_ns - arrival_ns) / NS_PER_S
             if abs(offset_s) > tol:
                 side = "ahead of" if offset_s > 0 else "behind"
@@ -152,19 +153,13 @@ class StampRules:
                                    f"{self.name} stamp {t_ns / NS_PER_S:.3f} s is {abs(offset_s):.4g} s {side} the "
                                    f"node clock (stamp_tolerance = {tol:g} s): a sensor clock not synchronised, or "
                                    "a bag played without --clock and use_sim_time?"), False
-        if tol > 0 and arrival_ns is not None and arrival_ns > 0 and len(self._offsets) >= _OFFSETS_NEEDED:
+        if clocked and len(self._offsets) >= _OFFSETS_NEEDED:
             offset = t_ns - arrival_ns
             latest, earliest = max(self._offsets), min(self._offsets)
             slack = max(AHEAD_SLACK_S * NS_PER_S, 2 * (latest - earliest))
             if offset - latest > slack:
                 run = self._ahead_run
-                if not (run and abs(offset - run[-1]) <= slack):
-                    run.clear()
-                run.append(offset)
-                if len(run) >= self.reacquire_samples:
-                    run.clear()
-                    self._offsets.clear()
-                    self.stats.reacquired += 1
+                if self._reacquires(run, offset, bool(run) and abs(offset - run[-1]) <= slack):
                     return None, True
                 return self.refuse(Rejection.AHEAD_OF_ARRIVAL,
                                    f"{self.name} stamp {t_ns / NS_PER_S:.3f} s is {(offset - latest) / NS_PER_S:.3g} s "
@@ -173,18 +168,26 @@ class StampRules:
         last = self.last_ns
         if last is not None and t_ns <= last:
             run = self._run
-            if run and t_ns > run[-1] and t_ns - run[-1] <= self.gap_bridge_s * NS_PER_S:
-                run.append(t_ns)
-            else:
-                run[:] = [t_ns]
-            if len(run) >= self.reacquire_samples:
-                run.clear()
-                self.stats.reacquired += 1
+            if self._reacquires(run, t_ns, bool(run) and 0 < t_ns - run[-1] <= self.gap_bridge_s * NS_PER_S):
                 return None, True
             return self.refuse(Rejection.NOT_AFTER_PREVIOUS,
                                f"{self.name} stamp {t_ns / NS_PER_S:.3f} s is not after the previous one "
                                f"({last / NS_PER_S:.3f} s)"), False
         return None, False
+
+    def _reacquires(self, run: list[int], value: int, consistent: bool) -> bool:
+        """Add ``value`` to a run of refused stamps (a new run unless ``consistent`` with its last); True,
+        the run cleared, once it holds ``reacquire_samples``: the stream is re-acquired at this message."""
+        if not consistent:
+            run.clear()
+        run.append(value)
+        if len(run) < self.reacquire_samples:
+            return False
+        self._run.clear()
+        self._ahead_run.clear()
+        self._offsets.clear()           # the sensor's clock is a new one: its offsets to the node's too
+        self.stats.reacquired += 1
+        return True
 
     def accept(self, t_ns: int, arrival_ns: int | None = None) -> None:
         """Take ``t_ns`` (arrived at ``arrival_ns``) as the latest accepted stamp."""

@@ -289,9 +289,9 @@ class Predictor:
         self.forecaster = ArForecaster(self.dt, ar_order, ar_step_s, ar_window_s)
         self.refit_steps = max(1, int(round(refit_interval_s / self.dt)))
         self.lift = lift
-        self._since_refit = 0
         self.refit_count = 0
         self._build()
+        self._start()
 
     # -- precomputation -------------------------------------------------------------------------
     def _build(self) -> None:
@@ -379,7 +379,12 @@ class Predictor:
         self._nowcast_columns: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}   # next_nowcast's, per outputs
         self._lift_map_cache = None
         self._products_kept: ArProducts | None = None     # standing_at: of the last fit taken elsewhere
-        self.history = _History(max(self.forecaster.n_history, n_known + 1))
+
+    def _start(self) -> None:
+        """The state before the first sample: no history, no AR model, the simulator's state as it is."""
+        self.history = _History(max(self.forecaster.n_history, self._n_known + 1))
+        self.forecaster.fit_result = None
+        self._since_refit = 0
         self._point = StatePoint(0, self.sim.xi.copy(), None)
         self._ar: ArProducts | None = None
 
@@ -387,11 +392,7 @@ class Predictor:
         """Back to before the first sample (after a gap in the input): the simulator at rest, no history,
         no AR model; the matrices are kept (a reset costs what a sample does, not a rebuild)."""
         self.sim.reset()
-        self.history = _History(max(self.forecaster.n_history, self._n_known + 1))
-        self.forecaster.fit_result = None
-        self._since_refit = 0
-        self._point = StatePoint(0, self.sim.xi.copy(), None)
-        self._ar = None
+        self._start()
 
     @property
     def _xi_confirmed(self) -> np.ndarray:
@@ -452,9 +453,8 @@ class Predictor:
 
     def rebuild(self) -> None:
         """Recompute after the simulator changed (damping, crane, heading); the history is kept."""
-        old, point = self.history, self._point
+        point = self._point
         self._build()
-        self.history = old
         if self.forecaster.ready:
             self._ar = self._products(self.forecaster.fit_result)
         self._point = StatePoint(point.count, point.xi, self._ar, point.refits)

@@ -88,8 +88,8 @@ def elevation_message(t_ns: int, elevation_m: float, frame_id: str = "") -> Poin
 def forecast_of(msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
     """(times [ns], elevations [m]) of a ``wave_forecast``: the joint ``wave_elevation`` of every point.
 
-    Raises ValueError with what is wrong (no such joint, non-finite value,
-    times not increasing).
+    Raises ValueError with what is wrong (no such joint, too few positions,
+    times not increasing); the values are checked by the input's rules.
     """
     try:
         j = list(msg.joint_names).index(FORECAST_JOINT)
@@ -102,8 +102,6 @@ def forecast_of(msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
         if len(point.positions) <= j:
             raise ValueError(f"wave_forecast point {i} has {len(point.positions)} positions, needs {j + 1}")
         z = float(point.positions[j])
-        if not math.isfinite(z):
-            raise ValueError(f"wave_forecast point {i}: elevation is {z}")
         times.append(t0 + from_time(point.time_from_start))
         values.append(z)
     times_a = np.array(times, dtype=np.int64)

@@ -391,24 +391,25 @@ class VesselPipeline:
         """
         self.forecasts_received += 1
         rules = self.forecast_rules
+
+        def refused(reason: Rejection, detail: str) -> ValueError:
+            rules.refuse(reason, f"wave_forecast: {detail}")
+            return ValueError(rules.stats.last_detail)
+
         if msg is None:
-            raise ValueError(rules.refuse(Rejection.UNDECODABLE, "wave_forecast: bytes that are not a "
-                                          "JointTrajectory").value)
+            raise refused(Rejection.UNDECODABLE, "bytes that are not a JointTrajectory")
         stamp = msg.header.stamp
         if not valid_stamp(stamp.sec, stamp.nanosec):
-            rules.refuse(Rejection.INVALID_STAMP, f"wave_forecast header.stamp sec = {stamp.sec}, "
-                         f"nanosec = {stamp.nanosec}")
-            raise ValueError(rules.stats.last_detail)
+            raise refused(Rejection.INVALID_STAMP, f"header.stamp sec = {stamp.sec}, nanosec = {stamp.nanosec}")
         try:
             times, values = cv.forecast_of(msg)
         except ValueError as exc:
-            reason = Rejection.NOT_FINITE if "elevation is" in str(exc) else Rejection.MALFORMED
-            rules.refuse(reason, f"wave_forecast: {exc}")
-            raise
+            raise refused(Rejection.MALFORMED, str(exc)) from None
+        bad = np.flatnonzero(~np.isfinite(values))
+        if len(bad):
+            raise refused(Rejection.NOT_FINITE, f"point {bad[0]}: elevation is {values[bad[0]]}")
         if np.any(np.abs(values) > self.stream.max_elevation_m):
-            rules.refuse(Rejection.OUT_OF_RANGE, f"wave_forecast elevation beyond max_elevation = "
-                         f"{self.stream.max_elevation_m} m")
-            raise ValueError(rules.stats.last_detail)
+            raise refused(Rejection.OUT_OF_RANGE, f"elevation beyond max_elevation = {self.stream.max_elevation_m} m")
         issued_ns = cv.from_time(stamp)              # when the forecast was made (its points lie ahead)
         reason, _ = rules.check(issued_ns, arrival_ns)
         if reason is not None:
@@ -763,11 +764,7 @@ class VesselPipeline:
             # the latest step summed other outputs only (motions had no taker then): its nowcast, in full
             row, _ = self.predictor.nowcast(self._forecast_after(t_k), with_std=False)
             self._last_now = (t_k, row)
-        q, qd = self._motions_at(row, (sample_ns - t_k) * 1e-9)
-        motions = cv.joint_state_cdr(sample_ns, self.params["body_frame"], self.dof_names, q, qd)
-        if early is not None:
-            early("motions", motions)
-        return [("motions", motions)]
+        return self.now_messages(t_k, row, early, lambda topic, stamp_ns: topic == "motions", sample_ns)
 
     # -- messages --------------------------------------------------------------------------------
     def _sample_messages(self, t_ns: int, now: np.ndarray, confirmed: np.ndarray, keep=None,
