@@ -17,10 +17,11 @@ floating_body:
     payload_mass: 400000.0       # [kg]
     wire_length: 25.0            # [m]
     crane_tip: [30.0, 12.0, 45.0]  # body frame [m]
-    ar_order: 24                 # autoregressive wave forecast: order
-    ar_step: 1.0                 # its time step [s]
-    ar_window: 600.0             # its fit window [s]
-    ar_refit_interval: 10.0      # [s]
+    wave_forecast_method: direct # one least-squares predictor per time ahead (or: ar)
+    ar_order: 300                # wave forecast: coarse samples read back (300 s)
+    ar_step: 1.0                 # their time step [s]
+    ar_window: 1800.0            # its fit window [s]
+    ar_refit_interval: 60.0      # [s]
     lift_max_wire_angle_deg: 1.0      # lift window: wire angle from the vertical, each axis [deg]
     lift_max_dynamic_tension: 200000.0  # |tension - m g| [N]
     lift_min_duration: 5.0       # [s]

@@ -41,3 +41,51 @@ def test_the_error_pattern_is_the_forecast_change_of_a_unit_innovation():
     after = fc.forecast(surprised, n)                    # offsets k + 1 .. k + n
     np.testing.assert_allclose(after - before[k:], fc.error_pattern(n + k)[k:], rtol=0, atol=1e-9)
     assert fc.error_pattern(k)[-1] == pytest.approx(1.0)
+
+
+def test_the_direct_forecast_of_an_ar1_process_is_the_analytic_one():
+    """x[t] = a x[t-1] + e: the best h-step forecast is a^h x[t], its error variance s^2 (1 - a^2h) / (1 - a^2).
+    The direct forecaster finds both from a record (to its sampling error), and its bands, measured on
+    origins each fit had not seen, hold the next record's errors."""
+    from floating_body_node.core.forecast import DirectForecaster
+
+    rng = np.random.default_rng(3)
+    a, s, n = 0.9, 0.5, 40000
+    x = np.zeros(n)
+    e = rng.normal(0.0, s, n)
+    for t in range(1, n):
+        x[t] = a * x[t - 1] + e[t]
+    fc = DirectForecaster(1.0, order=4, step_s=1.0, window_s=20000.0, n_fine_max=10, row_step_s=1.0,
+                          target_step_s=1.0)
+    ahead = (fc.target_offsets > 0) & (fc.target_offsets <= 10)
+    for end in range(20000, 30001, 2000):                 # refits: the later ones rest on unseen origins
+        assert fc.fit(x[:end], end) is not None
+    fit = fc.fit_result
+    h = fc.target_offsets[ahead]
+    np.testing.assert_allclose(fit.weights[ahead, 0], a ** h, atol=0.03)
+    assert np.max(np.abs(fit.weights[ahead, 1:])) < 0.03
+    var = np.sum(fit.factor ** 2, axis=1)[ahead]
+    np.testing.assert_allclose(var, s ** 2 * (1 - a ** (2 * h)) / (1 - a ** 2), rtol=0.08)
+    # the forecasts of the next record and their errors
+    errors = []
+    for t in range(30000, n - 20, 7):
+        errors.append(x[t + h] - fc.forecast(x[:t + 1], 10)[h - 1])
+    errors = np.array(errors)
+    np.testing.assert_allclose(np.var(errors, axis=0), var, rtol=0.12)
+    assert fc.forecast_weights(10).shape == (10, 4)
+
+
+def test_the_direct_forecast_of_a_band_limited_record_is_almost_exact():
+    """Two sinusoids on a 0.05 s grid: the forecast 30 s ahead, interpolated from its 0.25 s targets, is
+    right to 1e-4 of the amplitude and its band says so."""
+    from floating_body_node.core.forecast import DirectForecaster
+
+    dt = 0.05
+    t = np.arange(int(1200 / dt)) * dt
+    x = np.cos(0.7 * t + 0.3) + 0.5 * np.cos(1.1 * t)
+    fc = DirectForecaster(dt, order=20, step_s=1.0, window_s=900.0, n_fine_max=600)
+    end = int(1000 / dt)
+    assert fc.fit(x[:end], end) is not None
+    got = fc.forecast(x[:end], 600)
+    assert np.max(np.abs(got - x[end:end + 600])) < 1e-4
+    assert np.max(np.sqrt(np.sum(fc.error_patterns(600) ** 2, axis=1))) < 1e-4

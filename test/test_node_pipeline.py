@@ -327,11 +327,13 @@ def _flat(value) -> list:
 
 
 def _same(a: list, b: list) -> bool:
+    """Equal to round-off: the direct forecast's weights are large (it predicts through the record's directions
+    of small variance), so a block's matrix products round its forecasts apart by up to ~1e-10."""
     if len(a) != len(b):
         return False
     for x, y in zip(a, b):
         if isinstance(x, float) and isinstance(y, float):
-            if not (x == y or (math.isnan(x) and math.isnan(y)) or abs(x - y) <= 1e-10 * max(abs(x), abs(y), 1e-3)):
+            if not (x == y or (math.isnan(x) and math.isnan(y)) or abs(x - y) <= 1e-9 * max(abs(x), abs(y), 1e-3)):
                 return False
         elif x != y:
             return False
@@ -351,8 +353,8 @@ def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bu
     z = z.copy()
     z[[100, 700, 1300]] = [math.nan, 50.0, math.inf]                     # refused
     samples = [(int(ti), float(zi), "", int(ti) + 3_000_000) for ti, zi in zip(t, z)]
-    one = make(params, bundled_db, radiation, ar_window=100.0)
-    blk = make(params, bundled_db, radiation, ar_window=100.0)
+    one = make(params, bundled_db, radiation, ar_window=120.0)
+    blk = make(params, bundled_db, radiation, ar_window=120.0)
     ask = set(range(5, 2300, 37)) | {100, 1099, 1100}
     expected, statuses = [], {}
     # a wave radar's forecast, 30 s ahead of sample 2150 (after the re-initialised AR is fitted again)
@@ -401,7 +403,7 @@ def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bu
     assert n_refused >= 3 and n_predictions > 50 and blk.predictor.ready and blk.forecasts_received == 1
     assert blk.stream.stats.bridged == one.stream.stats.bridged >= 1
     # what the caller will not keep is not built
-    again = make(params, bundled_db, radiation, ar_window=100.0)
+    again = make(params, bundled_db, radiation, ar_window=120.0)
     out = list(again.on_samples(samples[:1100], keep=lambda topic, stamp: topic in ("motions/confirmed", "payload"),
                                 trajectories=lambda stamp: False))
     topics = {topic for o in out for topic, _ in o.messages}
@@ -414,8 +416,8 @@ def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db,
     from floating_body_node.node.recorder import message_stamp_ns
 
     t, z = wave(1200, rate_hz=20.0)                 # a sample per step: the nowcast can be summed ahead
-    full = make(params, bundled_db, radiation, ar_window=100.0, ar_order=8)     # fitted after 50 s
-    gated = make(params, bundled_db, radiation, ar_window=100.0, ar_order=8)
+    full = make(params, bundled_db, radiation, ar_window=120.0, ar_order=1, horizon=10.0)   # fitted at 50 s
+    gated = make(params, bundled_db, radiation, ar_window=120.0, ar_order=1, horizon=10.0)
     asked: list[tuple[str, int]] = []
 
     def wanted(topic, stamp_ns):

@@ -106,13 +106,13 @@ def test_the_child_makes_the_in_thread_predictions_byte_for_byte(params, bundled
 
 def test_a_child_that_cannot_start_says_why(params, bundled_db, radiation):
     node_side = VesselPipeline(params, database=bundled_db, radiation=radiation)
-    node_side.params = dict(node_side.params, ar_order=10 ** 6)     # the child's ArForecaster refuses it
+    node_side.params = dict(node_side.params, ar_window=1.0)     # the child's forecaster refuses it
     results = Results()
     child = PredictionProcess(node_side, results.on_result, results.on_failure)
     try:
         results.wait(1)
         assert len(results.failures) == 1 and "cannot build the pipeline" in results.failures[0]
-        assert "ar_order" in results.failures[0] or "order" in results.failures[0]
+        assert "window" in results.failures[0]
         assert not child.running and not child.submit(None, 0)
     finally:
         child.close()

@@ -61,9 +61,18 @@ def test_nowcast_fast_path_equals_the_full_prediction(bundled_db, radiation, sea
     p = pred.predict()
     np.testing.assert_allclose(mean, p.mean[0], rtol=1e-9, atol=1e-9 * np.abs(p.mean[0]).max())
     np.testing.assert_allclose(std, p.std[0], rtol=1e-12)
-    # the bands widen ahead (compared one AR step apart: innovations enter on the AR grid)
-    per_ar_step = int(round(pred.forecaster.k * sim.dt / (p.time_offsets[1] - p.time_offsets[0])))
-    assert np.all(np.diff(p.std[::per_ar_step, sim.output_names.index("roll")]) >= 0)
+    roll = sim.output_names.index("roll")
+    at = [p.std[np.argmin(np.abs(p.time_offsets - h)), roll] for h in (1.0, 5.0, 20.0)]
+    assert 0 < at[0] < at[1] < at[2]                         # the bands widen ahead
+    # an AR model's innovations enter one AR step apart: its bands widen at every step
+    ar = Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), forecast_method="ar")
+    for eta in sea[:14000]:
+        ar.push(eta)
+    mean, std = ar.nowcast()
+    p = ar.predict()
+    np.testing.assert_allclose(std, p.std[0], rtol=1e-12)
+    per_ar_step = int(round(ar.forecaster.k * sim.dt / (p.time_offsets[1] - p.time_offsets[0])))
+    assert np.all(np.diff(p.std[::per_ar_step, roll]) >= 0)
 
 
 def test_bands_cover_the_truth(bundled_db, radiation, sea, truth):
@@ -121,15 +130,14 @@ def _direct_std(pred):
     """The band table by a direct convolution of the AR error pattern and a step-by-step run from rest."""
     fc = pred.forecaster
     n_f = pred.m_total
-    error = np.concatenate([[0.0], fc.error_pattern(n_f - 1)])
     taps = pred.sim.excitation.taps
-    du = np.array([sum(error[j - k] * taps[k] for k in range(min(j + 1, pred.n_taps))) for j in range(n_f)])
-    sim = copy.copy(pred.sim)
-    dy = sim.simulate_forces(du, np.zeros_like(sim.xi)) - sim.system.y0
-    var = np.zeros_like(dy)
-    for r in range(fc.k):
-        var[r::fc.k] = np.cumsum(dy[r::fc.k] ** 2, axis=0)
-    std = fc.fit_result.sigma * np.sqrt(var)
+    var = 0.0
+    for pattern in fc.error_patterns(n_f - 1).T:
+        error = np.concatenate([[0.0], pattern])
+        du = np.array([np.convolve(error, taps[:, a])[:n_f] for a in range(taps.shape[1])]).T
+        sim = copy.copy(pred.sim)
+        var = var + (sim.simulate_forces(du, np.zeros_like(sim.xi)) - sim.system.y0) ** 2
+    std = np.sqrt(var)
     std[0] = 0.0
     return std
 
@@ -182,6 +190,9 @@ def test_prediction_equals_a_step_by_step_run_from_the_confirmed_state(bundled_d
             pts = pred.n_lead + np.round(p.time_offsets / sim.dt).astype(int)
             scale = np.abs(ref - sim.system.y0).max(axis=0)
             assert np.max(np.abs(p.mean - ref[pts]) / scale) < 1e-11, stage
+        fit = pred.forecaster.fit_result       # three of its error components: a direct run of each
+        pred.forecaster.fit_result = dataclasses.replace(fit, factor=fit.factor[:, -3:])
+        pred.rebuild()
         std = _direct_std(pred)
         p = pred.predict()
         np.testing.assert_allclose(p.std, std[pts], rtol=1e-10, atol=1e-12 * std.max())
@@ -202,7 +213,9 @@ def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, 
     one, blocks = (Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), stride=4, lift=lift,
                              ar_window_s=120.0) for _ in range(2))
     n = 3600
-    marks = list(range(1190, n, 7))            # nowcasts from before the first fit (tried from 1200 on)
+    first = one.forecaster.n_first + one.fit_delay_steps     # the first fit is taken there
+    assert first < 2400
+    marks = list(range(first - 10, n, 7))      # nowcasts from before the first fit
     due = set(marks[::9])                      # and predictions
     y_one, now_one, std_one, pred_one = np.empty((n, len(one.sim.system.y0))), {}, {}, {}
     for k in range(n):
@@ -254,8 +267,9 @@ def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, 
     assert ok.sum() == n - one.n_lead
     scale = np.abs(y_one[ok] - one.sim.system.y0).max(axis=0) + 1e-300
     assert np.max(np.abs(y_blk[ok] - y_one[ok]) / scale) < 1e-11
-    assert blocks.refit_count == one.refit_count >= 8          # the first once 4 p coarse samples are in
-    np.testing.assert_allclose(blocks.forecaster.fit_result.coef, one.forecaster.fit_result.coef, rtol=1e-12)
+    assert blocks.refit_count == one.refit_count >= 6          # one each refit interval after the first
+    np.testing.assert_allclose(blocks.forecaster.fit_result.weights, one.forecaster.fit_result.weights,
+                               rtol=1e-12)
     found = sum(p.lift_window.found for p in pred_one.values())
     assert len(pred_one) >= 20 and 0 < found < len(pred_one)
 
@@ -275,11 +289,12 @@ def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, ra
             pred.rebuild()
         ahead = pred.next_nowcast()
         ahead_some = pred.next_nowcast(some)
+        taken = pred.refit_count
         pred.push(eta)
         assert (ahead is None) == (ahead_some is None)
         if ahead is None:
             skipped += 1
-            assert k < pred.n_lead or pred._since_refit == 0 or k == 2500 or not pred.ready
+            assert k < pred.n_lead or pred.refit_count != taken or k == 2500
             continue
         mean, _ = pred.nowcast()
         scale = np.maximum(np.abs(mean), 1.0)
@@ -287,7 +302,7 @@ def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, ra
         assert ahead_some[0].shape == (len(some),)
         assert np.all(np.abs(ahead_some[0] + ahead_some[1] * eta - mean[some]) <= 1e-11 * scale[some]), k
         checked += 1
-    # skipped: the lead time, the steps that try a first fit (from 60 s until 4 p coarse samples), the refits
+    # skipped: the lead time, the steps that take a fit, the rebuild
     assert checked > 1500 and pred.n_lead < skipped < pred.n_lead + 800
 
 
@@ -307,14 +322,37 @@ def test_a_predictor_standing_at_a_pickled_input_predicts_what_the_original_does
             continue
         state = pickle.loads(pickle.dumps(original.prediction_input()))
         assert state.products is None and (state.fit is None) == (not original.ready)
-        assert len(pickle.dumps(state)) < 200_000
+        fit_bytes = 0 if state.fit is None else 8 * (state.fit.weights.size + state.fit.factor.size)
+        assert len(pickle.dumps(state)) < fit_bytes + 100_000
         for forecast in (None, sea[k + 1:k + 41]):
             want = original.predict(forecast)
             got = other.standing_at(state).predict(forecast)
             assert np.array_equal(got.mean, want.mean) and np.array_equal(got.std, want.std, equal_nan=True)
             assert repr(got.lift_window) == repr(want.lift_window)      # NaN start, end when none is found
         checked += 1
-    assert checked == 12 and original.ready and original.refit_count > 5
+    assert checked == 12 and original.ready and original.refit_count >= 3
     # one remade products per fit seen, not per prediction
     kept = other._products_kept
     assert kept is not None and kept is other.standing_at(state)._ar
+
+
+def test_a_fit_in_the_background_is_taken_at_the_step_a_fit_in_line_is(bundled_db, radiation, sea):
+    """The forecast fits run in a thread (the live node's) or in line (no threads): taken at the same steps,
+    they give the same predictions bit for bit."""
+    threaded, inline = (Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), ar_window_s=300.0,
+                                  background_fits=flag) for flag in (True, False))
+    taken = []
+    for k, eta in enumerate(sea[:9000]):
+        threaded.push(eta)
+        inline.push(eta)
+        assert threaded.refit_count == inline.refit_count
+        if k and threaded.refit_count != taken[-1][1]:
+            taken.append((k, threaded.refit_count))
+        elif not k:
+            taken.append((k, threaded.refit_count))
+    assert len(taken) >= 5
+    a, b = threaded.predict(), inline.predict()
+    assert np.array_equal(a.mean, b.mean) and np.array_equal(a.std, b.std)
+    # each fit taken fit_delay_steps after it started, every refit interval after the first
+    steps = np.diff([k for k, _ in taken[1:]])
+    assert np.all(steps == threaded.refit_steps)

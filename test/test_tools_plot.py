@@ -48,6 +48,18 @@ def test_perfect_prediction_has_skill_1_and_full_coverage():
     assert np.all(sk.coverage == 1.0)
 
 
+def test_the_truth_is_taken_only_at_its_own_stamps():
+    """A truth kept every 0.5 s (a bag's confirmed response): horizons whose targets fall between its stamps
+    have no pairs, not pairs with a line drawn between two samples of the response."""
+    t_ns, t_s = truth_series(dt=0.5)
+    truth = Series(t_ns, signal(t_s, 0))
+    sk = skill_by_horizon(make_prediction(lambda t: signal(t, 0), 1e-6), truth)
+    on_grid = np.abs(OFFSETS * 2 - np.round(OFFSETS * 2)) < 1e-9
+    assert np.all(sk.count[on_grid] == 160) and np.all(sk.count[~on_grid] == 0)
+    assert np.max(np.abs(sk.skill[on_grid] - 1.0)) < 1e-9 and np.all(np.isnan(sk.skill[~on_grid]))
+    assert np.all(sk.coverage[on_grid] == 1.0)
+
+
 def test_zero_prediction_has_skill_0():
     t_ns, t_s = truth_series()
     truth = Series(t_ns, signal(t_s, 0))

@@ -3,7 +3,8 @@
 A prediction made at ``t_p`` gives, at ``time_from_start = h``, the mean
 ``m(t_p + h)`` and standard deviation ``s(t_p + h)`` of a quantity; the truth
 ``x`` is the exact (confirmed) response at its own stamps.  Per horizon ``h``,
-over every prediction whose target time ``t_p + h`` the truth covers:
+over every prediction whose target time ``t_p + h`` is one of the truth's stamps (a bag
+keeps the confirmed response at some steps only; between them it is not known):
 
 - skill ``= 1 - RMSE / std(x)``, ``RMSE = sqrt(mean((m - x)^2))``, ``std`` of the
   same truth samples: 1 for a perfect prediction, 0 for predicting the mean
@@ -71,14 +72,27 @@ class HorizonSkill:
         return float(self.skill[k]), float(self.coverage[k])
 
 
-def truth_at(truth: Series, t_ns: np.ndarray) -> np.ndarray:
-    """The truth at ``t_ns`` (linear between its stamps, exact on them); NaN outside its span."""
+#: A target this close to a stamp of the truth [ns] takes the truth there (the stamps are on one grid).
+EXACT_NS = 1_000_000
+
+
+def truth_at(truth: Series, t_ns: np.ndarray, exact: bool = False) -> np.ndarray:
+    """The truth at ``t_ns``: NaN outside its span; between its stamps linear, or with ``exact`` NaN
+    unless within :data:`EXACT_NS` of a stamp (a bag keeps the confirmed response at some steps only:
+    a value between them is not known, and a line between them is not the response)."""
     t = np.asarray(t_ns, dtype=np.int64)
     if len(truth.t_ns) == 0:
         return np.full(t.shape, np.nan)
     ref = truth.t_ns[0]
     x = (truth.t_ns - ref).astype(float)
     q = (t - ref).astype(float)
+    if exact:
+        after = np.clip(np.searchsorted(truth.t_ns, t), 0, len(truth.t_ns) - 1)
+        before = np.maximum(after - 1, 0)
+        nearest = np.where(np.abs(truth.t_ns[after] - t) <= np.abs(truth.t_ns[before] - t), after, before)
+        out = truth.values[nearest].astype(float)
+        out[np.abs(truth.t_ns[nearest] - t) > EXACT_NS] = np.nan
+        return out
     out = np.interp(q, x, truth.values)
     out[(q < x[0]) | (q > x[-1])] = np.nan
     return out
@@ -119,7 +133,7 @@ def skill_by_horizon(pred: PredictionSet, truth: Series, t_min_ns: int | None = 
     skill, coverage, rmse, tstd = (np.full(n_pts, np.nan) for _ in range(4))
     count = np.zeros(n_pts, dtype=int)
     for k, h in enumerate(pred.offsets_s):
-        x = truth_at(truth, stamps + int(round(h * NS)))
+        x = truth_at(truth, stamps + int(round(h * NS)), exact=True)
         ok = np.isfinite(x)
         count[k] = int(ok.sum())
         if count[k] == 0:

@@ -320,8 +320,11 @@ def skill_figure(quantities: Sequence[Quantity], skills: dict[str, HorizonSkill]
             if sk is None:
                 continue
             style = dict(color=f"C{i}", lw=1.8, ls="-" if q.kind == "motions" else "--", label=q.label)
-            a1.plot(sk.offsets_s, sk.skill, **style)
-            a2.plot(sk.offsets_s, 100 * sk.coverage, **style)
+            # only the horizons where the truth is known (the bag keeps it at some steps)
+            known = np.isfinite(sk.skill)
+            a1.plot(sk.offsets_s[known], sk.skill[known], **style)
+            banded = np.isfinite(sk.coverage)
+            a2.plot(sk.offsets_s[banded], 100 * sk.coverage[banded], **style)
         a1.axhline(0.0, color="0.3", lw=0.8)
         lowest = [float(np.nanmin(s.skill)) for s in skills.values() if np.isfinite(s.skill).any()]
         a1.set_ylim(max(-1.0, min([-0.1] + lowest)), 1.02)

@@ -24,9 +24,11 @@ Arrays are (time,); elevations in metres.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 from scipy.signal import lfilter
 
 from .errors import FloatingBodyError
@@ -83,6 +85,11 @@ class ArForecaster:
         return int(round(self.window_s / self.dt))
 
     @property
+    def n_first(self) -> int:
+        """Fine samples before the first fit."""
+        return self.n_history // 2
+
+    @property
     def ready(self) -> bool:
         """True once a model has been fitted."""
         return self.fit_result is not None
@@ -90,7 +97,15 @@ class ArForecaster:
     def _coarse(self, history: np.ndarray) -> np.ndarray:
         return np.asarray(history, dtype=float)[::-1][::self.k][::-1]
 
-    def fit(self, history: np.ndarray) -> ArFit | None:
+    def forget(self) -> None:
+        """No model (a new stream)."""
+        self.fit_result = None
+
+    def clone(self) -> "ArForecaster":
+        """A copy whose fits leave this one as it is."""
+        return copy.copy(self)
+
+    def fit(self, history: np.ndarray, count: int | None = None) -> ArFit | None:
         """Fit on the fine-grid ``history`` ending at now; None (model kept) if too short or degenerate."""
         coarse = self._coarse(history[-self.n_history:])
         p = self.order
@@ -181,9 +196,239 @@ class ArForecaster:
         """The next ``n_fine`` fine samples after the end of ``history``."""
         return self.forecast_weights(n_fine) @ self.coarse_state(history) + self.fit_result.mean
 
+    def error_patterns(self, n_fine: int) -> np.ndarray:
+        """Fine-grid forecast errors (n_fine, n_innovations) of the independent innovations at each
+        coarse step ahead, each of its standard deviation ``sigma``."""
+        base = self.error_pattern(n_fine)
+        n_q = -(-n_fine // self.k)
+        out = np.zeros((n_fine, n_q))
+        for q in range(n_q):
+            out[q * self.k:, q] = base[:n_fine - q * self.k]
+        return self.fit_result.sigma * out
+
     def error_pattern(self, n_fine: int) -> np.ndarray:
         """Fine-grid forecast error (n_fine,) left by a unit innovation at the first coarse step ahead."""
         index, weights, n_back = self._stencil(n_fine)
         coarse = np.zeros(int(index.max()) + 1)             # offsets -n_back .. 0 are known: no error
         coarse[n_back + 1:] = self.psi(len(coarse) - n_back - 1)
         return np.sum(weights * coarse[index], axis=1)
+
+
+@dataclass(frozen=True)
+class DirectFit:
+    """A fitted direct multi-step predictor.
+
+    ``weights[i] @ state`` is the forecast of the elevation at the ``i``-th target
+    offset of :attr:`DirectForecaster.target_offsets` from the coarse state (the last
+    ``order`` coarse samples, newest first, ``mean`` removed); ``factor`` (n_targets,
+    n_components) is a square root of the covariance of those forecast errors [m^2]
+    (``factor @ factor.T``), its negligible directions dropped.
+    """
+
+    weights: np.ndarray         # (n_targets, order)
+    factor: np.ndarray          # (n_targets, n_components)
+    mean: float                 # removed before fitting [m]
+    n_samples: int              # rows (forecast origins) used
+    order_used: int             # columns of ``weights`` not zero (the order a short history allows)
+
+
+class DirectForecaster:
+    """Direct multi-step least-squares forecaster of the elevation.
+
+    One linear predictor per target offset ahead (every ``target_step_s`` up to the
+    longest forecast asked for), from the same regressors (the last ``order`` samples
+    on a coarse grid of ``step_s``, aligned on the latest sample), all fitted together
+    by least squares over the last ``window_s`` seconds, with forecast origins every
+    ``row_step_s``.  The least-squares projection is linear, so a linear function of
+    the future elevation (a force, a motion) forecast through these predictors is the
+    least-squares forecast of that function from the same regressors.  The fit works
+    on the data matrix itself (QR), not on its normal equations: a band-limited
+    record is predictable through its directions of small variance, which the normal
+    equations would lose to rounding.
+
+    The fine samples between targets are interpolated by a 6-point Lagrange stencil
+    (2 target offsets before, 3 after; the two before offset 0 are targets too, fitted
+    like the others).  The errors' joint covariance comes from the previous fits'
+    forecasts from origins they had not seen (prequential), once there are enough of
+    them; before that from the fit's own residuals, scaled by the degrees of freedom.
+
+    Parameters
+    ----------
+    dt
+        Fine time step [s] of the elevation samples.
+    order
+        Regressors: coarse samples back from the latest.
+    step_s
+        Coarse step of the regressors [s]; a whole number of fine steps.
+    window_s
+        History used for a fit [s].
+    n_fine_max
+        The most fine samples ahead a forecast will be asked for.
+    row_step_s
+        Time between forecast origins in a fit [s].
+    target_step_s
+        Time between target offsets [s].
+    """
+
+    _BACK = 2
+    _AHEAD = 3
+
+    def __init__(self, dt: float, order: int = 300, step_s: float = 1.0, window_s: float = 1800.0, *,
+                 n_fine_max: int = 1, row_step_s: float = 0.5, target_step_s: float = 0.25) -> None:
+        if order < 1:
+            raise FloatingBodyError(f"forecast order must be >= 1, found {order}")
+        self.dt = float(dt)
+        self.order = int(order)
+        self.k = max(1, int(round(step_s / dt)))
+        self.q = max(1, int(round(target_step_s / dt)))
+        self.window_s = float(window_s)
+        self.row_step = max(1, int(round(row_step_s / dt)))
+        self.n_fine_max = max(1, int(n_fine_max))
+        n_grid = -(-self.n_fine_max // self.q) + self._AHEAD                 # target offsets ahead
+        self.target_offsets = self.q * np.concatenate([-np.arange(self._BACK, 0, -1), np.arange(1, n_grid + 1)])
+        self.n_ahead_fine = n_grid * self.q
+        need = self.n_first + self.q
+        if self.n_history < need:
+            raise FloatingBodyError(
+                f"forecast fit window {window_s} s is too short for forecasts {self.n_ahead_fine * dt:g} s ahead "
+                f"at step {self.k * dt:g} s: give at least {need * dt:.0f} s (the order it fits is at most a "
+                f"fifth of the window's steps)")
+        self.forget()
+
+    @property
+    def n_history(self) -> int:
+        """Fine samples of history a fit uses."""
+        return int(round(self.window_s / self.dt))
+
+    @property
+    def n_first(self) -> int:
+        """Fine samples before the first fit: enough for a model of order 12."""
+        return 5 * min(self.order, 12) * self.k + self.n_ahead_fine + 1
+
+    @property
+    def ready(self) -> bool:
+        """True once a model has been fitted."""
+        return self.fit_result is not None
+
+    def clone(self) -> "DirectForecaster":
+        """A copy whose fits leave this one as it is."""
+        twin = copy.copy(self)
+        twin._scores = list(self._scores)
+        return twin
+
+    def forget(self) -> None:
+        """No model and no record of past forecast errors (a new stream)."""
+        self.fit_result: DirectFit | None = None
+        self._last_origin: int | None = None          # the previous fit's latest origin (sample index)
+        self._scores: list[tuple[int, np.ndarray, int]] = []   # (latest origin, sum e e^T, rows) per fit
+
+    def fit(self, history: np.ndarray, count: int | None = None) -> DirectFit | None:
+        """Fit on the fine-grid ``history`` ending at now (``count`` samples so far, default its length);
+        None (model kept) if too short or degenerate."""
+        x = np.asarray(history[-self.n_history:], dtype=float)
+        n = len(x)
+        count = n if count is None else int(count)
+        k, offsets = self.k, self.target_offsets
+        last = n - 1 - self.n_ahead_fine                 # the latest origin whose targets are all known
+        first_ok = self._BACK * self.q
+        order = min(self.order, (last - first_ok) // (5 * k))
+        if order < 1:
+            return None
+        mean = float(np.mean(x))
+        origins = np.arange(last, max((order - 1) * k, first_ok) - 1, -self.row_step)
+        columns = np.concatenate([offsets, -k * np.arange(order)])
+        z = x[origins[:, None] + columns[None, :]]       # (rows, n_targets + order): targets, then regressors
+        if not np.isfinite(z).all():
+            return None
+        n_t = len(offsets)
+        targets, regressors = z[:, :n_t] - mean, z[:, n_t:] - mean
+        coef, _, rank, _ = scipy.linalg.lstsq(regressors, targets, lapack_driver="gelsy")
+        if rank < 1:
+            return None
+        resid = targets - regressors @ coef
+        rows = len(origins)
+        n_coarse = rows * self.row_step / k
+        cov = resid.T @ resid / rows * (n_coarse / max(n_coarse - order, 1.0))
+        scored = self._score(z, origins + (count - n), order)
+        if scored is not None:
+            cov = scored
+        self._last_origin = int(origins[0] + count - n)
+        weights = np.zeros((n_t, self.order))
+        weights[:, :order] = coef.T
+        self.fit_result = DirectFit(weights, _square_root(cov), mean, rows, order)
+        return self.fit_result
+
+    def _score(self, z: np.ndarray, origins: np.ndarray, order: int) -> np.ndarray | None:
+        """Keep the previous fit's errors at the origins it had not seen (``z`` as in :meth:`fit`, not
+        centred; ``origins`` sample indices); their covariance over the window if it rests on enough
+        of them (5 minutes of origins and twice the targets)."""
+        prev, n_t = self.fit_result, len(self.target_offsets)
+        if prev is not None and self._last_origin is not None and prev.order_used <= order:
+            new = origins > self._last_origin
+            if new.any():
+                used = prev.order_used
+                err = (z[new, :n_t] - prev.mean) - (z[new, n_t:n_t + used] - prev.mean) @ prev.weights[:, :used].T
+                self._scores.append((int(origins[0]), err.T @ err, int(new.sum())))
+        oldest = int(origins[-1])
+        self._scores = [s for s in self._scores if s[0] >= oldest]
+        rows = sum(s[2] for s in self._scores)
+        if rows < max(2 * n_t, 300.0 / (self.row_step * self.dt)):
+            return None
+        return sum(s[1] for s in self._scores) / rows
+
+    def coarse_state(self, history: np.ndarray) -> np.ndarray:
+        """The last ``order`` coarse samples of the fine ``history``, newest first, mean removed."""
+        recent = np.asarray(history, dtype=float)[::-1][::self.k][:self.order]
+        if len(recent) < self.order:
+            recent = np.concatenate([recent, np.full(self.order - len(recent), self.fit_result.mean)])
+        return recent - self.fit_result.mean
+
+    def forecast(self, history: np.ndarray, n_fine: int) -> np.ndarray:
+        """The next ``n_fine`` fine samples after the end of ``history``."""
+        return self.forecast_weights(n_fine) @ self.coarse_state(history) + self.fit_result.mean
+
+    def _stencil(self, n_fine: int) -> tuple[np.ndarray, np.ndarray]:
+        """Per fine offset ``1 .. n_fine``: rows of its stencil in the grid values (offsets -2q, -q, 0, q,
+        ...) and their Lagrange weights, (n_fine, 6) each; kept per length."""
+        cache = self.__dict__.setdefault("_stencils", {})
+        if n_fine not in cache:
+            if n_fine > self.n_ahead_fine - self._AHEAD * self.q:
+                raise FloatingBodyError(f"a forecast of {n_fine} samples is longer than this forecaster's "
+                                        f"{self.n_ahead_fine - self._AHEAD * self.q}")
+            grid = np.arange(-self._BACK, self._AHEAD + 1)
+            i, r = np.divmod(np.arange(1, n_fine + 1), self.q)
+            w = r / self.q
+            weights = np.ones((n_fine, len(grid)))
+            for j, o in enumerate(grid):
+                for m in grid:
+                    if m != o:
+                        weights[:, j] *= (w - m) / (o - m)
+            cache[n_fine] = (i[:, None] + grid[None, :] + self._BACK, weights)
+        return cache[n_fine]
+
+    def _grid_values(self, rows: np.ndarray, at_zero: np.ndarray) -> np.ndarray:
+        """The grid values (offsets -2q, -q, 0, q, ...) from the targets' ``rows`` and offset 0's."""
+        return np.concatenate([rows[:self._BACK], at_zero[None], rows[self._BACK:]])
+
+    def forecast_weights(self, n_fine: int) -> np.ndarray:
+        """Linear map (n_fine, order) from the coarse state to the next ``n_fine`` fine samples."""
+        index, weights = self._stencil(n_fine)
+        values = self._grid_values(self.fit_result.weights, np.eye(self.order)[0])
+        return np.einsum("so,sop->sp", weights, values[index])
+
+    def error_patterns(self, n_fine: int) -> np.ndarray:
+        """Fine-grid forecast errors (n_fine, n_components) of independent unit innovations: the sum of
+        their outer products is the errors' covariance."""
+        index, weights = self._stencil(n_fine)
+        factor = self.fit_result.factor
+        values = self._grid_values(factor, np.zeros(factor.shape[1]))    # offset 0 is known
+        return np.einsum("so,sop->sp", weights, values[index])
+
+
+def _square_root(cov: np.ndarray, kept: float = 1e-9) -> np.ndarray:
+    """``f`` with ``f @ f.T`` = the symmetric ``cov`` up to the eigen-directions that hold less than
+    ``kept`` of its trace together."""
+    w, v = np.linalg.eigh(0.5 * (cov + cov.T))
+    w = np.clip(w, 0.0, None)
+    tail = np.cumsum(w) <= kept * w.sum()          # eigh's values ascend: the smallest first
+    return v[:, ~tail] * np.sqrt(w[~tail])[None, :]

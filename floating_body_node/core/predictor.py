@@ -20,6 +20,7 @@ Arrays are (horizon step, output); outputs as :mod:`.model`; times in seconds.
 from __future__ import annotations
 
 import copy
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +30,7 @@ from scipy.signal import oaconvolve
 from scipy.special import ndtr
 
 from .errors import FloatingBodyError
-from .forecast import ArFit, ArForecaster
+from .forecast import ArFit, ArForecaster, DirectForecaster
 from .model import payload_maps
 from .simulator import Simulator
 
@@ -168,6 +169,11 @@ class _History:
         self._buf[:self.length] = keep
         self._pos = self.length
 
+    def segment(self, count: int, n: int) -> np.ndarray:
+        """A copy of the ``n`` samples up to the one that made ``count``, oldest first."""
+        end = int(self.end_positions([count])[0])
+        return self._buf[end - n:end].copy()
+
     def last(self, n: int) -> np.ndarray:
         """The last ``n`` samples, oldest first (zeros before the first sample)."""
         return self._buf[self._pos - n:self._pos]
@@ -193,9 +199,49 @@ class _History:
         return self._buf[ends[:, None] - 1 - k * np.arange(order)[None, :]]
 
 
-def _same_fit(a: ArFit, b: ArFit) -> bool:
-    return (a.sigma == b.sigma and a.mean == b.mean and a.n_samples == b.n_samples
-            and np.array_equal(a.coef, b.coef))
+class _FitJob:
+    """A forecast fit on a copy of the history and of the forecaster, in a thread or at once.
+
+    :meth:`result` gives the fit's products and the forecaster that made it
+    (products None if the fit failed), waiting for the thread if it still runs.
+    """
+
+    def __init__(self, predictor: "Predictor", window: np.ndarray, count: int, take_at: int) -> None:
+        self.take_at = int(take_at)
+        self.stale = False
+        self._forecaster = predictor.forecaster.clone()
+        self._products = None
+        self._error: BaseException | None = None
+
+        def run() -> None:
+            try:
+                fit = self._forecaster.fit(window, count)
+                if fit is not None:
+                    self._products = predictor._products(fit, self._forecaster)
+            except BaseException as exc:          # raised again where the fit is taken
+                self._error = exc
+
+        self._thread = None
+        if predictor.background_fits:
+            self._thread = threading.Thread(target=run, name="forecast-fit", daemon=True)
+            self._thread.start()
+        else:
+            run()
+
+    def result(self):
+        if self._thread is not None:
+            self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._products, self._forecaster
+
+
+def _same_fit(a, b) -> bool:
+    if type(a) is not type(b) or a.mean != b.mean or a.n_samples != b.n_samples:
+        return False
+    if isinstance(a, ArFit):
+        return a.sigma == b.sigma and np.array_equal(a.coef, b.coef)
+    return np.array_equal(a.weights, b.weights) and np.array_equal(a.factor, b.factor)
 
 
 def _output_basis(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
@@ -279,15 +325,26 @@ class Predictor:
 
     def __init__(self, simulator: Simulator, *, horizon_s: float = 20.0, ar_order: int = 24,
                  ar_step_s: float = 1.0, ar_window_s: float = 600.0, refit_interval_s: float = 10.0,
-                 stride: int = 2, lift: LiftThresholds | None = LiftThresholds()) -> None:
+                 stride: int = 2, lift: LiftThresholds | None = LiftThresholds(),
+                 forecast_method: str = "direct", forecast_row_step_s: float = 0.5,
+                 fit_delay_s: float = 5.0, background_fits: bool = True) -> None:
         if not (np.isfinite(horizon_s) and horizon_s > 0):
             raise FloatingBodyError(f"horizon must be positive [s], found {horizon_s}")
         self.sim = simulator
         self.dt = simulator.dt
         self.horizon_steps = int(round(horizon_s / self.dt))
         self.stride = max(1, int(stride))
-        self.forecaster = ArForecaster(self.dt, ar_order, ar_step_s, ar_window_s)
+        if forecast_method == "direct":
+            n_fine = simulator.excitation.n_lead + self.horizon_steps + 1
+            self.forecaster = DirectForecaster(self.dt, ar_order, ar_step_s, ar_window_s, n_fine_max=n_fine,
+                                               row_step_s=forecast_row_step_s)
+        elif forecast_method == "ar":
+            self.forecaster = ArForecaster(self.dt, ar_order, ar_step_s, ar_window_s)
+        else:
+            raise FloatingBodyError(f"forecast method must be 'direct' or 'ar', found {forecast_method!r}")
         self.refit_steps = max(1, int(round(refit_interval_s / self.dt)))
+        self.fit_delay_steps = max(1, int(round(fit_delay_s / self.dt)))
+        self.background_fits = bool(background_fits)
         self.lift = lift
         self.refit_count = 0
         self._build()
@@ -301,6 +358,12 @@ class Predictor:
         self.n_lead = exc.n_lead
         self.n_taps = exc.n_taps
         self.m_total = self.n_lead + self.horizon_steps + 1    # steps c = n - n_lead .. n + horizon
+        fc = self.forecaster
+        if isinstance(fc, DirectForecaster) and fc.n_fine_max < self.m_total:
+            # a new heading that needs the elevation further ahead: a forecaster that reaches there
+            # (its fits start again from the history kept)
+            self.forecaster = DirectForecaster(fc.dt, fc.order, fc.k * fc.dt, fc.window_s, n_fine_max=self.m_total,
+                                               row_step_s=fc.row_step * fc.dt, target_step_s=fc.q * fc.dt)
         sysd = sim.system
         nx = sysd.c.shape[1]
         # F[c] = last(n_taps) @ taps_rev, on the modes this heading excites only
@@ -382,9 +445,11 @@ class Predictor:
 
     def _start(self) -> None:
         """The state before the first sample: no history, no AR model, the simulator's state as it is."""
-        self.history = _History(max(self.forecaster.n_history, self._n_known + 1))
-        self.forecaster.fit_result = None
+        fc = self.forecaster
+        self.history = _History(max(fc.n_history, self._n_known + 1, fc.order * fc.k + 1))
+        self.forecaster.forget()
         self._since_refit = 0
+        self._job: _FitJob | None = None
         self._point = StatePoint(0, self.sim.xi.copy(), None)
         self._ar: ArProducts | None = None
 
@@ -411,6 +476,7 @@ class Predictor:
         snap.history._buf = self.history._buf.copy()
         snap.forecaster = copy.copy(self.forecaster)
         snap.sim = copy.copy(self.sim)
+        snap._job = None
         return snap
 
     def prediction_input(self) -> PredictionInput:
@@ -437,6 +503,7 @@ class Predictor:
         snap._ar = products
         snap._point = StatePoint(state.count, state.xi, products, state.refits)
         snap.sim = copy.copy(self.sim)
+        snap._job = None
         return snap
 
     def _products_of(self, fit: ArFit) -> ArProducts:
@@ -444,48 +511,82 @@ class Predictor:
         kept = self._products_kept
         if kept is not None and _same_fit(kept.fit, fit):
             return kept
-        fc = copy.copy(self.forecaster)
+        fc = self.forecaster.clone()
         fc.fit_result = fit
-        owner = copy.copy(self)
-        owner.forecaster = fc
-        self._products_kept = owner._products(fit)
+        self._products_kept = self._products(fit, fc)
         return self._products_kept
 
     def rebuild(self) -> None:
         """Recompute after the simulator changed (damping, crane, heading); the history is kept."""
         point = self._point
+        if self._job is not None:
+            self._job.result()          # its products are of the old matrices: remade when taken
+            self._job.stale = True
+        forecaster = self.forecaster
         self._build()
+        if self.forecaster is not forecaster:
+            self._ar, self._job = None, None
         if self.forecaster.ready:
             self._ar = self._products(self.forecaster.fit_result)
         self._point = StatePoint(point.count, point.xi, self._ar, point.refits)
 
     # -- AR model -------------------------------------------------------------------------------
-    def _refit(self, count: int) -> None:
-        fc = self.forecaster
-        n = min(count, fc.n_history)
-        end = int(self.history.end_positions([count])[0])
-        if fc.fit(self.history._buf[end - n:end]):
-            self.refit_count += 1
-            self._ar = self._products(fc.fit_result)
+    def _fit_step(self, count: int) -> None:
+        """The fits at the step that made ``count`` samples: take the running fit if it is due, then
+        start the next one if it is due (every ``refit_steps`` steps; each step from ``n_first`` on
+        until a fit succeeds).  A fit runs on a copy of the history and the forecaster, in a thread
+        (``background_fits``), and is taken ``fit_delay_steps`` later: the same step whatever the
+        thread's speed, so a run gives the same numbers with or without threads."""
+        self._since_refit += 1
+        job = self._job
+        if job is not None and count >= job.take_at:
+            self._job = None
+            products, forecaster = job.result()
+            if products is not None:
+                if job.stale:           # the matrices changed while it ran (rebuild)
+                    products = self._products(products.fit, forecaster)
+                self.forecaster = forecaster
+                self.refit_count += 1
+                self._ar = products
+        if self._job is None and count >= self.forecaster.n_first and (
+                self._since_refit >= self.refit_steps or not self.forecaster.ready):
+            self._since_refit = 0
+            n = min(count, self.forecaster.n_history)
+            self._job = _FitJob(self, self.history.segment(count, n), count, count + self.fit_delay_steps)
 
-    def _products(self, fit: ArFit) -> ArProducts:
-        fc = self.forecaster
+    def _steps_to_fit_event(self, count: int) -> int:
+        """Steps from the one that makes ``count`` samples to the next at which :meth:`_fit_step` takes
+        or starts a fit (0: that one)."""
+        if self._job is not None:
+            return max(self._job.take_at - count, 0)
+        wait = max(self.refit_steps - self._since_refit - 1, 0) if self.forecaster.ready else 0
+        return max(wait, self.forecaster.n_first - count)
+
+    def _next_step_changes_fit(self) -> bool:
+        """True if the next sample's step takes a fit (its nowcast then uses the new model)."""
+        return self._job is not None and self.history.count + 1 >= self._job.take_at
+
+    def wait_for_fit(self) -> None:
+        """Block until a fit running in the background is done (it is still taken at its step)."""
+        if self._job is not None:
+            self._job.result()
+
+    def _products(self, fit, forecaster=None) -> ArProducts:
+        """The fit's forecast weights, nowcast terms and band table (``forecaster`` holds the fit:
+        default this predictor's)."""
+        fc = self.forecaster if forecaster is None else forecaster
         n_f = self.m_total
         weights = fc.forecast_weights(n_f)                            # (n_f, p)
-        # error response to a unit innovation at the first AR step: the elevation
-        # error e[s] at n + s (s >= 1) enters U[c + j] through taps[j - s]
-        error = np.concatenate([[0.0], fc.error_pattern(n_f - 1)])   # e[0] = 0: eta[n] is known
+        # the elevation errors e[s] at n + s (s >= 1) of independent unit innovations enter U[c + j]
+        # through taps[j - s]; the variance of an output is the sum of their responses' squares
+        patterns = fc.error_patterns(n_f - 1)                         # (n_f - 1, n_pat)
+        error = np.zeros((patterns.shape[1], n_f))
+        error[:, 1:] = patterns.T                                     # e[0] = 0: eta[n] is known
         n1, n2 = self._n_fft_u, self._n_fft_e
-        du = np.fft.irfft(np.fft.rfft(error, n1)[:, None] * self._taps_spec, n1, axis=0)[:n_f]
-        dy = np.fft.irfft(_apply(self._h_spec_err, np.fft.rfft(du, n2, axis=0)), n2, axis=0)[:n_f]
-        dy = dy @ self._w_out_t                                      # (n_f, ny)
-        # var[m] = sum_q dy[m - q k]^2: a cumulative sum along each residue of m mod k
-        k = fc.k
-        rows = -(-n_f // k) * k
-        squares = np.zeros((rows, dy.shape[1]))
-        squares[:n_f] = dy ** 2
-        var = np.cumsum(squares.reshape(rows // k, k, -1), axis=0).reshape(rows, -1)[:n_f]
-        std_table = fit.sigma * np.sqrt(var)
+        # (scipy's transforms: they let the sample callbacks run while a background fit makes them)
+        du = sfft.irfft(sfft.rfft(error, n1, axis=1)[:, :, None] * self._taps_spec[None], n1, axis=1)[:, :n_f]
+        dy = sfft.irfft(_apply(self._h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
+        std_table = np.sqrt(np.sum((dy @ self._w_out_t) ** 2, axis=0))     # (n_f, ny)
         std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
         return ArProducts(fit, weights, self._g_now_future @ weights[:self.n_lead],
                           self._g_now_future.sum(axis=1), std_table)
@@ -514,11 +615,7 @@ class Predictor:
         self.sim.align(force)
         xi_c = self.sim.xi.copy()                     # xi_c, before the force at c is applied
         y = self.sim.step(force)
-        self._since_refit += 1
-        if hist.count >= self.forecaster.n_history // 2 and (self._since_refit >= self.refit_steps
-                                                             or not self.forecaster.ready):
-            self._since_refit = 0
-            self._refit(hist.count)
+        self._fit_step(hist.count)
         self._point = StatePoint(hist.count, xi_c, self._ar, self.refit_count)
         return y
 
@@ -540,8 +637,7 @@ class Predictor:
         """
         hist, fc = self.history, self.forecaster
         count = hist.count + 1
-        refit = count >= fc.n_history // 2 and (self._since_refit + 1 >= self.refit_steps or not fc.ready)
-        if count <= self.n_lead or refit or self.sim._pending_g2 is not None:
+        if count <= self.n_lead or self._next_step_changes_fit() or self.sim._pending_g2 is not None:
             return None
         free, g, y0 = self._nowcast_terms(outputs)                      # (nx, n_o), (n_known, n_o), (n_o,)
         a = self.sim.xi @ free + hist.last(self._n_known - 1) @ g[:-1] + y0
@@ -603,27 +699,22 @@ class Predictor:
                 segment = hist._buf[end - (k_all - first) - self.n_taps + 1:end]
                 forces[:, self._active] = oaconvolve(segment[:, None], self._taps_rev[::-1], mode="valid", axes=0)
             xi_before[first:], out[first:] = self.sim.advance(forces)
-        # refits where the one-sample route would have made them, and the AR model at each step
+        # the fits started and taken where the one-sample route would have, and the model at each step
         ar_at = [self._ar] * k_all
         refits_at = [self.refit_count] * k_all
-        enough = self.forecaster.n_history // 2
         i = first
         while i < k_all:
-            # the next step that refits: every refit_steps steps, or each step from `enough` on until
-            # a fit succeeds
-            if self.forecaster.ready:
-                due = i + max(self.refit_steps - self._since_refit - 1, 0)
-                due = max(due, int(np.searchsorted(counts, enough)))
-            else:
-                due = max(i, int(np.searchsorted(counts, enough)))
-            if due >= k_all:
+            j = i + self._steps_to_fit_event(int(counts[i]))
+            if j >= k_all:
                 self._since_refit += k_all - i
                 break
-            self._since_refit = 0
-            self._refit(int(counts[due]))
-            ar_at[due:] = [self._ar] * (k_all - due)
-            refits_at[due:] = [self.refit_count] * (k_all - due)
-            i = due + 1
+            self._since_refit += j - i
+            before = self.refit_count
+            self._fit_step(int(counts[j]))
+            if self.refit_count != before:
+                ar_at[j:] = [self._ar] * (k_all - j)
+                refits_at[j:] = [self.refit_count] * (k_all - j)
+            i = j + 1
         if k_all:
             self._point = StatePoint(int(counts[-1]), xi_before[-1].copy(), ar_at[-1], refits_at[-1])
         marks = [] if marks is None else marks

@@ -78,13 +78,18 @@ SPECS: tuple[ParameterSpec, ...] = (
                   read_only=True, kind_if_unset="float_list"),
     ParameterSpec("crane_tip", None, "crane tip in the body frame [m] (x forward, y to port, z up from the "
                   "calm waterline); not set: the database's", length=3, kind_if_unset="float_list"),
-    ParameterSpec("ar_order", 24, "autoregressive wave forecast: order", 1, 200, read_only=True),
-    ParameterSpec("ar_step", 1.0, "autoregressive wave forecast: its time step [s]", 0.05, 10.0,
+    ParameterSpec("wave_forecast_method", "direct", "the elevation forecast ahead of the latest sample: "
+                  "'direct' (one least-squares predictor per time ahead from the last ar_order coarse samples: "
+                  "the best linear forecast the record allows) or 'ar' (an autoregressive model iterated ahead)",
+                  read_only=True, choices=("direct", "ar")),
+    ParameterSpec("ar_order", 300, "wave forecast: coarse samples it reads back from the latest (its order)",
+                  1, 2000, read_only=True),
+    ParameterSpec("ar_step", 1.0, "wave forecast: the time step of those samples [s]", 0.05, 10.0,
                   read_only=True),
-    ParameterSpec("ar_window", 600.0, "autoregressive wave forecast: fit window [s]", 30.0, 7200.0,
-                  read_only=True),
-    ParameterSpec("ar_refit_interval", 10.0, "autoregressive wave forecast: refit interval [s]", 0.5, 3600.0,
-                  read_only=True),
+    ParameterSpec("ar_window", 1800.0, "wave forecast: fit window [s]; the order it fits is at most a fifth "
+                  "of the window's coarse steps", 30.0, 7200.0, read_only=True),
+    ParameterSpec("ar_refit_interval", 60.0, "wave forecast: refit interval [s] (a fit runs in the background "
+                  "and is taken 5 s after it starts)", 0.5, 3600.0, read_only=True),
     ParameterSpec("lift_max_wire_angle_deg", 1.0, "lift window: largest wire angle from the vertical, each "
                   "axis [deg]", 0.0, 90.0),
     ParameterSpec("lift_max_dynamic_tension", 200000.0, "lift window: largest |tension - m g| [N]", 0.0, None),

@@ -329,7 +329,8 @@ class VesselPipeline:
         p = self.params
         return Predictor(self.sim, horizon_s=p["horizon"], ar_order=p["ar_order"], ar_step_s=p["ar_step"],
                          ar_window_s=p["ar_window"], refit_interval_s=p["ar_refit_interval"],
-                         stride=p["prediction_stride"], lift=self._lift())
+                         stride=p["prediction_stride"], lift=self._lift(),
+                         forecast_method=p["wave_forecast_method"])
 
     def set_parameters(self, changes: dict[str, Any]) -> None:
         """Apply run-time changes, all or none; raises :class:`ParameterError` saying why one is refused."""
@@ -954,7 +955,10 @@ class VesselPipeline:
                   "sections_m": " ".join(f"{x:g}" for x in ([] if self.sections is None else self.sections.x)),
                   "lead_time_s": self.predictor.n_lead * sim.dt, "heading_deg": sim.heading_deg,
                   "horizon_s": self.params["horizon"], "ar_ready": ready,
-                  "ar_refits": point.refits, "reinitialisations": self.reinitialisations,
+                  "ar_refits": point.refits, "forecast_method": self.params["wave_forecast_method"],
+                  "forecast_order": 0 if point.ar is None else getattr(point.ar.fit, "order_used",
+                                                                      len(getattr(point.ar.fit, "coef", ()))),
+                  "reinitialisations": self.reinitialisations,
                   "database": self.db.source}
         if timings:
             values.update(self.sample_timing.summary(1e6, "us"))

@@ -1,0 +1,218 @@
+"""Prediction skill of the node against the best linear predictor from the same elevation, side by side.
+
+    .venv/bin/python bench/bench_prediction_skill.py [--case HS,TP,HEADING,SEED ...] [--hours H]
+        [--step-change HS,TP] [--figure skill.png] [--params config/params.yaml]
+
+Per case: a long-crested JONSWAP record (gamma 3.3) at the origin, the node's
+predictor fed with it as a replay feeds it (blocks, predictions every second
+after 30 minutes), and the exact linear response (the whole-record run) as the
+truth.  Skill = 1 - RMSE / std(truth) per output and horizon, and the +-2 sigma
+coverage at every point of the horizon.
+
+The reference ("best linear predictor") is a least-squares FIR from the last
+300 s of elevation on a 1 s grid (and a constant) to each output h seconds
+ahead, refitted every 5 minutes on the 20 minutes of exact response before the
+refit that the node knows then (its confirmed state is ``lead_time`` behind),
+evaluated on the same prediction times.
+
+``--step-change HS,TP``: the second half of each record is that sea instead
+(the first half's heading and seed + 1), cross-faded over 60 s; the skill is
+then also given for the predictions made 10 to 20 minutes after the change.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from floating_body_node.core.waves import jonswap_components, sample  # noqa: E402
+from floating_body_node.node.parameters import defaults, load_parameter_file, merge  # noqa: E402
+from floating_body_node.node.pipeline import VesselPipeline  # noqa: E402
+
+OUTPUTS = ("sway", "heave", "roll", "pitch", "yaw", "pendulum_alpha", "pendulum_gamma", "wire_angle_x",
+           "wire_angle_y", "wire_tension")
+HORIZONS = (5.0, 10.0, 20.0)
+WARM_S = 1800.0
+REF_TAPS, REF_WINDOW_S, REF_REFIT_S = 300, 1200, 300
+
+
+def record(hs, tp, heading, seed, duration, dt, step_change=None):
+    comps = jonswap_components(hs, tp, 3.3, heading, seed, duration_hint=duration)
+    _, eta = sample(comps, 1 / dt, duration)
+    if step_change is None:
+        return eta
+    hs2, tp2 = step_change
+    _, eta2 = sample(jonswap_components(hs2, tp2, 3.3, heading, seed + 1, duration_hint=duration), 1 / dt, duration)
+    t = np.arange(len(eta)) * dt
+    w = np.clip((t - duration / 2) / 60.0 + 0.5, 0.0, 1.0)
+    return (1 - w) * eta + w * eta2
+
+
+def node_predictions(pipe, eta):
+    """Predictions every second from WARM_S on: stamps (fine index), means and stds (n, points, outputs)."""
+    pred, dt = pipe.predictor, pipe.sim.dt
+    k = int(round(1 / dt))
+    warm = int(WARM_S / dt)
+    stamps, means, stds = [], [], []
+    offsets = None
+    for lo in range(0, len(eta), 2400):
+        block = eta[lo:lo + 2400]
+        marks = [i for i in range(len(block)) if lo + i >= warm and (lo + i) % k == 0
+                 and lo + i + pred.m_total < len(eta)]
+        _, points = pred.advance(block, marks)
+        for i, p in zip(marks, pred.predictions(points) if points else []):
+            stamps.append(lo + i)
+            means.append(p.mean)
+            stds.append(p.std)
+            offsets = p.time_offsets
+    return np.array(stamps), offsets, np.array(means), np.array(stds)
+
+
+def reference(eta, truth, stamps, dt, lead_steps, horizon_s):
+    """The least-squares FIR's predictions at ``stamps`` of every column of ``truth`` ``horizon_s`` ahead."""
+    k = int(round(1 / dt))
+    h = int(round(horizon_s / dt))
+    coarse = eta[::k]
+    nc = len(coarse)
+    x = np.ones((nc, REF_TAPS + 1))
+    for j in range(REF_TAPS):
+        x[:, j] = 0.0
+        x[j:, j] = coarse[:nc - j]
+    out = np.full((len(stamps), truth.shape[1]), np.nan)
+    ci = stamps // k
+    for fit_at in range(int(WARM_S), nc, REF_REFIT_S):
+        known = fit_at * k - lead_steps                      # the latest exact response the node knows
+        hi = (known - h) // k
+        rows = np.arange(max(REF_TAPS, hi - REF_WINDOW_S), hi + 1)
+        w = np.linalg.lstsq(x[rows], truth[rows * k + h], rcond=None)[0]
+        sel = (ci >= fit_at) & (ci < fit_at + REF_REFIT_S)
+        out[sel] = x[ci[sel]] @ w
+    return out
+
+
+def skill(pred, true):
+    return 1.0 - np.sqrt(np.mean((pred - true) ** 2)) / np.std(true)
+
+
+def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change):
+    p = dict(params, heading_deg=float(heading))
+    pipe = VesselPipeline(p, database=db, radiation=radiation)
+    sim, dt = pipe.sim, pipe.sim.dt
+    duration = hours * 3600.0
+    eta = record(hs, tp, heading, seed, duration, dt, step_change)
+    truth_all = sim.simulate_elevation(eta, fast=True)
+    t0 = time.perf_counter()
+    stamps, offsets, mean, std = node_predictions(pipe, eta)
+    node_s = time.perf_counter() - t0
+    cols = [sim.output_names.index(n) for n in OUTPUTS if n in sim.output_names]
+    names = [sim.output_names[c] for c in cols]
+    truth = truth_all[:, cols]
+    steps = np.round(offsets / dt).astype(int)
+    result = {"names": names, "offsets": offsets, "node_s": node_s, "duration": duration}
+    # skill against horizon, both predictors, at every whole second; coverage at every point
+    whole = [j for j, o in enumerate(offsets) if o > 0 and abs(o - round(o)) < 1e-9]
+    windows = {"all": np.ones(len(stamps), bool)}
+    if step_change is not None:
+        t = stamps * dt
+        windows["10-20 min after the change"] = (t >= duration / 2 + 600) & (t < duration / 2 + 1200)
+        windows["before the change"] = (t >= duration / 2 - 1800) & (t < duration / 2 - 60)
+    for label, sel in windows.items():
+        node_sk = np.full((len(whole), len(cols)), np.nan)
+        ref_sk = np.full((len(whole), len(cols)), np.nan)
+        for a, j in enumerate(whole):
+            target = stamps[sel] + steps[j]
+            true = truth[target]
+            node_sk[a] = [skill(mean[sel, j, c], true[:, i]) for i, c in enumerate(cols)]
+            ref = reference(eta, truth, stamps, dt, sim.excitation.n_lead, offsets[j])[sel]
+            ref_sk[a] = [skill(ref[:, i], true[:, i]) for i in range(len(cols))]
+        result[label] = (offsets[whole], node_sk, ref_sk)
+    cover = np.empty((len(offsets) - 1, len(cols)))
+    for j in range(1, len(offsets)):
+        err = mean[:, j, cols] - truth[stamps + steps[j]]
+        cover[j - 1] = np.mean(np.abs(err) <= 2 * std[:, j, cols], axis=0)
+    result["coverage"] = cover
+    return result
+
+
+def report(case, res):
+    hs, tp, heading, seed = case
+    print(f"\nHs {hs:g} m, Tp {tp:g} s, heading {heading:g} deg, seed {seed}: {res['duration'] / 3600:g} h, "
+          f"node predictions {res['node_s']:.0f} s")
+    for label in [k for k in res if isinstance(res[k], tuple)]:
+        h, node_sk, ref_sk = res[label]
+        print(f"  skill ({label}): node / best linear at " + ", ".join(f"{x:g}" for x in HORIZONS) + " s")
+        rows = [int(np.argmin(np.abs(h - x))) for x in HORIZONS]
+        worst = np.inf
+        for i, name in enumerate(res["names"]):
+            cells = "  ".join(f"{node_sk[r, i]:6.3f} / {ref_sk[r, i]:6.3f}" for r in rows)
+            worst = min(worst, min(node_sk[r, i] - ref_sk[r, i] for r in rows))
+            print(f"    {name:16s} {cells}")
+        print(f"    least (node - best linear): {worst:+.3f}")
+    cov = res["coverage"]
+    print(f"  +-2 sigma coverage over every point of the horizon: {100 * cov.min():.1f} to "
+          f"{100 * cov.max():.1f} % (each output: "
+          + ", ".join(f"{n} {100 * cov[:, i].min():.0f}-{100 * cov[:, i].max():.0f}"
+                      for i, n in enumerate(res["names"])) + ")")
+
+
+def figure(path, cases, results):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = results[0]["names"]
+    fig, axes = plt.subplots(2, (len(names) + 1) // 2, figsize=(18, 7), sharex=True, sharey=True)
+    for ax, (i, name) in zip(axes.flat, enumerate(names)):
+        for case, res in zip(cases, results):
+            h, node_sk, ref_sk = res["all"]
+            line, = ax.plot(h, node_sk[:, i], label=f"node {case[1]:g} s {case[2]:g} deg")
+            ax.plot(h, ref_sk[:, i], "--", color=line.get_color(), label="best linear")
+        ax.set_title(name)
+        ax.set_ylim(-0.1, 1.02)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("horizon [s]")
+    axes[0, 0].set_ylabel("skill")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Prediction skill against horizon: the node (solid) and the best linear predictor (dashed)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"\nfigure: {path}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", action="append", help="HS,TP,HEADING,SEED (repeatable)")
+    ap.add_argument("--hours", type=float, default=2.0)
+    ap.add_argument("--step-change", help="HS,TP of the second half of each record")
+    ap.add_argument("--params", default=str(ROOT / "config" / "params.yaml"))
+    ap.add_argument("--figure")
+    args = ap.parse_args(argv)
+    cases = [tuple(float(v) for v in c.split(",")) for c in (args.case or ["2.5,8,90,1"])]
+    cases = [(hs, tp, hd, int(sd)) for hs, tp, hd, sd in cases]
+    step = None if not args.step_change else tuple(float(v) for v in args.step_change.split(","))
+    params = merge(defaults(), load_parameter_file(args.params))
+    first = VesselPipeline(params)
+    print(f"machine: {platform.node()}, {platform.processor() or platform.machine()}, python "
+          f"{platform.python_version()}; parameters {args.params}; forecast {params['wave_forecast_method']}, "
+          f"order {params['ar_order']}, window {params['ar_window']:g} s, refit {params['ar_refit_interval']:g} s")
+    results = []
+    for case in cases:
+        res = run_case(params, first.db, first.radiation, *case, args.hours, step)
+        report(case, res)
+        results.append(res)
+    if args.figure:
+        figure(args.figure, cases, results)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
