@@ -65,13 +65,15 @@ def test_the_direct_forecast_of_an_ar1_process_is_the_analytic_one():
     np.testing.assert_allclose(fit.weights[ahead, 0], a ** h, atol=0.03)
     assert np.max(np.abs(fit.weights[ahead, 1:])) < 0.03
     var = np.sum(fit.factor ** 2, axis=1)[ahead]
-    np.testing.assert_allclose(var, s ** 2 * (1 - a ** (2 * h)) / (1 - a ** 2), rtol=0.08)
+    # (measured over the last 600 s of origins: errors h steps ahead are correlated over h steps, so the
+    # variance 10 steps ahead rests on some 60 independent values, a sampling error of about 18 %)
+    np.testing.assert_allclose(var, s ** 2 * (1 - a ** (2 * h)) / (1 - a ** 2), rtol=0.2)
     # the forecasts of the next record and their errors
     errors = []
     for t in range(30000, n - 20, 7):
         errors.append(x[t + h] - fc.forecast(x[:t + 1], 10)[h - 1])
     errors = np.array(errors)
-    np.testing.assert_allclose(np.var(errors, axis=0), var, rtol=0.12)
+    np.testing.assert_allclose(np.var(errors, axis=0), var, rtol=0.2)
     assert fc.forecast_weights(10).shape == (10, 4)
 
 
@@ -89,3 +91,25 @@ def test_the_direct_forecast_of_a_band_limited_record_is_almost_exact():
     got = fc.forecast(x[:end], 600)
     assert np.max(np.abs(got - x[end:end + 600])) < 1e-4
     assert np.max(np.sqrt(np.sum(fc.error_patterns(600) ** 2, axis=1))) < 1e-4
+
+
+def test_a_state_the_sharp_fit_would_amplify_falls_back_to_the_cautious_one():
+    """Fitted on a band-limited record, plain least squares forecasts through directions the record does not
+    fill; a state that fills them (the sea changed, noise) would be amplified far beyond any sea: that state
+    is not trusted, and the cautious candidate forecasts it within the record's range."""
+    from floating_body_node.core.forecast import CUTOFFS, DirectForecaster
+
+    from floating_body_node.core.waves import jonswap_components, sample
+
+    dt = 0.05
+    _, x = sample(jonswap_components(2.0, 8.0, 3.3, 90.0, seed=4, duration_hint=2000.0), 1 / dt, 2000.0)
+    fc = DirectForecaster(dt, order=300, step_s=1.0, window_s=1800.0, n_fine_max=400)
+    fit = fc.fit(x, len(x))
+    assert fit.cutoff == CUTOFFS[0] and fit.fallback is not None and fit.fallback.cutoff == CUTOFFS[-1]
+    own = np.array([fc.coarse_state(x[:n]) for n in range(int(1600 / dt), len(x), 97)])
+    assert fit.trusted(own).all()
+    noisy = own + np.random.default_rng(1).normal(0.0, 0.01, own.shape)        # 1 cm of noise
+    sharp = np.abs(noisy @ fit.weights.T).max(axis=1)
+    cautious = np.abs(noisy @ fit.fallback.weights.T).max(axis=1)
+    assert np.all(sharp[~fit.trusted(noisy)] > fit.limit) and not fit.trusted(noisy).any()
+    assert cautious.max() < fit.limit

@@ -28,7 +28,6 @@ import copy
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from scipy.signal import lfilter
 
 from .errors import FloatingBodyError
@@ -214,6 +213,20 @@ class ArForecaster:
         return np.sum(weights * coarse[index], axis=1)
 
 
+#: Singular-value cut-offs, relative to the largest, of the candidate fits of :class:`DirectForecaster`.
+#: The first is plain least squares: on a record that is band-limited it forecasts through the directions
+#: of tiny variance, with weights that would amplify anything entering them a million-fold (a change of
+#: the sea, noise); the others give those directions up.  Each fit takes the candidate whose forecasts
+#: from unseen origins erred least over the last :data:`SCORE_SPAN_S`.
+CUTOFFS = (1e-13, 1e-6, 1e-3)
+#: How far back the forecast errors from unseen origins count [s] (the bands' covariance, the choice).
+SCORE_SPAN_S = 600.0
+#: Forecasts further from the mean than this many times the record's standard deviation are not of that
+#: sea (a Gaussian sea exceeds 4 standard deviations once in some 30,000 samples; a forecast, a
+#: conditional mean, less often).
+LIMIT_STD = 6.0
+
+
 @dataclass(frozen=True)
 class DirectFit:
     """A fitted direct multi-step predictor.
@@ -230,6 +243,16 @@ class DirectFit:
     mean: float                 # removed before fitting [m]
     n_samples: int              # rows (forecast origins) used
     order_used: int             # columns of ``weights`` not zero (the order a short history allows)
+    cutoff: float = 0.0         # the singular-value cut-off of the candidate chosen (:data:`CUTOFFS`)
+    limit: float = np.inf       # [m] a forecast further from ``mean`` is not trusted
+    fallback: "DirectFit | None" = None    # the most cautious candidate, for a state not trusted
+
+    def trusted(self, states: np.ndarray) -> np.ndarray:
+        """Whether the forecasts from ``states`` (n, order) stay within ``limit`` (checked on every
+        eighth target: the forecasts are smooth over the targets)."""
+        if self.fallback is None:
+            return np.ones(len(states), dtype=bool)
+        return np.all(np.abs(states @ self.weights[::8].T) <= self.limit, axis=1)
 
 
 class DirectForecaster:
@@ -242,9 +265,11 @@ class DirectForecaster:
     ``row_step_s``.  The least-squares projection is linear, so a linear function of
     the future elevation (a force, a motion) forecast through these predictors is the
     least-squares forecast of that function from the same regressors.  The fit works
-    on the data matrix itself (QR), not on its normal equations: a band-limited
-    record is predictable through its directions of small variance, which the normal
-    equations would lose to rounding.
+    on the data matrix itself (its singular value decomposition), not on its normal
+    equations: a band-limited record is predictable through its directions of small
+    variance, which the normal equations would lose to rounding.  Those directions
+    are also where a change of the sea or noise is amplified, so each fit keeps the
+    candidate of :data:`CUTOFFS` (directions kept) that has forecast best lately.
 
     The fine samples between targets are interpolated by a 6-point Lagrange stencil
     (2 target offsets before, 3 after; the two before offset 0 are targets too, fitted
@@ -319,8 +344,10 @@ class DirectForecaster:
     def forget(self) -> None:
         """No model and no record of past forecast errors (a new stream)."""
         self.fit_result: DirectFit | None = None
-        self._last_origin: int | None = None          # the previous fit's latest origin (sample index)
-        self._scores: list[tuple[int, np.ndarray, int]] = []   # (latest origin, sum e e^T, rows) per fit
+        # the previous fit's candidates (coefficients, mean, order, latest origin), and per fit since the
+        # candidates' errors at the origins they had not seen: (latest origin, [sum e e^T], rows)
+        self._candidates: tuple | None = None
+        self._scores: list[tuple[int, list, int]] = []
 
     def fit(self, history: np.ndarray, count: int | None = None) -> DirectFit | None:
         """Fit on the fine-grid ``history`` ending at now (``count`` samples so far, default its length);
@@ -342,39 +369,68 @@ class DirectForecaster:
             return None
         n_t = len(offsets)
         targets, regressors = z[:, :n_t] - mean, z[:, n_t:] - mean
-        coef, _, rank, _ = scipy.linalg.lstsq(regressors, targets, lapack_driver="gelsy")
-        if rank < 1:
+        u, sv, vt = np.linalg.svd(regressors, full_matrices=False)
+        if not (np.isfinite(sv).all() and sv[0] > 0):
             return None
-        resid = targets - regressors @ coef
+        uty = u.T @ targets
+        candidates = []
+        for cutoff in CUTOFFS:
+            keep = sv > cutoff * sv[0]
+            candidates.append((vt[keep].T @ (uty[keep] / sv[keep, None])).T)      # (n_targets, order)
+        origins = origins + (count - n)                  # sample indices
+        self._score(z, origins)
+        best, covs = self._choice(n_t)
         rows = len(origins)
         n_coarse = rows * self.row_step / k
-        cov = resid.T @ resid / rows * (n_coarse / max(n_coarse - order, 1.0))
-        scored = self._score(z, origins + (count - n), order)
-        if scored is not None:
-            cov = scored
-        self._last_origin = int(origins[0] + count - n)
-        weights = np.zeros((n_t, self.order))
-        weights[:, :order] = coef.T
-        self.fit_result = DirectFit(weights, _square_root(cov), mean, rows, order)
+
+        def made(i: int, fallback: DirectFit | None) -> DirectFit:
+            coef = candidates[i]
+            cov = None if covs is None else covs[i]
+            if cov is None:
+                # the fit's own residuals are smaller than a forecast's error by about n / (n - order), with
+                # n counted in coarse steps (origins closer than a step add little)
+                resid = targets - regressors @ coef.T
+                cov = resid.T @ resid / rows * (n_coarse / max(n_coarse - order, 1.0))
+            weights = np.zeros((n_t, self.order))
+            weights[:, :order] = coef
+            return DirectFit(weights, _square_root(cov), mean, rows, order, CUTOFFS[i], limit, fallback)
+
+        # a forecast further than this from the mean is not of this sea: the state has entered the
+        # directions the chosen candidate amplifies (the sea changed); the most cautious one is used then
+        limit = LIMIT_STD * float(np.sqrt(np.mean(targets[:, -1] ** 2)))
+        last = len(CUTOFFS) - 1
+        self._candidates = (candidates, mean, order, int(origins[0]))
+        self.fit_result = made(best, None if best == last else made(last, None))
         return self.fit_result
 
-    def _score(self, z: np.ndarray, origins: np.ndarray, order: int) -> np.ndarray | None:
-        """Keep the previous fit's errors at the origins it had not seen (``z`` as in :meth:`fit`, not
-        centred; ``origins`` sample indices); their covariance over the window if it rests on enough
-        of them (5 minutes of origins and twice the targets)."""
-        prev, n_t = self.fit_result, len(self.target_offsets)
-        if prev is not None and self._last_origin is not None and prev.order_used <= order:
-            new = origins > self._last_origin
-            if new.any():
-                used = prev.order_used
-                err = (z[new, :n_t] - prev.mean) - (z[new, n_t:n_t + used] - prev.mean) @ prev.weights[:, :used].T
-                self._scores.append((int(origins[0]), err.T @ err, int(new.sum())))
-        oldest = int(origins[-1])
+    def _score(self, z: np.ndarray, origins: np.ndarray) -> None:
+        """Keep the previous fit's candidates' errors at the origins they had not seen (``z`` as in
+        :meth:`fit`, not centred; ``origins`` sample indices), and forget those older than
+        :data:`SCORE_SPAN_S`."""
+        n_t = len(self.target_offsets)
+        if self._candidates is not None:
+            candidates, mean, order, last = self._candidates
+            new = origins > last
+            if new.any() and z.shape[1] - n_t >= order:
+                targets = z[new, :n_t] - mean
+                state = z[new, n_t:n_t + order] - mean
+                sums = []
+                for coef in candidates:
+                    err = targets - state @ coef.T
+                    sums.append(err.T @ err)
+                self._scores.append((int(origins[0]), sums, int(new.sum())))
+        oldest = int(origins[0]) - int(round(SCORE_SPAN_S / self.dt))
         self._scores = [s for s in self._scores if s[0] >= oldest]
+
+    def _choice(self, n_t: int) -> tuple[int, list | None]:
+        """The candidate whose forecasts from unseen origins erred least lately, and each candidate's
+        errors' covariance; (0, None) while those rest on too few origins (5 minutes and twice the
+        targets)."""
         rows = sum(s[2] for s in self._scores)
         if rows < max(2 * n_t, 300.0 / (self.row_step * self.dt)):
-            return None
-        return sum(s[1] for s in self._scores) / rows
+            return 0, None
+        sums = [sum(s[1][i] for s in self._scores) for i in range(len(CUTOFFS))]
+        return int(np.argmin([np.trace(m) for m in sums])), [m / rows for m in sums]
 
     def coarse_state(self, history: np.ndarray) -> np.ndarray:
         """The last ``order`` coarse samples of the fine ``history``, newest first, mean removed."""

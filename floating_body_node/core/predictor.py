@@ -20,6 +20,7 @@ Arrays are (horizon step, output); outputs as :mod:`.model`; times in seconds.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import threading
 from dataclasses import dataclass, field
 
@@ -81,6 +82,7 @@ class ArProducts:
     g_mean: np.ndarray           # (ny,): the fitted mean -> the nowcast
     std_table: np.ndarray        # (m_total, ny): std of each output m steps after the confirmed state
     std_cache: dict = field(default_factory=dict, compare=False, repr=False)
+    fallback: "ArProducts | None" = None     # the fit's most cautious candidate's, for a state not trusted
 
 
 @dataclass(frozen=True)
@@ -483,8 +485,11 @@ class Predictor:
         """What a prediction from the latest sample needs (:class:`PredictionInput`), copied out."""
         point, fc = self._point, self.forecaster
         n_window = max(self._n_known, fc.order * fc.k)
+        fit = None if point.ar is None else point.ar.fit
+        if getattr(fit, "fallback", None) is not None:
+            fit = dataclasses.replace(fit, fallback=None)     # the point's choice is made: not needed there
         return PredictionInput(point.count, point.xi.copy(), self.history.last(n_window).copy(),
-                               None if point.ar is None else point.ar.fit, point.refits, point.ar)
+                               fit, point.refits, point.ar)
 
     def standing_at(self, state: PredictionInput) -> "Predictor":
         """A copy of this predictor standing where ``state`` was taken, to predict from (:meth:`predict`).
@@ -588,8 +593,23 @@ class Predictor:
         dy = sfft.irfft(_apply(self._h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
         std_table = np.sqrt(np.sum((dy @ self._w_out_t) ** 2, axis=0))     # (n_f, ny)
         std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
+        fallback = None
+        if getattr(fit, "fallback", None) is not None:
+            cautious = fc.clone()
+            cautious.fit_result = fit.fallback
+            fallback = self._products(fit.fallback, cautious)
         return ArProducts(fit, weights, self._g_now_future @ weights[:self.n_lead],
-                          self._g_now_future.sum(axis=1), std_table)
+                          self._g_now_future.sum(axis=1), std_table, fallback=fallback)
+
+    def _trusted(self, ar: ArProducts | None, counts) -> list:
+        """The model for the steps that make ``counts`` samples: ``ar``, or its fallback where the state
+        before the step would take the forecast beyond what the sea allows (:meth:`.forecast.DirectFit.trusted`)."""
+        counts = np.asarray(counts, dtype=np.int64)
+        if ar is None or ar.fallback is None:
+            return [ar] * len(counts)
+        fc = self.forecaster
+        states = self.history.coarse(counts - 1, fc.order, fc.k) - ar.fit.mean
+        return [ar if ok else ar.fallback for ok in ar.fit.trusted(states)]
 
     # -- stepping -------------------------------------------------------------------------------
     def push(self, eta: float) -> np.ndarray:
@@ -616,7 +636,7 @@ class Predictor:
         xi_c = self.sim.xi.copy()                     # xi_c, before the force at c is applied
         y = self.sim.step(force)
         self._fit_step(hist.count)
-        self._point = StatePoint(hist.count, xi_c, self._ar, self.refit_count)
+        self._point = StatePoint(hist.count, xi_c, self._trusted(self._ar, [hist.count])[0], self.refit_count)
         return y
 
     def next_nowcast(self, outputs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
@@ -642,7 +662,7 @@ class Predictor:
         free, g, y0 = self._nowcast_terms(outputs)                      # (nx, n_o), (n_known, n_o), (n_o,)
         a = self.sim.xi @ free + hist.last(self._n_known - 1) @ g[:-1] + y0
         b = g[-1].copy()
-        ar = self._ar
+        ar = self._trusted(self._ar, [count])[0]
         if ar is not None:
             # the AR state after z: z, then every k-th sample back from k samples before it
             older = hist.last(fc.order * fc.k)[::-1][fc.k - 1::fc.k][:fc.order - 1]
@@ -715,9 +735,11 @@ class Predictor:
                 ar_at[j:] = [self._ar] * (k_all - j)
                 refits_at[j:] = [self.refit_count] * (k_all - j)
             i = j + 1
+        marks = [] if marks is None else marks
+        for i in {*marks, k_all - 1} if k_all else ():
+            ar_at[i] = self._trusted(ar_at[i], [counts[i]])[0]
         if k_all:
             self._point = StatePoint(int(counts[-1]), xi_before[-1].copy(), ar_at[-1], refits_at[-1])
-        marks = [] if marks is None else marks
         return out, [StatePoint(int(counts[i]), xi_before[i].copy(), ar_at[i], refits_at[i]) for i in marks]
 
     @property
