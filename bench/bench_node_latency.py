@@ -359,7 +359,15 @@ def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen)
         windows[target.name].append((lo, time.perf_counter()))
     time.sleep(TAIL_S)
     counter.send_signal(signal.SIGINT)
-    targets["floating_body"].predictions = json.loads(counter.communicate(timeout=30)[0].strip().splitlines()[-1])
+    try:
+        lines = counter.communicate(timeout=30)[0].strip().splitlines()
+        targets["floating_body"].predictions = json.loads(lines[-1])
+    except (subprocess.TimeoutExpired, IndexError, json.JSONDecodeError) as exc:
+        # the counter did not shut down cleanly (rclpy at exit): the latency figures stand without its count
+        counter.kill()
+        counter.communicate()
+        print(f"prediction counter gave no count ({type(exc).__name__}): prediction rate not measured", flush=True)
+        targets["floating_body"].predictions = []
     out = {name: t.result(name == "floating_body", windows[name], p, clock) for name, t in targets.items()}
     for t in targets.values():
         t.close()

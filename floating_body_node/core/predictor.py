@@ -82,7 +82,8 @@ class ArProducts:
     g_mean: np.ndarray           # (ny,): the fitted mean -> the nowcast
     std_table: np.ndarray        # (m_total, ny): std of each output m steps after the confirmed state
     std_cache: dict = field(default_factory=dict, compare=False, repr=False)
-    fallback: "ArProducts | None" = None     # the fit's most cautious candidate's, for a state not trusted
+    fallback_fit: object = None    # the fit's most cautious candidate, for a state not trusted
+    fallback_cache: dict = field(default_factory=dict, compare=False, repr=False)   # its products, once made
 
 
 @dataclass(frozen=True)
@@ -593,23 +594,28 @@ class Predictor:
         dy = sfft.irfft(_apply(self._h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
         std_table = np.sqrt(np.sum((dy @ self._w_out_t) ** 2, axis=0))     # (n_f, ny)
         std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
-        fallback = None
-        if getattr(fit, "fallback", None) is not None:
-            cautious = fc.clone()
-            cautious.fit_result = fit.fallback
-            fallback = self._products(fit.fallback, cautious)
         return ArProducts(fit, weights, self._g_now_future @ weights[:self.n_lead],
-                          self._g_now_future.sum(axis=1), std_table, fallback=fallback)
+                          self._g_now_future.sum(axis=1), std_table, fallback_fit=getattr(fit, "fallback", None))
+
+    def _fallback(self, ar: ArProducts) -> ArProducts:
+        """The products of ``ar``'s most cautious candidate, made the first time a state needs them (a
+        change of the sea: rarely), then kept with ``ar``."""
+        made = ar.fallback_cache.get("products")
+        if made is None:
+            cautious = self.forecaster.clone()
+            cautious.fit_result = ar.fallback_fit
+            made = ar.fallback_cache["products"] = self._products(ar.fallback_fit, cautious)
+        return made
 
     def _trusted(self, ar: ArProducts | None, counts) -> list:
         """The model for the steps that make ``counts`` samples: ``ar``, or its fallback where the state
         before the step would take the forecast beyond what the sea allows (:meth:`.forecast.DirectFit.trusted`)."""
         counts = np.asarray(counts, dtype=np.int64)
-        if ar is None or ar.fallback is None:
+        if ar is None or ar.fallback_fit is None:
             return [ar] * len(counts)
         fc = self.forecaster
         states = self.history.coarse(counts - 1, fc.order, fc.k) - ar.fit.mean
-        return [ar if ok else ar.fallback for ok in ar.fit.trusted(states)]
+        return [ar if ok else self._fallback(ar) for ok in ar.fit.trusted(states)]
 
     # -- stepping -------------------------------------------------------------------------------
     def push(self, eta: float) -> np.ndarray:
