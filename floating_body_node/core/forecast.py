@@ -41,6 +41,42 @@ _STENCIL_BACK = 2
 _STENCIL_AHEAD = 3
 
 
+def _lagrange_stencil(n_fine: int, step: int, n_back: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lagrange interpolation of the fine offsets ``1 .. n_fine`` from grid values every ``step`` fine
+    steps: per fine offset, the grid offsets of its stencil (``n_back`` before its interval, 3 after),
+    shifted by ``n_back`` to index values that start at grid offset ``-n_back``, and their weights;
+    (n_fine, n_back + 4) each."""
+    grid = np.arange(-n_back, _STENCIL_AHEAD + 1)
+    i, r = np.divmod(np.arange(1, n_fine + 1), step)
+    w = r / step
+    weights = np.ones((n_fine, len(grid)))
+    for j, o in enumerate(grid):
+        for m in grid:
+            if m != o:
+                weights[:, j] *= (w - m) / (o - m)
+    return i[:, None] + grid[None, :] + n_back, weights
+
+
+class _CoarseState:
+    """The forecasters' state: the last ``order`` samples on the coarse grid of ``k`` fine steps."""
+
+    order: int
+    k: int
+    fit_result: object
+
+    def coarse_state(self, history: np.ndarray) -> np.ndarray:
+        """The last ``order`` coarse samples of the fine ``history``, newest first, mean removed."""
+        p, k = self.order, self.k
+        recent = np.asarray(history, dtype=float)[::-1][::k][:p]
+        if len(recent) < p:
+            recent = np.concatenate([recent, np.full(p - len(recent), self.fit_result.mean)])
+        return recent - self.fit_result.mean
+
+    def forecast(self, history: np.ndarray, n_fine: int) -> np.ndarray:
+        """The next ``n_fine`` fine samples after the end of ``history``."""
+        return self.forecast_weights(n_fine) @ self.coarse_state(history) + self.fit_result.mean
+
+
 @dataclass(frozen=True)
 class ArFit:
     """A fitted AR model on the coarse grid: ``eta[i] = sum_k coef[k] eta[i - 1 - k] + eps``."""
@@ -50,8 +86,13 @@ class ArFit:
     mean: float                 # removed before fitting [m]
     n_samples: int              # coarse samples used
 
+    @property
+    def order_used(self) -> int:
+        """The model's order."""
+        return len(self.coef)
 
-class ArForecaster:
+
+class ArForecaster(_CoarseState):
     """AR(p) elevation forecaster on a coarse grid.
 
     Parameters
@@ -151,18 +192,8 @@ class ArForecaster:
         (shifted by ``n_back`` so that they index an array starting at coarse
         offset ``-n_back``), the Lagrange weights (n_fine, n_st), and ``n_back``.
         """
-        k = self.k
         n_back = min(_STENCIL_BACK, self.order - 1)     # coarse values before offset 0 are in the state
-        offsets = np.arange(-n_back, _STENCIL_AHEAD + 1)
-        s = np.arange(1, n_fine + 1)
-        i, r = np.divmod(s, k)
-        w = (r / k)[:, None]
-        weights = np.ones((n_fine, len(offsets)))
-        for j, o in enumerate(offsets):
-            for m in offsets:
-                if m != o:
-                    weights[:, j] *= (w[:, 0] - m) / (o - m)
-        return i[:, None] + offsets[None, :] + n_back, weights, n_back
+        return (*_lagrange_stencil(n_fine, self.k, n_back), n_back)
 
     def forecast_weights(self, n_fine: int) -> np.ndarray:
         """Linear map (n_fine, p) from the coarse state to the next ``n_fine`` fine samples.
@@ -182,18 +213,6 @@ class ArForecaster:
             rows[i] = coef @ rows[i - 1:i - 1 - p:-1] if i - 1 - p >= 0 else coef @ rows[i - 1::-1]
         values = rows[p - 1 - n_back:]          # values[n_back + i]: offset i
         return np.einsum("so,sop->sp", weights, values[index])
-
-    def coarse_state(self, history: np.ndarray) -> np.ndarray:
-        """The last ``p`` coarse samples of the fine ``history``, newest first, mean removed."""
-        p, k = self.order, self.k
-        recent = np.asarray(history, dtype=float)[::-1][::k][:p]
-        if len(recent) < p:
-            recent = np.concatenate([recent, np.full(p - len(recent), self.fit_result.mean)])
-        return recent - self.fit_result.mean
-
-    def forecast(self, history: np.ndarray, n_fine: int) -> np.ndarray:
-        """The next ``n_fine`` fine samples after the end of ``history``."""
-        return self.forecast_weights(n_fine) @ self.coarse_state(history) + self.fit_result.mean
 
     def error_patterns(self, n_fine: int) -> np.ndarray:
         """Fine-grid forecast errors (n_fine, n_innovations) of the independent innovations at each
@@ -255,7 +274,7 @@ class DirectFit:
         return np.all(np.abs(states @ self.weights[::8].T) <= self.limit, axis=1)
 
 
-class DirectForecaster:
+class DirectForecaster(_CoarseState):
     """Direct multi-step least-squares forecaster of the elevation.
 
     One linear predictor per target offset ahead (every ``target_step_s`` up to the
@@ -295,9 +314,6 @@ class DirectForecaster:
         Time between target offsets [s].
     """
 
-    _BACK = 2
-    _AHEAD = 3
-
     def __init__(self, dt: float, order: int = 300, step_s: float = 1.0, window_s: float = 1800.0, *,
                  n_fine_max: int = 1, row_step_s: float = 0.5, target_step_s: float = 0.25) -> None:
         if order < 1:
@@ -309,8 +325,8 @@ class DirectForecaster:
         self.window_s = float(window_s)
         self.row_step = max(1, int(round(row_step_s / dt)))
         self.n_fine_max = max(1, int(n_fine_max))
-        n_grid = -(-self.n_fine_max // self.q) + self._AHEAD                 # target offsets ahead
-        self.target_offsets = self.q * np.concatenate([-np.arange(self._BACK, 0, -1), np.arange(1, n_grid + 1)])
+        n_grid = -(-self.n_fine_max // self.q) + _STENCIL_AHEAD                 # target offsets ahead
+        self.target_offsets = self.q * np.concatenate([-np.arange(_STENCIL_BACK, 0, -1), np.arange(1, n_grid + 1)])
         self.n_ahead_fine = n_grid * self.q
         need = self.n_first + self.q
         if self.n_history < need:
@@ -335,6 +351,11 @@ class DirectForecaster:
         """True once a model has been fitted."""
         return self.fit_result is not None
 
+    def reaching(self, n_fine_max: int) -> "DirectForecaster":
+        """A forecaster of the same settings whose forecasts reach ``n_fine_max`` fine samples (no fit yet)."""
+        return DirectForecaster(self.dt, self.order, self.k * self.dt, self.window_s, n_fine_max=n_fine_max,
+                                row_step_s=self.row_step * self.dt, target_step_s=self.q * self.dt)
+
     def clone(self) -> "DirectForecaster":
         """A copy whose fits leave this one as it is."""
         twin = copy.copy(self)
@@ -357,7 +378,7 @@ class DirectForecaster:
         count = n if count is None else int(count)
         k, offsets = self.k, self.target_offsets
         last = n - 1 - self.n_ahead_fine                 # the latest origin whose targets are all known
-        first_ok = self._BACK * self.q
+        first_ok = _STENCIL_BACK * self.q
         order = min(self.order, (last - first_ok) // (5 * k))
         if order < 1:
             return None
@@ -432,39 +453,20 @@ class DirectForecaster:
         sums = [sum(s[1][i] for s in self._scores) for i in range(len(CUTOFFS))]
         return int(np.argmin([np.trace(m) for m in sums])), [m / rows for m in sums]
 
-    def coarse_state(self, history: np.ndarray) -> np.ndarray:
-        """The last ``order`` coarse samples of the fine ``history``, newest first, mean removed."""
-        recent = np.asarray(history, dtype=float)[::-1][::self.k][:self.order]
-        if len(recent) < self.order:
-            recent = np.concatenate([recent, np.full(self.order - len(recent), self.fit_result.mean)])
-        return recent - self.fit_result.mean
-
-    def forecast(self, history: np.ndarray, n_fine: int) -> np.ndarray:
-        """The next ``n_fine`` fine samples after the end of ``history``."""
-        return self.forecast_weights(n_fine) @ self.coarse_state(history) + self.fit_result.mean
-
     def _stencil(self, n_fine: int) -> tuple[np.ndarray, np.ndarray]:
         """Per fine offset ``1 .. n_fine``: rows of its stencil in the grid values (offsets -2q, -q, 0, q,
         ...) and their Lagrange weights, (n_fine, 6) each; kept per length."""
         cache = self.__dict__.setdefault("_stencils", {})
         if n_fine not in cache:
-            if n_fine > self.n_ahead_fine - self._AHEAD * self.q:
+            if n_fine > self.n_ahead_fine - _STENCIL_AHEAD * self.q:
                 raise FloatingBodyError(f"a forecast of {n_fine} samples is longer than this forecaster's "
-                                        f"{self.n_ahead_fine - self._AHEAD * self.q}")
-            grid = np.arange(-self._BACK, self._AHEAD + 1)
-            i, r = np.divmod(np.arange(1, n_fine + 1), self.q)
-            w = r / self.q
-            weights = np.ones((n_fine, len(grid)))
-            for j, o in enumerate(grid):
-                for m in grid:
-                    if m != o:
-                        weights[:, j] *= (w - m) / (o - m)
-            cache[n_fine] = (i[:, None] + grid[None, :] + self._BACK, weights)
+                                        f"{self.n_ahead_fine - _STENCIL_AHEAD * self.q}")
+            cache[n_fine] = _lagrange_stencil(n_fine, self.q, _STENCIL_BACK)
         return cache[n_fine]
 
     def _grid_values(self, rows: np.ndarray, at_zero: np.ndarray) -> np.ndarray:
         """The grid values (offsets -2q, -q, 0, q, ...) from the targets' ``rows`` and offset 0's."""
-        return np.concatenate([rows[:self._BACK], at_zero[None], rows[self._BACK:]])
+        return np.concatenate([rows[:_STENCIL_BACK], at_zero[None], rows[_STENCIL_BACK:]])
 
     def forecast_weights(self, n_fine: int) -> np.ndarray:
         """Linear map (n_fine, order) from the coarse state to the next ``n_fine`` fine samples."""

@@ -365,8 +365,7 @@ class Predictor:
         if isinstance(fc, DirectForecaster) and fc.n_fine_max < self.m_total:
             # a new heading that needs the elevation further ahead: a forecaster that reaches there
             # (its fits start again from the history kept)
-            self.forecaster = DirectForecaster(fc.dt, fc.order, fc.k * fc.dt, fc.window_s, n_fine_max=self.m_total,
-                                               row_step_s=fc.row_step * fc.dt, target_step_s=fc.q * fc.dt)
+            self.forecaster = fc.reaching(self.m_total)
         sysd = sim.system
         nx = sysd.c.shape[1]
         # F[c] = last(n_taps) @ taps_rev, on the modes this heading excites only
@@ -517,10 +516,14 @@ class Predictor:
         kept = self._products_kept
         if kept is not None and _same_fit(kept.fit, fit):
             return kept
-        fc = self.forecaster.clone()
-        fc.fit_result = fit
-        self._products_kept = self._products(fit, fc)
+        self._products_kept = self._products_for(fit)
         return self._products_kept
+
+    def _products_for(self, fit) -> ArProducts:
+        """The products of a fit this predictor's forecaster does not hold (taken elsewhere, a fallback)."""
+        holder = self.forecaster.clone()
+        holder.fit_result = fit
+        return self._products(fit, holder)
 
     def rebuild(self) -> None:
         """Recompute after the simulator changed (damping, crane, heading); the history is kept."""
@@ -572,11 +575,6 @@ class Predictor:
         """True if the next sample's step takes a fit (its nowcast then uses the new model)."""
         return self._job is not None and self.history.count + 1 >= self._job.take_at
 
-    def wait_for_fit(self) -> None:
-        """Block until a fit running in the background is done (it is still taken at its step)."""
-        if self._job is not None:
-            self._job.result()
-
     def _products(self, fit, forecaster=None) -> ArProducts:
         """The fit's forecast weights, nowcast terms and band table (``forecaster`` holds the fit:
         default this predictor's)."""
@@ -602,9 +600,7 @@ class Predictor:
         change of the sea: rarely), then kept with ``ar``."""
         made = ar.fallback_cache.get("products")
         if made is None:
-            cautious = self.forecaster.clone()
-            cautious.fit_result = ar.fallback_fit
-            made = ar.fallback_cache["products"] = self._products(ar.fallback_fit, cautious)
+            made = ar.fallback_cache["products"] = self._products_for(ar.fallback_fit)
         return made
 
     def _trusted(self, ar: ArProducts | None, counts) -> list:

@@ -956,8 +956,7 @@ class VesselPipeline:
                   "lead_time_s": self.predictor.n_lead * sim.dt, "heading_deg": sim.heading_deg,
                   "horizon_s": self.params["horizon"], "ar_ready": ready,
                   "ar_refits": point.refits, "forecast_method": self.params["wave_forecast_method"],
-                  "forecast_order": 0 if point.ar is None else getattr(point.ar.fit, "order_used",
-                                                                      len(getattr(point.ar.fit, "coef", ()))),
+                  "forecast_order": 0 if point.ar is None else point.ar.fit.order_used,
                   "reinitialisations": self.reinitialisations,
                   "database": self.db.source}
         if timings:
