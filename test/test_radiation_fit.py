@@ -1,4 +1,5 @@
-"""The state-space radiation model: cosine transform, rational fit, constraints, passivity, the barge.
+"""
+The state-space radiation model: cosine transform, rational fit, constraints, passivity, the barge.
 
 Synthetic kernels are sums of second-order sections whose ``A(omega)``, ``B(omega)``
 are computed here from the transfer function and whose ``K(t)`` comes from
@@ -218,7 +219,8 @@ def test_matrix_passivity_of_a_coupled_pair_is_enforced():
 
 
 def antisymmetric_part():
-    """Two of the sections of :func:`passive_kernel`, combined so that ``K(0) = lim s K(s) = K'(0) = 0``.
+    """
+    Two of the sections of :func:`passive_kernel`, combined so that ``K(0) = lim s K(s) = K'(0) = 0``.
 
     In ``(a_k s + b_k) / (s^2 + 2 zeta_k w_k s + w_k^2)`` these are ``sum b_k / w_k^2``,
     ``sum a_k`` and ``sum (a_k / w_k^2 - 2 zeta_k b_k / w_k^3)``: three equations for four numbers.
@@ -388,14 +390,14 @@ RAO_SHOWN = 0.1
 #: ... to within these, modes and the wire tension (the payload's vertical acceleration, the most
 #: sensitive output).  The database's A_inf is 0.8 % (heave) and 0.5 % (pitch) above the value that
 #: A(omega), B(omega) imply (Kramers-Kronig), which no passive kernel can reproduce; fit_database
-#: fits A_inf with the kernel (module docstring of radiation.py), which brings heave from 0.55 % to
+#: fits A_inf with the kernel (docstring of core.radiation.kramers_kronig), which brings heave from 0.55 % to
 #: 0.05 % and the tension from 1.6 % to 0.65 %; the largest error left is sway's, 0.9 % at 90 deg.
 RAO_AMPLITUDE_TOL = 0.010
 RAO_PHASE_TOL_DEG = 0.6
 
 
 def with_tension(db, omega, x):
-    """The mode RAOs (n_omega, N) and the wire tension's, from the frequency-domain load map."""
+    """Return the mode RAOs (n_omega, N) and the wire tension's, from the frequency-domain load map."""
     from floating_body_node.core.model import load_raos
     names, loads = load_raos(db, x, omega)
     return np.column_stack([x, loads[:, names.index("wire_tension")]])

@@ -1,9 +1,12 @@
-"""The one error hierarchy of :mod:`floating_body_node`.
+"""
+The one error hierarchy of :mod:`floating_body_node`.
 
 Every error the numerical core raises on bad input derives from
 :class:`FloatingBodyError` (and from ``ValueError``), with a message that says
 what was wrong and what to do about it.
 """
+
+__all__ = ["FloatingBodyError", "CaseError", "DatabaseError", "RadiationFitError"]
 
 
 class FloatingBodyError(ValueError):
@@ -16,3 +19,7 @@ class CaseError(FloatingBodyError):
 
 class DatabaseError(FloatingBodyError):
     """A hydrodynamic database file is missing, unreadable or inconsistent."""
+
+
+class RadiationFitError(FloatingBodyError):
+    """The radiation data cannot be fitted (bad shapes, frequencies or fit options)."""

@@ -1,4 +1,5 @@
-"""Flexible hull modes: a free-free beam along x, its mode shapes, mass points and stiffness [K].
+"""
+Flexible hull modes: a free-free beam along x, its mode shapes, mass points and stiffness [K].
 
 The hull structure is a free-free Euler-Bernoulli beam of length ``L`` along x
 (``x`` in ``[-L/2, L/2]``), its axis through G (``y = 0``, ``z = z_G``), with a
@@ -47,7 +48,10 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .case import BeamStructure
-from .modes import HULL, MassElement, Mode
+from .mode_base import HULL, MassElement, Mode
+
+__all__ = ["N_GAUSS_X", "BendingShape", "TorsionShape", "VerticalBendingMode",
+           "HorizontalBendingMode", "TorsionMode", "beam_modes", "beam_mass_points", "structural_stiffness"]
 
 #: Points of the Gauss-Legendre rule along the beam for the mass points.
 N_GAUSS_X = 64
@@ -78,7 +82,7 @@ class BendingShape:
         return b ** order * (terms[0] + terms[1] - self.sigma * (terms[2] + terms[3]))
 
     def __call__(self, x: np.ndarray, order: int = 0) -> np.ndarray:
-        """The shape (order 0) or its ``order``-th derivative along x at ``x``."""
+        """Evaluate the shape (order 0) or its ``order``-th derivative along x at ``x``."""
         x = np.asarray(x, dtype=float)
         value = self.scale * self._phi(x + 0.5 * self.length, order)
         if order == 0:
@@ -102,7 +106,7 @@ class TorsionShape:
         self.sign = -1.0 if n % 2 == 1 else 1.0
 
     def __call__(self, x: np.ndarray, order: int = 0) -> np.ndarray:
-        """The shape (order 0) or its first derivative (order 1) at ``x``."""
+        """Evaluate the shape (order 0) or its first derivative (order 1) at ``x``."""
         s = np.asarray(x, dtype=float) + 0.5 * self.length
         if order == 0:
             return self.sign * np.cos(self.k * s)
@@ -116,7 +120,8 @@ class TorsionShape:
 
 @dataclass(frozen=True)
 class _BendingMode(Mode):
-    """Bending in the plane of x and body axis ``_direction`` (1: y, 2: z): the section turns with the slope.
+    """
+    Bending in the plane of x and body axis ``_direction`` (1: y, 2: z): the section turns with the slope.
 
     ``h = (-(c - c_a) w'(x), w(x))`` in the (x, c) plane, ``c`` the coordinate along ``_direction``
     and ``c_a`` the beam axis's (``axis`` is (y_a, z_a)); the Jacobian follows (eq. 12-14 need it).
@@ -196,15 +201,19 @@ class TorsionMode(Mode):
 
 
 def _orthogonalizing_rotation(shape: BendingShape, radius: float) -> float:
-    """The ``c`` of ``w - c x`` that makes an antisymmetric bending mode mass-orthogonal to the rigid
-    rotation in its plane, given the section radius of gyration ``radius`` (module docstring)."""
+    """
+    Return the ``c`` of ``w - c x`` making an antisymmetric bending mode mass-orthogonal to the rigid rotation.
+
+    The rigid rotation is the one in the mode's plane, given the section radius of gyration ``radius``
+    (module docstring).
+    """
     length = shape.length
     jump = shape(np.array([0.5 * length]))[0] - shape(np.array([-0.5 * length]))[0]
     return radius ** 2 * jump / (length * (radius ** 2 + length ** 2 / 12.0))
 
 
 def beam_modes(beam: BeamStructure) -> list[Mode]:
-    """The flexible modes: vertical bending, horizontal bending, torsion, in that order (see conventions)."""
+    """Return the flexible modes: vertical bending, horizontal bending, torsion, in that order (see conventions)."""
     r_y, r_z = beam.section_radii
     modes: list[Mode] = []
     for n in range(1, beam.n_vertical + 1):
@@ -224,7 +233,8 @@ def beam_modes(beam: BeamStructure) -> list[Mode]:
 
 def beam_mass_points(beam: BeamStructure, n_gauss: int = N_GAUSS_X,
                      x_range: tuple[float, float] | None = None) -> list[MassElement]:
-    """The beam's mass as point masses: Gauss-Legendre along x, four points per section.
+    """
+    Return the beam's mass as point masses: Gauss-Legendre along x, four points per section.
 
     With ``x_range = (x0, x1)``, the mass of that stretch of the beam only (the
     part aft of a section, for the sectional loads), with its own Gauss rule.
@@ -252,8 +262,11 @@ def beam_mass_points(beam: BeamStructure, n_gauss: int = N_GAUSS_X,
 
 
 def structural_stiffness(modes: Sequence[Mode], beam: BeamStructure | None) -> np.ndarray:
-    """[K] of eq. (5) over ``modes``: the beam's strain energy, analytic (module docstring); zero on
-    rigid and pendulum modes."""
+    """
+    [K] of eq. (5) over ``modes``: the beam's strain energy, analytic (module docstring).
+
+    [K] is zero on rigid and pendulum modes.
+    """
     n = len(modes)
     k = np.zeros((n, n))
     if beam is None:
