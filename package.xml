@@ -21,9 +21,19 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-threadpoolctl</exec_depend>
+  <exec_depend>python3-sympy</exec_depend>
+  <exec_depend>python3-setuptools</exec_depend>
+  <!-- no rosdep key packages these from the distribution: pip keys (the python3-<name>-pip convention) -->
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-zstandard-pip</exec_depend>
+  <exec_depend>python3-threadpoolctl-pip</exec_depend>
+  <exec_depend>python3-dask-pip</exec_depend>
+  <exec_depend>python3-distributed-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>python3-flake8</test_depend>
+  <test_depend>pydocstyle</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

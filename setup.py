@@ -24,10 +24,10 @@ setup(
     # scipy changes round-off that some comparisons are close to): widen after the suite passes on it
     install_requires=["setuptools", "numpy>=2.4,<2.5", "scipy>=1.17,<1.18", "pyyaml>=6,<7",
                       "matplotlib>=3.11,<3.12", "sympy>=1.14,<1.15", "mcap>=1.1,<2", "zstandard>=0.26,<1",
-                      "threadpoolctl>=3,<4"],
+                      "threadpoolctl>=3,<4", "dask>=2026.8,<2027", "distributed>=2026.8,<2027"],
     extras_require={
         "bem": ["capytaine==3.0.0"],
-        "test": ["pytest>=9,<10", "rosbags>=0.11,<0.12"],
+        "test": ["pytest>=9,<10", "rosbags>=0.11,<0.12", "flake8>=7,<8", "pydocstyle>=6.3,<7"],
     },
     zip_safe=True,
     maintainer="Floating Body Engineering",

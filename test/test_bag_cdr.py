@@ -97,7 +97,7 @@ IDS = [_type_name(m) for m in SAMPLES]
 
 @pytest.mark.parametrize("msg", SAMPLES, ids=IDS)
 def test_rclpy_round_trip(msg):
-    """rclpy's own deserializer reads our bytes back to an equal message."""
+    """Read our bytes back with rclpy's own deserializer: an equal message."""
     from rclpy.serialization import deserialize_message
     data = serialize(msg)
     assert data[:4] == b"\x00\x01\x00\x00"
@@ -184,7 +184,8 @@ def test_dds_raw_bytes_equal_ours():
 
 
 def test_schema_text_matches_rosbag2_layout_and_rosbags_types():
-    """The ros2msg text: root .msg first, then '='*80 + 'MSG: pkg/Type' sections.
+    """
+    The ros2msg text: root .msg first, then '='*80 + 'MSG: pkg/Type' sections.
 
     Each section, parsed by rosbags' independent .msg parser, gives the same
     fields as rosbags' own Jazzy type store.

@@ -1,4 +1,5 @@
-"""BagWriter's own Message/Chunk/MessageIndex encoding, checked with the mcap library itself.
+"""
+BagWriter's own Message/Chunk/MessageIndex encoding, checked with the mcap library itself.
 
 BagWriter.write encodes Message records into its own chunk buffer and writes the Chunk and
 MessageIndex records itself (mcap's Writer still writes the header, the Schema/Channel
@@ -63,7 +64,7 @@ def _records(data: bytes, start: int, end: int):
 
 
 def _write(path: Path, messages, **kwargs) -> None:
-    """The first three topics at open, /late/topic (a Channel mid-file) halfway through."""
+    """Write the first three topics at open, /late/topic (a Channel mid-file) halfway through."""
     with BagWriter(path, flush_interval_s=0, **kwargs) as bag:
         for topic in list(TOPICS)[:3]:
             bag.add_topic(topic, TOPICS[topic])
@@ -197,7 +198,6 @@ def test_crc_validation_catches_a_flipped_byte(tmp_path):
 
 def test_same_bytes_as_the_mcap_writer(tmp_path):
     """Same messages, same chunk boundaries: the file is mcap's Writer's, byte for byte."""
-    import mcap
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
 
@@ -215,8 +215,7 @@ def test_same_bytes_as_the_mcap_writer(tmp_path):
     reference = io.BytesIO()
     # BagWriter closes a chunk once it holds >= chunk_size bytes; mcap's Writer once > its size.
     writer = Writer(reference, chunk_size=chunk_size - 1, compression=CompressionType.ZSTD)
-    writer.start(profile="ros2",
-                 library=f"floating_body_node {__version__} (mcap-python {mcap.__version__})")
+    writer.start(profile="ros2", library=f"floating_body_node {__version__}")
     ids: dict[str, int] = {}
 
     def register(topic: str) -> None:
@@ -239,7 +238,8 @@ def test_same_bytes_as_the_mcap_writer(tmp_path):
 
 
 def test_flush_before_any_message_keeps_the_channel_records(tmp_path):
-    """A flush with no message pending writes no chunk and loses no Schema/Channel record.
+    """
+    A flush with no message pending writes no chunk and loses no Schema/Channel record.
 
     A streaming reader (no summary, as after a SIGKILL) learns channels only from the
     Channel records ahead of the messages, so they must reach the next chunk.
@@ -283,3 +283,92 @@ def test_metadata_yaml_text_is_what_pyyaml_safe_dump_writes(tmp_path):
     assert len(meta["rosbag2_bagfile_information"]["files"]) > 2
     assert meta["rosbag2_bagfile_information"]["message_count"] == 400
     assert text == yaml.safe_dump(meta, sort_keys=False, default_flow_style=False)
+
+
+def test_each_files_summary_matches_what_a_streaming_reader_counts(tmp_path):
+    """
+    After rollovers, every file's summary describes that file alone, as its records show.
+
+    The counts come from mcap's NonSeekingReader, which reads the data section and not
+    the summary; the summary's groups are found through its SummaryOffset records, the
+    rosbag2 Metadata record through its MetadataIndex, and the footer's crc is checked.
+    """
+    import zlib
+
+    from mcap.data_stream import ReadDataStream
+    from mcap.reader import NonSeekingReader, make_reader
+    from mcap.records import (Channel, ChunkIndex, Footer, Metadata, MetadataIndex, Schema,
+                              Statistics, SummaryOffset)
+
+    read = {0x03: Schema.read, 0x04: Channel.read, 0x08: ChunkIndex.read, 0x0B: Statistics.read,
+            0x0C: Metadata.read, 0x0D: MetadataIndex.read, 0x0E: SummaryOffset.read}
+
+    def records_in(data, start, end):
+        out, pos = [], start
+        while pos < end:
+            opcode, length = struct.unpack_from("<BQ", data, pos)
+            out.append((opcode, read[opcode](ReadDataStream(io.BytesIO(data[pos + 9:pos + 9 + length])))))
+            pos += 9 + length
+        assert pos == end
+        return out
+
+    messages = _messages(2000, seed=13)
+    bag = tmp_path / "roll"
+    _write(bag, messages, chunk_size=8 * 1024, max_file_size_bytes=60_000)
+    paths = sorted(bag.glob("roll_*.mcap"), key=lambda p: int(p.stem.split("_")[1]))
+    assert len(paths) > 2
+    total = 0
+    for path in paths:
+        data = path.read_bytes()
+        with open(path, "rb") as fh:
+            streamed = [(c.topic, m) for _, c, m in
+                        NonSeekingReader(fh, validate_crcs=True).iter_messages(log_time_order=False)]
+        with open(path, "rb") as fh:
+            summary = make_reader(fh).get_summary()
+        total += len(streamed)
+        stats = summary.statistics
+        topic_of = {cid: ch.topic for cid, ch in summary.channels.items()}
+        counted: dict[str, int] = {}
+        for topic, _ in streamed:
+            counted[topic] = counted.get(topic, 0) + 1
+        assert {topic_of[c]: n for c, n in stats.channel_message_counts.items()} == counted
+        assert stats.message_count == len(streamed)
+        assert stats.message_start_time == min(m.log_time for _, m in streamed)
+        assert stats.message_end_time == max(m.log_time for _, m in streamed)
+        # The data section, record by record up to DataEnd: its Chunks are the summary's.
+        pos, chunk_starts = 8, []
+        while data[pos] != 0x0F:
+            (length,) = struct.unpack_from("<Q", data, pos + 1)
+            if data[pos] == 0x06:
+                chunk_starts.append(pos)
+            pos += 9 + length
+        assert stats.chunk_count == len(chunk_starts) > 1
+        assert [ci.chunk_start_offset for ci in summary.chunk_indexes] == chunk_starts
+        assert (stats.schema_count, stats.channel_count) == (len(summary.schemas), len(summary.channels))
+        assert (stats.attachment_count, stats.metadata_count) == (0, 1)
+
+        # Footer: where the summary and its offsets are, and a crc over both.
+        assert data[-8:] == data[:8] == b"\x89MCAP0\r\n"
+        footer_at = len(data) - 8 - (9 + 20)
+        assert data[footer_at] == 0x02
+        footer = Footer.read(ReadDataStream(io.BytesIO(data[footer_at + 9:footer_at + 29])))
+        assert footer.summary_crc == zlib.crc32(data[footer.summary_start:footer_at + 9 + 16])
+        offsets = records_in(data, footer.summary_offset_start, footer_at)
+        assert all(op == 0x0E for op, _ in offsets)
+        groups = {o.group_opcode: records_in(data, o.group_start, o.group_start + o.group_length)
+                  for _, o in offsets}
+        assert offsets[0][1].group_start == footer.summary_start
+        for opcode, group in groups.items():
+            assert all(op == opcode for op, _ in group)
+        assert [r.id for _, r in groups[0x03]] == sorted(summary.schemas)
+        assert [r.id for _, r in groups[0x04]] == sorted(summary.channels)
+        assert len(groups[0x0B]) == 1 and groups[0x0B][0][1] == stats
+        assert [r for _, r in groups[0x08]] == summary.chunk_indexes
+        assert groups[0x0A] == []
+
+        # The MetadataIndex points at the rosbag2 Metadata record, whose length it gives.
+        ((_, index),) = groups[0x0D]
+        ((_, metadata),) = records_in(data, index.offset, index.offset + index.length)
+        assert (index.name, metadata.name, metadata.metadata) == ("rosbag2", "rosbag2",
+                                                                  {"ROS_DISTRO": "jazzy"})
+    assert total == len(messages)

@@ -1,4 +1,5 @@
-"""BagReader's own chunk parsing and log-time merge, against the mcap library's ``iter_messages``.
+"""
+BagReader's own chunk parsing and log-time merge, against the mcap library's ``iter_messages``.
 
 The reader parses the Message records of each chunk itself and merges the chunks
 on (log time, chunk offset, position in the chunk); mcap's seeking reader, with

@@ -185,7 +185,7 @@ def test_our_reader_round_trip(tmp_path):
     assert reader.recovery == []
     got = list(reader.messages())
     assert [(t, lt) for t, _, _, lt in got] == [(t, lt) for t, lt, _ in
-                                                  sorted(written, key=lambda w: w[1])]
+                                                sorted(written, key=lambda w: w[1])]
     lookup = {(t, lt): m for t, lt, m in written}
     for topic, type_name, data, log_time in got:
         assert data == serialize(lookup[(topic, log_time)])

@@ -90,3 +90,30 @@ def test_installed_node_executable_starts_and_stops(workspace):
     out = "".join(lines) + proc.stdout.read()
     assert "floating_body: 8 modes" in out and "share/floating_body_node/config/crane_barge.npz" in out, out
     assert code == 0, out
+
+
+#: The rosdep key of each distribution in setup.py's install_requires: the distribution's
+#: python3-* key where rosdep has one, else the pip convention python3-<name>-pip.
+ROSDEP_KEY = {"setuptools": "python3-setuptools", "numpy": "python3-numpy", "scipy": "python3-scipy",
+              "pyyaml": "python3-yaml", "matplotlib": "python3-matplotlib", "sympy": "python3-sympy",
+              "mcap": "python3-mcap-pip", "zstandard": "python3-zstandard-pip",
+              "threadpoolctl": "python3-threadpoolctl-pip", "dask": "python3-dask-pip",
+              "distributed": "python3-distributed-pip"}
+
+
+def test_package_xml_lists_every_install_requires_as_exec_depend():
+    """Each runtime dependency that setup.py installs is an <exec_depend> of package.xml."""
+    import ast
+    import re
+    import xml.etree.ElementTree as ET
+
+    tree = ast.parse((ROOT / "setup.py").read_text(encoding="utf-8"))
+    call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "setup")
+    requires = ast.literal_eval(next(k.value for k in call.keywords if k.arg == "install_requires"))
+    names = {re.match(r"[A-Za-z0-9_.-]+", r).group(0).lower() for r in requires}
+    assert names <= set(ROSDEP_KEY), f"no rosdep key known for {sorted(names - set(ROSDEP_KEY))}"
+    package = ET.parse(ROOT / "package.xml").getroot()
+    exec_depends = {e.text for e in package.findall("exec_depend")}
+    assert {ROSDEP_KEY[n] for n in names} <= exec_depends
+    maintainer = package.find("maintainer")
+    assert re.fullmatch(r"[^@\s]+@[^@\s]+\.[A-Za-z]+", maintainer.get("email"))

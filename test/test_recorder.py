@@ -60,7 +60,7 @@ def test_decimation_keeps_one_per_period(tmp_path):
 
 
 def test_decimation_goes_by_the_stamp_on_a_grid_not_by_arrival(tmp_path):
-    """Jittered arrivals and the lagged exact response: the first stamp of each 0.5 s cell is kept, whatever the arrival."""
+    """Jittered arrivals, the lagged exact response: the first stamp of each 0.5 s cell is kept, whenever it arrives."""
     topics = {"/motions": "sensor_msgs/msg/JointState", "/motions/confirmed": "sensor_msgs/msg/JointState"}
     rec = Recorder(str(tmp_path / "bag"), topics, decimate={t: 0.5 for t in topics}, flush_interval_s=0.0)
     lead = 29_400_000_000

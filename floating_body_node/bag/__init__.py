@@ -1,4 +1,5 @@
-"""The bag layer: exact CDR, ``ros2msg`` schemas, a rosbag2-layout MCAP writer and reader.
+"""
+The bag layer: exact CDR, ``ros2msg`` schemas, a rosbag2-layout MCAP writer and reader.
 
 Nothing here needs rclpy to be *initialised*; message classes and
 ``rclpy.serialization`` are imported only where a message object is turned

@@ -1,4 +1,5 @@
-"""Exact XCDR1 little-endian serialization of rclpy message objects.
+"""
+Exact XCDR1 little-endian serialization of rclpy message objects.
 
 Layout (plain CDR, as rmw_fastrtps puts it on the wire in Jazzy):
 
@@ -68,7 +69,8 @@ _PLANS: dict[type, list[tuple[str, _Writer]]] = {}
 
 
 def serialize(msg: Any) -> bytes:
-    """Serialize an rclpy message to exact XCDR1 little-endian bytes.
+    """
+    Serialize an rclpy message to exact XCDR1 little-endian bytes.
 
     Parameters
     ----------
@@ -87,6 +89,7 @@ def serialize(msg: Any) -> bytes:
     BagError
         If ``msg`` is not a generated message, or has a field type this
         serializer does not support (``wstring``, ``long double``).
+
     """
     buf = bytearray(CDR_LE_HEADER)
     _write_message(buf, msg)

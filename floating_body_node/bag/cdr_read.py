@@ -1,4 +1,5 @@
-"""Fast decoding of the few message types the plots read in bulk (ROS-free, numpy only).
+"""
+Fast decoding of the few message types the plots read in bulk (ROS-free, numpy only).
 
 ``rclpy.serialization.deserialize_message`` builds a Python object per point:
 about 5 ms for a 201-point ``trajectory_msgs/JointTrajectory``, so a 20-minute
@@ -132,7 +133,8 @@ _XYZ = struct.Struct("<3d")
 
 
 def read_point_stamped(data: bytes) -> tuple[int, str, float, float, float]:
-    """Decode ``geometry_msgs/msg/PointStamped`` CDR bytes: (stamp [ns], frame, x, y, z).
+    """
+    Decode ``geometry_msgs/msg/PointStamped`` CDR bytes: (stamp [ns], frame, x, y, z).
 
     The live node's per-sample decode: the fields at their offsets, without a cursor.
     Raises :class:`.errors.BagError` on bytes that are not a PointStamped (too short, a
@@ -160,7 +162,8 @@ def read_point_stamped(data: bytes) -> tuple[int, str, float, float, float]:
 
 
 def read_stamp(data: bytes) -> int:
-    """``header.stamp`` [ns] of the CDR bytes of a message whose first field is a ``std_msgs/Header``.
+    """
+    ``header.stamp`` [ns] of the CDR bytes of a message whose first field is a ``std_msgs/Header``.
 
     The stamp is the payload's first 8 bytes (int32 sec, uint32 nanosec), read
     in place: the recorder reads it from every message it decimates.

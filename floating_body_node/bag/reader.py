@@ -1,4 +1,5 @@
-"""Read rosbag2-layout MCAP bags (a directory, or a single ``.mcap`` file), also unfinished ones.
+"""
+Read rosbag2-layout MCAP bags (a directory, or a single ``.mcap`` file), also unfinished ones.
 
 A file with a summary is read through its chunk indexes, in log-time order:
 each chunk that holds a wanted channel is read and decompressed once, its
@@ -37,7 +38,8 @@ Message = tuple[str, str, bytes, int]
 
 @dataclass
 class FileRecovery:
-    """What was read from a file that has no summary (an unfinished recording).
+    """
+    What was read from a file that has no summary (an unfinished recording).
 
     Attributes
     ----------
@@ -50,6 +52,7 @@ class FileRecovery:
         complete record are ignored).
     error
         The reader's message at the point it stopped, if it did.
+
     """
 
     path: Path
@@ -67,10 +70,9 @@ class _McapFile:
     counts: dict[int, int] | None = None                                # channel id -> messages (statistics)
 
 
-
-
 class BagReader:
-    """A rosbag2 bag (directory with ``metadata.yaml``, or one ``.mcap`` file).
+    """
+    A rosbag2 bag (directory with ``metadata.yaml``, or one ``.mcap`` file).
 
     Parameters
     ----------
@@ -81,6 +83,7 @@ class BagReader:
     ------
     BagError
         If the path holds no ``.mcap`` file, or a file is not MCAP at all.
+
     """
 
     def __init__(self, path: str | os.PathLike) -> None:
@@ -117,7 +120,8 @@ class BagReader:
         return out
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[Message]:
-        """Iterate ``(topic, type_name, data, log_time_ns)`` in log-time order across files.
+        """
+        Iterate ``(topic, type_name, data, log_time_ns)`` in log-time order across files.
 
         Parameters
         ----------
@@ -128,6 +132,7 @@ class BagReader:
         ------
         tuple
             Topic name, ``pkg/msg/Type``, CDR bytes, log time [ns].
+
         """
         wanted = None if topics is None else set(topics)
         streams = [self._iter_file(i, f, wanted) for i, f in enumerate(self._files)]
@@ -139,7 +144,8 @@ class BagReader:
             yield item
 
     def message_count(self, topics: Iterable[str] | None = None) -> int:
-        """How many messages :meth:`messages` yields for ``topics`` (default: all).
+        """
+        How many messages :meth:`messages` yields for ``topics`` (default: all).
 
         From the files' statistics where they have a summary; a file without
         one (an unfinished recording) is read through.
@@ -156,7 +162,8 @@ class BagReader:
 
     @staticmethod
     def deserialize(type_name: str, data: bytes) -> Any:
-        """Turn CDR bytes into an rclpy message with ``rclpy.serialization``.
+        """
+        Turn CDR bytes into an rclpy message with ``rclpy.serialization``.
 
         Parameters
         ----------
@@ -169,6 +176,7 @@ class BagReader:
         -------
         object
             An instance of the rclpy message class.
+
         """
         from rclpy.serialization import deserialize_message
         return deserialize_message(data, message_class(type_name))
@@ -262,7 +270,8 @@ class BagReader:
                 yield log_time, index, msg
 
     def _iter_indexed(self, mf: _McapFile, wanted: set[str] | None) -> Iterator[tuple[int, Message]]:
-        """The messages of a file with chunk indexes, in (log time, chunk offset, position) order.
+        """
+        Yield the messages of a file with chunk indexes, in (log time, chunk offset, position) order.
 
         A chunk is read when the next message could come from it (its start time
         is not after the earliest message waiting), so memory holds the chunks
@@ -352,7 +361,8 @@ def _file_index(path: Path) -> tuple[int, str]:
 
 @functools.lru_cache(maxsize=None)
 def message_class(type_name: str) -> type:
-    """The rclpy message class of ``pkg/msg/Type`` (looked up once per type).
+    """
+    Return the rclpy message class of ``pkg/msg/Type`` (looked up once per type).
 
     Uses ``rosidl_runtime_py.utilities.get_message`` when installed, otherwise
     imports ``pkg.msg`` directly (the same thing it does).
@@ -361,6 +371,7 @@ def message_class(type_name: str) -> type:
     ------
     BagError
         If the package's Python messages are not importable.
+
     """
     try:
         from rosidl_runtime_py.utilities import get_message

@@ -1,4 +1,5 @@
-"""``ros2msg`` schema text and type hash of a message type, as rosbag2 Jazzy stores them.
+"""
+``ros2msg`` schema text and type hash of a message type, as rosbag2 Jazzy stores them.
 
 The format is the one of rosbag2's ``LocalMessageDefinitionSource::get_full_text``
 (``rosbag2_cpp/src/rosbag2_cpp/message_definitions/local_message_definition_source.cpp``,
@@ -39,7 +40,8 @@ _MAX_DEPTH = 50
 
 
 def split_type_name(type_name: str) -> tuple[str, str, str]:
-    """Split ``pkg/msg/Type`` (or ``pkg/Type``) into package, namespace and name.
+    """
+    Split ``pkg/msg/Type`` (or ``pkg/Type``) into package, namespace and name.
 
     Parameters
     ----------
@@ -55,6 +57,7 @@ def split_type_name(type_name: str) -> tuple[str, str, str]:
     ------
     BagError
         If the name is not of either form.
+
     """
     match = _TYPE_NAME.match(type_name)
     if not match:
@@ -101,7 +104,8 @@ def _dependencies(text: str, package: str) -> list[str]:
 
 @functools.lru_cache(maxsize=None)
 def message_definition(type_name: str) -> str:
-    """The complete ``ros2msg`` definition of a type, as rosbag2 Jazzy writes it.
+    """
+    Return the complete ``ros2msg`` definition of a type, as rosbag2 Jazzy writes it.
 
     Parameters
     ----------
@@ -118,6 +122,7 @@ def message_definition(type_name: str) -> str:
     ------
     BagError
         If a package or ``.msg`` file cannot be found.
+
     """
     seen: set[str] = set()
 
@@ -137,7 +142,8 @@ def message_definition(type_name: str) -> str:
 
 @functools.lru_cache(maxsize=None)
 def type_description_hash(type_name: str) -> str:
-    """The REP-2011 type hash (``RIHS01_<sha256>``) of a type, from its installed ``.json``.
+    """
+    Return the REP-2011 type hash (``RIHS01_<sha256>``) of a type, from its installed ``.json``.
 
     Parameters
     ----------
@@ -149,6 +155,7 @@ def type_description_hash(type_name: str) -> str:
     str
         The hash string rosbag2 stores as ``type_description_hash``, or ``""``
         if the package ships no type description (as rosbag2 does then).
+
     """
     try:
         path = _interface_file(type_name, ".json")

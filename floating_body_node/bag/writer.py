@@ -1,4 +1,5 @@
-"""A rosbag2-layout MCAP bag writer that survives a SIGKILL and a full disk.
+"""
+A rosbag2-layout MCAP bag writer that survives a SIGKILL and a full disk.
 
 On disk, as ``ros2 bag record -s mcap`` in Jazzy lays a bag out::
 
@@ -41,14 +42,21 @@ complete chunk, so what was already flushed stays readable, and
 
 Times are integer nanoseconds (``log_time_ns``), in any order (MCAP allows it).
 
+Records: every MCAP record is encoded here, with the layouts of :mod:`.mcap_layout`
+(https://mcap.dev/spec), in the order ``mcap.writer.Writer`` writes them: magic and
+Header; Schema and Channel records inside the chunk that holds their first
+messages; each Chunk followed by its MessageIndex records; the rosbag2 Metadata
+record; DataEnd; the summary (Schemas, Channels, Statistics, ChunkIndexes, an
+empty AttachmentIndex group, MetadataIndexes, then a SummaryOffset per group);
+Footer and magic.  The file is byte for byte what that Writer writes for the
+same messages and chunk boundaries (``test/test_bag_fast_path.py``).
+
 Speed: :meth:`BagWriter.write` encodes the Message record itself (one
 ``struct.pack`` into the open chunk's ``bytearray``) and keeps each channel's
 message index as a flat list; a closed chunk is compressed, ``crc32``-ed and
-written with its MessageIndex records here, and its ChunkIndex and statistics
-are handed to ``mcap.writer.Writer``, which writes the header, the Schema and
-Channel records and the summary.  The file is byte for byte what that Writer
-writes for the same chunks (``test/test_bag_fast_path.py``), at ~1 us a message
-of Python instead of ~6 us through ``Writer.add_message``.
+written with its MessageIndex records, and its ChunkIndex and counts are kept
+for the summary: ~1 us a message of Python instead of ~6 us through
+``Writer.add_message``.
 """
 
 from __future__ import annotations
@@ -67,8 +75,9 @@ import yaml
 
 from floating_body_node import __version__
 from floating_body_node.bag.errors import BagError
+from floating_body_node.bag import mcap_layout as rec
 from floating_body_node.bag.mcap_layout import (CHUNK_HEAD, INDEX_HEAD, MESSAGE_FIXED, MESSAGE_HEAD,
-                                                 OP_CHUNK, OP_MESSAGE, OP_MESSAGE_INDEX, U64)
+                                                OP_CHUNK, OP_MESSAGE, OP_MESSAGE_INDEX, U64)
 from floating_body_node.bag.schema import message_definition, type_description_hash
 
 __all__ = ["BagWriter", "default_qos_profiles", "METADATA_VERSION"]
@@ -85,17 +94,20 @@ _YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 # MCAP records written here rather than through mcap.writer.Writer.add_message, whose
 # per-message Python path (a Message dataclass, a RecordBuilder, a MessageIndex object)
-# cost ~15 us a message; their layouts are in .mcap_layout.
+# cost ~15 us a message, and which has no public way to append a chunk built elsewhere;
+# their layouts are in .mcap_layout.
 
 
 def default_qos_profiles() -> list[dict[str, Any]]:
-    """The offered QoS recorded when none is given: rclpy's default publisher profile.
+    """
+    Return the offered QoS recorded when none is given: rclpy's default publisher profile.
 
     Returns
     -------
     list of dict
         One profile (keep_last 10, reliable, volatile, automatic liveliness,
         infinite deadline/lifespan/lease) in rosbag2's version 9 form.
+
     """
     return [{
         "history": "keep_last",
@@ -241,7 +253,8 @@ class _Chunk:
 
 
 class BagWriter:
-    """Write a rosbag2 (Jazzy, MCAP storage) bag directory from serialized CDR messages.
+    """
+    Write a rosbag2 (Jazzy, MCAP storage) bag directory from serialized CDR messages.
 
     Parameters
     ----------
@@ -278,6 +291,7 @@ class BagWriter:
     >>> with BagWriter("run_01") as bag:                     # doctest: +SKIP
     ...     bag.add_topic("/vessel/point", "geometry_msgs/msg/PointStamped")
     ...     bag.write_message("/vessel/point", msg, log_time_ns=t_ns)
+
     """
 
     def __init__(self, directory: str | os.PathLike, *, storage_id: str = "mcap",
@@ -309,7 +323,7 @@ class BagWriter:
         self._last_flush = time.monotonic()
         self._prepare_directory()
         self._file: _File | None = None
-        self._mcap: Any = None
+        self._summary = rec.Summary()
         self._open_file()
         self._write_metadata()
         self._stop = threading.Event()
@@ -323,7 +337,8 @@ class BagWriter:
 
     def add_topic(self, name: str, type_name: str,
                   offered_qos_profiles: Sequence[Any] | None = None) -> None:
-        """Register a topic (a channel, and its type's schema if new).
+        """
+        Register a topic (a channel, and its type's schema if new).
 
         Parameters
         ----------
@@ -340,6 +355,7 @@ class BagWriter:
         BagError
             If the topic exists with another type, or the type's ``.msg``
             files cannot be found.
+
         """
         with self._lock:
             self._check_open()
@@ -358,7 +374,8 @@ class BagWriter:
 
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
-        """Write one serialized (CDR, with encapsulation header) message.
+        """
+        Write one serialized (CDR, with encapsulation header) message.
 
         Parameters
         ----------
@@ -377,6 +394,7 @@ class BagWriter:
         BagError
             For an unknown topic, a negative time, a write error (disk full),
             or a writer that is closed or failed earlier.
+
         """
         # The hot path: one struct.pack and two bytearray appends; the Message record
         # is encoded here and its index entry kept in the topic (see _write_chunk).
@@ -406,7 +424,7 @@ class BagWriter:
             index.append(log_time_ns)
             index.append(len(buffer))
             buffer += MESSAGE_HEAD.pack(OP_MESSAGE, MESSAGE_FIXED + len(data),
-                                         info.channel_id, 0, log_time_ns, publish_time_ns)
+                                        info.channel_id, 0, log_time_ns, publish_time_ns)
             buffer += data
             if chunk.count:
                 if log_time_ns < chunk.start:
@@ -422,7 +440,8 @@ class BagWriter:
                 self._guarded(self._commit_chunk)
 
     def write_message(self, topic: str, msg: Any, log_time_ns: int) -> None:
-        """Serialize an rclpy message with :func:`.cdr.serialize` and write it.
+        """
+        Serialize an rclpy message with :func:`.cdr.serialize` and write it.
 
         Parameters
         ----------
@@ -432,6 +451,7 @@ class BagWriter:
             An rclpy message of the topic's type.
         log_time_ns
             Receive time [ns].
+
         """
         from floating_body_node.bag.cdr import serialize
         self.write(topic, serialize(msg), log_time_ns)
@@ -443,7 +463,8 @@ class BagWriter:
             self._guarded(self._commit_chunk)
 
     def close(self) -> None:
-        """Finish the current file (summary, footer), write ``metadata.yaml``, stop.
+        """
+        Finish the current file (summary, footer), write ``metadata.yaml``, stop.
 
         After a failure the last file is left as it was cut back (no footer,
         every flushed chunk intact) and only ``metadata.yaml`` is rewritten.
@@ -475,7 +496,7 @@ class BagWriter:
 
     @property
     def relative_file_paths(self) -> list[str]:
-        """The ``.mcap`` files of the bag so far, relative to its directory."""
+        """List the ``.mcap`` files of the bag so far, relative to its directory."""
         return [f.path for f in self._files]
 
     def __enter__(self) -> "BagWriter":
@@ -549,69 +570,68 @@ class BagWriter:
         return min(starts)
 
     def _open_file(self) -> None:
-        import mcap
-        from mcap.writer import CompressionType, Writer
-
         name = f"{self.directory.name}_{len(self._files)}.mcap"
+        if self.compression == "zstd":
+            try:
+                import zstandard
+            except ImportError:
+                raise BagError("compression 'zstd' needs the zstandard package; install it "
+                               "(pip install zstandard) or use compression='none'") from None
+            # What mcap's Writer does per chunk (zstandard.compress, level 3).
+            self._compress = zstandard.ZstdCompressor(level=3).compress
+        elif self.compression == "lz4":
+            try:
+                import lz4.frame
+            except ImportError:
+                raise BagError("compression 'lz4' needs the lz4 package; install it "
+                               "(pip install lz4) or use compression='zstd'") from None
+            self._compress = lz4.frame.compress
         try:
             self._file = _File(self.directory / name)
         except OSError as exc:
             raise BagError(f"cannot create {self.directory / name} ({exc}); check the "
                            "directory and free space") from None
-        compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                       "none": CompressionType.NONE}[self.compression]
-        # The mcap Writer writes the header, the Schema and Channel records (into its
-        # chunk builder, from which _register moves them into the open chunk), the
-        # rosbag2 Metadata record and the summary.  Chunks and their message indexes
-        # are written by _write_chunk, which hands the Writer each chunk's ChunkIndex
-        # and statistics for the summary; its own threshold is set out of reach.
-        writer = Writer(self._file, chunk_size=2**62, compression=compression)
-        for member in ("_Writer__chunk_builder", "_Writer__chunk_indices",
-                       "_Writer__statistics"):
-            if not hasattr(writer, member):
-                raise BagError(f"mcap {mcap.__version__} has no Writer.{member}; install the "
-                               "mcap version in requirements (1.x)")
-        self._mcap = writer
         self._chunk = _Chunk()
-        if self.compression == "zstd":
-            import zstandard  # the mcap Writer checked that it is installed
-            # What mcap's Writer does per chunk (zstandard.compress, level 3), kept.
-            self._compress = zstandard.ZstdCompressor(level=3).compress
-        elif self.compression == "lz4":
-            import lz4.frame
-            self._compress = lz4.frame.compress
+        self._summary = rec.Summary()
         self._files.append(_FileStats(name))
         self._schema_ids = {}
-        writer.start(profile="ros2",
-                     library=f"floating_body_node {__version__} (mcap-python {mcap.__version__})")
+        self._file.write(rec.MAGIC + rec.header("ros2", f"floating_body_node {__version__}"))
         for topic in self._topics.values():
             self._register(topic)
         self._file.sync()
 
     def _register(self, topic: _Topic) -> None:
+        """
+        Give the topic a channel (and its type a schema) in the current file.
+
+        The Schema/Channel records go into the open chunk, ahead of their messages, and
+        into the summary.
+        """
+        summary = self._summary
         schema_id = self._schema_ids.get(topic.type_name)
         if schema_id is None:
-            schema_id = self._mcap.register_schema(
-                name=topic.type_name, encoding="ros2msg",
-                data=message_definition(topic.type_name).encode("utf-8"))
+            schema_id = len(summary.schemas) + 1
+            record = rec.schema(schema_id, topic.type_name, "ros2msg",
+                                message_definition(topic.type_name).encode("utf-8"))
+            summary.schemas.append(record)
+            self._chunk.buffer += record
             self._schema_ids[topic.type_name] = schema_id
-        topic.channel_id = self._mcap.register_channel(
-            topic=topic.name, message_encoding="cdr", schema_id=schema_id,
-            metadata={"offered_qos_profiles": topic.qos_yaml,
-                      "topic_type_hash": topic.type_hash})
-        # The Schema/Channel records go into the open chunk, ahead of their messages.
-        self._chunk.buffer += self._mcap._Writer__chunk_builder.end()
+        topic.channel_id = len(summary.channels) + 1
+        record = rec.channel(topic.channel_id, schema_id, topic.name, "cdr",
+                             {"offered_qos_profiles": topic.qos_yaml,
+                              "topic_type_hash": topic.type_hash})
+        summary.channels.append(record)
+        self._chunk.buffer += record
 
     def _write_chunk(self) -> None:
-        """Write the open chunk (if it holds a message) and its message indexes.
+        """
+        Write the open chunk (if it holds a message) and its message indexes.
 
         The same records, in the same order, as ``mcap.writer.Writer`` writes: the
         Chunk (compressed records, crc32 of the uncompressed ones), one MessageIndex
-        per channel in the order of its first message in the chunk; then the
-        ChunkIndex and the statistics are handed to the Writer for the summary.
+        per channel in the order of its first message in the chunk; then the chunk's
+        ChunkIndex and counts go into the summary.
         """
-        from mcap.records import ChunkIndex
-
         chunk = self._chunk
         if not chunk.count:
             return
@@ -623,41 +643,34 @@ class BagWriter:
         else:
             name, data = b"", records
         head = CHUNK_HEAD.pack(OP_CHUNK, 8 + 8 + 8 + 4 + 4 + len(name) + 8 + len(data),
-                                chunk.start, chunk.end, len(records), zlib.crc32(records),
-                                len(name))
+                               chunk.start, chunk.end, len(records), zlib.crc32(records),
+                               len(name))
         head += name + U64.pack(len(data))
         chunk_start = self._file.tell()
         chunk_length = len(head) + len(data)
         indexes = bytearray()
-        offsets = {}
+        offsets = []
         for topic in chunk.channels:
             entries = topic.index
-            offsets[topic.channel_id] = chunk_start + chunk_length + len(indexes)
+            offsets.append((topic.channel_id, chunk_start + chunk_length + len(indexes)))
             indexes += INDEX_HEAD.pack(OP_MESSAGE_INDEX, 2 + 4 + 8 * len(entries),
-                                        topic.channel_id, 8 * len(entries))
+                                       topic.channel_id, 8 * len(entries))
             indexes += struct.pack(f"<{len(entries)}Q", *entries)
         self._file.write(head)
         self._file.write(data)
         self._file.write(indexes)
         # Only a chunk that is on disk goes into the summary.
-        writer = self._mcap
-        writer._Writer__chunk_indices.append(ChunkIndex(
-            message_start_time=chunk.start, message_end_time=chunk.end,
-            chunk_start_offset=chunk_start, chunk_length=chunk_length,
-            message_index_offsets=offsets, message_index_length=len(indexes),
-            compression=name.decode(), compressed_size=len(data),
-            uncompressed_size=len(records)))
-        stats = writer._Writer__statistics
-        stats.message_start_time = (chunk.start if stats.message_count == 0
-                                    else min(stats.message_start_time, chunk.start))
-        stats.message_end_time = max(stats.message_end_time, chunk.end)
-        stats.message_count += chunk.count
-        stats.chunk_count += 1
+        summary = self._summary
+        summary.add_chunk(rec.chunk_index(chunk.start, chunk.end, chunk_start, chunk_length, offsets,
+                                          len(indexes), name.decode(), len(data), len(records)),
+                          chunk.count, chunk.start, chunk.end)
+        counts = summary.channel_message_counts
         for topic in chunk.channels:
-            stats.channel_message_counts[topic.channel_id] += topic.pending
+            counts[topic.channel_id] = counts.get(topic.channel_id, 0) + topic.pending
 
     def _commit_open_chunk(self) -> None:
-        """Write the open chunk, fsync, and count its messages as flushed.
+        """
+        Write the open chunk, fsync, and count its messages as flushed.
 
         A chunk without messages is not written and keeps its Schema/Channel
         records for the next one (as mcap's Writer does).
@@ -681,10 +694,24 @@ class BagWriter:
             self._write_metadata()
 
     def _finish_file(self) -> None:
+        """
+        Close the file's data section (the rosbag2 Metadata record), write its summary and footer.
+
+        The summary crc covers the summary section and the footer up to the crc; the data
+        section's crc is not computed (DataEnd 0), as mcap's Writer leaves it by default.
+        """
         self._commit_open_chunk()
-        self._mcap.add_metadata("rosbag2", {"ROS_DISTRO": ROS_DISTRO})
-        self._mcap.finish()
-        self._file.sync()
+        summary, file = self._summary, self._file
+        record = rec.metadata("rosbag2", {"ROS_DISTRO": ROS_DISTRO})
+        summary.metadata_indexes.append(rec.metadata_index(file.tell(), len(record), "rosbag2"))
+        summary.metadata_count += 1
+        file.write(record + rec.data_end())
+        summary_start = file.tell()
+        section, offset_start = summary.encode(summary_start)
+        head = rec.FOOTER_HEAD.pack(rec.OP_FOOTER, 8 + 8 + 4, summary_start, offset_start)
+        crc = zlib.crc32(head, zlib.crc32(section))
+        file.write(section + rec.footer(summary_start, offset_start, crc) + rec.MAGIC)
+        file.sync()
 
     def _rollover(self) -> None:
         self._finish_file()
@@ -763,4 +790,3 @@ class BagWriter:
                 pass
             raise BagError(f"cannot write {final} ({exc}); free space on that disk — the "
                            "previous metadata.yaml is left in place") from exc
-

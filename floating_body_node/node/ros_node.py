@@ -1,4 +1,5 @@
-"""The ``floating_body`` ROS 2 node: wave elevation in, motions, loads and predictions out, recorded.
+"""
+The ``floating_body`` ROS 2 node: wave elevation in, motions, loads and predictions out, recorded.
 
 ``ros2 run floating_body_node floating_body_node --ros-args --params-file config/params.yaml``
 (or ``.venv/bin/floating_body_node ...``).  The work is :class:`.pipeline.VesselPipeline`;
@@ -24,7 +25,6 @@ from typing import Any
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -61,7 +61,7 @@ def _message_class(type_name: str):
 
 
 def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
-    """The ROS parameter descriptor of a spec: description, type, range, read-only."""
+    """Return the ROS parameter descriptor of a spec: description, type, range, read-only."""
     d = ParameterDescriptor(name=spec.name, type=_ROS_TYPES[spec.kind], description=spec.description,
                             read_only=spec.read_only)
     if spec.kind == "float" and (spec.minimum is not None or spec.maximum is not None):
@@ -198,14 +198,15 @@ class FloatingBodyNode(Node):
             self.get_logger().warning(f"wave_elevation message refused: {self.pipeline.stream.stats.last_detail}",
                                       throttle_duration_sec=5.0)
             return
-        t_ns, z, frame = sample
+        t_ns, z, frame, x, y = sample
         early: list[str] = []
 
         def publish_now(topic: str, msg) -> None:
             self._output_publishers[topic].publish(msg)
             early.append(topic)
 
-        outgoing = self.pipeline.on_sample(t_ns, z, frame, arrival_ns=now, early=publish_now, wanted=self._wanted)
+        outgoing = self.pipeline.on_sample(t_ns, z, frame, arrival_ns=now, early=publish_now, wanted=self._wanted,
+                                           position=(x, y))
         self._publish(outgoing, now, published=len(early))
         if rejected.total() != before:
             st = self.pipeline.stream.stats
@@ -226,7 +227,8 @@ class FloatingBodyNode(Node):
         self.pipeline.prepare_next(self._wanted)       # the next sample's nowcast, summed ahead
 
     def _wanted(self, topic: str, stamp_ns: int) -> bool:
-        """Whether a sample's message on ``topic`` (relative) stamped ``stamp_ns`` has a taker.
+        """
+        Whether a sample's message on ``topic`` (relative) stamped ``stamp_ns`` has a taker.
 
         A subscriber matched now (the output QoS is volatile: one that matches
         later would not be sent it anyway), or the bag, which keeps one per
@@ -236,7 +238,8 @@ class FloatingBodyNode(Node):
                 or (self.recorder is not None and self.recorder.would_keep(self._resolved[topic], stamp_ns)))
 
     def _after_sample(self, job, send: bool, now_ns: int) -> None:
-        """A sample's background work, once its outputs had time to reach their subscribers.
+        """
+        Do a sample's background work, once its outputs had time to reach their subscribers.
 
         On two cores, a prediction (milliseconds) or the writer process woken
         by a batch, started at once, would compete with the subscribers taking
@@ -254,7 +257,7 @@ class FloatingBodyNode(Node):
             self._run_prediction(job, now_ns)
 
     def _on_prediction_result(self, messages, now_ns: int, seconds: float, lift_window) -> None:
-        """A prediction made by the prediction process (its reader thread): published and recorded."""
+        """Publish and record a prediction made by the prediction process (its reader thread)."""
         try:
             if messages:
                 t0 = time.perf_counter()
@@ -330,7 +333,8 @@ class FloatingBodyNode(Node):
 
 
 def spin(node: Node, executor: str) -> None:
-    """Run the node's callbacks until shutdown, with the executor the ``executor`` parameter names.
+    """
+    Run the node's callbacks until shutdown, with the executor the ``executor`` parameter names.
 
     rclpy's ``EventsExecutor`` (C++, experimental in Jazzy) takes a sample to
     its callback sooner than the Python ``SingleThreadedExecutor``, which
@@ -390,8 +394,10 @@ def main(args: list[str] | None = None) -> int:
             node.destroy_node()
         try:
             rclpy.try_shutdown()
-        except RCLError:
-            pass        # rclpy's own signal handler shut the context down meanwhile: nothing left to do
+        except RuntimeError:
+            # rclpy's own signal handler shut the context down meanwhile: nothing left to do.  rclpy
+            # raises its RCLError then, which it does not export publicly; RuntimeError is its base.
+            pass
     return code
 
 
