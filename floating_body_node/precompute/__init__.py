@@ -1,4 +1,5 @@
-"""Offline precompute: hull + mass + modes -> generalized matrices + hydrodynamic database.
+"""
+Offline precompute: hull + mass + modes -> generalized matrices + hydrodynamic database.
 
 This is the only layer that imports Capytaine (in :mod:`.bem`, lazily).
 """

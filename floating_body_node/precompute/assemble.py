@@ -13,7 +13,8 @@ from .bem import BemResult
 
 
 def build_database(case: Case, bem: BemResult, formulation: Formulation = "new") -> HydroDatabase:
-    """The database of ``case``: ``[M]``, ``[C] + [K]`` of all modes, ``A``, ``B``, ``F`` on the wetted ones.
+    """
+    Assemble the database of ``case``: ``[M]``, ``[C] + [K]`` of all modes, ``A``, ``B``, ``F`` on the wetted ones.
 
     The wetted modes are the BEM's (rigid, and the flexible hull modes); the
     pendulum has no wetted surface, so its rows and columns of ``A``, ``B``

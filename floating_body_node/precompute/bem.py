@@ -1,4 +1,7 @@
-"""Boundary-element run of the rigid modes (and flexible hull modes) with Capytaine 3.0 (the only
+"""
+Boundary-element run of the modes with Capytaine.
+
+Boundary-element run of the rigid modes (and flexible hull modes) with Capytaine 3.0 (the only
 module importing it).
 
 Flexible hull modes enter Capytaine as generalized dofs: arrays of the
@@ -63,7 +66,7 @@ class BemResult:
     section_froude_krylov: np.ndarray | None = None
 
     def section_arrays(self) -> dict:
-        """The ``section_*`` database keys (empty without sections); see :mod:`..core.database`."""
+        """Return the ``section_*`` database keys (empty without sections); see :mod:`..core.database`."""
         if self.section_x is None:
             return {}
         return {"section_x": self.section_x, "section_dof_names": np.array(self.dof_names, dtype=str),
@@ -120,7 +123,8 @@ def box_meshes(hull: BoxHull, panel_size: float, lid_depth: float, lid_inset: fl
 
 
 def _clear_solver_caches(engine) -> None:
-    """Free the influence matrices of the frequency just solved.
+    """
+    Free the influence matrices of the frequency just solved.
 
     The engine keeps the last matrices, and in Capytaine 3.0.0 the block-
     circulant matrices of symmetric meshes memoize their conversions in
@@ -142,7 +146,8 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
             omega: np.ndarray | None = None, progress: Callable[[int, int, float], None] | None = None,
             flexible_modes: Sequence[Mode] = (), sections: Sequence[float] = (),
             section_axis: tuple[float, float] = (0.0, 0.0)) -> BemResult:
-    """Solve the radiation and diffraction problems of the six rigid modes and of ``flexible_modes``.
+    """
+    Solve the radiation and diffraction problems of the six rigid modes and of ``flexible_modes``.
 
     Parameters
     ----------
@@ -172,6 +177,7 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
     Returns
     -------
     BemResult
+
     """
     import capytaine as cpt
     from capytaine.bem.airy_waves import froude_krylov_force
@@ -194,7 +200,7 @@ def run_bem(hull: BoxHull, centre_of_gravity, settings: BemSettings, *, rho: flo
     section_dofs = []
     for k, x_s in enumerate(sections):
         for q, field in enumerate(section_dof_arrays(x_s, section_axis, centres,
-                                                                np.asarray(hull_mesh.faces_normals))):
+                                                     np.asarray(hull_mesh.faces_normals))):
             name = f"section_{k}_{q}"
             body_dofs[name] = field
             section_dofs.append(name)

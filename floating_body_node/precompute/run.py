@@ -43,8 +43,12 @@ def _hydro_matches(case: Case, db) -> str | None:
 
 
 def default_sections(case: Case) -> list[float]:
-    """Sections of the sectional loads by default: none for a rigid case; else the stern, the quarter
-    lengths, midship and the bow (the ends check the force summation, which must vanish there)."""
+    """
+    Return the default sections of the sectional loads.
+
+    Sections of the sectional loads by default: none for a rigid case; else the stern, the quarter
+    lengths, midship and the bow (the ends check the force summation, which must vanish there).
+    """
     if case.structure is None:
         return []
     half = 0.5 * case.hull.length
@@ -55,8 +59,9 @@ def precompute(case_path: str | Path, output: str | Path, *, panel_size: float |
                omega_min: float | None = None, omega_max: float | None = None,
                omega_step: float | None = None, heading_step_deg: float | None = None,
                hydro_from: str | Path | None = None, formulation: Formulation = "new",
-               sections: Sequence[float] | None = None, quiet: bool = False) -> Path:
-    """Build the database of the case file ``case_path`` and write it to ``output``.
+               sections: Sequence[float] | None = None, quiet: bool = False, run_bem_with=None) -> Path:
+    """
+    Build the database of the case file ``case_path`` and write it to ``output``.
 
     The keyword overrides replace the case's ``bem`` settings (CI runs a
     coarse version this way).  With ``hydro_from``, the BEM coefficients of an
@@ -64,12 +69,13 @@ def precompute(case_path: str | Path, output: str | Path, *, panel_size: float |
     matrices are recomputed (a new payload or wire length needs no BEM run).
     ``sections`` [m] are the abscissae of the sectional loads of a case with a
     structure (:mod:`..core.sectional`); default the stern, quarter lengths,
-    midship and bow.
+    midship and bow.  ``run_bem_with``: a callable with the arguments of
+    :func:`.bem.run_bem` that solves instead of it (:class:`.parallel.DaskBem`).
     """
     case = load_case(case_path)
     check_equilibrium(case)
     overrides = {k: v for k, v in (("panel_size", panel_size), ("omega_min", omega_min),
-                                    ("omega_max", omega_max), ("omega_step", omega_step)) if v is not None}
+                                   ("omega_max", omega_max), ("omega_step", omega_step)) if v is not None}
     if panel_size is not None:
         overrides["lid_inset"] = 0.5 * panel_size
     if heading_step_deg is not None:
@@ -87,6 +93,7 @@ def precompute(case_path: str | Path, output: str | Path, *, panel_size: float |
         log(f"re-using the BEM coefficients of {hydro_from}")
     else:
         from .bem import run_bem
+        solve = run_bem if run_bem_with is None else run_bem_with
         log(f"BEM: {len(settings.omega)} frequencies x {len(settings.headings_deg)} headings, "
             f"panel size {settings.panel_size} m")
         t0 = time.perf_counter()
@@ -102,9 +109,9 @@ def precompute(case_path: str | Path, output: str | Path, *, panel_size: float |
             raise CaseError(f"{case_path}: sectional loads need a 'structure' section (the hull as a beam)")
         axis = case.structure.axis if case.structure is not None else (0.0, 0.0)
         try:
-            bem = run_bem(case.hull, case.centre_of_gravity, settings, rho=case.rho, g=case.g,
-                          progress=None if quiet else progress, flexible_modes=flexible,
-                          sections=sections, section_axis=axis)
+            bem = solve(case.hull, case.centre_of_gravity, settings, rho=case.rho, g=case.g,
+                        progress=None if quiet else progress, flexible_modes=flexible,
+                        sections=sections, section_axis=axis)
         except ValueError as exc:
             raise CaseError(f"{case_path}: {exc}") from None
         log(f"BEM done in {time.perf_counter() - t0:.1f} s, {bem.n_hull_panels} hull + "
