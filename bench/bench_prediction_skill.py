@@ -1,7 +1,9 @@
-"""Prediction skill of the node against the best linear predictor from the same elevation, side by side.
+"""
+Prediction skill of the node against the best linear predictor from the same elevation, side by side.
 
     .venv/bin/python bench/bench_prediction_skill.py [--case HS,TP,HEADING,SEED ...] [--hours H]
         [--step-change HS,TP] [--figure skill.png] [--params config/params.yaml]
+        [--probe NAME,X,Y ...] [--spreading S] [--compare-origin]
 
 Per case: a long-crested JONSWAP record (gamma 3.3) at the origin, the node's
 predictor fed with it as a replay feeds it (blocks, predictions every second
@@ -18,11 +20,21 @@ evaluated on the same prediction times.
 ``--step-change HS,TP``: the second half of each record is that sea instead
 (the first half's heading and seed + 1), cross-faded over 60 s; the skill is
 then also given for the predictions made 10 to 20 minutes after the change.
+
+``--probe NAME,X,Y`` (repeatable): the node sees these wave sensors instead of
+the elevation at the origin, as the node would take them (the one nearest the
+origin drives the vessel, the others are read ``wave_sensor_delay`` behind); the
+truth is still the response to the sea itself.  The best linear predictor is
+then the FIR from every sensor jointly (120 s each, refitted on 30 minutes).
+``--spreading S``: a short-crested sea (cos-2s about the heading), whose truth
+sums the database's excitation at the components' own directions.
+``--compare-origin``: also the node fed with the origin's elevation alone.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import platform
 import sys
 import time
@@ -33,6 +45,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from floating_body_node.core.excitation import excitation_filter  # noqa: E402
 from floating_body_node.core.waves import jonswap_components, sample  # noqa: E402
 from floating_body_node.node.parameters import defaults, load_parameter_file, merge  # noqa: E402
 from floating_body_node.node.pipeline import VesselPipeline  # noqa: E402
@@ -42,22 +55,54 @@ OUTPUTS = ("sway", "heave", "roll", "pitch", "yaw", "pendulum_alpha", "pendulum_
 HORIZONS = (5.0, 10.0, 20.0)
 WARM_S = 1800.0
 REF_TAPS, REF_WINDOW_S, REF_REFIT_S = 300, 1200, 300
+#: the best linear predictor from several sensors: taps per sensor and fit window [s]
+REF_TAPS_MULTI, REF_WINDOW_MULTI_S = 120, 1800
 
 
-def record(hs, tp, heading, seed, duration, dt, step_change=None):
-    comps = jonswap_components(hs, tp, 3.3, heading, seed, duration_hint=duration)
-    _, eta = sample(comps, 1 / dt, duration)
+def record(hs, tp, heading, seed, duration, dt, step_change=None, spreading=0.0, points=((0.0, 0.0),)):
+    """Return the sea's components (the first sea's) and its elevation at each of ``points`` (n_points, n_t)."""
+    comps = jonswap_components(hs, tp, 3.3, heading, seed, duration_hint=duration, spreading_s=spreading)
+    etas = np.array([sample(comps, 1 / dt, duration, x_m=x, y_m=y)[1] for x, y in points])
     if step_change is None:
-        return eta
+        return comps, etas
     hs2, tp2 = step_change
-    _, eta2 = sample(jonswap_components(hs2, tp2, 3.3, heading, seed + 1, duration_hint=duration), 1 / dt, duration)
-    t = np.arange(len(eta)) * dt
+    comps2 = jonswap_components(hs2, tp2, 3.3, heading, seed + 1, duration_hint=duration, spreading_s=spreading)
+    etas2 = np.array([sample(comps2, 1 / dt, duration, x_m=x, y_m=y)[1] for x, y in points])
+    t = np.arange(etas.shape[1]) * dt
     w = np.clip((t - duration / 2) / 60.0 + 0.5, 0.0, 1.0)
-    return (1 - w) * eta + w * eta2
+    return comps, (1 - w) * etas + w * etas2
 
 
-def node_predictions(pipe, eta):
-    """Predictions every second from WARM_S on: stamps (fine index), means and stds (n, points, outputs)."""
+def directional_truth(sim, comps, n_t, dt):
+    """
+    Return the exact response (n_t, ny) to a short-crested sea: each component's force at its own direction.
+
+    The force is linear in the complex amplitude between the database's headings (as the database is
+    read), each heading's share through that heading's excitation filter.
+    """
+    db = sim.db
+    heads = np.asarray(db.heading_deg, dtype=float)
+    beta = np.mod(comps.directions_deg, 360.0)
+    ext = np.concatenate([heads, [heads[0] + 360.0]])
+    upper = np.clip(np.searchsorted(ext, beta, side="right"), 1, len(heads))
+    w = (beta - ext[upper - 1]) / (ext[upper] - ext[upper - 1])
+    forces = np.zeros((n_t, sim.excitation.taps.shape[1]))
+    for i in range(len(heads)):
+        share = np.where(upper - 1 == i, 1 - w, 0.0) + np.where(upper % len(heads) == i, w, 0.0)
+        if not np.any(share > 0):
+            continue
+        part = dataclasses.replace(comps, amplitude=comps.amplitude * share, direction_deg=None)
+        eta_i = sample(part, 1 / dt, n_t * dt)[1][:n_t]
+        forces += excitation_filter(db, heads[i], dt).force(eta_i)
+    return sim.simulate_forces_fast(forces)
+
+
+def node_predictions(pipe, eta, aux=None):
+    """
+    Predictions every second from WARM_S on: stamps (fine index), means and stds (n, points, outputs).
+
+    ``aux`` (n_t, n_sensors): the other sensors' elevations as the predictor is given them.
+    """
     pred, dt = pipe.predictor, pipe.sim.dt
     k = int(round(1 / dt))
     warm = int(WARM_S / dt)
@@ -67,7 +112,7 @@ def node_predictions(pipe, eta):
         block = eta[lo:lo + 2400]
         marks = [i for i in range(len(block)) if lo + i >= warm and (lo + i) % k == 0
                  and lo + i + pred.m_total < len(eta)]
-        _, points = pred.advance(block, marks)
+        _, points = pred.advance(block, marks, None if aux is None else aux[lo:lo + 2400])
         for i, p in zip(marks, pred.predictions(points) if points else []):
             stamps.append(lo + i)
             means.append(p.mean)
@@ -76,22 +121,29 @@ def node_predictions(pipe, eta):
     return np.array(stamps), offsets, np.array(means), np.array(stds)
 
 
-def reference(eta, truth, stamps, dt, lead_steps, horizon_s):
-    """The least-squares FIR's predictions at ``stamps`` of every column of ``truth`` ``horizon_s`` ahead."""
+def reference(etas, truth, stamps, dt, lead_steps, horizon_s):
+    """
+    Return the least-squares FIR's predictions at ``stamps`` of every column of ``truth`` ``horizon_s`` ahead.
+
+    The FIR works from the sensors' elevations ``etas`` (n_sensors, n_t) jointly.
+    """
     k = int(round(1 / dt))
     h = int(round(horizon_s / dt))
-    coarse = eta[::k]
-    nc = len(coarse)
-    x = np.ones((nc, REF_TAPS + 1))
-    for j in range(REF_TAPS):
-        x[:, j] = 0.0
-        x[j:, j] = coarse[:nc - j]
+    etas = np.atleast_2d(etas)
+    taps, window = (REF_TAPS, REF_WINDOW_S) if len(etas) == 1 else (REF_TAPS_MULTI, REF_WINDOW_MULTI_S)
+    nc = len(etas[0][::k])
+    x = np.ones((nc, len(etas) * taps + 1))
+    for s_, eta in enumerate(etas):
+        coarse = eta[::k]
+        for j in range(taps):
+            x[:, s_ * taps + j] = 0.0
+            x[j:, s_ * taps + j] = coarse[:nc - j]
     out = np.full((len(stamps), truth.shape[1]), np.nan)
     ci = stamps // k
     for fit_at in range(int(WARM_S), nc, REF_REFIT_S):
         known = fit_at * k - lead_steps                      # the latest exact response the node knows
         hi = (known - h) // k
-        rows = np.arange(max(REF_TAPS, hi - REF_WINDOW_S), hi + 1)
+        rows = np.arange(max(taps, hi - window), hi + 1)
         w = np.linalg.lstsq(x[rows], truth[rows * k + h], rcond=None)[0]
         sel = (ci >= fit_at) & (ci < fit_at + REF_REFIT_S)
         out[sel] = x[ci[sel]] @ w
@@ -102,21 +154,65 @@ def skill(pred, true):
     return 1.0 - np.sqrt(np.mean((pred - true) ** 2)) / np.std(true)
 
 
-def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change):
+def fed(pipe, probes, etas):
+    """
+    Return the reference sensor's record and the others' as the node's pipeline gives them to its predictor.
+
+    The others' are ``wave_sensor_delay`` behind; the pipeline's predictor is set up for them.
+    """
+    ranges = [np.hypot(x, y) for _, x, y in probes]
+    ref = int(np.argmin(ranges))
+    _, x, y = probes[ref]
+    if (x, y) != (0.0, 0.0):
+        pipe.sim.set_sensor_position(x, y)
+        pipe.predictor.rebuild()
+    others = [i for i in range(len(probes)) if i != ref]
+    if not others or pipe.params["wave_sensor_order"] == 0:
+        return etas[ref], None
+    delay = int(round(pipe.params["wave_sensor_delay"] / pipe.sim.dt))
+    aux = np.full((etas.shape[1], len(others)), np.nan)
+    for j, i in enumerate(others):
+        pipe.predictor.add_sensor(probes[i][0])
+        aux[delay:, j] = etas[i, :etas.shape[1] - delay]
+    return etas[ref], aux
+
+
+def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change, probes=None, spreading=0.0,
+             compare_origin=False):
     p = dict(params, heading_deg=float(heading))
     pipe = VesselPipeline(p, database=db, radiation=radiation)
     sim, dt = pipe.sim, pipe.sim.dt
     duration = hours * 3600.0
-    eta = record(hs, tp, heading, seed, duration, dt, step_change)
-    truth_all = sim.simulate_elevation(eta, fast=True)
+    probes = probes or [("origin", 0.0, 0.0)]
+    points = [(0.0, 0.0)] + [(x, y) for _, x, y in probes]
+    comps, etas = record(hs, tp, heading, seed, duration, dt, step_change, spreading, points)
+    eta_origin, etas = etas[0], etas[1:]
+    eta_ref, aux = fed(pipe, probes, etas)
+    if spreading > 0:
+        if step_change is not None:
+            raise SystemExit("--spreading with --step-change is not supported")
+        truth_all = directional_truth(sim, comps, len(eta_origin), dt)
+    else:
+        # the node's own exact response: the whole-record run from its reference sensor (from the origin's
+        # record it differs only by what the records' starts leave in the lightly damped modes)
+        truth_all = sim.simulate_elevation(eta_ref, fast=True)
     t0 = time.perf_counter()
-    stamps, offsets, mean, std = node_predictions(pipe, eta)
+    stamps, offsets, mean, std = node_predictions(pipe, eta_ref, aux)
     node_s = time.perf_counter() - t0
+    origin_mean = None
+    if compare_origin:
+        alone = VesselPipeline(p, database=db, radiation=radiation)
+        _, _, origin_mean, _ = node_predictions(alone, eta_origin)
     cols = [sim.output_names.index(n) for n in OUTPUTS if n in sim.output_names]
     names = [sim.output_names[c] for c in cols]
     truth = truth_all[:, cols]
     steps = np.round(offsets / dt).astype(int)
-    result = {"names": names, "offsets": offsets, "node_s": node_s, "duration": duration}
+    result = {"names": names, "offsets": offsets, "node_s": node_s, "duration": duration,
+              "sensors": " + ".join(f"{n} ({x:g}, {y:g}) m" for n, x, y in probes),
+              "spreading": spreading}
+    # the exact response the best linear predictor trains on: as far behind as the node's confirmed state
+    # is when it reads the elevation at the origin
+    lead_steps = excitation_filter(db, float(heading), dt).n_lead
     # skill against horizon, both predictors, at every whole second; coverage at every point
     whole = [j for j, o in enumerate(offsets) if o > 0 and abs(o - round(o)) < 1e-9]
     windows = {"all": np.ones(len(stamps), bool)}
@@ -131,9 +227,12 @@ def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change):
             target = stamps[sel] + steps[j]
             true = truth[target]
             node_sk[a] = [skill(mean[sel, j, c], true[:, i]) for i, c in enumerate(cols)]
-            ref = reference(eta, truth, stamps, dt, sim.excitation.n_lead, offsets[j])[sel]
+            ref = reference(etas, truth, stamps, dt, lead_steps, offsets[j])[sel]
             ref_sk[a] = [skill(ref[:, i], true[:, i]) for i in range(len(cols))]
         result[label] = (offsets[whole], node_sk, ref_sk)
+        if origin_mean is not None and label == "all":
+            result["origin alone"] = np.array([[skill(origin_mean[sel, j, c], truth[stamps[sel] + steps[j], i])
+                                                for i, c in enumerate(cols)] for j in whole])
     cover = np.empty((len(offsets) - 1, len(cols)))
     for j in range(1, len(offsets)):
         err = mean[:, j, cols] - truth[stamps + steps[j]]
@@ -144,18 +243,25 @@ def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change):
 
 def report(case, res):
     hs, tp, heading, seed = case
-    print(f"\nHs {hs:g} m, Tp {tp:g} s, heading {heading:g} deg, seed {seed}: {res['duration'] / 3600:g} h, "
-          f"node predictions {res['node_s']:.0f} s")
+    sea = f", spreading s = {res['spreading']:g}" if res["spreading"] else ", long-crested"
+    print(f"\nHs {hs:g} m, Tp {tp:g} s, heading {heading:g} deg, seed {seed}{sea}: {res['duration'] / 3600:g} h, "
+          f"sensors {res['sensors']}, node predictions {res['node_s']:.0f} s")
+    alone = res.get("origin alone")
     for label in [k for k in res if isinstance(res[k], tuple)]:
         h, node_sk, ref_sk = res[label]
-        print(f"  skill ({label}): node / best linear at " + ", ".join(f"{x:g}" for x in HORIZONS) + " s")
+        extra = " (node from the origin alone)" if alone is not None and label == "all" else ""
+        print(f"  skill ({label}): node / best linear at " + ", ".join(f"{x:g}" for x in HORIZONS) + f" s{extra}")
         rows = [int(np.argmin(np.abs(h - x))) for x in HORIZONS]
-        worst = np.inf
+        worst, loss = np.inf, -np.inf
         for i, name in enumerate(res["names"]):
-            cells = "  ".join(f"{node_sk[r, i]:6.3f} / {ref_sk[r, i]:6.3f}" for r in rows)
+            cells = "  ".join(f"{node_sk[r, i]:6.3f} / {ref_sk[r, i]:6.3f}"
+                              + (f" ({alone[r, i]:6.3f})" if extra else "") for r in rows)
             worst = min(worst, min(node_sk[r, i] - ref_sk[r, i] for r in rows))
+            if extra:
+                loss = max(loss, max(alone[r, i] - node_sk[r, i] for r in rows))
             print(f"    {name:16s} {cells}")
-        print(f"    least (node - best linear): {worst:+.3f}")
+        print(f"    least (node - best linear): {worst:+.3f}"
+              + (f"; most (origin alone - node): {loss:+.3f}" if extra else ""))
     cov = res["coverage"]
     print(f"  +-2 sigma coverage over every point of the horizon: {100 * cov.min():.1f} to "
           f"{100 * cov.max():.1f} % (each output: "
@@ -189,13 +295,21 @@ def figure(path, cases, results):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument("--case", action="append", help="HS,TP,HEADING,SEED (repeatable)")
     ap.add_argument("--hours", type=float, default=2.0)
     ap.add_argument("--step-change", help="HS,TP of the second half of each record")
     ap.add_argument("--params", default=str(ROOT / "config" / "params.yaml"))
     ap.add_argument("--figure")
+    ap.add_argument("--probe", action="append", default=[], metavar="NAME,X,Y",
+                    help="a wave sensor the node sees (repeatable; default: the origin alone)")
+    ap.add_argument("--spreading", type=float, default=0.0, help="cos-2s spreading exponent (0: long-crested)")
+    ap.add_argument("--compare-origin", action="store_true", help="also the node from the origin's elevation alone")
     args = ap.parse_args(argv)
+    probes = []
+    for text in args.probe:
+        name, x, y = text.split(",")
+        probes.append((name, float(x), float(y)))
     cases = [tuple(float(v) for v in c.split(",")) for c in (args.case or ["2.5,8,90,1"])]
     cases = [(hs, tp, hd, int(sd)) for hs, tp, hd, sd in cases]
     step = None if not args.step_change else tuple(float(v) for v in args.step_change.split(","))
@@ -206,7 +320,8 @@ def main(argv=None) -> int:
           f"order {params['ar_order']}, window {params['ar_window']:g} s, refit {params['ar_refit_interval']:g} s")
     results = []
     for case in cases:
-        res = run_case(params, first.db, first.radiation, *case, args.hours, step)
+        res = run_case(params, first.db, first.radiation, *case, args.hours, step, probes, args.spreading,
+                       args.compare_origin)
         report(case, res)
         results.append(res)
     if args.figure:

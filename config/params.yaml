@@ -32,6 +32,10 @@ floating_body:
                                  # (0: not checked; play bags with --clock and use_sim_time:=true)
     reacquire_samples: 5         # consistent samples behind the stream re-acquire it (a sensor clock reset)
     elevation_frame: ""          # frame id the samples must carry ("" accepts any)
+    wave_reference_sensor: ""    # the sensor (frame id) that drives the vessel ("" = nearest the origin)
+    wave_sensor_order: 120       # wave forecast: coarse samples read back from each other sensor
+    wave_sensor_delay: 1.0       # other sensors are read this far behind the reference's latest sample [s]
+    wave_sensor_position_tolerance: 2.0  # a sensor that moves farther [m] starts anew there
     earth_frame: world           # frames of the outputs
     body_frame: vessel
     crane_tip_frame: crane_tip

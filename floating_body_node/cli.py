@@ -1,4 +1,5 @@
-"""The ``floating-body`` umbrella command: ``precompute``, ``rao``, ``waves``, ``replay``, ``play``, ``plot``.
+"""
+The ``floating-body`` umbrella command: ``precompute``, ``rao``, ``waves``, ``replay``, ``play``, ``plot``.
 
 Every subcommand turns a bad input into one clear error line and exit code 2.
 """
@@ -33,7 +34,7 @@ def _key_values(items: Sequence[str], what: str) -> dict[str, float]:
 
 
 def _params_damping(path: str, dof_names: Sequence[str]) -> dict[str, float]:
-    """The ``extra_damping`` list of a node parameter file, as {mode: value}."""
+    """Read the ``extra_damping`` list of a node parameter file, as {mode: value}."""
     import yaml
 
     try:
@@ -53,11 +54,14 @@ def _params_damping(path: str, dof_names: Sequence[str]) -> dict[str, float]:
 
 def _cmd_precompute(args: argparse.Namespace) -> int:
     from .precompute.run import precompute
-    precompute(args.case, args.output, panel_size=args.panel_size, omega_min=args.omega_min,
-               omega_max=args.omega_max, omega_step=args.omega_step,
-               heading_step_deg=args.heading_step, hydro_from=args.hydro_from,
-               formulation=args.formulation, sections=_floats(args.sections, "--sections"),
-               quiet=args.quiet)
+    options = dict(panel_size=args.panel_size, omega_min=args.omega_min, omega_max=args.omega_max,
+                   omega_step=args.omega_step, heading_step_deg=args.heading_step, hydro_from=args.hydro_from,
+                   formulation=args.formulation, sections=_floats(args.sections, "--sections"), quiet=args.quiet)
+    if args.workers is None and args.scheduler is None and len(args.case) == 1:
+        precompute(args.case[0], args.output, **options)
+    else:
+        from .precompute.parallel import precompute_on_dask
+        precompute_on_dask(args.case, args.output, workers=args.workers, scheduler=args.scheduler, **options)
     return 0
 
 
@@ -146,9 +150,14 @@ def _cmd_waves(args: argparse.Namespace) -> int:
     if len(kinds) != 1:
         raise FloatingBodyError("choose one of --regular, --jonswap or --csv FILE")
     kind = kinds[0]
+    probes = [wv.parse_probe(text) for text in args.probe]
+    if args.spreading and kind != "jonswap":
+        raise FloatingBodyError("--spreading applies to --jonswap only")
     if kind == "csv":
         if args.rate is not None or args.duration is not None:
             raise FloatingBodyError("--rate and --duration do not apply to --csv: the file's own times are used")
+        if probes:
+            raise FloatingBodyError("--probe does not apply to --csv: a measured record is where it was measured")
         record = wv.csv_record(args.csv)
     else:
         rate = 10.0 if args.rate is None else args.rate
@@ -157,12 +166,14 @@ def _cmd_waves(args: argparse.Namespace) -> int:
             missing = [o for o, v in (("--amplitude", args.amplitude), ("--omega", args.omega)) if v is None]
             if missing:
                 raise FloatingBodyError(f"--regular needs {' and '.join(missing)}")
-            record = wv.regular_record(args.amplitude, args.omega, args.heading, rate, duration)
+            record = wv.regular_record(args.amplitude, args.omega, args.heading, rate, duration, probes=probes,
+                                       depth_m=args.depth)
         else:
             missing = [o for o, v in (("--hs", args.hs), ("--tp", args.tp)) if v is None]
             if missing:
                 raise FloatingBodyError(f"--jonswap needs {' and '.join(missing)}")
-            record = wv.jonswap_record(args.hs, args.tp, args.gamma, args.seed, args.heading, rate, duration)
+            record = wv.jonswap_record(args.hs, args.tp, args.gamma, args.seed, args.heading, rate, duration,
+                                       probes=probes, spreading_s=args.spreading, depth_m=args.depth)
         record.settings.update({"rate_hz": repr(float(rate)), "duration_s": repr(float(duration))})
     if args.ramp:
         record = wv.ramp_in(record, args.ramp)
@@ -192,8 +203,13 @@ def _cmd_play(args: argparse.Namespace) -> int:
     return main_play(args)
 
 
+def _cmd_operability(args: argparse.Namespace) -> int:
+    from .operability.command import run_command
+    return run_command(args, _overrides(args.set))
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``floating-body``."""
+    """Build the argument parser of ``floating-body``."""
     parser = argparse.ArgumentParser(
         prog="floating-body",
         description="Floating body: precompute a vessel database, RAOs, wave bags, bag replay through the node's "
@@ -201,8 +217,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("precompute", help="case YAML -> hydrodynamic database (.npz), runs Capytaine")
-    p.add_argument("case", help="case file, e.g. config/crane_barge.yaml")
-    p.add_argument("--output", "-o", required=True, help="database file to write (.npz)")
+    p.add_argument("case", nargs="+", help="case file, e.g. config/crane_barge.yaml (several: loading conditions, "
+                                           "on Dask, each database OUTPUT/<case name>.npz)")
+    p.add_argument("--output", "-o", required=True, help="database file to write (.npz); a directory for several cases")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="solve the frequencies as tasks on a Dask LocalCluster of N "
+                                                   "workers (default: serial, in this process)")
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="... on an existing Dask cluster")
     p.add_argument("--panel-size", type=float, help="override bem.panel_size [m]")
     p.add_argument("--omega-min", type=float, help="override bem.omega_min [rad/s]")
     p.add_argument("--omega-max", type=float, help="override bem.omega_max [rad/s]")
@@ -277,6 +298,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fade the record in over its first SECONDS (a smooth start rings the lightly damped "
                         "modes far less; default 0)")
     p.add_argument("--frame", default="world", help="header.frame_id of the samples (default world)")
+    p.add_argument("--probe", action="append", default=[], metavar="NAME,X,Y[,RATE]",
+                   help="a wave sensor named NAME at (X, Y) [m] in the earth frame (x forward, y to port), sampled "
+                        "at RATE [Hz] (default --rate); repeatable; given, the bag holds these sensors only")
+    p.add_argument("--spreading", type=float, default=0.0, metavar="S",
+                   help="short-crested sea: cos-2s directional spreading exponent about --heading (default 0: "
+                        "long-crested)")
+    p.add_argument("--depth", type=float, default=float("inf"),
+                   help="water depth [m] for the dispersion to the probes (default inf: deep water, as the "
+                        "bundled database)")
     p.set_defaults(func=_cmd_waves)
 
     p = sub.add_parser("play", help="publish a bag's messages with their recorded timing (and /clock)",
@@ -299,6 +329,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--window", metavar="START,END",
                    help="time-series window [s from the start of the bag] (default: 120 s after the warm-up)")
     p.set_defaults(func=_cmd_plot)
+
+    from .operability.command import add_arguments as operability_arguments
+    p = sub.add_parser("operability", help="operability table over sea states, headings and cranes, on Dask",
+                       description="Frequency-domain statistics and time-domain lift windows of every case of an "
+                                   "Hs x Tp x heading x crane grid (docs/operability.md).")
+    operability_arguments(p)
+    p.set_defaults(func=_cmd_operability)
     return parser
 
 

@@ -1,4 +1,5 @@
-"""Replay: the bundled bags replay to their bundled outputs; a regular-wave bag matches the `rao` command.
+"""
+Replay: the bundled bags replay to their bundled outputs; a regular-wave bag matches the `rao` command.
 
 Both read the bags back with the independent ``rosbags`` reader.
 """
@@ -13,7 +14,7 @@ import pytest
 from conftest import ROOT
 
 BAGS = ROOT / "bags"
-BUNDLED = ("regular_beam", "jonswap_beam", "jonswap_quartering")
+BUNDLED = ("regular_beam", "jonswap_beam", "jonswap_quartering", "jonswap_beam_buoy")
 PARAMS = ROOT / "config" / "params.yaml"
 
 
@@ -29,7 +30,7 @@ def read_all(path: Path) -> dict[str, list]:
 
 
 def decode(path: Path, topic: str) -> list:
-    """The messages of one topic, deserialized by rosbags."""
+    """Read the messages of one topic, deserialized by rosbags."""
     from rosbags.highlevel import AnyReader
 
     with AnyReader([path]) as reader:

@@ -1,4 +1,5 @@
-"""A live stream of wave-elevation samples onto the simulator's time grid: checks, resampling, gaps.
+"""
+A live stream of wave-elevation samples onto the simulator's time grid: checks, resampling, gaps.
 
 Samples arrive with their own stamps and rate (a wave probe at 10 Hz, a radar
 at 2 Hz, a replayed bag); the simulator steps on a fixed grid
@@ -45,7 +46,8 @@ __all__ = ["ElevationStream", "StreamUpdate", "Rejection", "InputStatistics"]
 
 @dataclass(frozen=True)
 class StreamUpdate:
-    """What one sample did: new grid points (times [ns], elevations [m]), or why it was refused.
+    """
+    What one sample did: new grid points (times [ns], elevations [m]), or why it was refused.
 
     ``sample_ns`` is the accepted sample's own stamp (None if refused); the
     grid points are those after the previous sample up to it (none if it fell
@@ -62,7 +64,8 @@ class StreamUpdate:
 
 
 class ElevationStream:
-    """Checks elevation samples and resamples them onto the grid ``t_0 + k dt``.
+    """
+    Checks elevation samples and resamples them onto the grid ``t_0 + k dt``.
 
     Parameters
     ----------
@@ -77,6 +80,7 @@ class ElevationStream:
         The frame id a sample must carry ("" accepts any; an empty frame id is always accepted).
     stamp_tolerance_s, reacquire_samples
         The stamp rules of :class:`.input_checks.StampRules`.
+
     """
 
     def __init__(self, dt: float, *, gap_bridge_s: float = 2.0, max_elevation_m: float = 20.0,
@@ -109,7 +113,7 @@ class ElevationStream:
 
     def configure(self, *, gap_bridge_s: float, max_elevation_m: float, stamp_tolerance_s: float,
                   reacquire_samples: int) -> None:
-        """New settings (a parameter change), the stream's state kept."""
+        """Apply new settings (a parameter change), keeping the stream's state."""
         self.rules.configure(stamp_tolerance_s=stamp_tolerance_s, gap_bridge_s=gap_bridge_s,
                              reacquire_samples=reacquire_samples)
         self.max_elevation_m = float(max_elevation_m)
@@ -120,8 +124,12 @@ class ElevationStream:
             raise FloatingBodyError(f"max elevation must be positive [m], found {self.max_elevation_m}")
 
     def refuse(self, reason: Rejection, detail: str = "", arrival_ns: int | None = None) -> StreamUpdate:
-        """Count a refused message (``arrival_ns``: its arrival, if not counted yet; the caller's for one
-        refused before it became a sample: undecodable, an invalid stamp)."""
+        """
+        Count a refused message.
+
+        ``arrival_ns`` is its arrival, if not counted yet; the caller's for one refused before it became a
+        sample: undecodable, an invalid stamp.
+        """
         if arrival_ns is not None:
             self._arrivals.append(arrival_ns)
         return StreamUpdate(rejected=self.rules.refuse(reason, detail))
@@ -156,7 +164,7 @@ class ElevationStream:
         return ordered[len(ordered) // 2] * 1e-9
 
     def arrival_rate_hz(self, now_ns: int, window_s: float = 5.0) -> float:
-        """Samples received (accepted or not) per second over the last ``window_s`` of ``now_ns``."""
+        """Return the samples received (accepted or not) per second over the last ``window_s`` of ``now_ns``."""
         lo = now_ns - int(window_s * 1e9)
         return sum(1 for t in self._arrivals if t >= lo) / window_s
 

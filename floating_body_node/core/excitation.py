@@ -1,4 +1,5 @@
-"""Wave excitation from the elevation at the origin: a non-causal impulse response, as a FIR filter.
+"""
+Wave excitation from the measured elevation (at the origin, or at a sensor): an impulse response, as a FIR filter.
 
 The excitation per metre of wave amplitude ``F(omega)`` (database, heading
 ``beta``) is the transfer function from the elevation at the origin ``eta(t)``
@@ -26,6 +27,11 @@ sample, and what it reports for *now* is a prediction over ``lead_time`` from
 that state, with the elevation ahead taken from a forecast (a wave radar's, or
 the autoregressive one of :mod:`.forecast`), and its uncertainty.
 
+Measured elsewhere (a wave buoy at ``(x, y)``, :mod:`.wave_sensors`), the
+elevation reaches the origin after travelling ``s = x cos(beta) + y sin(beta)``
+along the waves, so the transfer is ``F(omega) exp(-i k s)`` and the filter's
+support moves by the group delay ``-s / c_g``: later for a buoy upwave.
+
 Discrete taps are ``taps[k] = h((k - n_lead) dt) dt`` for ``k = 0 .. n_taps - 1``,
 so that ``F[n] = sum_k taps[k] eta[n + n_lead - k]``; arrays are (time, mode).
 """
@@ -39,6 +45,7 @@ from scipy.interpolate import CubicSpline
 
 from .database import HydroDatabase
 from .errors import FloatingBodyError
+from .wave_sensors import along_waves_m, wavenumber
 
 
 @dataclass(frozen=True)
@@ -49,6 +56,7 @@ class ExcitationFilter:
     taps: np.ndarray          # (n_taps, N)
     n_lead: int
     heading_deg: float
+    shift_m: float = 0.0      # where the elevation is measured, along the waves from the origin [m]
 
     @property
     def lead_time(self) -> float:
@@ -66,7 +74,8 @@ class ExcitationFilter:
         return np.exp(1j * np.outer(np.atleast_1d(omega), lags)) @ self.taps
 
     def force(self, eta: np.ndarray) -> np.ndarray:
-        """Excitation (n_t, N) of a whole elevation record ``eta`` (n_t,) sampled at ``dt``.
+        """
+        Excitation (n_t, N) of a whole elevation record ``eta`` (n_t,) sampled at ``dt``.
 
         Every sample sees the elevation ahead of it (hindcast).  Before the first
         and after the last sample the elevation is taken as zero.  Modes the
@@ -89,9 +98,10 @@ def _taper(omega: np.ndarray, omega_start: float, omega_end: float) -> np.ndarra
     return 0.5 * (1.0 + np.cos(np.pi * x))
 
 
-def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, taper_start: float = 0.7
-                     ) -> np.ndarray:
-    """Impulse response ``h(tau)`` (n_tau, N) of the excitation ``force`` (n_omega, N) given on ``omega``.
+def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, taper_start: float = 0.7,
+                     phase_factor=None) -> np.ndarray:
+    """
+    Impulse response ``h(tau)`` (n_tau, N) of the excitation ``force`` (n_omega, N) given on ``omega``.
 
     ``F`` is extended linearly to ``omega = 0`` and tapered by a raised cosine
     from ``taper_start * omega_max`` to ``omega_max``; the integral uses a fine
@@ -104,6 +114,11 @@ def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, tape
     tails kept the support at its 60 s limit at every heading but beam; the
     spline's (continuous slope) end within 32 s at 135 deg and 39 s in head
     seas.  At the database frequencies both equal ``F``.
+
+    ``phase_factor(omega)`` (optional) multiplies ``F`` on the fine grid, after
+    the interpolation: a propagation factor ``exp(-i k s)`` turns by
+    ``2 omega s / g`` per rad/s (1.8 rad per database step at 3 rad/s, 150 m
+    away), far too fast to interpolate, while ``F`` itself is smooth.
     """
     omega = np.asarray(omega, dtype=float)
     d_omega = min(0.25 * np.min(np.diff(omega)), 0.005)
@@ -114,6 +129,8 @@ def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, tape
     ext_force = np.concatenate([f0[None], force])
     fine = CubicSpline(ext_omega, ext_force, axis=0)(grid)
     fine *= _taper(grid, taper_start * omega[-1], omega[-1])[:, None]
+    if phase_factor is not None:
+        fine *= phase_factor(grid)[:, None]
     weights = np.full(len(grid), d_omega)
     weights[0] = weights[-1] = 0.5 * d_omega
     kernel = np.exp(-1j * np.outer(tau, grid)) * weights
@@ -131,8 +148,16 @@ def _window(n_lead: int, n_lag: int) -> np.ndarray:
 
 def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, tolerance: float = 2e-3,
                       max_time: float = 60.0, extra: np.ndarray | None = None,
-                      extra_scale: np.ndarray | None = None) -> ExcitationFilter:
-    """Design the FIR excitation filter of ``db`` at ``heading_deg`` for the time step ``dt`` [s].
+                      extra_scale: np.ndarray | None = None, sensor_x_m: float = 0.0,
+                      sensor_y_m: float = 0.0) -> ExcitationFilter:
+    """
+    Design the FIR excitation filter of ``db`` at ``heading_deg`` for the time step ``dt`` [s].
+
+    The filter takes the elevation measured at ``(sensor_x_m, sensor_y_m)``
+    (default the origin) to the forces: ``F(omega) exp(-i k s)``, ``s`` the
+    sensor's distance along the waves and ``k`` the wavenumber at the
+    database's water depth (:mod:`.wave_sensors`).  Its support may then reach
+    ``|s| / c_g`` beyond ``max_time`` (the group delay at the top of the band).
 
     The support ``[-lead, lag]`` is the shortest (lead first, then lag) whose
     frequency response matches ``F(omega)`` on the database frequencies up to
@@ -162,11 +187,20 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, toler
     # seas) carries only BEM round-off; it must not set the support.
     active = np.max(np.abs(force), axis=0) > 1e-6 * np.where(scale > 0, scale, 1.0)
     force = np.where(active, force, 0.0)
+    shift = along_waves_m(sensor_x_m, sensor_y_m, heading_deg)
+
+    def shifted(w: np.ndarray) -> np.ndarray:
+        return np.exp(-1j * wavenumber(w, db.water_depth, db.g) * shift)
+
+    phase_factor = None if shift == 0.0 else shifted
+    if shift != 0.0:
+        # the group delay |s| / c_g is at most 2 omega |s| / g (deep water; shallower water is faster)
+        max_time += 2.0 * db.omega[-1] * abs(shift) / db.g
     n_max = int(np.ceil(max_time / dt))
     tau = np.arange(-n_max, n_max + 1) * dt
-    h = impulse_response(db.omega, force, tau)
+    h = impulse_response(db.omega, force, tau, phase_factor=phase_factor)
     band = db.omega <= 0.7 * db.omega[-1]
-    target = force[band]
+    target = force[band] if phase_factor is None else force[band] * phase_factor(db.omega[band])[:, None]
     # the tolerance is on each force's scale over all headings: a force this heading barely
     # excites (the horizontal bending of a free-free hull in beam seas, a residual of its end
     # walls) would otherwise set the support by its own relative error, for no effect on the motions
@@ -190,4 +224,5 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, toler
     n_lead = shortest(lambda n: error(n, n_max))
     n_lag = shortest(lambda n: error(n_lead, n))
     taps = h[n_max - n_lead:n_max + n_lag + 1] * _window(n_lead, n_lag)[:, None] * dt
-    return ExcitationFilter(dt=float(dt), taps=taps, n_lead=int(n_lead), heading_deg=float(heading_deg))
+    return ExcitationFilter(dt=float(dt), taps=taps, n_lead=int(n_lead), heading_deg=float(heading_deg),
+                            shift_m=shift)

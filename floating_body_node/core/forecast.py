@@ -1,4 +1,5 @@
-"""Autoregressive forecast of the wave elevation at the origin, with its error structure.
+"""
+Autoregressive forecast of the wave elevation at the origin, with its error structure.
 
 The elevation is sampled finely (``dt``, 0.05 s) but changes over seconds, so
 the AR(p) model is fitted on a coarse grid of step ``step_s`` (default 1 s)
@@ -42,10 +43,13 @@ _STENCIL_AHEAD = 3
 
 
 def _lagrange_stencil(n_fine: int, step: int, n_back: int) -> tuple[np.ndarray, np.ndarray]:
-    """Lagrange interpolation of the fine offsets ``1 .. n_fine`` from grid values every ``step`` fine
-    steps: per fine offset, the grid offsets of its stencil (``n_back`` before its interval, 3 after),
+    """
+    Lagrange interpolation of the fine offsets ``1 .. n_fine`` from grid values every ``step`` fine steps.
+
+    Per fine offset: the grid offsets of its stencil (``n_back`` before its interval, 3 after),
     shifted by ``n_back`` to index values that start at grid offset ``-n_back``, and their weights;
-    (n_fine, n_back + 4) each."""
+    (n_fine, n_back + 4) each.
+    """
     grid = np.arange(-n_back, _STENCIL_AHEAD + 1)
     i, r = np.divmod(np.arange(1, n_fine + 1), step)
     w = r / step
@@ -64,17 +68,26 @@ class _CoarseState:
     k: int
     fit_result: object
 
-    def coarse_state(self, history: np.ndarray) -> np.ndarray:
-        """The last ``order`` coarse samples of the fine ``history``, newest first, mean removed."""
-        p, k = self.order, self.k
+    def coarse_state(self, history: np.ndarray, aux: np.ndarray | None = None) -> np.ndarray:
+        """
+        Return the last ``order`` coarse samples of the fine ``history``, newest first, mean removed.
+
+        They are followed by those of the other sensors the fit uses (``aux`` (n_slots, n) at the same
+        steps; see :class:`DirectFit`).
+        """
+        p, k, fit = self.order, self.k, self.fit_result
         recent = np.asarray(history, dtype=float)[::-1][::k][:p]
         if len(recent) < p:
-            recent = np.concatenate([recent, np.full(p - len(recent), self.fit_result.mean)])
-        return recent - self.fit_result.mean
+            recent = np.concatenate([recent, np.full(p - len(recent), fit.mean)])
+        parts = [recent - fit.mean]
+        for slot, m in zip(getattr(fit, "aux", ()), getattr(fit, "aux_means", ())):
+            other = np.asarray(aux[slot], dtype=float)[::-1][::k][:fit.aux_order]
+            parts.append(np.concatenate([other, np.full(fit.aux_order - len(other), np.nan)]) - m)
+        return np.concatenate(parts)
 
-    def forecast(self, history: np.ndarray, n_fine: int) -> np.ndarray:
-        """The next ``n_fine`` fine samples after the end of ``history``."""
-        return self.forecast_weights(n_fine) @ self.coarse_state(history) + self.fit_result.mean
+    def forecast(self, history: np.ndarray, n_fine: int, aux: np.ndarray | None = None) -> np.ndarray:
+        """Forecast the next ``n_fine`` fine samples after the end of ``history`` (and ``aux``, the other sensors')."""
+        return self.forecast_weights(n_fine) @ self.coarse_state(history, aux) + self.fit_result.mean
 
 
 @dataclass(frozen=True)
@@ -93,7 +106,8 @@ class ArFit:
 
 
 class ArForecaster(_CoarseState):
-    """AR(p) elevation forecaster on a coarse grid.
+    """
+    AR(p) elevation forecaster on a coarse grid.
 
     Parameters
     ----------
@@ -105,6 +119,7 @@ class ArForecaster(_CoarseState):
         Coarse step [s]; rounded to a whole number of fine steps.
     window_s
         Length of the history used for a fit [s].
+
     """
 
     def __init__(self, dt: float, order: int = 24, step_s: float = 1.0, window_s: float = 600.0) -> None:
@@ -142,7 +157,7 @@ class ArForecaster(_CoarseState):
         self.fit_result = None
 
     def clone(self) -> "ArForecaster":
-        """A copy whose fits leave this one as it is."""
+        """Return a copy whose fits leave this one as it is."""
         return copy.copy(self)
 
     def fit(self, history: np.ndarray, count: int | None = None) -> ArFit | None:
@@ -186,7 +201,8 @@ class ArForecaster(_CoarseState):
         return cache[n_fine]
 
     def _stencil_of(self, n_fine: int) -> tuple[np.ndarray, np.ndarray, int]:
-        """Interpolation of the fine offsets ``1 .. n_fine`` from the coarse values around them.
+        """
+        Interpolation of the fine offsets ``1 .. n_fine`` from the coarse values around them.
 
         Returns, per fine offset, the coarse offsets of its stencil (n_fine, n_st)
         (shifted by ``n_back`` so that they index an array starting at coarse
@@ -196,7 +212,8 @@ class ArForecaster(_CoarseState):
         return (*_lagrange_stencil(n_fine, self.k, n_back), n_back)
 
     def forecast_weights(self, n_fine: int) -> np.ndarray:
-        """Linear map (n_fine, p) from the coarse state to the next ``n_fine`` fine samples.
+        """
+        Linear map (n_fine, p) from the coarse state to the next ``n_fine`` fine samples.
 
         The coarse state is the last ``p`` coarse samples, newest first
         (:meth:`coarse_state`), with the fitted mean removed.
@@ -215,8 +232,11 @@ class ArForecaster(_CoarseState):
         return np.einsum("so,sop->sp", weights, values[index])
 
     def error_patterns(self, n_fine: int) -> np.ndarray:
-        """Fine-grid forecast errors (n_fine, n_innovations) of the independent innovations at each
-        coarse step ahead, each of its standard deviation ``sigma``."""
+        """
+        Fine-grid forecast errors (n_fine, n_innovations) of the independent innovations at each coarse step ahead.
+
+        Each innovation is of its standard deviation ``sigma``.
+        """
         base = self.error_pattern(n_fine)
         n_q = -(-n_fine // self.k)
         out = np.zeros((n_fine, n_q))
@@ -246,36 +266,55 @@ SCORE_SPAN_S = 600.0
 LIMIT_STD = 6.0
 
 
+#: A sensor besides the reference enters a fit if its regressors are known at this share of the fit's
+#: origins and at the latest one (a buoy that stopped or moved leaves the fits at the next refit).
+AUX_MIN_SHARE = 0.5
+
+
 @dataclass(frozen=True)
 class DirectFit:
-    """A fitted direct multi-step predictor.
+    """
+    A fitted direct multi-step predictor.
 
     ``weights[i] @ state`` is the forecast of the elevation at the ``i``-th target
-    offset of :attr:`DirectForecaster.target_offsets` from the coarse state (the last
-    ``order`` coarse samples, newest first, ``mean`` removed); ``factor`` (n_targets,
-    n_components) is a square root of the covariance of those forecast errors [m^2]
-    (``factor @ factor.T``), its negligible directions dropped.
+    offset of :attr:`DirectForecaster.target_offsets` from the coarse state: the last
+    ``order`` coarse samples of the reference, newest first, ``mean`` removed, then
+    for each sensor of ``aux`` (its slot) its last ``aux_order`` coarse samples,
+    newest first, its ``aux_means`` removed (:mod:`.wave_sensors`); ``factor``
+    (n_targets, n_components) is a square root of the covariance of those forecast
+    errors [m^2] (``factor @ factor.T``), its negligible directions dropped.
     """
 
-    weights: np.ndarray         # (n_targets, order)
+    weights: np.ndarray         # (n_targets, order + len(aux) * aux_order)
     factor: np.ndarray          # (n_targets, n_components)
     mean: float                 # removed before fitting [m]
     n_samples: int              # rows (forecast origins) used
-    order_used: int             # columns of ``weights`` not zero (the order a short history allows)
+    order_used: int             # columns of the reference's block not zero (the order a short history allows)
     cutoff: float = 0.0         # the singular-value cut-off of the candidate chosen (:data:`CUTOFFS`)
     limit: float = np.inf       # [m] a forecast further from ``mean`` is not trusted
-    fallback: "DirectFit | None" = None    # the most cautious candidate, for a state not trusted
+    fallback: "DirectFit | None" = None    # the most cautious reference-only candidate, for a state not trusted
+    aux: tuple[int, ...] = ()   # the slots of the other sensors whose pasts are regressors
+    aux_order: int = 0          # coarse samples of each
+    aux_means: tuple[float, ...] = ()     # [m]
+    interpolation_var: float = 0.0        # [m^2] mean square error of the fine samples between targets
 
     def trusted(self, states: np.ndarray) -> np.ndarray:
-        """Whether the forecasts from ``states`` (n, order) stay within ``limit`` (checked on every
-        eighth target: the forecasts are smooth over the targets)."""
+        """
+        Whether the forecasts from ``states`` (n, n_state) are known and stay within ``limit``.
+
+        Known: every sensor's samples are there; ``limit`` is checked on every eighth target (the
+        forecasts are smooth over the targets).
+        """
         if self.fallback is None:
             return np.ones(len(states), dtype=bool)
-        return np.all(np.abs(states @ self.weights[::8].T) <= self.limit, axis=1)
+        finite = np.isfinite(states).all(axis=1)
+        near = np.all(np.abs(np.where(finite[:, None], states, 0.0) @ self.weights[::8].T) <= self.limit, axis=1)
+        return finite & near
 
 
 class DirectForecaster(_CoarseState):
-    """Direct multi-step least-squares forecaster of the elevation.
+    """
+    Direct multi-step least-squares forecaster of the elevation.
 
     One linear predictor per target offset ahead (every ``target_step_s`` up to the
     longest forecast asked for), from the same regressors (the last ``order`` samples
@@ -312,10 +351,14 @@ class DirectForecaster(_CoarseState):
         Time between forecast origins in a fit [s].
     target_step_s
         Time between target offsets [s].
+    aux_order
+        Regressors of each other sensor (:mod:`.wave_sensors`): coarse samples back from its latest.
+
     """
 
     def __init__(self, dt: float, order: int = 300, step_s: float = 1.0, window_s: float = 1800.0, *,
-                 n_fine_max: int = 1, row_step_s: float = 0.5, target_step_s: float = 0.25) -> None:
+                 n_fine_max: int = 1, row_step_s: float = 0.5, target_step_s: float = 0.25,
+                 aux_order: int = 120) -> None:
         if order < 1:
             raise FloatingBodyError(f"forecast order must be >= 1, found {order}")
         self.dt = float(dt)
@@ -325,6 +368,7 @@ class DirectForecaster(_CoarseState):
         self.window_s = float(window_s)
         self.row_step = max(1, int(round(row_step_s / dt)))
         self.n_fine_max = max(1, int(n_fine_max))
+        self.aux_order = max(0, int(aux_order))
         n_grid = -(-self.n_fine_max // self.q) + _STENCIL_AHEAD                 # target offsets ahead
         self.target_offsets = self.q * np.concatenate([-np.arange(_STENCIL_BACK, 0, -1), np.arange(1, n_grid + 1)])
         self.n_ahead_fine = n_grid * self.q
@@ -352,12 +396,13 @@ class DirectForecaster(_CoarseState):
         return self.fit_result is not None
 
     def reaching(self, n_fine_max: int) -> "DirectForecaster":
-        """A forecaster of the same settings whose forecasts reach ``n_fine_max`` fine samples (no fit yet)."""
+        """Return a forecaster of the same settings whose forecasts reach ``n_fine_max`` fine samples (no fit yet)."""
         return DirectForecaster(self.dt, self.order, self.k * self.dt, self.window_s, n_fine_max=n_fine_max,
-                                row_step_s=self.row_step * self.dt, target_step_s=self.q * self.dt)
+                                row_step_s=self.row_step * self.dt, target_step_s=self.q * self.dt,
+                                aux_order=self.aux_order)
 
     def clone(self) -> "DirectForecaster":
-        """A copy whose fits leave this one as it is."""
+        """Return a copy whose fits leave this one as it is."""
         twin = copy.copy(self)
         twin._scores = list(self._scores)
         return twin
@@ -370,9 +415,19 @@ class DirectForecaster(_CoarseState):
         self._candidates: tuple | None = None
         self._scores: list[tuple[int, list, int]] = []
 
-    def fit(self, history: np.ndarray, count: int | None = None) -> DirectFit | None:
-        """Fit on the fine-grid ``history`` ending at now (``count`` samples so far, default its length);
-        None (model kept) if too short or degenerate."""
+    def fit(self, history: np.ndarray, count: int | None = None, aux: np.ndarray | None = None
+            ) -> DirectFit | None:
+        """
+        Fit on the fine-grid ``history`` ending at now (``count`` samples so far, default its length).
+
+        Return None (model kept) if too short or degenerate.
+
+        ``aux`` (n_slots, len(history)): the other sensors' elevations at the same
+        steps (NaN where unknown).  The fit then has two families of candidates,
+        the reference's past alone and with the sensors that are known enough
+        (:data:`AUX_MIN_SHARE`), and keeps the one whose forecasts from unseen
+        origins erred least: a sensor that tells nothing costs nothing.
+        """
         x = np.asarray(history[-self.n_history:], dtype=float)
         n = len(x)
         count = n if count is None else int(count)
@@ -390,72 +445,188 @@ class DirectForecaster(_CoarseState):
             return None
         n_t = len(offsets)
         targets, regressors = z[:, :n_t] - mean, z[:, n_t:] - mean
+        families = [self._solve(targets, regressors)]
+        if families[0] is None:
+            return None
+        a = None if aux is None or len(aux) == 0 else np.asarray(aux, dtype=float)[:, -n:]
+        slots, p_aux, aux_means, blocks = self._aux_blocks(a, origins, order, n)
+        joint = None
+        if slots:
+            blocks = [b - m for b, m in zip(blocks, aux_means)]
+            known = np.all([np.isfinite(b).all(axis=1) for b in blocks], axis=0)
+            joint = (known, np.hstack([regressors[known]] + [b[known] for b in blocks]))
+            solved = self._solve(targets[known], joint[1])
+            if solved is None:
+                slots, p_aux, aux_means = [], 0, []
+            else:
+                families.append(solved)
+        origins = origins + (count - n)                  # sample indices
+        self._score(x, a, origins, count - n)
+        best, covs = self._choice(n_t, len(families))
+        rows = len(origins)
+        width = self.order + len(slots) * p_aux
+
+        def made(i: int, fallback: DirectFit | None) -> DirectFit:
+            family, j = divmod(i, len(CUTOFFS))
+            coef = families[family][j]
+            cov = None if covs is None else covs[i]
+            if family == 0:
+                use_t, use_r, use_rows, w = targets, regressors, rows, self.order
+            else:
+                use_t, use_r, use_rows, w = targets[joint[0]], joint[1], int(joint[0].sum()), width
+            if cov is None:
+                # the fit's own residuals are smaller than a forecast's error by about n / (n - p), with
+                # n counted in coarse steps (origins closer than a step add little)
+                resid = use_t - use_r @ coef.T
+                n_c = use_rows * self.row_step / k
+                cov = resid.T @ resid / use_rows * (n_c / max(n_c - coef.shape[1], 1.0))
+            weights = np.zeros((n_t, w))
+            weights[:, :order] = coef[:, :order]
+            if family == 1:
+                weights[:, self.order:] = coef[:, order:]
+                return DirectFit(weights, _square_root(cov), mean, use_rows, order, CUTOFFS[j], limit, fallback,
+                                 tuple(slots), p_aux, tuple(aux_means), interpolation)
+            return DirectFit(weights, _square_root(cov), mean, use_rows, order, CUTOFFS[j], limit, fallback,
+                             interpolation_var=interpolation)
+
+        # a forecast further than this from the mean is not of this sea: the state has entered the
+        # directions the chosen candidate amplifies (the sea changed); the most cautious reference-only
+        # candidate is used then, and where another sensor's samples are missing
+        limit = LIMIT_STD * float(np.sqrt(np.mean(targets[:, -1] ** 2)))
+        interpolation = self._interpolation_var(x)
+        last = len(CUTOFFS) - 1
+        self._candidates = ([c for fam in families for c in fam], mean, order, int(origins[0]),
+                            tuple(slots), p_aux, tuple(aux_means))
+        self.fit_result = made(best, None if best == last else made(last, None))
+        return self.fit_result
+
+    def _interpolation_var(self, x: np.ndarray, most: int = 2000) -> float:
+        """
+        Return the mean square error [m^2] of the 6-point stencil that fills the fine samples between the targets.
+
+        It is measured on the record ``x`` (at most ``most`` intervals): an error the targets' own
+        covariance does not hold, and all there is where the targets are known almost exactly (a buoy
+        upwave).
+        """
+        q = self.q
+        if q == 1:
+            return 0.0
+        index, weights = _lagrange_stencil(q - 1, q, _STENCIL_BACK)     # phases 1 .. q - 1 of an interval
+        grid = (index - _STENCIL_BACK) * q                                # fine offsets of the stencil's values
+        starts = np.arange(_STENCIL_BACK * q, len(x) - _STENCIL_AHEAD * q - q, q)
+        if len(starts) == 0:
+            return 0.0
+        starts = starts[np.linspace(0, len(starts) - 1, min(most, len(starts))).astype(int)]
+        values = x[starts[:, None, None] + grid[None, :, :]]             # (intervals, phase, 6)
+        estimate = np.einsum("ipj,pj->ip", values, weights)
+        truth = x[starts[:, None] + np.arange(1, q)[None, :]]
+        return float(np.sum(np.mean((estimate - truth) ** 2, axis=0)) / q)
+
+    @staticmethod
+    def _solve(targets: np.ndarray, regressors: np.ndarray) -> list[np.ndarray] | None:
+        """
+        Return the least-squares weights (n_targets, n_regressors) of each cut-off of :data:`CUTOFFS`.
+
+        None if the regressors are degenerate.
+        """
         u, sv, vt = np.linalg.svd(regressors, full_matrices=False)
         if not (np.isfinite(sv).all() and sv[0] > 0):
             return None
         uty = u.T @ targets
-        candidates = []
+        out = []
         for cutoff in CUTOFFS:
             keep = sv > cutoff * sv[0]
-            candidates.append((vt[keep].T @ (uty[keep] / sv[keep, None])).T)      # (n_targets, order)
-        origins = origins + (count - n)                  # sample indices
-        self._score(z, origins)
-        best, covs = self._choice(n_t)
-        rows = len(origins)
-        n_coarse = rows * self.row_step / k
+            out.append((vt[keep].T @ (uty[keep] / sv[keep, None])).T)
+        return out
 
-        def made(i: int, fallback: DirectFit | None) -> DirectFit:
-            coef = candidates[i]
-            cov = None if covs is None else covs[i]
-            if cov is None:
-                # the fit's own residuals are smaller than a forecast's error by about n / (n - order), with
-                # n counted in coarse steps (origins closer than a step add little)
-                resid = targets - regressors @ coef.T
-                cov = resid.T @ resid / rows * (n_coarse / max(n_coarse - order, 1.0))
-            weights = np.zeros((n_t, self.order))
-            weights[:, :order] = coef
-            return DirectFit(weights, _square_root(cov), mean, rows, order, CUTOFFS[i], limit, fallback)
+    def _aux_blocks(self, a: np.ndarray | None, origins: np.ndarray, order: int, n: int):
+        """
+        Return the other sensors that enter a fit on the origins ``origins`` (window indices).
 
-        # a forecast further than this from the mean is not of this sea: the state has entered the
-        # directions the chosen candidate amplifies (the sea changed); the most cautious one is used then
-        limit = LIMIT_STD * float(np.sqrt(np.mean(targets[:, -1] ** 2)))
-        last = len(CUTOFFS) - 1
-        self._candidates = (candidates, mean, order, int(origins[0]))
-        self.fit_result = made(best, None if best == last else made(last, None))
-        return self.fit_result
+        That is their slots, the order used, their means and regressor blocks (rows, aux_order) each.
+        """
+        p_aux = min(self.aux_order, order)
+        if a is None or p_aux < 1 or a.shape[1] != n:
+            return [], 0, [], []
+        lags = origins[:, None] - self.k * np.arange(p_aux)[None, :]
+        slots, means, blocks = [], [], []
+        for s_ in range(len(a)):
+            block = a[s_][lags]
+            ok = np.isfinite(block).all(axis=1)
+            if ok[0] and ok.mean() >= AUX_MIN_SHARE:
+                slots.append(s_)
+                means.append(float(np.mean(a[s_][np.isfinite(a[s_])])))
+                blocks.append(block)
+        return slots, (p_aux if slots else 0), means, blocks
 
-    def _score(self, z: np.ndarray, origins: np.ndarray) -> None:
-        """Keep the previous fit's candidates' errors at the origins they had not seen (``z`` as in
-        :meth:`fit`, not centred; ``origins`` sample indices), and forget those older than
-        :data:`SCORE_SPAN_S`."""
-        n_t = len(self.target_offsets)
+    def _score(self, x: np.ndarray, a: np.ndarray | None, origins: np.ndarray, shift: int) -> None:
+        """
+        Keep the previous fit's candidates' errors at the origins they had not seen.
+
+        ``x`` is the fit's window, ``a`` the other sensors' there, ``origins`` sample indices, ``shift``
+        that of the window's first sample.  Errors older than :data:`SCORE_SPAN_S` are forgotten.
+        """
         if self._candidates is not None:
-            candidates, mean, order, last = self._candidates
+            candidates, mean, order, last, slots, p_aux, aux_means = self._candidates
             new = origins > last
-            if new.any() and z.shape[1] - n_t >= order:
-                targets = z[new, :n_t] - mean
-                state = z[new, n_t:n_t + order] - mean
-                sums = []
-                for coef in candidates:
+            rows = origins[new] - shift
+            if new.any() and rows.min() - self.k * (order - 1) >= 0:
+                targets = x[rows[:, None] + self.target_offsets[None, :]] - mean
+                state = x[rows[:, None] - self.k * np.arange(order)[None, :]] - mean
+                sums: list = []
+                n_ref = len(CUTOFFS)
+                for coef in candidates[:n_ref]:
                     err = targets - state @ coef.T
-                    sums.append(err.T @ err)
+                    sums.append((err.T @ err, len(rows)))
+                if len(candidates) > n_ref:
+                    blocks = self._scored_blocks(a, rows, slots, p_aux, aux_means)
+                    if blocks is not None:
+                        known = np.isfinite(blocks).all(axis=1)
+                        full = np.hstack([state[known], blocks[known]])
+                        for coef in candidates[n_ref:]:
+                            err = targets[known] - full @ coef.T
+                            sums.append((err.T @ err, int(known.sum())))
                 self._scores.append((int(origins[0]), sums, int(new.sum())))
         oldest = int(origins[0]) - int(round(SCORE_SPAN_S / self.dt))
         self._scores = [s for s in self._scores if s[0] >= oldest]
 
-    def _choice(self, n_t: int) -> tuple[int, list | None]:
-        """The candidate whose forecasts from unseen origins erred least lately, and each candidate's
-        errors' covariance; (0, None) while those rest on too few origins (5 minutes and twice the
-        targets)."""
+    def _scored_blocks(self, a, rows, slots, p_aux, aux_means) -> np.ndarray | None:
+        """Return the other sensors' regressors of a previous fit at the window ``rows`` (None if one is gone)."""
+        if a is None or max(slots) >= len(a) or rows.min() - self.k * (p_aux - 1) < 0:
+            return None
+        lags = rows[:, None] - self.k * np.arange(p_aux)[None, :]
+        return np.hstack([a[s_][lags] - m for s_, m in zip(slots, aux_means)])
+
+    def _choice(self, n_t: int, n_families: int = 1) -> tuple[int, list | None]:
+        """
+        Return the candidate whose forecasts from unseen origins erred least lately (per origin).
+
+        Returned with each candidate's errors' covariance; (0, None) while those rest on too few origins
+        (5 minutes and twice the targets).  The candidates of the other sensors (``n_families`` 2: this
+        fit has them) compete once their own errors are on that many origins.
+        """
         rows = sum(s[2] for s in self._scores)
-        if rows < max(2 * n_t, 300.0 / (self.row_step * self.dt)):
+        need = max(2 * n_t, 300.0 / (self.row_step * self.dt))
+        if rows < need:
             return 0, None
-        sums = [sum(s[1][i] for s in self._scores) for i in range(len(CUTOFFS))]
-        return int(np.argmin([np.trace(m) for m in sums])), [m / rows for m in sums]
+        n_cand = max(len(s[1]) for s in self._scores)
+        sums, counts = [], []
+        for i in range(n_cand):
+            got = [s[1][i] for s in self._scores if len(s[1]) > i]
+            sums.append(sum(g[0] for g in got))
+            counts.append(sum(g[1] for g in got))
+        if n_cand > len(CUTOFFS) and (n_families < 2 or min(counts[len(CUTOFFS):]) < need):
+            n_cand = len(CUTOFFS)
+        per_row = [np.trace(sums[i]) / counts[i] for i in range(n_cand)]
+        covs = [sums[i] / counts[i] for i in range(n_cand)]
+        return int(np.argmin(per_row)), covs
 
     def _stencil(self, n_fine: int) -> tuple[np.ndarray, np.ndarray]:
-        """Per fine offset ``1 .. n_fine``: rows of its stencil in the grid values (offsets -2q, -q, 0, q,
-        ...) and their Lagrange weights, (n_fine, 6) each; kept per length."""
+        """
+        Per fine offset ``1 .. n_fine``: rows of its stencil in the grid values and their Lagrange weights.
+
+        The grid values are at offsets -2q, -q, 0, q, ...; the arrays are (n_fine, 6) each, kept per length.
+        """
         cache = self.__dict__.setdefault("_stencils", {})
         if n_fine not in cache:
             if n_fine > self.n_ahead_fine - _STENCIL_AHEAD * self.q:
@@ -465,18 +636,21 @@ class DirectForecaster(_CoarseState):
         return cache[n_fine]
 
     def _grid_values(self, rows: np.ndarray, at_zero: np.ndarray) -> np.ndarray:
-        """The grid values (offsets -2q, -q, 0, q, ...) from the targets' ``rows`` and offset 0's."""
+        """Return the grid values (offsets -2q, -q, 0, q, ...) from the targets' ``rows`` and offset 0's."""
         return np.concatenate([rows[:_STENCIL_BACK], at_zero[None], rows[_STENCIL_BACK:]])
 
     def forecast_weights(self, n_fine: int) -> np.ndarray:
         """Linear map (n_fine, order) from the coarse state to the next ``n_fine`` fine samples."""
         index, weights = self._stencil(n_fine)
-        values = self._grid_values(self.fit_result.weights, np.eye(self.order)[0])
+        values = self._grid_values(self.fit_result.weights, np.eye(self.fit_result.weights.shape[1])[0])
         return np.einsum("so,sop->sp", weights, values[index])
 
     def error_patterns(self, n_fine: int) -> np.ndarray:
-        """Fine-grid forecast errors (n_fine, n_components) of independent unit innovations: the sum of
-        their outer products is the errors' covariance."""
+        """
+        Fine-grid forecast errors (n_fine, n_components) of independent unit innovations.
+
+        The sum of their outer products is the errors' covariance.
+        """
         index, weights = self._stencil(n_fine)
         factor = self.fit_result.factor
         values = self._grid_values(factor, np.zeros(factor.shape[1]))    # offset 0 is known
@@ -484,8 +658,11 @@ class DirectForecaster(_CoarseState):
 
 
 def _square_root(cov: np.ndarray, kept: float = 1e-9) -> np.ndarray:
-    """``f`` with ``f @ f.T`` = the symmetric ``cov`` up to the eigen-directions that hold less than
-    ``kept`` of its trace together."""
+    """
+    Return ``f`` with ``f @ f.T`` = the symmetric ``cov``, up to its weakest eigen-directions.
+
+    The eigen-directions left out are those that hold less than ``kept`` of its trace together.
+    """
     w, v = np.linalg.eigh(0.5 * (cov + cov.T))
     w = np.clip(w, 0.0, None)
     tail = np.cumsum(w) <= kept * w.sum()          # eigh's values ascend: the smallest first

@@ -1,4 +1,5 @@
-"""The rules every input's messages pass: malformed data, implausible stamps, order, gaps, re-acquisition.
+"""
+The rules every input's messages pass: malformed data, implausible stamps, order, gaps, re-acquisition.
 
 One set of rules for ``wave_elevation``, ``wave_forecast`` and any input that
 carries a stamp.  An input keeps one :class:`StampRules`; each message is
@@ -67,6 +68,8 @@ class Rejection(str, enum.Enum):
     OUT_OF_RANGE = "out_of_range"                        # a value no sensor of this kind sends
     WRONG_FRAME = "wrong_frame"                          # a frame id other than the expected one
     MALFORMED = "malformed"                              # decodes, but its content is inconsistent
+    POSITION_JUMP = "position_jump"                      # a sensor's position moved, not (yet) confirmed
+    UNCONFIRMED_SENSOR = "unconfirmed_sensor"            # a sensor name heard too few times to be one
 
 
 @dataclass
@@ -95,7 +98,8 @@ def check_settings(stamp_tolerance_s: float, gap_bridge_s: float, reacquire_samp
 
 
 class StampRules:
-    """The stamp rules of one input (module docstring): clock tolerance, order, re-acquisition.
+    """
+    The stamp rules of one input (module docstring): clock tolerance, order, re-acquisition.
 
     Parameters
     ----------
@@ -107,6 +111,7 @@ class StampRules:
         Longest step between the stamps of a consistent run (re-acquisition) [s].
     reacquire_samples
         Consistent stamps behind the stream after which it is re-acquired.
+
     """
 
     def __init__(self, name: str, *, stamp_tolerance_s: float = 10.0, gap_bridge_s: float = 2.0,
@@ -123,7 +128,7 @@ class StampRules:
         self._ahead_run: list[int] = []  # offsets of the latest consistent stamps refused as ahead
 
     def configure(self, *, stamp_tolerance_s: float, gap_bridge_s: float, reacquire_samples: int) -> None:
-        """New settings (checked), the state kept."""
+        """Apply new settings (checked), keeping the state."""
         check_settings(stamp_tolerance_s, gap_bridge_s, reacquire_samples)
         self.stamp_tolerance_s = float(stamp_tolerance_s)
         self.gap_bridge_s = float(gap_bridge_s)
@@ -137,7 +142,8 @@ class StampRules:
         return reason
 
     def check(self, t_ns: int, arrival_ns: int | None) -> tuple[Rejection | None, bool]:
-        """``(refusal or None, reacquired)`` for a message stamped ``t_ns`` that arrived at ``arrival_ns``.
+        """
+        ``(refusal or None, reacquired)`` for a message stamped ``t_ns`` that arrived at ``arrival_ns``.
 
         A refusal is counted here.  ``reacquired`` True: the stamps jumped back
         and went on consistently: the caller restarts the input at this message.
@@ -176,8 +182,12 @@ class StampRules:
         return None, False
 
     def _reacquires(self, run: list[int], value: int, consistent: bool) -> bool:
-        """Add ``value`` to a run of refused stamps (a new run unless ``consistent`` with its last); True,
-        the run cleared, once it holds ``reacquire_samples``: the stream is re-acquired at this message."""
+        """
+        Add ``value`` to a run of refused stamps (a new run unless ``consistent`` with its last).
+
+        Return True, the run cleared, once it holds ``reacquire_samples``: the stream is re-acquired at
+        this message.
+        """
         if not consistent:
             run.clear()
         run.append(value)

@@ -1,4 +1,5 @@
-"""Live prediction: from measured elevation samples to motions now and over a horizon, with bands.
+"""
+Live prediction: from measured elevation samples to motions now and over a horizon, with bands.
 
 The excitation needs the elevation ``lead_time`` ahead (:mod:`.excitation`), so
 the live simulator keeps its exact *confirmed* state ``n_lead`` steps behind the
@@ -59,7 +60,8 @@ class LiftWindow:
 
 @dataclass(frozen=True)
 class Prediction:
-    """Predicted outputs: ``mean`` and ``std`` (n_points, n_outputs) at ``time_offsets`` [s] from now.
+    """
+    Predicted outputs: ``mean`` and ``std`` (n_points, n_outputs) at ``time_offsets`` [s] from now.
 
     A prediction asked for its lift window only (``trajectories=False`` in
     :meth:`Predictor.predictions`) has ``mean`` and ``std`` None.
@@ -88,7 +90,8 @@ class ArProducts:
 
 @dataclass(frozen=True)
 class StatePoint:
-    """The predictor at one step: samples so far, confirmed state ``xi_c`` and the AR model then.
+    """
+    The predictor at one step: samples so far, confirmed state ``xi_c`` and the AR model then.
 
     :meth:`Predictor.advance` returns them at the steps asked for; a nowcast or a
     prediction of a point is that of the predictor when it stood there (the
@@ -103,7 +106,8 @@ class StatePoint:
 
 @dataclass(frozen=True)
 class PredictionInput:
-    """What a prediction from one point needs besides the predictor's matrices: a few arrays, 15-72 kB.
+    """
+    What a prediction from one point needs besides the predictor's matrices: a few arrays, 15-72 kB.
 
     :meth:`Predictor.prediction_input` takes it; :meth:`Predictor.standing_at`
     of a predictor with the same matrices (in another process, say) predicts
@@ -120,13 +124,15 @@ class PredictionInput:
     fit: ArFit | None
     refits: int = 0
     products: ArProducts | None = field(default=None, compare=False, repr=False)
+    aux_window: np.ndarray | None = None    # (n_sensors, n_window) the other sensors' at the same steps [m]
 
     def __reduce__(self):
-        return PredictionInput, (self.count, self.xi, self.window, self.fit, self.refits)
+        return PredictionInput, (self.count, self.xi, self.window, self.fit, self.refits, None, self.aux_window)
 
 
 class _History:
-    """A window of the latest samples, contiguous in memory.
+    """
+    A window of the latest samples, contiguous in memory.
 
     Sample ``s`` (0-based) of ``count`` is at ``_buf[_pos - count + s]``.  After
     :meth:`extend` by ``k`` samples, the ``length`` samples before them are
@@ -134,21 +140,29 @@ class _History:
     (:meth:`end_positions`).  Before the first sample the buffer holds zeros.
     """
 
-    def __init__(self, length: int) -> None:
+    def __init__(self, length: int, fill: float = 0.0) -> None:
         self.length = length
-        self._buf = np.zeros(2 * length)
+        self.fill = float(fill)
+        self._buf = np.full(2 * length, self.fill)
         self._pos = length
         self.count = 0
 
     @classmethod
     def of_window(cls, window: np.ndarray, count: int) -> "_History":
-        """A history holding only ``window``, the latest samples when there were ``count``."""
+        """Return a history holding only ``window``, the latest samples when there were ``count``."""
         hist = cls.__new__(cls)
         hist.length = len(window)
         hist._buf = np.array(window, dtype=float)
         hist._pos = hist.length
         hist.count = int(count)
+        hist.fill = 0.0
         return hist
+
+    def copy(self) -> "_History":
+        """Return an independent copy, with its own buffer."""
+        twin = copy.copy(self)
+        twin._buf = self._buf.copy()
+        return twin
 
     def push(self, value: float) -> None:
         if self._pos == len(self._buf):
@@ -168,17 +182,17 @@ class _History:
     def _make_room(self, k: int) -> None:
         keep = self._buf[self._pos - self.length:self._pos]
         if self.length + k > len(self._buf):
-            self._buf = np.zeros(2 * (self.length + k))
+            self._buf = np.full(2 * (self.length + k), self.fill)
         self._buf[:self.length] = keep
         self._pos = self.length
 
     def segment(self, count: int, n: int) -> np.ndarray:
-        """A copy of the ``n`` samples up to the one that made ``count``, oldest first."""
+        """Return a copy of the ``n`` samples up to the one that made ``count``, oldest first."""
         end = int(self.end_positions([count])[0])
         return self._buf[end - n:end].copy()
 
     def last(self, n: int) -> np.ndarray:
-        """The last ``n`` samples, oldest first (zeros before the first sample)."""
+        """Return the last ``n`` samples, oldest first (zeros before the first sample)."""
         return self._buf[self._pos - n:self._pos]
 
     def end_positions(self, counts: np.ndarray) -> np.ndarray:
@@ -186,7 +200,7 @@ class _History:
         return self._pos - (self.count - np.asarray(counts, dtype=np.int64))
 
     def windows(self, n: int, counts: np.ndarray) -> np.ndarray:
-        """The last ``n`` samples at each of ``counts`` (len(counts), n), oldest first (a view if contiguous)."""
+        """Return the last ``n`` samples at each of ``counts`` (len(counts), n), oldest first (a view if contiguous)."""
         ends = self.end_positions(counts)
         step = np.diff(ends)
         if len(ends) and (len(ends) == 1 or (step[0] > 0 and np.all(step == step[0]))):
@@ -203,13 +217,15 @@ class _History:
 
 
 class _FitJob:
-    """A forecast fit on a copy of the history and of the forecaster, in a thread or at once.
+    """
+    A forecast fit on a copy of the history and of the forecaster, in a thread or at once.
 
     :meth:`result` gives the fit's products and the forecaster that made it
     (products None if the fit failed), waiting for the thread if it still runs.
     """
 
-    def __init__(self, predictor: "Predictor", window: np.ndarray, count: int, take_at: int) -> None:
+    def __init__(self, predictor: "Predictor", window: np.ndarray, count: int, take_at: int,
+                 aux: np.ndarray | None = None) -> None:
         self.take_at = int(take_at)
         self.stale = False
         self._forecaster = predictor.forecaster.clone()
@@ -218,7 +234,8 @@ class _FitJob:
 
         def run() -> None:
             try:
-                fit = self._forecaster.fit(window, count)
+                fit = (self._forecaster.fit(window, count) if aux is None
+                       else self._forecaster.fit(window, count, aux))
                 if fit is not None:
                     self._products = predictor._products(fit, self._forecaster)
             except BaseException as exc:          # raised again where the fit is taken
@@ -248,7 +265,8 @@ def _same_fit(a, b) -> bool:
 
 
 def _output_basis(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
-    """Rows ``base`` of the outputs and ``w`` (n_outputs, n_base) with ``[c d] = w [c d][base]``.
+    """
+    Rows ``base`` of the outputs and ``w`` (n_outputs, n_base) with ``[c d] = w [c d][base]``.
 
     The payload outputs are ``on_q q + on_acc q''`` (:func:`.model.payload_maps`): combinations of
     the modes' positions and accelerations, taken with those exact coefficients (a least-squares
@@ -277,8 +295,11 @@ def _output_basis(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _apply(h_spec: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
-    """``sum_a h_spec[a, f, y] u_spec[..., f, a]``: the frequency response on the excited force columns,
-    for one force spectrum (f, a) or many (n, f, a)."""
+    """
+    ``sum_a h_spec[a, f, y] u_spec[..., f, a]``: the frequency response on the excited force columns.
+
+    For one force spectrum (f, a) or many (n, f, a).
+    """
     out = h_spec[0] * u_spec[..., 0, None]
     for a in range(1, len(h_spec)):
         out += h_spec[a] * u_spec[..., a, None]
@@ -301,7 +322,8 @@ LIFT_MAP_MAX_BYTES = 128 * 2 ** 20
 
 
 class Predictor:
-    """Live predictor over one :class:`.simulator.Simulator` (whose state it advances).
+    """
+    Live predictor over one :class:`.simulator.Simulator` (whose state it advances).
 
     Samples come one at a time (:meth:`push`, :meth:`nowcast`: the node,
     which must answer each sample within a millisecond) or by blocks
@@ -324,13 +346,14 @@ class Predictor:
         Fine steps between published prediction points.
     lift
         Lift-window limits, or None for no lift windows.
+
     """
 
     def __init__(self, simulator: Simulator, *, horizon_s: float = 20.0, ar_order: int = 24,
                  ar_step_s: float = 1.0, ar_window_s: float = 600.0, refit_interval_s: float = 10.0,
                  stride: int = 2, lift: LiftThresholds | None = LiftThresholds(),
                  forecast_method: str = "direct", forecast_row_step_s: float = 0.5,
-                 fit_delay_s: float = 5.0, background_fits: bool = True) -> None:
+                 fit_delay_s: float = 5.0, background_fits: bool = True, aux_order: int = 120) -> None:
         if not (np.isfinite(horizon_s) and horizon_s > 0):
             raise FloatingBodyError(f"horizon must be positive [s], found {horizon_s}")
         self.sim = simulator
@@ -340,7 +363,7 @@ class Predictor:
         if forecast_method == "direct":
             n_fine = simulator.excitation.n_lead + self.horizon_steps + 1
             self.forecaster = DirectForecaster(self.dt, ar_order, ar_step_s, ar_window_s, n_fine_max=n_fine,
-                                               row_step_s=forecast_row_step_s)
+                                               row_step_s=forecast_row_step_s, aux_order=aux_order)
         elif forecast_method == "ar":
             self.forecaster = ArForecaster(self.dt, ar_order, ar_step_s, ar_window_s)
         else:
@@ -350,6 +373,7 @@ class Predictor:
         self.background_fits = bool(background_fits)
         self.lift = lift
         self.refit_count = 0
+        self.aux_names: list[str] = []      # the other sensors, by slot (:meth:`add_sensor`)
         self._build()
         self._start()
 
@@ -443,12 +467,14 @@ class Predictor:
         self._g_now_future = g_now[:, n_known:]
         self._nowcast_columns: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}   # next_nowcast's, per outputs
         self._lift_map_cache = None
+        self._white: np.ndarray | None = None             # _white_table's
         self._products_kept: ArProducts | None = None     # standing_at: of the last fit taken elsewhere
 
     def _start(self) -> None:
-        """The state before the first sample: no history, no AR model, the simulator's state as it is."""
+        """Set the state before the first sample: no history, no AR model, the simulator's state as it is."""
         fc = self.forecaster
         self.history = _History(max(fc.n_history, self._n_known + 1, fc.order * fc.k + 1))
+        self._aux = [_History(self.history.length, np.nan) for _ in self.aux_names]
         self.forecaster.forget()
         self._since_refit = 0
         self._job: _FitJob | None = None
@@ -456,10 +482,52 @@ class Predictor:
         self._ar: ArProducts | None = None
 
     def reset(self) -> None:
-        """Back to before the first sample (after a gap in the input): the simulator at rest, no history,
-        no AR model; the matrices are kept (a reset costs what a sample does, not a rebuild)."""
+        """
+        Back to before the first sample (after a gap in the input).
+
+        The simulator at rest, no history, no AR model; the matrices are kept (a reset costs what a sample
+        does, not a rebuild).
+        """
         self.sim.reset()
         self._start()
+
+    def add_sensor(self, name: str) -> int:
+        """
+        Add a slot for another wave sensor's elevations (:mod:`.wave_sensors`), NaN until it has samples.
+
+        Return its slot (the one it has if it has one already).
+        """
+        if name in self.aux_names:
+            return self.aux_names.index(name)
+        self.aux_names.append(name)
+        hist = _History(self.history.length, np.nan)
+        hist.count = self.history.count
+        self._aux.append(hist)
+        return len(self.aux_names) - 1
+
+    def _states(self, counts, fit) -> np.ndarray:
+        """
+        Return the forecast states of ``fit`` when there were ``counts`` samples (len(counts), n_state).
+
+        They are the reference's coarse samples, then those of the other sensors it uses
+        (:class:`.forecast.DirectFit`).
+        """
+        fc = self.forecaster
+        counts = np.asarray(counts, dtype=np.int64)
+        ref = self.history.coarse(counts, fc.order, fc.k) - fit.mean
+        slots = getattr(fit, "aux", ())
+        if not slots:
+            return ref
+        return np.hstack([ref] + [self._aux[slot].coarse(counts, fit.aux_order, fc.k) - m
+                                  for slot, m in zip(slots, fit.aux_means)])
+
+    def _aux_values(self, aux, n: int) -> np.ndarray:
+        """``aux`` (n, <= n_slots) as (n_slots, n), NaN where not given."""
+        out = np.full((len(self._aux), n), np.nan)
+        if aux is not None:
+            aux = np.asarray(aux, dtype=float).reshape(n, -1)
+            out[:aux.shape[1]] = aux.T
+        return out
 
     @property
     def _xi_confirmed(self) -> np.ndarray:
@@ -467,32 +535,36 @@ class Predictor:
         return self._point.xi
 
     def snapshot(self) -> "Predictor":
-        """A copy that predicts from the current state while this one steps on (e.g. in a worker thread).
+        """
+        Return a copy that predicts from the current state while this one steps on (e.g. in a worker thread).
 
         The matrices and the AR products are shared (they are replaced, never
         changed in place, on a rebuild or a refit); the history and the
         simulator's current system are copied or pinned.
         """
         snap = copy.copy(self)
-        snap.history = copy.copy(self.history)
-        snap.history._buf = self.history._buf.copy()
+        snap.history = self.history.copy()
+        snap._aux = [h.copy() for h in self._aux]
+        snap.aux_names = list(self.aux_names)
         snap.forecaster = copy.copy(self.forecaster)
         snap.sim = copy.copy(self.sim)
         snap._job = None
         return snap
 
     def prediction_input(self) -> PredictionInput:
-        """What a prediction from the latest sample needs (:class:`PredictionInput`), copied out."""
+        """Return what a prediction from the latest sample needs (:class:`PredictionInput`), copied out."""
         point, fc = self._point, self.forecaster
         n_window = max(self._n_known, fc.order * fc.k)
         fit = None if point.ar is None else point.ar.fit
         if getattr(fit, "fallback", None) is not None:
             fit = dataclasses.replace(fit, fallback=None)     # the point's choice is made: not needed there
+        aux = np.array([h.last(n_window) for h in self._aux]) if self._aux else None
         return PredictionInput(point.count, point.xi.copy(), self.history.last(n_window).copy(),
-                               fit, point.refits, point.ar)
+                               fit, point.refits, point.ar, aux)
 
     def standing_at(self, state: PredictionInput) -> "Predictor":
-        """A copy of this predictor standing where ``state`` was taken, to predict from (:meth:`predict`).
+        """
+        Return a copy of this predictor standing where ``state`` was taken, to predict from (:meth:`predict`).
 
         ``state`` comes from a predictor with the same matrices (the same
         simulator and settings), here or in another process.  The AR products
@@ -500,6 +572,8 @@ class Predictor:
         """
         snap = copy.copy(self)
         snap.history = _History.of_window(state.window, state.count)
+        aux = () if state.aux_window is None else state.aux_window
+        snap._aux = [_History.of_window(w, state.count) for w in aux]
         snap.forecaster = copy.copy(self.forecaster)
         snap.forecaster.fit_result = state.fit
         products = state.products
@@ -512,7 +586,7 @@ class Predictor:
         return snap
 
     def _products_of(self, fit: ArFit) -> ArProducts:
-        """The products of a fit taken elsewhere: kept for the next predictions of the same fit."""
+        """Return the products of a fit taken elsewhere: kept for the next predictions of the same fit."""
         kept = self._products_kept
         if kept is not None and _same_fit(kept.fit, fit):
             return kept
@@ -520,7 +594,7 @@ class Predictor:
         return self._products_kept
 
     def _products_for(self, fit) -> ArProducts:
-        """The products of a fit this predictor's forecaster does not hold (taken elsewhere, a fallback)."""
+        """Return the products of a fit this predictor's forecaster does not hold (taken elsewhere, a fallback)."""
         holder = self.forecaster.clone()
         holder.fit_result = fit
         return self._products(fit, holder)
@@ -541,11 +615,14 @@ class Predictor:
 
     # -- AR model -------------------------------------------------------------------------------
     def _fit_step(self, count: int) -> None:
-        """The fits at the step that made ``count`` samples: take the running fit if it is due, then
-        start the next one if it is due (every ``refit_steps`` steps; each step from ``n_first`` on
-        until a fit succeeds).  A fit runs on a copy of the history and the forecaster, in a thread
+        """
+        Take the running fit if due, then start the next one if due, at the step that made ``count`` samples.
+
+        The next one is due every ``refit_steps`` steps, and each step from ``n_first`` on until a fit
+        succeeds.  A fit runs on a copy of the history and the forecaster, in a thread
         (``background_fits``), and is taken ``fit_delay_steps`` later: the same step whatever the
-        thread's speed, so a run gives the same numbers with or without threads."""
+        thread's speed, so a run gives the same numbers with or without threads.
+        """
         self._since_refit += 1
         job = self._job
         if job is not None and count >= job.take_at:
@@ -561,23 +638,30 @@ class Predictor:
                 self._since_refit >= self.refit_steps or not self.forecaster.ready):
             self._since_refit = 0
             n = min(count, self.forecaster.n_history)
-            self._job = _FitJob(self, self.history.segment(count, n), count, count + self.fit_delay_steps)
+            aux = np.array([h.segment(count, n) for h in self._aux]) if self._aux else None
+            self._job = _FitJob(self, self.history.segment(count, n), count, count + self.fit_delay_steps, aux)
 
     def _steps_to_fit_event(self, count: int) -> int:
-        """Steps from the one that makes ``count`` samples to the next at which :meth:`_fit_step` takes
-        or starts a fit (0: that one)."""
+        """
+        Count the steps from the one that makes ``count`` samples to the next that takes or starts a fit.
+
+        The fit is taken or started by :meth:`_fit_step`; 0: at that one.
+        """
         if self._job is not None:
             return max(self._job.take_at - count, 0)
         wait = max(self.refit_steps - self._since_refit - 1, 0) if self.forecaster.ready else 0
         return max(wait, self.forecaster.n_first - count)
 
     def _next_step_changes_fit(self) -> bool:
-        """True if the next sample's step takes a fit (its nowcast then uses the new model)."""
+        """Return True if the next sample's step takes a fit (its nowcast then uses the new model)."""
         return self._job is not None and self.history.count + 1 >= self._job.take_at
 
     def _products(self, fit, forecaster=None) -> ArProducts:
-        """The fit's forecast weights, nowcast terms and band table (``forecaster`` holds the fit:
-        default this predictor's)."""
+        """
+        Return the fit's forecast weights, nowcast terms and band table.
+
+        ``forecaster`` holds the fit (default this predictor's).
+        """
         fc = self.forecaster if forecaster is None else forecaster
         n_f = self.m_total
         weights = fc.forecast_weights(n_f)                            # (n_f, p)
@@ -590,32 +674,66 @@ class Predictor:
         # (scipy's transforms: they let the sample callbacks run while a background fit makes them)
         du = sfft.irfft(sfft.rfft(error, n1, axis=1)[:, :, None] * self._taps_spec[None], n1, axis=1)[:, :n_f]
         dy = sfft.irfft(_apply(self._h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
-        std_table = np.sqrt(np.sum((dy @ self._w_out_t) ** 2, axis=0))     # (n_f, ny)
+        variance = np.sum((dy @ self._w_out_t) ** 2, axis=0)             # (n_f, ny)
+        interpolation = float(getattr(fit, "interpolation_var", 0.0))
+        if interpolation > 0:
+            # the fine samples' interpolation errors, independent, of that variance at every step ahead
+            variance += interpolation * self._white_table()
+        std_table = np.sqrt(variance)
         std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
         return ArProducts(fit, weights, self._g_now_future @ weights[:self.n_lead],
                           self._g_now_future.sum(axis=1), std_table, fallback_fit=getattr(fit, "fallback", None))
 
+    def _white_table(self) -> np.ndarray:
+        """
+        Variance (n_f, ny) of each output m steps after the confirmed state from independent unit elevation errors.
+
+        The errors are at every step after now; the variance is the cumulative sum of the squared response
+        to one (their responses are shifted copies of it).  Made once per set of matrices.
+        """
+        table = self._white
+        if table is None:
+            n_f = self.m_total
+            unit = np.zeros((1, n_f))
+            unit[0, 1] = 1.0
+            n1, n2 = self._n_fft_u, self._n_fft_e
+            du = sfft.irfft(sfft.rfft(unit, n1, axis=1)[:, :, None] * self._taps_spec[None], n1, axis=1)[:, :n_f]
+            dy = sfft.irfft(_apply(self._h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
+            table = self._white = np.cumsum((dy[0] @ self._w_out_t) ** 2, axis=0)
+        return table
+
     def _fallback(self, ar: ArProducts) -> ArProducts:
-        """The products of ``ar``'s most cautious candidate, made the first time a state needs them (a
-        change of the sea: rarely), then kept with ``ar``."""
+        """
+        Return the products of ``ar``'s most cautious candidate.
+
+        They are made the first time a state needs them (a change of the sea: rarely), then kept with
+        ``ar``.
+        """
         made = ar.fallback_cache.get("products")
         if made is None:
             made = ar.fallback_cache["products"] = self._products_for(ar.fallback_fit)
         return made
 
     def _trusted(self, ar: ArProducts | None, counts) -> list:
-        """The model for the steps that make ``counts`` samples: ``ar``, or its fallback where the state
-        before the step would take the forecast beyond what the sea allows (:meth:`.forecast.DirectFit.trusted`)."""
+        """
+        Return the model for the steps that make ``counts`` samples: ``ar``, or its fallback.
+
+        The fallback is taken where the state before the step would take the forecast beyond what the sea
+        allows (:meth:`.forecast.DirectFit.trusted`).
+        """
         counts = np.asarray(counts, dtype=np.int64)
         if ar is None or ar.fallback_fit is None:
             return [ar] * len(counts)
-        fc = self.forecaster
-        states = self.history.coarse(counts - 1, fc.order, fc.k) - ar.fit.mean
+        states = self._states(counts - 1, ar.fit)
         return [ar if ok else self._fallback(ar) for ok in ar.fit.trusted(states)]
 
     # -- stepping -------------------------------------------------------------------------------
-    def push(self, eta: float) -> np.ndarray:
-        """Take the next elevation sample [m]; advance the confirmed state; return its outputs.
+    def push(self, eta: float, aux=None) -> np.ndarray:
+        """
+        Take the next elevation sample [m]; advance the confirmed state; return its outputs.
+
+        ``aux``: the other sensors' elevations at this step, by slot (NaN or
+        missing: not known; :meth:`add_sensor`).
 
         The outputs returned are those of the confirmed step ``n - n_lead``
         (exact given the samples so far; NaN while that step is before the
@@ -627,6 +745,9 @@ class Predictor:
             raise FloatingBodyError(f"elevation sample must be finite, found {eta}")
         hist = self.history
         hist.push(float(eta))
+        if self._aux:
+            for h, value in zip(self._aux, self._aux_values(aux, 1)[:, 0]):
+                h.push(value)
         if hist.count <= self.n_lead:
             # the confirmed time n - n_lead is before the first sample: the vessel is
             # at rest there, as in a whole-record run that starts with this sample
@@ -642,7 +763,8 @@ class Predictor:
         return y
 
     def next_nowcast(self, outputs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
-        """``(a, b)``: the nowcast after the next sample ``z`` is ``a + b z`` (ny each), made ahead.
+        """
+        Return ``(a, b)``: the nowcast after the next sample ``z`` is ``a + b z`` (ny each), made ahead.
 
         The nowcast is linear in the confirmed state, the known samples and the
         AR state, and the next sample enters it through the newest tap and the
@@ -661,6 +783,8 @@ class Predictor:
         count = hist.count + 1
         if count <= self.n_lead or self._next_step_changes_fit() or self.sim._pending_g2 is not None:
             return None
+        if self._aux:
+            return None               # the other sensors' next samples enter the state too: summed then
         free, g, y0 = self._nowcast_terms(outputs)                      # (nx, n_o), (n_known, n_o), (n_o,)
         a = self.sim.xi @ free + hist.last(self._n_known - 1) @ g[:-1] + y0
         b = g[-1].copy()
@@ -675,7 +799,7 @@ class Predictor:
         return a, b
 
     def _nowcast_terms(self, outputs: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The nowcast's matrices from the state and the known samples, and y0, for ``outputs`` (None: all)."""
+        """Return the nowcast's matrices from the state and the known samples, and y0, for ``outputs`` (None: all)."""
         if outputs is None:
             return self._free_now_t, self._g_now_known_t, self.sim.system.y0
         key = np.asarray(outputs, dtype=np.intp).tobytes()
@@ -686,15 +810,17 @@ class Predictor:
             self._nowcast_columns[key] = terms
         return (*terms, self.sim.system.y0[outputs])
 
-    def advance(self, etas: np.ndarray, marks=None) -> tuple[np.ndarray, list[StatePoint]]:
-        """Take the next elevation samples [m] (one per step): the confirmed outputs and the points asked for.
+    def advance(self, etas: np.ndarray, marks=None, aux=None) -> tuple[np.ndarray, list[StatePoint]]:
+        """
+        Take the next elevation samples [m] (one per step): the confirmed outputs and the points asked for.
 
         Returns the outputs (len(etas), ny) of the confirmed step after each
         sample (NaN rows while it is before the first sample: the vessel is at
         rest there, as in a whole-record run that starts with that sample), and
         the :class:`StatePoint` after each sample of ``marks`` (indices into
         ``etas``), whose nowcasts and predictions can be made until the next call.
-        Nothing is taken if a sample is not finite.
+        Nothing is taken if a sample is not finite.  ``aux`` (len(etas), <= n_slots):
+        the other sensors' elevations at the same steps (NaN: not known).
         """
         etas = np.asarray(etas, dtype=float).ravel()
         if not np.all(np.isfinite(etas)):
@@ -705,6 +831,9 @@ class Predictor:
         hist = self.history
         start = hist.count
         hist.extend(etas)
+        if self._aux:
+            for h, values in zip(self._aux, self._aux_values(aux, k_all)):
+                h.extend(values)
         counts = start + 1 + np.arange(k_all)
         # the confirmed time n - n_lead is before the first sample while count <= n_lead: no step
         first = int(np.searchsorted(counts, self.n_lead + 1))
@@ -756,7 +885,7 @@ class Predictor:
 
     # -- the elevation ahead --------------------------------------------------------------------
     def _futures(self, points: list[StatePoint], n_future: int, forecasts) -> np.ndarray:
-        """The elevation after each point's latest sample (len(points), n_future): forecast samples, then AR."""
+        """Return the elevation after each point's latest sample (len(points), n_future): forecast samples, then AR."""
         out = np.zeros((len(points), n_future))
         fc = self.forecaster
         counts = np.array([p.count for p in points], dtype=np.int64)
@@ -764,7 +893,7 @@ class Predictor:
             rows = [i for i, p in enumerate(points) if p.ar is ar and (forecasts is None or forecasts[i] is None)]
             if ar is None or not rows:
                 continue
-            states = self.history.coarse(counts[rows], fc.order, fc.k) - ar.fit.mean
+            states = self._states(counts[rows], ar.fit)
             out[rows] = states @ ar.weights[:n_future].T + ar.fit.mean
         for i, p in enumerate(points):
             known = None if forecasts is None else forecasts[i]
@@ -775,50 +904,56 @@ class Predictor:
             rest = n_future - len(known)
             if p.ar is None or rest <= 0:
                 continue
+            ar = p.ar
+            if getattr(ar.fit, "aux", ()):
+                ar = self._fallback(ar)     # the other sensors' samples over the forecast given are not known
             recent = np.concatenate([self.history.windows(fc.order * fc.k, [p.count])[0], known])
-            state = recent[::-1][::fc.k][:fc.order] - p.ar.fit.mean
-            weights = p.ar.weights[:rest] if rest <= len(p.ar.weights) else fc.forecast_weights(rest)
-            out[i, len(known):] = weights @ state + p.ar.fit.mean
+            state = recent[::-1][::fc.k][:fc.order] - ar.fit.mean
+            if rest <= len(ar.weights):
+                weights = ar.weights[:rest]
+            else:
+                holder = fc.clone()
+                holder.fit_result = ar.fit
+                weights = holder.forecast_weights(rest)
+            out[i, len(known):] = weights @ state + ar.fit.mean
         return out
 
     def _future(self, n_future: int, forecast: np.ndarray | None) -> np.ndarray:
-        """The elevation after the latest sample: forecast samples first, then the AR forecast."""
+        """Return the elevation after the latest sample: forecast samples first, then the AR forecast."""
         return self._futures([self._point], n_future, [forecast])[0]
 
     # -- now --------------------------------------------------------------------------------------
     def nowcast(self, forecast: np.ndarray | None = None, with_std: bool = True
                 ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Outputs at the latest sample time (mean, std), (n_outputs,) each (std None if not asked for).
+        """
+        Return the outputs at the latest sample time (mean, std), (n_outputs,) each (std None if not asked for).
 
         The one-point route of :meth:`nowcasts` (the live node's, at every sample).
         """
-        point, fc = self._point, self.forecaster
+        point = self._point
         mean = (point.xi @ self._free_now_t + self.history.last(self._n_known) @ self._g_now_known_t
                 + self.sim.system.y0)
         ar = point.ar
         if forecast is not None:
             mean += self._futures([point], self.n_lead, [forecast])[0] @ self._g_now_future.T
         elif ar is not None:
-            recent = self.history.last(fc.order * fc.k)[::-1][::fc.k]
-            mean += (recent - ar.fit.mean) @ ar.g_ar.T + ar.g_mean * ar.fit.mean
+            mean += self._states([point.count], ar.fit)[0] @ ar.g_ar.T + ar.g_mean * ar.fit.mean
         if not with_std:
             return mean, None
         return mean, self._std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast))[0]
 
     def nowcasts(self, points: list[StatePoint], forecasts=None, with_std: bool = False):
-        """Outputs at each point's sample time: mean (len(points), ny), and std (or None)."""
+        """Return the outputs at each point's sample time: mean (len(points), ny), and std (or None)."""
         counts = np.array([p.count for p in points], dtype=np.int64)
         xi = np.array([p.xi for p in points])
         mean = xi @ self._free_now_t + self.sim.system.y0
         for lo in range(0, len(points), 256):                            # bounded copies of the windows
             mean[lo:lo + 256] += self.history.windows(self._n_known, counts[lo:lo + 256]) @ self._g_now_known_t
-        fc = self.forecaster
         plain = [forecasts is None or forecasts[i] is None for i in range(len(points))]
         for ar in {id(p.ar): p.ar for p in points if p.ar is not None}.values():
             rows = [i for i, p in enumerate(points) if p.ar is ar and plain[i]]
             if rows:
-                states = self.history.coarse(counts[rows], fc.order, fc.k) - ar.fit.mean
-                mean[rows] += states @ ar.g_ar.T + ar.g_mean * ar.fit.mean
+                mean[rows] += self._states(counts[rows], ar.fit) @ ar.g_ar.T + ar.g_mean * ar.fit.mean
         other = [i for i in range(len(points)) if not plain[i]]
         if other:
             future = self._futures([points[i] for i in other], self.n_lead, [forecasts[i] for i in other])
@@ -842,7 +977,7 @@ class Predictor:
         return out
 
     def _std_points(self, ar: ArProducts | None, n_forecast: int) -> np.ndarray:
-        """The bands at the published points (the same for every prediction of one AR fit)."""
+        """Return the bands at the published points (the same for every prediction of one AR fit)."""
         if ar is None:
             return self._std(None, self._points, n_forecast)
         table = ar.std_cache.get(n_forecast)
@@ -856,7 +991,8 @@ class Predictor:
         return self.predictions([self._point], [forecast])[0]
 
     def predictions(self, points: list[StatePoint], forecasts=None, trajectories=True) -> list[Prediction]:
-        """The prediction from each point (see :meth:`predict`), all in the same array operations.
+        """
+        Return the prediction from each point (see :meth:`predict`), all in the same array operations.
 
         ``trajectories`` (one flag, or one per point) False: the lift window
         only, from the three rows it needs (``mean``, ``std`` None).  A batch
@@ -907,8 +1043,12 @@ class Predictor:
         return out
 
     def _state_now(self, eta_ext: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """From the elevation (n, n_known + m_total - 1) and the confirmed states (n, nx): the states now
-        (n, nx) and the spectra of the forces from now on (n, nf, n_active), by FFT convolutions."""
+        """
+        Compute the states now and the spectra of the forces from now on, by FFT convolutions.
+
+        From the elevation (n, n_known + m_total - 1) and the confirmed states (n, nx): the states now
+        (n, nx) and the spectra of the forces from now on (n, nf, n_active).
+        """
         n_p = len(eta_ext)
         n_f, n_known, n_lead = self.m_total, self._n_known, self.n_lead
         n1, n2 = self._n_fft_u, self._n_fft_h
@@ -920,14 +1060,19 @@ class Predictor:
         return xi_now, sfft.rfft(u[:, n_lead:], n2, axis=1, workers=workers)
 
     def _lift_forced(self, xi_now: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
-        """The lift rows at the points (n, n_points, 3), without ``y0``, from the states now and the force spectra."""
+        """
+        Return the lift rows at the points (n, n_points, 3), without ``y0``.
+
+        They are computed from the states now and the force spectra.
+        """
         pts, n2 = self._points, self._n_fft_h
         workers = 2 if len(xi_now) >= 16 else 1
         y_lift = sfft.irfft(_apply(self._h_spec_lift, u_spec), n2, axis=1, workers=workers)
         return (xi_now @ self._free_lift_t).reshape(len(xi_now), len(pts), -1) + y_lift[:, pts - self.n_lead]
 
     def _lift_map(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """``[xi_now, lift rows] = eta_ext @ m_eta + xi_c @ m_xi``: the lift-window route as one matrix.
+        """
+        ``[xi_now, lift rows] = eta_ext @ m_eta + xi_c @ m_xi``: the lift-window route as one matrix.
 
         The FFT route costs a few hundred microseconds per prediction on this
         2-core machine, most of it in transforms; the map (built once per
@@ -967,9 +1112,12 @@ class Predictor:
 
     # -- lift windows ---------------------------------------------------------------------------
     def _lift_windows(self, offsets: np.ndarray, mean: np.ndarray, std: np.ndarray) -> list[LiftWindow]:
-        """The lift windows of predictions from the wire angles' and the tension's mean and std
-        (n_predictions, n_points, 3), that order: the first run of ``min_duration`` in which all three
-        hold with the required confidence, as long as it lasts."""
+        """
+        Return the lift windows of predictions from the wire angles' and the tension's mean and std.
+
+        ``mean`` and ``std`` are (n_predictions, n_points, 3), in that order.  A window is the first run of
+        ``min_duration`` in which all three hold with the required confidence, as long as it lasts.
+        """
         lim = self.lift
         static = self.sim.crane.payload_mass * self.sim.db.g
         centre = np.array([0.0, 0.0, static])
@@ -999,7 +1147,8 @@ class Predictor:
 
 def prediction_errors(predictor: Predictor, eta: np.ndarray, truth: np.ndarray, names, horizons, *,
                       start: int, every: int = 20) -> tuple[dict, dict]:
-    """Feed ``eta`` to ``predictor`` and compare its predictions with ``truth`` (the hindcast, (n_t, ny)).
+    """
+    Feed ``eta`` to ``predictor`` and compare its predictions with ``truth`` (the hindcast, (n_t, ny)).
 
     From sample ``start`` on, every ``every`` samples (while the horizon stays
     inside the record), each output in ``names`` at each horizon [s] in

@@ -1,4 +1,5 @@
-"""Discrete-time simulator of the vessel: one-step and whole-record entry points on the same matrices.
+"""
+Discrete-time simulator of the vessel: one-step and whole-record entry points on the same matrices.
 
 The continuous model of :mod:`.model` is discretized once, exactly, with a
 first-order hold on the excitation force (the force is linear between samples).
@@ -28,6 +29,8 @@ from .errors import FloatingBodyError
 from .excitation import ExcitationFilter, excitation_filter
 from .frequency_domain import extra_damping_vector
 from .model import ContinuousModel, Crane, build_continuous_model, crane_matrices, crane_of
+
+__all__ = ["DiscreteSystem", "discretize", "Simulator", "steady_sea_run"]
 
 
 @dataclass(frozen=True)
@@ -77,7 +80,8 @@ MODAL_BASIS_MAX_COND = 1e8      # above it the whole-record run is done step by 
 
 def _modal_scan(lam: np.ndarray, n_real: int, s0: np.ndarray, g: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """All states of the diagonal recursion ``z[b+1] = lam z[b] + w[b]`` from ``z[0]``, vectorized over the modes.
+    """
+    All states of the diagonal recursion ``z[b+1] = lam z[b] + w[b]`` from ``z[0]``, vectorized over the modes.
 
     The state is in the real coordinates of :meth:`Simulator.simulate_forces_fast`:
     ``n_real`` real modes, then ``(p, q)`` per complex pair with ``z = p - i q``;
@@ -122,7 +126,8 @@ def _modal_scan(lam: np.ndarray, n_real: int, s0: np.ndarray, g: np.ndarray
 
 
 class Simulator:
-    """The vessel in the time domain: model, discrete system, excitation filter, state.
+    """
+    The vessel in the time domain: model, discrete system, excitation filter, state.
 
     Parameters
     ----------
@@ -141,14 +146,20 @@ class Simulator:
         Payload mass, wire length and crane tip (default: the database's).
     sections
         Sectional loads to output (:func:`.sectional_model.sectional_outputs`), or None.
+    sensor_xy_m
+        Where the elevation that drives the vessel is measured, (x, y) in the
+        earth frame [m] (default the origin; :mod:`.wave_sensors`).
+
     """
 
     def __init__(self, db: HydroDatabase, radiation, *, dt: float = 0.05, heading_deg: float = 90.0,
-                 extra_damping=None, crane: Crane | None = None, sections=None) -> None:
+                 extra_damping=None, crane: Crane | None = None, sections=None,
+                 sensor_xy_m: tuple[float, float] = (0.0, 0.0)) -> None:
         self.db = db
         self.radiation = radiation
         self.dt = float(dt)
         self.heading_deg = float(heading_deg)
+        self.sensor_xy_m = (float(sensor_xy_m[0]), float(sensor_xy_m[1]))
         self.extra_damping = extra_damping_vector(db, extra_damping)
         self.crane = crane_of(db) if crane is None else crane
         self._mass, self._stiffness = (db.mass, db.stiffness) if crane is None else crane_matrices(db, crane)
@@ -177,25 +188,31 @@ class Simulator:
         self._pending_g2 = old_g2 if self._pending_g2 is None else self._pending_g2
 
     def set_extra_damping(self, extra_damping) -> None:
-        """New per-mode linear damping; the motion state is kept."""
+        """Set a new per-mode linear damping; the motion state is kept."""
         self.extra_damping = extra_damping_vector(self.db, extra_damping)
         self._rebuild_keeping_state()
 
     def set_crane(self, crane: Crane) -> None:
-        """New payload mass, wire length or crane tip (hoisting, lift-off); the motion state is kept."""
+        """Set a new payload mass, wire length or crane tip (hoisting, lift-off); the motion state is kept."""
         self._mass, self._stiffness = crane_matrices(self.db, crane)
         self.crane = crane
         self._rebuild_keeping_state()
 
     def _excitation_filter(self, heading_deg: float) -> ExcitationFilter:
         sec = self.sections
+        x, y = self.sensor_xy_m
         if sec is None:
-            return excitation_filter(self.db, heading_deg, self.dt)
+            return excitation_filter(self.db, heading_deg, self.dt, sensor_x_m=x, sensor_y_m=y)
         return excitation_filter(self.db, heading_deg, self.dt, extra=sec.excitation(heading_deg),
-                                 extra_scale=sec.wave_scale)
+                                 extra_scale=sec.wave_scale, sensor_x_m=x, sensor_y_m=y)
+
+    def set_sensor_position(self, x_m: float, y_m: float) -> None:
+        """Take the elevation as measured at ``(x_m, y_m)`` from now on: a new excitation filter (state untouched)."""
+        self.sensor_xy_m = (float(x_m), float(y_m))
+        self.excitation = self._excitation_filter(self.heading_deg)
 
     def set_heading(self, heading_deg: float) -> None:
-        """New wave heading: a new excitation filter (the motion state is untouched)."""
+        """Set a new wave heading: a new excitation filter (the motion state is untouched)."""
         self.excitation = self._excitation_filter(heading_deg)
         self.heading_deg = float(heading_deg)
 
@@ -206,7 +223,7 @@ class Simulator:
         return self.model.output_names
 
     def physical_state(self, force: np.ndarray | None = None) -> np.ndarray:
-        """The state ``x = [q, q', x_r]`` at the current step, given the force at that step."""
+        """Return the state ``x = [q, q', x_r]`` at the current step, given the force at that step."""
         u = np.zeros(self.model.n_inputs) if force is None else force
         return self.xi + self.system.g2 @ u
 
@@ -230,7 +247,8 @@ class Simulator:
         return z[self._nx:] + self.system.y0
 
     def advance(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Steps with the forces (K, n_inputs) from the current state: ``xi`` before each step and the outputs.
+        """
+        Step with the forces (K, n_inputs) from the current state: return ``xi`` before each step and the outputs.
 
         The live route by blocks (:meth:`.predictor.Predictor.advance`): only
         the state recursion runs step by step; the outputs of all steps are one
@@ -252,7 +270,8 @@ class Simulator:
         return xi_before, xi_before @ sysd.c.T + forces @ sysd.d.T + sysd.y0
 
     def simulate_forces(self, forces: np.ndarray, xi0: np.ndarray | None = None) -> np.ndarray:
-        """Whole-record run from ``xi0`` (default rest) with forces (n_t, N); outputs (n_t, ny).
+        """
+        Whole-record run from ``xi0`` (default rest) with forces (n_t, N); outputs (n_t, ny).
 
         The same fused matrix as :meth:`step`, step by step: the outputs equal
         those of :meth:`step` called on each force in turn, to the last bit.
@@ -274,7 +293,8 @@ class Simulator:
 
     def simulate_forces_fast(self, forces: np.ndarray, xi0: np.ndarray | None = None,
                              chunk: int = 20000) -> np.ndarray:
-        """Whole-record run by blocks in modal coordinates: the result of :meth:`simulate_forces` to round-off.
+        """
+        Whole-record run by blocks in modal coordinates: the result of :meth:`simulate_forces` to round-off.
 
         The record is cut into blocks of ``L`` steps.  Within a block the
         outputs are linear in the state at the block start and the block's
@@ -342,7 +362,7 @@ class Simulator:
         return out
 
     def _block_matrices(self, cols: tuple[int, ...], n_blk: int = 8) -> dict:
-        """The block maps of :meth:`simulate_forces_fast` for the force columns ``cols`` (cached per system)."""
+        """Return the block maps of :meth:`simulate_forces_fast` for the force columns ``cols`` (cached per system)."""
         cache = getattr(self, "_block_cache", None)
         if cache is not None and cache[0] is self.system and cache[1] == cols:
             return cache[2]
@@ -407,7 +427,8 @@ class Simulator:
         return (self.simulate_forces_fast if fast else self.simulate_forces)(forces, xi0)
 
     def steady_state(self, omega, force_amplitude, t0: float = 0.0) -> np.ndarray:
-        """The discrete state ``xi`` at time ``t0`` of the periodic response to ``sum Re[F_k exp(-i w_k t)]``.
+        """
+        Return the discrete state ``xi`` at time ``t0`` of the periodic response to ``sum Re[F_k exp(-i w_k t)]``.
 
         ``omega`` is a frequency or an array (n,) [rad/s], ``force_amplitude`` the
         complex force (N,) or (n, N) at each.  Starting there, a wave run has no
@@ -427,7 +448,8 @@ class Simulator:
 
 
 def steady_sea_run(sim: Simulator, components, duration_s: float) -> np.ndarray:
-    """Outputs (n_t, ny) of ``duration_s`` of the sea ``components`` (:class:`.waves.WaveComponents`), no transient.
+    """
+    Return ``duration_s`` of the sea ``components`` (:class:`.waves.WaveComponents`), no transient: outputs (n_t, ny).
 
     The record is sampled one FIR length beyond both ends (the excitation sees
     the elevation before and after the window), the run starts on the periodic

@@ -1,4 +1,5 @@
-"""Long-crested irregular and regular waves: spectra and elevation records at the origin.
+"""
+Irregular and regular waves: spectra, long- and short-crested seas, elevation records at a point.
 
 The elevation at the earth-frame origin is what the vessel's wave sensor
 measures, and the phase reference of every excitation force (see
@@ -32,6 +33,7 @@ import numpy.typing as npt
 from scipy import integrate
 
 from .errors import FloatingBodyError
+from .wave_sensors import wavenumber
 
 __all__ = [
     "WaveError",
@@ -123,7 +125,8 @@ def _omega_array(omega: npt.ArrayLike) -> np.ndarray:
 
 @lru_cache(maxsize=64)
 def _enhancement_integral(gamma: float) -> float:
-    """Return ``I(gamma) = int_0^inf 5 x^-5 exp(-5/4 x^-4) gamma^r(x) dx`` (dimensionless).
+    """
+    Return ``I(gamma) = int_0^inf 5 x^-5 exp(-5/4 x^-4) gamma^r(x) dx`` (dimensionless).
 
     With ``x = omega / omega_p`` the Pierson-Moskowitz shape ``5 x^-5 exp(-5/4 x^-4)``
     integrates to 1 exactly (substitute ``u = 5/4 x^-4``), so ``I = 1 + int shape (gamma^r - 1)``,
@@ -160,7 +163,8 @@ def _jonswap_unchecked(w: np.ndarray, hs: float, tp: float, gamma: float) -> np.
 
 
 def jonswap_spectrum(omega: npt.ArrayLike, hs: float, tp: float, gamma: float = 3.3) -> np.ndarray:
-    """One-sided JONSWAP wave spectrum ``S(omega)`` [m^2 s/rad].
+    """
+    One-sided JONSWAP wave spectrum ``S(omega)`` [m^2 s/rad].
 
     ``S = (5/16) hs^2 omega_p^4 omega^-5 exp(-5/4 (omega_p/omega)^4) gamma^r / I(gamma)`` with
     ``r = exp(-(omega - omega_p)^2 / (2 sigma^2 omega_p^2))``, ``omega_p = 2 pi / tp`` and
@@ -189,6 +193,7 @@ def jonswap_spectrum(omega: npt.ArrayLike, hs: float, tp: float, gamma: float = 
     ------
     WaveError
         If a parameter is out of range; the message names it.
+
     """
     hs = _positive("hs", hs, "m")
     tp = _positive("tp", tp, "s")
@@ -197,7 +202,8 @@ def jonswap_spectrum(omega: npt.ArrayLike, hs: float, tp: float, gamma: float = 
 
 
 def pierson_moskowitz(omega: npt.ArrayLike, hs: float, tp: float) -> np.ndarray:
-    """One-sided Pierson-Moskowitz spectrum [m^2 s/rad]: :func:`jonswap_spectrum` with gamma = 1.
+    """
+    One-sided Pierson-Moskowitz spectrum [m^2 s/rad]: :func:`jonswap_spectrum` with gamma = 1.
 
     Parameters
     ----------
@@ -212,6 +218,7 @@ def pierson_moskowitz(omega: npt.ArrayLike, hs: float, tp: float) -> np.ndarray:
     -------
     numpy.ndarray
         ``S(omega) = (5/16) hs^2 omega_p^4 omega^-5 exp(-5/4 (omega_p/omega)^4)`` [m^2 s/rad].
+
     """
     return jonswap_spectrum(omega, hs, tp, gamma=1.0)
 
@@ -236,7 +243,8 @@ class SpectralMoments(NamedTuple):
 
 
 def spectral_moments(omega: npt.ArrayLike, spectrum: npt.ArrayLike) -> SpectralMoments:
-    """Spectral moments ``m_n = int omega^n S d omega`` (trapezoid rule) and derived periods.
+    """
+    Spectral moments ``m_n = int omega^n S d omega`` (trapezoid rule) and derived periods.
 
     Parameters
     ----------
@@ -254,6 +262,7 @@ def spectral_moments(omega: npt.ArrayLike, spectrum: npt.ArrayLike) -> SpectralM
     ------
     WaveError
         If the arrays have different shapes, fewer than two points, or bad values.
+
     """
     w = _omega_array(omega)
     s = np.asarray(spectrum, dtype=float)
@@ -293,7 +302,8 @@ def _band_fraction(w_lo: float, w_hi: float, hs: float, tp: float, gamma: float)
 
 @dataclass(frozen=True, eq=False)
 class WaveComponents:
-    """A long-crested sea state as a sum of regular components, seen at the earth-frame origin.
+    """
+    A long-crested sea state as a sum of regular components, seen at the earth-frame origin.
 
     ``eta(t) = sum_k amplitude_k cos(omega_k t - phase_k)`` [m]: see the module docstring and
     :mod:`floating_body_node.core.conventions`.  The arrays are stored as read-only float64
@@ -309,13 +319,19 @@ class WaveComponents:
     phase : numpy.ndarray
         Phase lags [rad], shape (n,), finite.
     heading_deg : float
-        Direction of travel [deg], finite.
+        Direction of travel [deg], finite (the mean direction of a short-crested sea).
+    direction_deg : numpy.ndarray or None
+        Each component's own direction of travel [deg], shape (n,), for a
+        short-crested sea (:func:`jonswap_components` with ``spreading_s``);
+        None: all travel toward ``heading_deg``.
+
     """
 
     omega: np.ndarray
     amplitude: np.ndarray
     phase: np.ndarray
     heading_deg: float
+    direction_deg: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         arrays = {}
@@ -342,6 +358,12 @@ class WaveComponents:
         for name, a in arrays.items():
             object.__setattr__(self, name, a)
         object.__setattr__(self, "heading_deg", _finite("heading_deg", self.heading_deg, "deg"))
+        if self.direction_deg is not None:
+            d = np.array(self.direction_deg, dtype=float, copy=True).reshape(-1)
+            if d.shape != arrays["omega"].shape or not np.all(np.isfinite(d)):
+                raise WaveError("WaveComponents.direction_deg must be finite, one per component")
+            d.setflags(write=False)
+            object.__setattr__(self, "direction_deg", d)
 
     @property
     def n_components(self) -> int:
@@ -354,12 +376,35 @@ class WaveComponents:
         return self.amplitude * np.exp(1j * self.phase)
 
     @property
+    def directions_deg(self) -> np.ndarray:
+        """Each component's direction of travel [deg] (``heading_deg`` for a long-crested sea)."""
+        if self.direction_deg is None:
+            return np.full(self.omega.shape, self.heading_deg)
+        return self.direction_deg
+
+    def complex_amplitudes_at(self, x_m: float = 0.0, y_m: float = 0.0, depth_m: float = math.inf,
+                              g: float = 9.81) -> np.ndarray:
+        """
+        Return the complex amplitudes [m] at the point ``(x_m, y_m)`` of the earth frame.
+
+        With linear dispersion at ``depth_m``: ``X_k exp(i k_k (x cos(beta_k) + y sin(beta_k)))``,
+        :mod:`.conventions`.
+        """
+        x = self.complex_amplitudes
+        if x_m == 0.0 and y_m == 0.0:
+            return x
+        beta = np.radians(self.directions_deg)
+        k = wavenumber(self.omega, depth_m, g)
+        return x * np.exp(1j * k * (x_m * np.cos(beta) + y_m * np.sin(beta)))
+
+    @property
     def variance(self) -> float:
         """Variance of the elevation, ``sum_k a_k^2 / 2`` [m^2] (``hs = 4 sqrt(variance)``)."""
         return float(0.5 * np.sum(self.amplitude**2))
 
     def elevation(self, t: npt.ArrayLike) -> np.ndarray:
-        """Wave elevation at the origin, ``sum_k a_k cos(omega_k t - phase_k)`` [m].
+        """
+        Wave elevation at the origin, ``sum_k a_k cos(omega_k t - phase_k)`` [m].
 
         Evaluated directly, in chunks of at most ``2**21`` (time x component) elements, so
         memory stays bounded for long records; :func:`sample` is faster on a regular grid.
@@ -373,6 +418,7 @@ class WaveComponents:
         -------
         numpy.ndarray
             ``eta(t)`` [m], same shape as ``t``.
+
         """
         t_arr = np.asarray(t, dtype=float)
         if not np.all(np.isfinite(t_arr)):
@@ -390,7 +436,8 @@ class WaveComponents:
 
 def regular_wave(amplitude: float, omega: float, heading_deg: float,
                  phase: float = 0.0) -> WaveComponents:
-    """A regular (one-component) wave, ``eta(t) = amplitude cos(omega t - phase)`` at the origin.
+    """
+    Return a regular (one-component) wave, ``eta(t) = amplitude cos(omega t - phase)`` at the origin.
 
     Parameters
     ----------
@@ -407,6 +454,7 @@ def regular_wave(amplitude: float, omega: float, heading_deg: float,
     -------
     WaveComponents
         One component.
+
     """
     a = _finite("amplitude", amplitude, "m")
     if a < 0.0:
@@ -420,8 +468,9 @@ def regular_wave(amplitude: float, omega: float, heading_deg: float,
 
 def jonswap_components(hs: float, tp: float, gamma: float, heading_deg: float, seed: int, *,
                        omega_min: float = 0.2, omega_max: float = 2.5, n_components: int = 600,
-                       duration_hint: float | None = None) -> WaveComponents:
-    """Random-phase components of a long-crested JONSWAP sea state.
+                       duration_hint: float | None = None, spreading_s: float = 0.0) -> WaveComponents:
+    """
+    Random-phase components of a JONSWAP sea state, long-crested or (``spreading_s`` > 0) short-crested.
 
     ``[omega_min, omega_max]`` is cut into ``n`` equal bins of width ``d omega``; component
     ``k`` has a frequency drawn uniformly inside bin ``k`` (so the record does not repeat
@@ -453,6 +502,12 @@ def jonswap_components(hs: float, tp: float, gamma: float, heading_deg: float, s
         ``ceil(duration_hint (omega_max - omega_min) / (2 pi))`` if needed, so that
         ``2 pi / d omega >= duration_hint``: the spectrum is then resolved as finely as a
         record of that length can resolve it.
+    spreading_s : float, optional
+        0 (default): long-crested.  Else the exponent ``s`` of the cos-2s spreading
+        ``D(theta) ~ cos(theta / 2)^(2 s)`` about ``heading_deg`` (DNV-RP-C205 3.5.8):
+        each component travels in its own direction, drawn from ``D`` after the
+        phases (one direction per frequency: the sea is ergodic, and the
+        long-crested components of the same seed are unchanged).
 
     Returns
     -------
@@ -463,6 +518,7 @@ def jonswap_components(hs: float, tp: float, gamma: float, heading_deg: float, s
     ------
     WaveError
         If a parameter is out of range; the message names it.
+
     """
     hs = _positive("hs", hs, "m")
     tp = _positive("tp", tp, "s")
@@ -489,8 +545,14 @@ def jonswap_components(hs: float, tp: float, gamma: float, heading_deg: float, s
     omega = w_lo + d_omega * (np.arange(n) + rng.random(n))
     phase = rng.uniform(0.0, 2.0 * math.pi, n)
     amplitude = np.sqrt(2.0 * _jonswap_unchecked(omega, hs, tp, gamma) * d_omega)
+    spreading = _finite("spreading_s", spreading_s, "")
+    if spreading < 0:
+        raise WaveError(f"spreading_s must be >= 0 (0: long-crested), got {spreading_s!r}")
+    directions = None
+    if spreading > 0:
+        directions = heading + np.degrees(_cos_2s_draws(spreading, rng.random(n)))
     components = WaveComponents(omega=omega, amplitude=amplitude, phase=phase,
-                                heading_deg=heading)
+                                heading_deg=heading, direction_deg=directions)
 
     captured = _band_fraction(w_lo, w_hi, hs, tp, gamma)
     if captured < 1.0 - BAND_VARIANCE_LOSS_WARNING:
@@ -502,11 +564,25 @@ def jonswap_components(hs: float, tp: float, gamma: float, heading_deg: float, s
     return components
 
 
+def _cos_2s_draws(s: float, u: np.ndarray) -> np.ndarray:
+    """
+    Angles [rad] from the cos-2s density ``~ cos(theta / 2)^(2 s)`` on (-pi, pi).
+
+    They are drawn by its inverse distribution at the uniform draws ``u`` (tabulated on 20,001 points).
+    """
+    theta = np.linspace(-math.pi, math.pi, 20001)
+    density = np.cos(0.5 * theta) ** (2.0 * s)
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]))])
+    return np.interp(u, cdf / cdf[-1], theta)
+
+
 # --------------------------------------------------------------------------- records
 
 def sample(components: WaveComponents, rate_hz: float, duration_s: float,
-           t0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Regularly sampled elevation record at the origin.
+           t0: float = 0.0, *, x_m: float = 0.0, y_m: float = 0.0, depth_m: float = math.inf,
+           g: float = 9.81) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Regularly sampled elevation record at the origin (or at ``(x_m, y_m)``, water depth ``depth_m``).
 
     The record has ``n = floor(duration_s rate_hz)`` samples at ``t = t0 + j / rate_hz``,
     ``j = 0 .. n-1`` (the half-open interval ``[t0, t0 + duration_s)``).  It is computed by
@@ -526,6 +602,12 @@ def sample(components: WaveComponents, rate_hz: float, duration_s: float,
         Length of the record [s], finite, > 0 and at least one sample period.
     t0 : float, optional
         Time of the first sample [s], finite.
+    x_m, y_m : float, optional
+        Point of the earth frame [m] where the elevation is sampled; default the origin.
+    depth_m : float, optional
+        Water depth [m] of the linear dispersion; default infinite (deep water).
+    g : float, optional
+        Acceleration of gravity [m/s^2].
 
     Returns
     -------
@@ -538,6 +620,7 @@ def sample(components: WaveComponents, rate_hz: float, duration_s: float,
     ------
     WaveError
         If a parameter is out of range or the rate would alias the highest component.
+
     """
     if not isinstance(components, WaveComponents):
         raise WaveError(f"components must be a WaveComponents, got {type(components).__name__}")
@@ -555,11 +638,16 @@ def sample(components: WaveComponents, rate_hz: float, duration_s: float,
         raise WaveError(f"duration_s={duration_s!r} is shorter than one sample period "
                         f"1/rate_hz = {1.0 / rate:g} s: it must be >= 1/rate_hz")
     t = t_start + np.arange(n) / rate
-    return t, _phasor_record(components, t, 1.0 / rate)
+    return t, _phasor_record(components, t, 1.0 / rate, components.complex_amplitudes_at(x_m, y_m, depth_m, g))
 
 
-def _phasor_record(components: WaveComponents, t: np.ndarray, dt: float) -> np.ndarray:
-    """Elevation [m] at the regular times ``t`` (spacing ``dt``), by blocked phasor rotation."""
+def _phasor_record(components: WaveComponents, t: np.ndarray, dt: float, x: np.ndarray | None = None
+                   ) -> np.ndarray:
+    """
+    Elevation [m] at the regular times ``t`` (spacing ``dt``), by blocked phasor rotation.
+
+    The complex amplitudes are ``x``, default the components'.
+    """
     n = t.size
     omega = components.omega
     n_comp = omega.size
@@ -568,7 +656,7 @@ def _phasor_record(components: WaveComponents, t: np.ndarray, dt: float) -> np.n
     group = max(1, min(n_blocks, _CHUNK_ELEMENTS // (2 * max(n_comp, block))))
     # rotation[j, k] = exp(-i omega_k j dt), shared by every block.
     rotation = np.exp(-1j * np.multiply.outer(np.arange(block) * dt, omega))
-    x = components.complex_amplitudes
+    x = components.complex_amplitudes if x is None else x
     out = np.empty(n_blocks * block)
     for g0 in range(0, n_blocks, group):
         starts = t[np.arange(g0, min(g0 + group, n_blocks)) * block]

@@ -1,4 +1,5 @@
-"""Messages in and out: ROS message objects <-> the simulator's numbers.
+"""
+Messages in and out: ROS message objects <-> the simulator's numbers.
 
 Only message classes are used here (no rclpy node or context), so the replay
 builds exactly the messages the live node publishes.  Units are SI; angles in
@@ -48,7 +49,7 @@ def to_duration(dt_ns: int) -> Duration:
 
 
 def header(t_ns: int, frame_id: str) -> Header:
-    """A header with a stamp [ns] and a frame."""
+    """Return a header with a stamp [ns] and a frame."""
     return Header(stamp=to_time(t_ns), frame_id=frame_id)
 
 
@@ -59,7 +60,8 @@ def elevation_of(msg: PointStamped) -> tuple[int, float, str]:
 
 
 def point_stamped_of_cdr(data: bytes) -> tuple[int, str, float, float, float]:
-    """(stamp [ns], frame id, x, y, z) of a ``wave_elevation`` message's CDR bytes (as received).
+    """
+    (stamp [ns], frame id, x, y, z) of a ``wave_elevation`` message's CDR bytes (as received).
 
     Raises :class:`..bag.errors.BagError` (a ValueError) on bytes that are not a
     PointStamped, and its :class:`..bag.errors.StampError` on a stamp no sensor sends.
@@ -70,7 +72,8 @@ def point_stamped_of_cdr(data: bytes) -> tuple[int, str, float, float, float]:
 
 
 def elevation_of_cdr(data: bytes) -> tuple[int, float, str]:
-    """(stamp [ns], elevation [m], frame id) of a ``wave_elevation`` sample's CDR bytes (as received).
+    """
+    (stamp [ns], elevation [m], frame id) of a ``wave_elevation`` sample's CDR bytes (as received).
 
     Raises as :func:`point_stamped_of_cdr`.
     """
@@ -78,15 +81,23 @@ def elevation_of_cdr(data: bytes) -> tuple[int, float, str]:
     return t_ns, z, frame
 
 
-def elevation_message(t_ns: int, elevation_m: float, frame_id: str = "") -> PointStamped:
-    """A ``wave_elevation`` sample (as the ``waves`` command and the tests write them)."""
+def elevation_message(t_ns: int, elevation_m: float, frame_id: str = "", x_m: float = 0.0, y_m: float = 0.0
+                      ) -> PointStamped:
+    """
+    Return a ``wave_elevation`` sample of the sensor ``frame_id`` at ``(x_m, y_m)``.
+
+    The sample is as the ``waves`` command and the tests write them.
+    """
     msg = PointStamped(header=header(t_ns, frame_id))
+    msg.point.x = float(x_m)
+    msg.point.y = float(y_m)
     msg.point.z = float(elevation_m)
     return msg
 
 
 def forecast_of(msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
-    """(times [ns], elevations [m]) of a ``wave_forecast``: the joint ``wave_elevation`` of every point.
+    """
+    Return (times [ns], elevations [m]) of a ``wave_forecast``: the joint ``wave_elevation`` of every point.
 
     Raises ValueError with what is wrong (no such joint, too few positions,
     times not increasing); the values are checked by the input's rules.
@@ -112,7 +123,7 @@ def forecast_of(msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
 
 def forecast_message(t0_ns: int, offsets_ns: Sequence[int], elevations: Sequence[float],
                      frame_id: str = "") -> JointTrajectory:
-    """A ``wave_forecast`` message (for tests and tools)."""
+    """Return a ``wave_forecast`` message (for tests and tools)."""
     msg = JointTrajectory(header=header(t0_ns, frame_id), joint_names=[FORECAST_JOINT])
     msg.points = [JointTrajectoryPoint(positions=[float(z)], time_from_start=to_duration(int(dt)))
                   for dt, z in zip(offsets_ns, elevations)]
@@ -121,7 +132,7 @@ def forecast_message(t0_ns: int, offsets_ns: Sequence[int], elevations: Sequence
 
 # -- out --------------------------------------------------------------------------------------------
 def doubles(values) -> array.array:
-    """A ``float64[]`` field value: ``array.array('d')`` is the fast path of rclpy's message setters."""
+    """Return a ``float64[]`` field value: ``array.array('d')`` is the fast path of rclpy's message setters."""
     out = array.array("d")
     out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
     return out
@@ -129,7 +140,7 @@ def doubles(values) -> array.array:
 
 def joint_state(t_ns: int, frame_id: str, names: Sequence[str], position=None, velocity=None,
                 effort=None) -> JointState:
-    """A ``sensor_msgs/JointState``."""
+    """Return a ``sensor_msgs/JointState``."""
     msg = JointState(header=header(t_ns, frame_id), name=list(names))
     if position is not None:
         msg.position = doubles(position)
@@ -141,7 +152,7 @@ def joint_state(t_ns: int, frame_id: str, names: Sequence[str], position=None, v
 
 
 def wrench(t_ns: int, frame_id: str, force) -> WrenchStamped:
-    """A ``geometry_msgs/WrenchStamped`` of a force [N] (no moment: it acts at the frame's origin)."""
+    """Return a ``geometry_msgs/WrenchStamped`` of a force [N] (no moment: it acts at the frame's origin)."""
     msg = WrenchStamped(header=header(t_ns, frame_id))
     msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(v) for v in force)
     return msg
@@ -158,7 +169,8 @@ def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float,
 
 def vessel_pose(t_ns: int, frame_id: str, q_rigid: Sequence[float], centre_of_gravity: Sequence[float]
                 ) -> PoseStamped:
-    """Pose of the body frame in the earth frame from the rigid modes (translations of G, rotations about G).
+    """
+    Pose of the body frame in the earth frame from the rigid modes (translations of G, rotations about G).
 
     The body-frame origin O sits at ``-G`` from G, so it moves by
     ``t + theta x (O - G)`` (first order, as the model); the orientation is
@@ -183,7 +195,7 @@ def _pose(q_rigid: Sequence[float], centre_of_gravity: Sequence[float]):
 def trajectory(t_ns: int, frame_id: str, names: Sequence[str], offsets_s: np.ndarray, positions: np.ndarray,
                velocities: np.ndarray | None = None, accelerations: np.ndarray | None = None
                ) -> JointTrajectory:
-    """A ``JointTrajectory`` from now (``header.stamp``) at ``offsets_s``; arrays are (point, name)."""
+    """Return a ``JointTrajectory`` from now (``header.stamp``) at ``offsets_s``; arrays are (point, name)."""
     msg = JointTrajectory(header=header(t_ns, frame_id), joint_names=list(names))
     points = []
     offsets_ns = np.round(np.asarray(offsets_s) * 1e9).astype(np.int64)
@@ -226,7 +238,7 @@ def _f8(values) -> np.ndarray:
 
 @functools.lru_cache(maxsize=256)
 def _named_prefix(frame_id: str, names: tuple[str, ...]) -> bytes:
-    """Encapsulation, a zero stamp, the frame and the names: the fixed start of a stamped, named message."""
+    """Return the encapsulation, a zero stamp, the frame and the names: the fixed start of a stamped, named message."""
     buf = bytearray(_CDR_HEADER)
     _header(buf, 0, frame_id)
     _pad(buf, 4)
@@ -245,7 +257,7 @@ def _with_names(t_ns: int, frame_id: str, names: Sequence[str]) -> bytearray:
 @functools.lru_cache(maxsize=256)
 def _joint_state_template(frame_id: str, names: tuple[str, ...], counts: tuple[int, int, int]
                           ) -> tuple[bytes, bytes, bytes, bytes]:
-    """The constant bytes of a JointState around its stamp and its three arrays of ``counts`` values."""
+    """Return the constant bytes of a JointState around its stamp and its three arrays of ``counts`` values."""
     buf = bytearray(_named_prefix(frame_id, names))
     pieces, mark = [], 12                       # the stamp is bytes 4..12
     for n in counts:
@@ -261,7 +273,7 @@ def _joint_state_template(frame_id: str, names: tuple[str, ...], counts: tuple[i
 
 def joint_state_cdr(t_ns: int, frame_id: str, names: Sequence[str], position=(), velocity=(), effort=()
                     ) -> bytes:
-    """The CDR bytes of :func:`joint_state`'s message, built directly (equal bytes: tested)."""
+    """Return the CDR bytes of :func:`joint_state`'s message, built directly (equal bytes: tested)."""
     p, v, e = _f8(position), _f8(velocity), _f8(effort)
     head, between_pv, between_ve, tail = _joint_state_template(frame_id, tuple(names), (len(p), len(v), len(e)))
     return b"".join((_CDR_HEADER, _TIME.pack(*divmod(int(t_ns), _NS)), head, p.tobytes(), between_pv,
@@ -270,7 +282,7 @@ def joint_state_cdr(t_ns: int, frame_id: str, names: Sequence[str], position=(),
 
 @functools.lru_cache(maxsize=64)
 def _frame_template(frame_id: str) -> bytes:
-    """The frame id of a header and the padding to the 8-aligned body of a Stamped message."""
+    """Return the frame id of a header and the padding to the 8-aligned body of a Stamped message."""
     buf = bytearray(_CDR_HEADER)
     _header(buf, 0, frame_id)
     _pad(buf, 8)
@@ -278,7 +290,7 @@ def _frame_template(frame_id: str) -> bytes:
 
 
 def wrench_cdr(t_ns: int, frame_id: str, force) -> bytes:
-    """The CDR bytes of :func:`wrench`'s message."""
+    """Return the CDR bytes of :func:`wrench`'s message."""
     fx, fy, fz = (float(v) for v in force)
     return b"".join((_CDR_HEADER, _TIME.pack(*divmod(int(t_ns), _NS)), _frame_template(frame_id),
                      _F6.pack(fx, fy, fz, 0.0, 0.0, 0.0)))
@@ -286,14 +298,15 @@ def wrench_cdr(t_ns: int, frame_id: str, force) -> bytes:
 
 def vessel_pose_cdr(t_ns: int, frame_id: str, q_rigid: Sequence[float], centre_of_gravity: Sequence[float]
                     ) -> bytes:
-    """The CDR bytes of :func:`vessel_pose`'s message."""
+    """Return the CDR bytes of :func:`vessel_pose`'s message."""
     position, quaternion = _pose(q_rigid, centre_of_gravity)
     return b"".join((_CDR_HEADER, _TIME.pack(*divmod(int(t_ns), _NS)), _frame_template(frame_id),
                      _F7.pack(*position, *quaternion)))
 
 
 def _append_point(buf: bytearray, columns: list, i: int, offset_ns: int) -> tuple[list[int], int]:
-    """One JointTrajectoryPoint (positions, velocities, accelerations, effort, time_from_start).
+    """
+    One JointTrajectoryPoint (positions, velocities, accelerations, effort, time_from_start).
 
     Returns where its arrays' values and its time went in ``buf``.
     """
@@ -316,8 +329,12 @@ def _append_point(buf: bytearray, columns: list, i: int, offset_ns: int) -> tupl
 
 @functools.lru_cache(maxsize=64)
 def _point_template(alignment: int, widths: tuple[int, ...]) -> tuple[bytes, tuple[int, ...], int]:
-    """A point starting ``alignment`` bytes past an 8-byte boundary: its bytes with zero values, where
-    each array's values start (-1: empty) and where its time goes, relative to the point's start."""
+    """
+    Return a point starting ``alignment`` bytes past an 8-byte boundary.
+
+    That is its bytes with zero values, where each array's values start (-1: empty) and where its time
+    goes, relative to the point's start.
+    """
     buf = bytearray(4 + alignment)              # the encapsulation header, then the alignment
     columns = [np.zeros((1, w)) if w else None for w in widths]
     starts, time_at = _append_point(buf, columns, 0, 0)
@@ -327,7 +344,8 @@ def _point_template(alignment: int, widths: tuple[int, ...]) -> tuple[bytes, tup
 
 def trajectory_cdr(t_ns: int, frame_id: str, names: Sequence[str], offsets_s: np.ndarray, positions: np.ndarray,
                    velocities: np.ndarray | None = None, accelerations: np.ndarray | None = None) -> bytes:
-    """The CDR bytes of :func:`trajectory`'s message, built directly.
+    """
+    Return the CDR bytes of :func:`trajectory`'s message, built directly.
 
     ~30 us for 101 points of 8 modes with rates, where the message object
     through :func:`..bag.cdr.serialize` takes ~1 ms.
@@ -380,18 +398,19 @@ def key_values(values: dict) -> list[KeyValue]:
 
 
 def status(name: str, level: int, message: str, values: dict, hardware_id: str = "") -> DiagnosticStatus:
-    """A ``DiagnosticStatus`` (level OK=0, WARN=1, ERROR=2, STALE=3)."""
+    """Return a ``DiagnosticStatus`` (level OK=0, WARN=1, ERROR=2, STALE=3)."""
     return DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=hardware_id,
                             values=key_values(values))
 
 
 def diagnostic_array(t_ns: int, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:
-    """A ``DiagnosticArray``."""
+    """Return a ``DiagnosticArray``."""
     return DiagnosticArray(header=header(t_ns, ""), status=list(statuses))
 
 
 def diagnostic_array_cdr(t_ns: int, statuses: Sequence[tuple[str, int, str, dict]]) -> bytes:
-    """The CDR bytes of :func:`diagnostic_array` of :func:`status` (name, level, message, values) each.
+    """
+    Return the CDR bytes of :func:`diagnostic_array` of :func:`status` (name, level, message, values) each.
 
     Built directly (equal bytes: tested): the message objects and their
     serialization take ~0.15 ms for a lift window, which a replay makes 2,400 times.
@@ -411,14 +430,18 @@ def diagnostic_array_cdr(t_ns: int, statuses: Sequence[tuple[str, int, str, dict
 
 @functools.lru_cache(maxsize=4096)
 def _encoded(text: str) -> bytes:
-    """A CDR string's bytes after its alignment: its length with the NUL, UTF-8, NUL."""
+    """Return a CDR string's bytes after its alignment: its length with the NUL, UTF-8, NUL."""
     data = text.encode("utf-8")
     return _U32.pack(len(data) + 1) + data + b"\x00"
 
 
 def _strings(buf: bytearray, texts) -> None:
-    """CDR strings one after another (each 4-aligned), as ``_string`` writes them; the diagnostics' keys
-    and most of their values repeat from one message to the next, so their bytes are cached."""
+    """
+    CDR strings one after another (each 4-aligned), as ``_string`` writes them.
+
+    The diagnostics' keys and most of their values repeat from one message to the next, so their
+    bytes are cached.
+    """
     for text in texts:
         rem = (len(buf) - 4) & 3
         if rem:

@@ -1,4 +1,5 @@
-"""The node's parameters: one table serves the ROS node (declarations with descriptors) and the replay.
+"""
+The node's parameters: one table serves the ROS node (declarations with descriptors) and the replay.
 
 Each parameter has a default, a description with its unit, a range where one
 applies, and whether it can change while the node runs (``read_only`` ones
@@ -106,6 +107,17 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "re-acquired (a sensor whose clock jumped back): the simulator re-initialises there", 1, 1000),
     ParameterSpec("elevation_frame", "", "frame id the elevation samples must carry (empty: any); samples "
                   "in another frame are refused", read_only=True),
+    ParameterSpec("wave_reference_sensor", "", "the wave sensor (frame id of its wave_elevation samples) that "
+                  "drives the vessel; empty: the one nearest the origin among those first heard; the others' "
+                  "pasts feed the wave forecast", read_only=True),
+    ParameterSpec("wave_sensor_order", 120, "wave forecast: coarse samples read back from each sensor besides "
+                  "the reference (0: those sensors are not used)", 0, 2000, read_only=True),
+    ParameterSpec("wave_sensor_delay", 1.0, "a sensor besides the reference is read this long behind the "
+                  "reference's latest sample [s] (its samples must have arrived by then)", 0.0, 30.0,
+                  read_only=True),
+    ParameterSpec("wave_sensor_position_tolerance", 2.0, "a wave sensor that moves farther than this from "
+                  "where it was [m] starts anew there (a drifting buoy); the reference re-initialises the "
+                  "simulator", 0.01, 1000.0, read_only=True),
     ParameterSpec("earth_frame", "world", "earth-fixed frame of the pose and the payload position",
                   read_only=True),
     ParameterSpec("body_frame", "vessel", "body frame of the vessel (the motions)", read_only=True),
@@ -144,7 +156,7 @@ RUNTIME_NAMES = tuple(spec.name for spec in SPECS if not spec.read_only)
 
 
 def check_value(name: str, value: Any) -> Any:
-    """The value converted to the parameter's type, or :class:`ParameterError` saying what is wrong."""
+    """Return the value converted to the parameter's type, or raise :class:`ParameterError` saying what is wrong."""
     spec = SPEC_BY_NAME.get(name)
     if spec is None:
         raise ParameterError(f"unknown parameter {name!r}; known: {', '.join(SPEC_BY_NAME)}")
@@ -203,7 +215,8 @@ def defaults() -> dict[str, Any]:
 
 
 def _yaml_loader():
-    """A safe YAML loader that reads ``1e8`` and ``1.0e8`` as numbers, as ROS 2's parameter parser does.
+    """
+    Return a safe YAML loader that reads ``1e8`` and ``1.0e8`` as numbers, as ROS 2's parameter parser does.
 
     (PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent.)
     """
@@ -223,7 +236,8 @@ def _yaml_loader():
 
 
 def load_parameter_file(path: str | Path, node_name: str = NODE_NAME) -> dict[str, Any]:
-    """The checked parameters of ``node_name`` in a ROS 2 parameter file, over the defaults.
+    """
+    Return the checked parameters of ``node_name`` in a ROS 2 parameter file, over the defaults.
 
     Accepts ``node_name:``, ``/node_name:`` and ``/**:`` blocks, as ``--params-file`` does.
     """

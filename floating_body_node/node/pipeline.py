@@ -1,4 +1,5 @@
-"""The node's work, without the node: elevation messages in, output messages out.
+"""
+The node's work, without the node: elevation messages in, output messages out.
 
 The live node (:mod:`.ros_node`) and the replay both call this class, so a
 replayed bag goes through exactly the conversions, checks, simulator and
@@ -46,9 +47,10 @@ from ..core.errors import FloatingBodyError
 from ..core.input_checks import Rejection, StampRules, valid_stamp
 from ..core.model import Crane, case_from_database, crane_matrices, crane_of
 from ..core.predictor import LiftThresholds, PredictionInput, Predictor
-from ..core.radiation import fit_database
+from ..core.radiation.cache import fitted_radiation
 from ..core.sectional_model import sectional_outputs
 from ..core.simulator import Simulator
+from ..core.wave_sensors import SensorPosition, WaveSensorSet
 from . import conversions as cv
 from .parameters import SPEC_BY_NAME, ParameterError, check_value
 
@@ -107,8 +109,11 @@ class PredictionRequest:
 
 @dataclass
 class _Planned:
-    """An accepted sample of a block: its (last) grid time, the index of that step, what is known ahead,
-    and its own stamp (``sample_ns``: at or after ``t_ns``, before the next grid point)."""
+    """
+    An accepted sample of a block: its (last) grid time, the index of that step, what is known ahead, its stamp.
+
+    Its own stamp ``sample_ns`` is at or after ``t_ns``, before the next grid point.
+    """
 
     t_ns: int
     step: int
@@ -130,15 +135,18 @@ def _restarts(update: StreamUpdate) -> bool:
 
 
 def _every_topic(topic: str, stamp_ns: int) -> bool:
-    """The default ``wanted``: every message has a taker."""
+    """Return True, the default ``wanted``: every message has a taker."""
     return True
 
 
 @dataclass
 class _Ahead:
-    """The next sample's nowcast summed ahead (prepare_next): ``a + b z`` at ``t_ns`` for the topics ``topics``
-    (None: all), whose outputs are ``outputs`` (None: all), if the predictor is then still ``predictor`` after
-    ``count`` samples."""
+    """
+    The next sample's nowcast summed ahead (prepare_next): ``a + b z`` at ``t_ns``.
+
+    It is for the topics ``topics`` (None: all), whose outputs are ``outputs`` (None: all), if the
+    predictor is then still ``predictor`` after ``count`` samples.
+    """
 
     predictor: Predictor
     count: int
@@ -172,8 +180,12 @@ class Timing:
 
 
 def resolve_database(path: str) -> str:
-    """The database file of the ``database`` parameter: empty, the bundled crane barge; a path to a file;
-    or the name of a file in the package's ``config/`` directory (``elastic_barge.npz``)."""
+    """
+    Return the database file of the ``database`` parameter.
+
+    The parameter is empty, the bundled crane barge; a path to a file; or the name of a file in the
+    package's ``config/`` directory (``elastic_barge.npz``).
+    """
     from pathlib import Path
 
     from ..resources import bundled_database, share_directory
@@ -190,7 +202,7 @@ def resolve_database(path: str) -> str:
 
 
 def parameter_event(changes: dict[str, Any], stamp_ns: int, node: str):
-    """A ``rcl_interfaces/msg/ParameterEvent`` saying that ``node`` changed ``changes`` at ``stamp_ns``."""
+    """Return a ``rcl_interfaces/msg/ParameterEvent`` saying that ``node`` changed ``changes`` at ``stamp_ns``."""
     from rclpy.parameter import Parameter
 
     from rcl_interfaces.msg import ParameterEvent
@@ -199,7 +211,7 @@ def parameter_event(changes: dict[str, Any], stamp_ns: int, node: str):
 
 
 def parameter_changes(event, node_name: str) -> dict[str, Any]:
-    """The node's parameters an event sets (new or changed), by name; empty if it is another node's."""
+    """Return the node's parameters an event sets (new or changed), by name; empty if it is another node's."""
     import array
 
     from rclpy.parameter import Parameter
@@ -214,7 +226,8 @@ def parameter_changes(event, node_name: str) -> dict[str, Any]:
 
 
 class VesselPipeline:
-    """Simulator, predictor and input checks behind the node, configured by the node's parameters.
+    """
+    Simulator, predictor and input checks behind the node, configured by the node's parameters.
 
     Parameters
     ----------
@@ -223,9 +236,11 @@ class VesselPipeline:
     database
         An already loaded database (default: load ``params['database']``).
     radiation
-        An already fitted radiation model of that database (default: fit it, a few seconds).
+        An already fitted radiation model of that database (default: the cached fit of it, or a fit, a few
+        seconds, stored in the cache: :mod:`..core.radiation.cache`).
     log
         Called with (level, message) for warnings at run time.
+
     """
 
     def __init__(self, params: dict[str, Any], database: HydroDatabase | None = None, radiation=None,
@@ -233,7 +248,7 @@ class VesselPipeline:
         self.params = dict(params)
         self.log = log or (lambda level, message: None)
         self.db = database if database is not None else load_database(resolve_database(params["database"]))
-        self.radiation = radiation if radiation is not None else fit_database(self.db)
+        self.radiation = radiation if radiation is not None else fitted_radiation(self.db)
         self.dof_names = tuple(self.db.dof_names)
         self.case = case_from_database(self.db)
         crane = self._crane_from(self.params)
@@ -244,11 +259,15 @@ class VesselPipeline:
             raise ParameterError(f"parameter 'sections': {exc}") from None
         self.sim = Simulator(self.db, self.radiation, dt=params["time_step"], heading_deg=params["heading_deg"],
                              extra_damping=extra, crane=crane, sections=self.sections)
-        self.stream = ElevationStream(params["time_step"], gap_bridge_s=params["input_gap_bridge"],
-                                      max_elevation_m=params["max_elevation"],
-                                      expected_frame=params["elevation_frame"],
-                                      stamp_tolerance_s=params["stamp_tolerance"],
-                                      reacquire_samples=params["reacquire_samples"])
+        self.stream = self._sensor_stream(params["elevation_frame"])
+        # the wave sensors: the reference drives the vessel (self.stream checks its samples), the others'
+        # pasts feed the forecast
+        self.sensors = WaveSensorSet(lambda name: self._sensor_stream(""),
+                                     reference_name=params["wave_reference_sensor"],
+                                     delay_s=params["wave_sensor_delay"],
+                                     position_tolerance_m=params["wave_sensor_position_tolerance"],
+                                     confirm=params["reacquire_samples"], gap_bridge_s=params["input_gap_bridge"])
+        self._aux_names: list[str] = []          # the predictor's sensor slots, in order
         # the same rules for the forecasts' stamps (each forecast after the previous one)
         self.forecast_rules = StampRules("wave_forecast", stamp_tolerance_s=params["stamp_tolerance"],
                                          gap_bridge_s=params["input_gap_bridge"],
@@ -299,6 +318,13 @@ class VesselPipeline:
         return tuple(topic for topic, _ in self.now_messages(0, np.zeros(len(self.names))))
 
     # -- configuration ---------------------------------------------------------------------------
+    def _sensor_stream(self, expected_frame: str) -> ElevationStream:
+        """Return a new elevation stream with the input rules of the parameters (one per wave sensor)."""
+        p = self.params
+        return ElevationStream(p["time_step"], gap_bridge_s=p["input_gap_bridge"], max_elevation_m=p["max_elevation"],
+                               expected_frame=expected_frame, stamp_tolerance_s=p["stamp_tolerance"],
+                               reacquire_samples=p["reacquire_samples"])
+
     def _crane_from(self, params: dict[str, Any]) -> Crane | None:
         base = crane_of(self.db)
         if base is None:
@@ -330,7 +356,7 @@ class VesselPipeline:
         return Predictor(self.sim, horizon_s=p["horizon"], ar_order=p["ar_order"], ar_step_s=p["ar_step"],
                          ar_window_s=p["ar_window"], refit_interval_s=p["ar_refit_interval"],
                          stride=p["prediction_stride"], lift=self._lift(),
-                         forecast_method=p["wave_forecast_method"])
+                         forecast_method=p["wave_forecast_method"], aux_order=p["wave_sensor_order"])
 
     def set_parameters(self, changes: dict[str, Any]) -> None:
         """Apply run-time changes, all or none; raises :class:`ParameterError` saying why one is refused."""
@@ -371,7 +397,8 @@ class VesselPipeline:
             self.predictor.lift = self._lift()
         rules = dict(gap_bridge_s=new["input_gap_bridge"], stamp_tolerance_s=new["stamp_tolerance"],
                      reacquire_samples=new["reacquire_samples"])
-        self.stream.configure(max_elevation_m=new["max_elevation"], **rules)
+        for stream in [self.stream] + [aux.stream for aux in self.sensors.aux.values()]:
+            stream.configure(max_elevation_m=new["max_elevation"], **rules)
         self.forecast_rules.configure(**rules)
         if crane is not None or extra is not None:
             self.settling_time_s = self._settling_time()
@@ -385,7 +412,8 @@ class VesselPipeline:
         return sum(self.forecast_rules.stats.rejected.values())
 
     def on_forecast(self, msg, arrival_ns: int | None = None) -> None:
-        """Keep a ``wave_forecast`` for the next steps (the rules of :mod:`..core.input_checks`).
+        """
+        Keep a ``wave_forecast`` for the next steps (the rules of :mod:`..core.input_checks`).
 
         ``msg``: the message, or None if its bytes did not decode.  Raises
         ValueError saying what is wrong with a refused one (counted by reason).
@@ -419,7 +447,8 @@ class VesselPipeline:
         self._forecast = (times, values) if len(times) else None
 
     def _forecast_after(self, t_ns: int) -> np.ndarray | None:
-        """Forecast elevation at ``t + j dt`` (j = 1, 2, ...) while the stored forecast covers it.
+        """
+        Forecast elevation at ``t + j dt`` (j = 1, 2, ...) while the stored forecast covers it.
 
         The forecast's points after the last measured sample are joined to that
         sample and interpolated linearly onto the grid, as the measured
@@ -442,8 +471,10 @@ class VesselPipeline:
         knots_t = np.concatenate([[t_last], times]).astype(float)
         return np.interp(grid.astype(float), knots_t, np.concatenate([[z_last], values]))
 
-    def decode_elevation(self, data: bytes, arrival_ns: int | None = None) -> tuple[int, float, str] | None:
-        """(stamp [ns], elevation [m], frame id) of a ``wave_elevation`` message's CDR bytes, or None.
+    def decode_elevation(self, data: bytes, arrival_ns: int | None = None
+                         ) -> tuple[int, float, str, float, float] | None:
+        """
+        Decode a ``wave_elevation`` message's CDR bytes: (stamp [ns], elevation [m], frame id, x [m], y [m]), or None.
 
         None: the bytes are refused (counted on the input by reason: not a
         PointStamped, a stamp no sensor sends, a non-finite position); the
@@ -460,7 +491,7 @@ class VesselPipeline:
         if not (math.isfinite(x) and math.isfinite(y)):
             self.stream.refuse(Rejection.NOT_FINITE, f"wave_elevation point x = {x}, y = {y}", arrival_ns)
             return None
-        return t_ns, z, frame
+        return t_ns, z, frame, x, y
 
     def on_elevation(self, msg, arrival_ns: int | None = None) -> list[Outgoing]:
         """One ``wave_elevation`` sample (a message, or its CDR bytes): the messages to publish (none if refused)."""
@@ -468,20 +499,31 @@ class VesselPipeline:
             sample = self.decode_elevation(bytes(msg), arrival_ns)
             if sample is None:
                 return []
-            t_ns, z, frame = sample
+            t_ns, z, frame, x, y = sample
         else:
             stamp = msg.header.stamp
             if not valid_stamp(stamp.sec, stamp.nanosec):
                 self.stream.refuse(Rejection.INVALID_STAMP, f"wave_elevation header.stamp sec = {stamp.sec}, "
                                    f"nanosec = {stamp.nanosec}", arrival_ns)
                 return []
+            x, y = float(msg.point.x), float(msg.point.y)
+            if not (math.isfinite(x) and math.isfinite(y)):
+                self.stream.refuse(Rejection.NOT_FINITE, f"wave_elevation point x = {x}, y = {y}", arrival_ns)
+                return []
             t_ns, z, frame = cv.elevation_of(msg)
-        return self.on_sample(t_ns, z, frame, arrival_ns)
+        return self.on_sample(t_ns, z, frame, arrival_ns, position=(x, y))
 
     def on_sample(self, t_ns: int, z: float, frame: str = "", arrival_ns: int | None = None,
                   early: Callable[[str, Any], None] | None = None,
-                  wanted: Callable[[str, int], bool] | None = None) -> list[Outgoing]:
-        """One elevation sample: stamp [ns], elevation [m], frame id; the messages to publish.
+                  wanted: Callable[[str, int], bool] | None = None,
+                  position: tuple[float, float] = (0.0, 0.0)) -> list[Outgoing]:
+        """
+        One elevation sample: stamp [ns], elevation [m], frame id; the messages to publish.
+
+        ``frame`` names the sensor and ``position`` is where it measures, (x, y)
+        in the earth frame [m]: a sample of a sensor other than the reference
+        (:class:`..core.wave_sensors.WaveSensorSet`) is kept for the forecast and
+        gives no messages.
 
         A due prediction is left for :meth:`prediction_job` (the node runs it
         in a worker thread, after the motions are out).  ``early(topic, msg)``
@@ -492,6 +534,8 @@ class VesselPipeline:
         node asks its subscribers and its bag; default: all are built).
         """
         t_start = time.perf_counter()
+        if not self._reference_sample(t_ns, z, frame, arrival_ns, position):
+            return []
         update = self.stream.add(t_ns, z, frame, arrival_ns)
         if update.rejected is not None:
             return []
@@ -525,8 +569,9 @@ class VesselPipeline:
                                         sample_ns)
                 # asked after the motions are out: a subscriber that came since prepare_next
                 later = tuple(t for t in self.now_topics if t not in summed and wanted(t, t_now))
-        for zk in update.elevations:
-            confirmed = pred.push(zk)
+        aux = self._aux_at(update.times_ns)
+        for i, zk in enumerate(update.elevations):
+            confirmed = pred.push(zk, None if aux is None else aux[i])
         t0 = time.perf_counter()
         if now is None or later:
             full, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
@@ -545,7 +590,8 @@ class VesselPipeline:
         return out
 
     def prepare_next(self, wanted: Callable[[str, int], bool] | None = None) -> None:
-        """Sum ahead what the next sample's nowcast needs (:meth:`..core.predictor.Predictor.next_nowcast`).
+        """
+        Sum ahead what the next sample's nowcast needs (:meth:`..core.predictor.Predictor.next_nowcast`).
 
         The node calls it after a sample's messages are out; :meth:`on_sample`
         uses it if nothing changed meanwhile (a parameter, a forecast, a gap).
@@ -578,7 +624,8 @@ class VesselPipeline:
     def on_samples(self, samples, keep: Callable[[str, int], bool] | None = None,
                    trajectories: Callable[[int], bool] | None = None,
                    statuses_due: Callable[[int], bool] | None = None) -> Iterator[SampleOutput]:
-        """Many samples (stamp [ns], elevation [m], frame id, arrival [ns]) at once, as a replay has them.
+        """
+        Many samples (stamp [ns], elevation [m], frame id, arrival [ns]) at once, as a replay has them.
 
         Gives, for each sample in turn, what :meth:`on_sample` and then
         :meth:`take_prediction` give it, to round-off: the numerics of the
@@ -599,37 +646,54 @@ class VesselPipeline:
 
     def _samples(self, samples, keep, trajectories, statuses_due) -> Iterator[SampleOutput]:
         etas: list[float] = []
+        auxs: list[np.ndarray] = []
         plan: list[_Planned | None] = []
         inputs: dict[int, tuple] = {}               # plan index -> the input's status after that sample
-        for t_ns, z, frame, arrival_ns in samples:
-            update = self.stream.add(t_ns, z, frame, arrival_ns)
-            if update.rejected is None and _restarts(update):
-                yield from self._run(etas, plan, keep, trajectories, inputs)
-                etas, plan, inputs = [], [], {}
-                self._reinitialise(update)
+        for sample in samples:
+            t_ns, z, frame, arrival_ns = sample[:4]
+            position = (float(sample[4]), float(sample[5])) if len(sample) > 4 else (0.0, 0.0)
+            route = self._route(frame, position, t_ns)
+            if route in ("switch", "moved"):
+                yield from self._run(etas, plan, keep, trajectories, inputs, auxs)
+                etas, auxs, plan, inputs = [], [], [], {}
+            update = None
+            if self._reference_sample(t_ns, z, frame, arrival_ns, position, route):
+                update = self.stream.add(t_ns, z, frame, arrival_ns)
+                if update.rejected is None and _restarts(update):
+                    yield from self._run(etas, plan, keep, trajectories, inputs, auxs)
+                    etas, auxs, plan, inputs = [], [], [], {}
+                    self._reinitialise(update)
             entry = None
-            if update.rejected is None and update.times_ns:
+            if update is not None and update.rejected is None and update.times_ns:
                 etas.extend(update.elevations)
+                aux = self._aux_at(update.times_ns)
+                auxs.extend(aux if aux is not None else [None] * len(update.times_ns))
                 t_now = update.times_ns[-1]
                 entry = _Planned(t_now, len(etas) - 1, self._forecast_after(t_now), self._prediction_now(t_now),
                                  update.sample_ns)
-            elif update.rejected is None:
+            elif update is not None and update.rejected is None:
                 entry = _Between(update.sample_ns)
             if statuses_due is not None and arrival_ns is not None and statuses_due(arrival_ns):
                 inputs[len(plan)] = self._input_status(arrival_ns)
             plan.append(entry)
-        yield from self._run(etas, plan, keep, trajectories, inputs)
+        yield from self._run(etas, plan, keep, trajectories, inputs, auxs)
 
-    def _run(self, etas: list[float], plan: list, keep, trajectories, inputs: dict
+    def _run(self, etas: list[float], plan: list, keep, trajectories, inputs: dict, auxs=None
              ) -> Iterator[SampleOutput]:
-        """The numerics of one block of grid steps, then each sample's messages in turn."""
+        """Run the numerics of one block of grid steps, then yield each sample's messages in turn."""
         if not plan:
             return
         t0 = time.perf_counter()
         live = [e for e in plan if isinstance(e, _Planned)]
         pred = self.predictor
         latest = pred.point                       # for statuses of samples before the block's first step
-        confirmed, points = (pred.advance(np.asarray(etas, dtype=float), [e.step for e in live]) if etas
+        aux = None
+        if etas and self._aux_names:
+            width = len(self._aux_names)
+            aux = np.array([np.full(width, np.nan) if row is None else np.pad(row, (0, width - len(row)),
+                                                                              constant_values=np.nan)
+                            for row in auxs])
+        confirmed, points = (pred.advance(np.asarray(etas, dtype=float), [e.step for e in live], aux) if etas
                              else (np.zeros((0, len(self.names))), []))
         forecasts = [e.forecast for e in live]
         plain = all(f is None for f in forecasts)
@@ -666,7 +730,8 @@ class VesselPipeline:
         return self._prediction_due is not None
 
     def prediction_job(self) -> Callable[[], list[Outgoing]] | None:
-        """The prediction due after the last sample, as a job that may run in another thread.
+        """
+        Return the prediction due after the last sample, as a job that may run in another thread.
 
         The job predicts from a snapshot of the predictor taken now, so the
         samples that arrive meanwhile do not change it; None if none is due.
@@ -683,7 +748,8 @@ class VesselPipeline:
         self._prediction_due = None
 
     def prediction_request(self) -> PredictionRequest | None:
-        """The prediction due after the last sample, as data for another process (None if none is due).
+        """
+        Return the prediction due after the last sample, as data for another process (None if none is due).
 
         That process's pipeline, built on the same database and parameters
         and given the same parameter changes in the same order, makes it with
@@ -695,11 +761,12 @@ class VesselPipeline:
         return PredictionRequest(t_ns, self.predictor.prediction_input(), self._forecast_after(t_ns))
 
     def predict_request(self, request: PredictionRequest) -> list[Outgoing]:
-        """The messages of a :meth:`prediction_request` (made here, or by another pipeline)."""
+        """Return the messages of a :meth:`prediction_request` (made here, or by another pipeline)."""
         return self._predict(self.predictor.standing_at(request.state), request.t_ns, request.forecast)
 
     def take_prediction(self) -> list[Outgoing]:
-        """The prediction messages due after the last sample (none if none is due), computed now.
+        """
+        Return the prediction messages due after the last sample (none if none is due), computed now.
 
         Kept apart from :meth:`on_elevation` so that the node publishes the
         motions of a sample before it spends milliseconds on the horizon.
@@ -711,20 +778,99 @@ class VesselPipeline:
         """:meth:`on_elevation` then :meth:`take_prediction`: every message one sample gives, in order."""
         return self.on_elevation(msg, arrival_ns) + self.take_prediction()
 
+    # -- wave sensors ---------------------------------------------------------------------------
+    def _route(self, frame: str, position: tuple[float, float], t_ns: int):
+        """
+        Return what a sample of sensor ``frame`` is (:meth:`..core.wave_sensors.WaveSensorSet.route`).
+
+        A sample in a frame the parameters refuse goes to the reference's stream (which counts it refused).
+        """
+        expected = self.params["elevation_frame"]
+        if expected and frame != expected:
+            return "reference"
+        dropped = self.sensors.expire(t_ns)
+        for _ in range(dropped):
+            self.stream.refuse(Rejection.UNCONFIRMED_SENSOR, "wave_elevation: a frame id heard fewer than "
+                               f"reacquire_samples = {self.sensors.confirm} times in order (not a sensor)")
+        return self.sensors.route(frame, SensorPosition(*position), t_ns, self.stream.last_time_ns)
+
+    def _reference_sample(self, t_ns: int, z: float, frame: str, arrival_ns: int | None,
+                          position: tuple[float, float], route=None) -> bool:
+        """
+        Route a sample: True if it is the reference's (the vessel steps on it).
+
+        An auxiliary sensor's is kept for the forecast, a new reference (a switch, a move) re-made first;
+        a refused one counted on its sensor's input.
+        """
+        if route is None:
+            route = self._route(frame, position, t_ns)
+        where = SensorPosition(*position)
+        if isinstance(route, Rejection):
+            aux = self.sensors.aux.get(frame)
+            stream = aux.stream if aux is not None else self.stream
+            stream.refuse(route, f"wave_elevation from '{frame}' at ({where.x_m:g}, {where.y_m:g}) m: "
+                                 + ("a position no sensor has" if route is Rejection.OUT_OF_RANGE else
+                                    f"moved without {self.sensors.confirm} samples there"), arrival_ns)
+            return False
+        if route == "held":
+            return False
+        if route == "aux":
+            new, _ = self.sensors.take_aux(frame, where, t_ns, z, arrival_ns)
+            if new and self.params["wave_sensor_order"] > 0 and self.params["wave_forecast_method"] == "direct":
+                self._aux_names.append(frame)
+                self.predictor.add_sensor(frame)
+            return False
+        if route == "switch":
+            old = self.sensors.reference
+            silent = self.stream.last_time_ns is not None and t_ns - self.stream.last_time_ns > \
+                self.stream.gap_bridge_s * 1e9
+            self.stream = self.sensors.switch_to(frame, where, t_ns, self.stream)
+            if old not in self._aux_names and self.params["wave_sensor_order"] > 0 \
+                    and self.params["wave_forecast_method"] == "direct":
+                self._aux_names.append(old)
+                self.predictor.add_sensor(old)
+            why = (f"'{old}' silent" if silent else "the one named by wave_reference_sensor"
+                   if self.params["wave_reference_sensor"] else "nearer the origin than the first one heard")
+            self._drive_from(where, f"wave sensor '{frame}' at ({where.x_m:g}, {where.y_m:g}) m drives the vessel "
+                                    f"({why})", t_ns)
+        elif route == "moved":
+            self._drive_from(where, f"wave sensor '{frame}' moved to ({where.x_m:g}, {where.y_m:g}) m (beyond "
+                                    f"wave_sensor_position_tolerance = {self.sensors.position_tolerance_m:g} m)",
+                             t_ns)
+        elif (where.x_m, where.y_m) != self.sim.sensor_xy_m and not self.stream.started:
+            self._drive_from(where, "", t_ns)          # the first sample: its sensor's filter
+        return True
+
+    def _drive_from(self, where: SensorPosition, cause: str, t_ns: int) -> None:
+        """
+        Drive the vessel by the elevation at ``where``: make its excitation filter there.
+
+        With ``cause`` given, the simulator is also re-initialised from rest.
+        """
+        t0 = time.perf_counter()
+        self.sim.set_sensor_position(where.x_m, where.y_m)
+        self.predictor.rebuild()
+        self.rebuild_timing.add(time.perf_counter() - t0)
+        if cause:
+            self._restart(t_ns, cause)
+        if self.sim.excitation.n_lead * self.sim.dt > self.params["horizon"] + 60.0:
+            self.log("warn", f"the wave sensor at ({where.x_m:g}, {where.y_m:g}) m is far downwave: the vessel's "
+                             f"state is confirmed {self.sim.excitation.lead_time:.0f} s behind its samples")
+
+    def _aux_at(self, times_ns) -> np.ndarray | None:
+        """Return the other sensors' elevations at the reference's grid times (n, n_slots), None if there are none."""
+        if not self._aux_names or not len(times_ns):
+            return None
+        return self.sensors.aux_at(self._aux_names, times_ns)
+
     def _reinitialise(self, update: StreamUpdate) -> None:
-        """After a gap or a re-acquisition: the vessel from rest at this sample, the matrices kept.
+        """
+        After a gap or a re-acquisition: the vessel from rest at this sample, the matrices kept.
 
         Costs what a sample does (:meth:`..core.predictor.Predictor.reset`).  The
         motions are then a transient for about :attr:`settling_time_s`, and the
         bands wait for the AR forecast's first fit (half ``ar_window``).
         """
-        self.reinitialisations += 1
-        self.predictor.reset()
-        self._next_nowcast = None
-        self._last_now = None
-        self._next_prediction_ns = None
-        self._prediction_due = None
-        self.transient_until_ns = update.sample_ns + int(self.settling_time_s * 1e9)
         if update.reacquired:
             cause = (f"re-acquired wave_elevation at stamp {update.sample_ns * 1e-9:.3f} s after "
                      f"{self.stream.rules.reacquire_samples} consistent samples behind the stream (a sensor "
@@ -732,13 +878,26 @@ class VesselPipeline:
         else:
             cause = (f"re-initialised after a {update.gap_s:.3g} s gap in wave_elevation (longer than "
                      f"input_gap_bridge = {self.stream.gap_bridge_s} s)")
+        self._restart(update.sample_ns, cause)
+
+    def _restart(self, sample_ns: int, cause: str) -> None:
+        """Restart the vessel from rest at the sample stamped ``sample_ns``, for ``cause`` (logged, on /diagnostics)."""
+        self.reinitialisations += 1
+        self.predictor.reset()
+        self._next_nowcast = None
+        self._last_now = None
+        self._next_prediction_ns = None
+        self._prediction_due = None
+        self.transient_until_ns = sample_ns + int(self.settling_time_s * 1e9)
         self.last_event = (f"{cause}: the motions restart from rest and are a transient for "
                            f"{self.settling_time_s:.0f} s (until stamp {self.transient_until_ns * 1e-9:.3f} s)")
         self.log("warn", self.last_event)
 
     def _settling_time(self) -> float:
-        """Time [s] for the slowest decaying free motion of the discrete system to fall to 1 %: how long the
-        motions after a restart from rest are a transient.
+        """
+        Time [s] for the slowest decaying free motion of the discrete system to fall to 1 %.
+
+        That is how long the motions after a restart from rest are a transient.
 
         Modes without restoring (surge, sway, yaw of a free vessel: poles at 1,
         decay rates under 1e-6 1/s) drift rather than decay: an offset, not a
@@ -750,13 +909,16 @@ class VesselPipeline:
         return float(np.log(100.0) / decaying.min()) if len(decaying) else 0.0
 
     def _motions_at(self, outputs: np.ndarray, tau_s: float) -> tuple[np.ndarray, np.ndarray]:
-        """Positions and velocities ``tau_s`` after the step of ``outputs``, from its velocities and
-        accelerations (a second-order Taylor step: under 1e-4 of the amplitude at 0.05 s for 6 s waves)."""
+        """
+        Positions and velocities ``tau_s`` after the step of ``outputs``, from its velocities and accelerations.
+
+        A second-order Taylor step: under 1e-4 of the amplitude at 0.05 s for 6 s waves.
+        """
         q, qd, qdd = outputs[self._q], outputs[self._qd], outputs[self._qdd]
         return q + tau_s * qd + (0.5 * tau_s * tau_s) * qdd, qd + tau_s * qdd
 
     def _between_messages(self, sample_ns: int, early, wanted) -> list[Outgoing]:
-        """The ``motions`` of a sample that closes no grid point, at its stamp, from the latest step's nowcast."""
+        """Return the ``motions`` of a sample closing no grid point, at its stamp, from the latest step's nowcast."""
         wanted = wanted or _every_topic
         if self._last_now is None or not wanted("motions", sample_ns):
             return []
@@ -770,12 +932,13 @@ class VesselPipeline:
     # -- messages --------------------------------------------------------------------------------
     def _sample_messages(self, t_ns: int, now: np.ndarray, confirmed: np.ndarray, keep=None,
                          sample_ns: int | None = None) -> list[Outgoing]:
-        """A sample's messages: its outputs now and, once there is one, the confirmed step ``lead_time`` behind."""
+        """Return a sample's messages: its outputs now and, once one exists, the confirmed step ``lead_time`` behind."""
         return (self.now_messages(t_ns, now, wanted=keep, sample_ns=sample_ns)
                 + self._confirmed_messages(t_ns, confirmed, keep))
 
     def _confirmed_messages(self, t_ns: int, confirmed: np.ndarray, wanted=None) -> list[Outgoing]:
-        """The ``/confirmed`` messages of the step ``lead_time`` behind the sample at ``t_ns`` (none before one).
+        """
+        Return the ``/confirmed`` messages of the step ``lead_time`` behind the sample at ``t_ns`` (none before one).
 
         ``wanted(topic, stamp_ns)``: as in :meth:`now_messages`.
         """
@@ -803,7 +966,8 @@ class VesselPipeline:
 
     def now_messages(self, t_ns: int, outputs: np.ndarray, early=None, wanted=None,
                      sample_ns: int | None = None) -> list[Outgoing]:
-        """The per-step messages (CDR bytes) of one row of outputs (:mod:`..core.model` order) at ``t_ns``.
+        """
+        Return the per-step messages (CDR bytes) of one row of outputs (:mod:`..core.model` order) at ``t_ns``.
 
         ``early(topic, msg)`` is given ``motions`` as soon as it is built.
         ``wanted(topic, stamp_ns)`` False: that topic's message has no taker
@@ -844,8 +1008,26 @@ class VesselPipeline:
                                                               effort=outputs[self._sectional])))
         return out
 
+    def hindcast_sample(self, t_ns: int, z: float, frame: str, arrival_ns: int | None,
+                        position: tuple[float, float]) -> bool:
+        """
+        Whether a sample of a record to hindcast is the reference sensor's.
+
+        If so, the vessel's filter is then made for its position; the other sensors' are not used there.
+        """
+        route = self._route(frame, position, t_ns)
+        if route == "aux":
+            return False
+        where = SensorPosition(*position)
+        if route == "switch":
+            self.stream = self.sensors.switch_to(frame, where, t_ns, self.stream)
+        if route != "reference" or ((where.x_m, where.y_m) != self.sim.sensor_xy_m and not self.stream.started):
+            self.sim.set_sensor_position(where.x_m, where.y_m)
+        return True
+
     def hindcast(self, times_ns: np.ndarray, elevations: np.ndarray) -> np.ndarray:
-        """The exact linear response (n_t, n_outputs) to a whole resampled record, from rest.
+        """
+        Return the exact linear response (n_t, n_outputs) to a whole resampled record, from rest.
 
         The excitation at each step uses the elevation ahead of it too (the
         record is known), so this is the yardstick for the live predictions.
@@ -862,7 +1044,7 @@ class VesselPipeline:
         return out
 
     def _prediction_messages(self, prediction, t_ns: int, bands_ready: bool) -> list[Outgoing]:
-        """The trajectories of a prediction (if it has them) and its lift window."""
+        """Return the trajectories of a prediction (if it has them) and its lift window."""
         out = self._trajectory_messages(t_ns, prediction) if prediction.mean is not None else []
         window = prediction.lift_window
         if window is not None:
@@ -875,12 +1057,12 @@ class VesselPipeline:
                                      f"{window.end - window.start:.1f} s{'+' if window.open_ended else ''}")
             else:
                 level, message = 1, f"no lift window within {self.params['horizon']:.0f} s"
-            out.append(("lift_window", cv.diagnostic_array_cdr(t_ns, [("floating_body: lift window", level, message,
-                                                                        values)])))
+            out.append(("lift_window", cv.diagnostic_array_cdr(
+                t_ns, [("floating_body: lift window", level, message, values)])))
         return out
 
     def _trajectory_messages(self, t_ns: int, prediction) -> list[Outgoing]:
-        """The four trajectories of a prediction, as CDR bytes built directly (objects of 101 points cost ms)."""
+        """Return the four trajectories of a prediction, as CDR bytes built directly (objects of 101 points cost ms)."""
         mean, std, offsets = prediction.mean, prediction.std, prediction.time_offsets
         body = self.params["body_frame"]
         q, qd, qdd = self._q, self._qd, self._qdd
@@ -908,7 +1090,7 @@ class VesselPipeline:
         return [cv.status(*self._input_status(now_ns)), cv.status(*self._simulator_status(timings))]
 
     def _input_status(self, now_ns: int) -> tuple[str, int, str, dict]:
-        """The input's status (name, level, message, values) now."""
+        """Return the input's status (name, level, message, values) now."""
         st = self.stream.stats
         rejected = sum(st.rejected.values())
         values: dict[str, Any] = {"accepted": st.accepted, "rejected": rejected}
@@ -927,6 +1109,7 @@ class VesselPipeline:
         if st.last_rejection:
             values["last_rejection"] = st.last_rejection
             values["last_rejection_detail"] = st.last_detail
+        quiet = self._sensor_values(values, last)
         transient = self.transient_until_ns is not None and last is not None and last < self.transient_until_ns
         if transient:
             values["transient_until_s"] = self.transient_until_ns * 1e-9
@@ -940,14 +1123,47 @@ class VesselPipeline:
             return ("floating_body: input", 1,
                     f"motions a transient after a restart for {(self.transient_until_ns - last) * 1e-9:.0f} s more "
                     f"({st.gaps} gaps, {st.reacquired} re-acquisitions, {rejected} samples refused)", values)
+        if quiet:
+            return ("floating_body: input", 1,
+                    f"wave sensor{'s' if len(quiet) > 1 else ''} {', '.join(repr(q) for q in quiet)} silent or "
+                    "refused: the forecast goes on without", values)
         if rejected or st.gaps or st.reacquired:
             return ("floating_body: input", 1,
                     f"{rejected} samples refused, {st.gaps} gaps, {st.reacquired} re-acquisitions, "
                     f"{st.bridged} holes bridged", values)
         return "floating_body: input", 0, "ok", values
 
+    def _sensor_values(self, values: dict, last_ns: int | None) -> list[str]:
+        """
+        Put the wave sensors' diagnostic values into ``values``; return the names of the silent ones.
+
+        Those are the sensors besides the reference that have been silent (or refused) for longer than
+        their delay and a bridged gap.
+        """
+        sensors = self.sensors
+        if sensors.reference is None:
+            return []
+        ref = sensors.reference_position
+        values.update({"reference_sensor": sensors.reference, "reference_position_m": f"{ref.x_m:g} {ref.y_m:g}",
+                       "reference_moves": sensors.reference_moves, "sensors": 1 + len(sensors.aux)})
+        quiet = []
+        allowed_ns = (sensors.delay_s + self.stream.gap_bridge_s) * 1e9
+        for name, aux in sensors.aux.items():
+            key = f"sensor_{name or 'unnamed'}"
+            st = aux.stream.stats
+            silent = last_ns is not None and (aux.last_time_ns is None or last_ns - aux.last_time_ns > allowed_ns)
+            if silent:
+                quiet.append(name)
+            values.update({f"{key}_position_m": f"{aux.position.x_m:g} {aux.position.y_m:g}",
+                           f"{key}_accepted": st.accepted, f"{key}_rejected": sum(st.rejected.values()),
+                           f"{key}_moves": aux.moves, f"{key}_used": name in self._aux_names,
+                           f"{key}_state": "silent" if silent else "ok"})
+            if st.last_rejection:
+                values[f"{key}_last_rejection"] = st.last_rejection
+        return quiet
+
     def _simulator_status(self, timings: bool, point=None) -> tuple[str, int, str, dict]:
-        """The simulator's status; ``point``: as it stood at that :class:`..core.predictor.StatePoint`."""
+        """Return the simulator's status; ``point``: as it stood at that :class:`..core.predictor.StatePoint`."""
         sim = self.sim
         point = self.predictor.point if point is None else point
         ready = point.ar is not None
@@ -957,6 +1173,8 @@ class VesselPipeline:
                   "horizon_s": self.params["horizon"], "ar_ready": ready,
                   "ar_refits": point.refits, "forecast_method": self.params["wave_forecast_method"],
                   "forecast_order": 0 if point.ar is None else point.ar.fit.order_used,
+                  "forecast_sensors": " ".join(self._aux_names[slot] or "unnamed"
+                                               for slot in getattr(getattr(point.ar, "fit", None), "aux", ())),
                   "reinitialisations": self.reinitialisations,
                   "database": self.db.source}
         if timings:

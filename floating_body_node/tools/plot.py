@@ -1,4 +1,5 @@
-"""``floating-body plot``: read a replay (or recorded node) bag into arrays, draw the figures, print the table.
+"""
+``floating-body plot``: read a replay (or recorded node) bag into arrays, draw the figures, print the table.
 
 The bag holds the node's topics (:data:`..node.pipeline.OUTPUT_TOPICS`, prefixed
 with ``/``) and the input ``/wave_elevation``.  What is read, per quantity of
@@ -66,7 +67,7 @@ class ReplayData:
         return [q for q in (*QUANTITIES, *self.section_quantities) if q.name in self.truth]
 
     def midship_section_quantities(self, loads) -> list[Quantity]:
-        """The sectional ``loads`` of the section nearest x = 0 (empty without sections)."""
+        """Return the sectional ``loads`` of the section nearest x = 0 (empty without sections)."""
         if not self.section_quantities:
             return []
         xs = sorted({float(q.name.partition("@x=")[2]) for q in self.section_quantities}, key=abs)
@@ -74,7 +75,7 @@ class ReplayData:
         return [q for q in self.section_quantities if q.name in names and q.name in self.truth]
 
     def first_band_ns(self) -> int | None:
-        """The first prediction with finite bands (the wave forecast is ready), or None."""
+        """Return the first prediction with finite bands (the wave forecast is ready), or None."""
         firsts = []
         for p in self.predictions.values():
             ok = np.all(np.isfinite(p.std), axis=1)
@@ -88,12 +89,14 @@ def _field(state, kind: str) -> np.ndarray:
 
 
 def load_replay_bag(path: str | Path) -> ReplayData:
-    """Read the topics the plots use from a bag (a replay's output or a live node's recording).
+    """
+    Read the topics the plots use from a bag (a replay's output or a live node's recording).
 
     Raises
     ------
     BagError
         If the bag has no ``/motions/confirmed`` or ``/prediction`` (not a replay or node bag).
+
     """
     reader = BagReader(path)
     topics = reader.topics()
@@ -116,7 +119,9 @@ def load_replay_bag(path: str | Path) -> ReplayData:
     data = ReplayData(Path(path), 0, 0, Series(np.zeros(0, np.int64), np.zeros(0)),
                       custom_data=dict(meta.get("custom_data") or {}))
     if states["/wave_elevation"]:
-        elev = sorted(states["/wave_elevation"])
+        # several wave sensors: the one nearest the origin (the vessel's reference, as the node takes it)
+        nearest = min(states["/wave_elevation"], key=lambda e: np.hypot(e[2], e[3]))[1]
+        elev = sorted(e for e in states["/wave_elevation"] if e[1] == nearest)
         data.elevation = Series(np.array([e[0] for e in elev], np.int64), np.array([e[4] for e in elev]))
     for role, group in _STATE_TOPICS.items():
         target = data.truth if role == "truth" else data.nowcast
@@ -183,7 +188,7 @@ def parse_window(text: str) -> tuple[float, float]:
 
 
 def default_window(data: ReplayData) -> tuple[float, float]:
-    """A 120 s stretch [s from the bag start] after the warm-up (the first band + 60 s), inside the truth."""
+    """Return a 120 s stretch [s from the bag start] after the warm-up (the first band + 60 s), inside the truth."""
     span_end = max(s.t_ns[-1] for s in data.truth.values()) - data.start_ns
     ready = data.first_band_ns()
     start = (ready - data.start_ns if ready is not None else 0) / NS + WARM_UP_MARGIN_S

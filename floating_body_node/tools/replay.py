@@ -1,4 +1,5 @@
-"""Bag replay: the node's own code path over every wave message of a bag, as fast as the machine allows.
+"""
+Bag replay: the node's own code path over every wave message of a bag, as fast as the machine allows.
 
 ``floating-body replay INPUT --params config/params.yaml --output OUT [--hindcast]``
 
@@ -81,7 +82,7 @@ def _topic(topics: dict[str, str], wanted: str | None, type_name: str, suffix: s
 
 
 def bag_heading(reader: BagReader) -> float | None:
-    """The wave heading a wave bag was made for (``custom_data: wave_heading_deg``), if it says."""
+    """Return the wave heading a wave bag was made for (``custom_data: wave_heading_deg``), if it says."""
     custom = (reader.metadata or {}).get("custom_data") or {}
     try:
         return float(custom["wave_heading_deg"]) if "wave_heading_deg" in custom else None
@@ -115,7 +116,8 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
            heading_deg: float | None = None, topic: str | None = None, progress: bool = False,
            log: Callable[[str, str], None] | None = None, pipeline: VesselPipeline | None = None
            ) -> ReplaySummary:
-    """Replay the wave messages of ``input_path`` through the node's pipeline into a new bag ``output_path``.
+    """
+    Replay the wave messages of ``input_path`` through the node's pipeline into a new bag ``output_path``.
 
     Parameters
     ----------
@@ -133,8 +135,12 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
         The elevation topic when the bag has several.
     progress
         Draw a progress bar on stderr.
+    log
+        Called with a level and a message for each thing the replay reports; default: print it to
+        stderr.
     pipeline
         An already built pipeline for these parameters (tests; it must be fresh).
+
     """
     t_wall = time.perf_counter()
     log = log or (lambda level, message: print(f"replay: {level}: {message}", file=sys.stderr))
@@ -202,7 +208,6 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     def keep(out_topic: str, stamp_ns: int) -> bool:
         return recorder.would_keep(prefix + out_topic, stamp_ns)
 
-
     def statuses_due(log_time: int) -> bool:
         nonlocal next_diag
         next_diag = log_time if next_diag is None else next_diag
@@ -216,15 +221,15 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     def run_block() -> None:
         # the same predictions as live; their trajectories are built only if the bag will keep them
         planned = recorder.keep_planner()
-        outputs = pipe.on_samples([b[:4] for b in block], keep=keep, statuses_due=statuses_due,
+        outputs = pipe.on_samples([b[:4] + b[5:] for b in block], keep=keep, statuses_due=statuses_due,
                                   trajectories=lambda stamp_ns: planned(prefix + PREDICTION_TOPICS[0], stamp_ns))
-        for (_, _, _, log_time, data), output in zip(block, outputs):
+        for (_, _, _, log_time, data, _, _), output in zip(block, outputs):
             recorder.write_raw(wave_topic, data, log_time)
             for out_topic, out in output.messages:
                 recorder.write(prefix + out_topic, out, log_time)
             if output.statuses is not None:
-                recorder.write(DIAGNOSTICS_TOPIC, cv.diagnostic_array_cdr(log_time, output.statuses + [recorder_status]),
-                               log_time)
+                recorder.write(DIAGNOSTICS_TOPIC,
+                               cv.diagnostic_array_cdr(log_time, output.statuses + [recorder_status]), log_time)
         block.clear()
 
     try:
@@ -259,11 +264,13 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                 recorder.write_raw(t, data, log_time)
                 log("warn", f"{wave_topic} message at {log_time * 1e-9:.3f} s refused: {pipe.stream.stats.last_detail}")
                 continue
-            stamp, z, frame = sample
+            stamp, z, frame, x, y = sample
             first_stamp = stamp if first_stamp is None else first_stamp
             last_stamp = stamp
             if hindcast:
                 recorder.write_raw(t, data, log_time)
+                if not pipe.hindcast_sample(stamp, z, frame, log_time, (x, y)):
+                    continue                    # another sensor than the reference: not in a hindcast
                 update = pipe.stream.add(stamp, z, frame, arrival_ns=log_time)
                 if update.restarted and record_t:
                     _write_hindcast(pipe, recorder, record_t, record_z, record_log)
@@ -273,7 +280,7 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                 # outputs once per sample, at its last grid point, as the live node publishes
                 record_log.extend([None] * (len(update.times_ns) - 1) + [log_time] * bool(update.times_ns))
             else:
-                block.append((stamp, z, frame, log_time, data))
+                block.append((stamp, z, frame, log_time, data, x, y))
                 if len(block) >= BLOCK_SAMPLES:
                     run_block()
             bar.update(samples)
