@@ -1,4 +1,5 @@
-"""Sectional loads of the elastic barge in the time domain against the frequency domain (issue 6).
+"""
+Sectional loads of the elastic barge in the time domain against the frequency domain (issue 6).
 
     .venv/bin/python bench/acceptance_sectional.py [--headings 0,120,150] [--sections 0] [--step 0.04] [--speed]
 
@@ -59,7 +60,7 @@ def frequency_domain_loads(db, omega: np.ndarray, heading_deg: float, sections: 
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(description=__doc__.strip(), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--database", default=str(ROOT / "config" / "elastic_barge.npz"))
     parser.add_argument("--headings", default="0,120,150")
     parser.add_argument("--sections", default="0")
@@ -87,8 +88,8 @@ def main() -> None:
         td = np.array([regular_amplitudes(sim, w, heading, rows) for w in omega]).reshape(len(omega), -1, 5)
         print(f"\nheading {heading:g} deg (lead time {sim.excitation.lead_time:.1f} s), {len(omega)} frequencies")
         for k, x in enumerate(xs):
-            for l, load in enumerate(LOAD_NAMES):
-                f, t = fd[:, k, l], td[:, k, l]
+            for i_load, load in enumerate(LOAD_NAMES):
+                f, t = fd[:, k, i_load], td[:, k, i_load]
                 peak = np.max(np.abs(f))
                 if peak < 1e-6 * np.max(np.abs(fd[:, k])):
                     print(f"  {output_name(load, x):32s} zero by symmetry (FD peak {peak:.1e}, TD largest "
@@ -103,14 +104,14 @@ def main() -> None:
         bow = td[:, -1]
         ref = np.max(np.abs(fd[:, 0]), axis=0)
         print("  bow residual / midship peak: " + ", ".join(
-            f"{load} {100 * np.max(np.abs(bow[:, l])) / ref[l]:.1e} %" for l, load in enumerate(LOAD_NAMES)
-            if ref[l] > 1e-6 * ref.max()))
+            f"{load} {100 * np.max(np.abs(bow[:, i])) / ref[i]:.1e} %" for i, load in enumerate(LOAD_NAMES)
+            if ref[i] > 1e-6 * ref.max()))
     if args.speed:
         speed(db, radiation)
 
 
 def speed(db, radiation) -> None:
-    """The node's live model with all the database's inner sections, heading 150 deg."""
+    """Return the node's live model with all the database's inner sections, heading 150 deg."""
     import tracemalloc
 
     from floating_body_node.core.predictor import Predictor

@@ -1,4 +1,5 @@
-"""Acceptance figures of the time-domain simulator against the frequency domain (prints a report).
+"""
+Acceptance figures of the time-domain simulator against the frequency domain (prints a report).
 
     .venv/bin/python bench/acceptance_simulator.py [--quick]
 
@@ -42,7 +43,7 @@ def default_tuning(db) -> dict[str, float]:
 
 
 def tension_rao(db, x, omega, crane):
-    """The dynamic wire tension per metre of wave amplitude from the mode RAOs (:func:`load_raos`)."""
+    """Return the dynamic wire tension per metre of wave amplitude from the mode RAOs (:func:`load_raos`)."""
     names, loads = load_raos(db, x, omega, crane)
     return loads[:, names.index("wire_tension")]
 
@@ -87,7 +88,8 @@ def _damped_cosine_period(t, sig, omega0):
 
 
 def fd_impulse_response(db, impulse, t, dense_around=()):
-    """Impulse response ``(2/pi) int_0^inf Re[H(w) J] cos(w t) dw`` (n_t, N) from the database's A, B directly.
+    """
+    Impulse response ``(2/pi) int_0^inf Re[H(w) J] cos(w t) dw`` (n_t, N) from the database's A, B directly.
 
     ``H = [-w^2 (M + A) - i w B + C]^-1``, A and B interpolated linearly on a fine grid (refined near
     the lightly damped roots ``dense_around``) to 3 rad/s, and above it the tail ``Re H J ~ -(M + A_top)^-1
@@ -117,7 +119,8 @@ def fd_impulse_response(db, impulse, t, dense_around=()):
 
 
 def complex_roots_fd(db, modes, tol=1e-12, max_iter=200):
-    """Roots ``lambda = -i w`` of det(-w^2 (M + A) - i w B + C) = 0, one per natural mode.
+    """
+    Roots ``lambda = -i w`` of det(-w^2 (M + A) - i w B + C) = 0, one per natural mode.
 
     A and B are taken at Re w (the database knows them on the real axis only; exact for small damping).
     The branch starts at the root within 10 % of the undamped frequency whose kinetic energy the mode's
@@ -157,7 +160,8 @@ def complex_roots_fd(db, modes, tol=1e-12, max_iter=200):
 
 
 def free_decay(db, radiation):
-    """Free decay of each natural mode, three references.
+    """
+    Free decay of each natural mode, three references.
 
     (a) the complex root of the frequency domain (database A, B at the real part of the root) against
     the nearest eigenvalue of the full time-domain model (radiation states included); (b) the same
@@ -234,7 +238,7 @@ def prediction_skill(db, radiation, tuning, tp, duration, seed=21):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer frequencies, seeds and a shorter record")
     args = parser.parse_args(argv)
     db = load_database(ROOT / "config" / "crane_barge.npz")

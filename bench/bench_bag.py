@@ -1,4 +1,5 @@
-"""Bag writer throughput: 20 minutes of vessel-motion topics into a zstd MCAP bag.
+"""
+Bag writer throughput: 20 minutes of vessel-motion topics into a zstd MCAP bag.
 
 Topics (log times on a synthetic clock, written as fast as the writer goes):
 
@@ -97,7 +98,7 @@ def run(directory: Path, events, payloads=None) -> tuple[float, int, int]:
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--minutes", type=float, default=20.0)
     args = parser.parse_args(argv)
     events = schedule(args.minutes)
@@ -119,4 +120,8 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from results import command_line, record_results, tee_stdout
+
+    with tee_stdout() as printed:
+        main()
+    record_results("Bag writer throughput", printed.getvalue(), command_line())

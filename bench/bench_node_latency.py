@@ -1,4 +1,5 @@
-"""Latency of the floating_body node over real DDS, beside a trivial echo node measured in the same run.
+"""
+Latency of the floating_body node over real DDS, beside a trivial echo node measured in the same run.
 
     .venv/bin/python bench/bench_node_latency.py [--duration 60] [--segment 5] [--rates 20 100]
                                                  [--dropouts 1,5,60 [--after 5] [--before 5]]
@@ -130,7 +131,8 @@ P99_RATIO_TARGET = 1.2  # node p99 / echo p99 over the samples after a dropout
 
 @dataclass
 class Plan:
-    """One rate's input, the same for each target: its samples, the dropouts among them, its stamps' jitter.
+    """
+    One rate's input, the same for each target: its samples, the dropouts among them, its stamps' jitter.
 
     Attributes
     ----------
@@ -142,6 +144,7 @@ class Plan:
         Samples in the ``--after`` seconds after a dropout (those its figures are over).
     jitter_s
         Offset of each sample's stamp from its grid time [s] (zeros without ``--jitter``).
+
     """
 
     rate_hz: float
@@ -166,18 +169,19 @@ class Plan:
 
     @property
     def segments(self) -> int:
-        """Turns of each target."""
+        """Return the turns of each target."""
         return math.ceil(self.n_samples / self.per_segment)
 
     @property
     def wall_s(self) -> float:
-        """Expected length of :func:`measure` [s] (both targets, their pauses, the waits; not the start-up)."""
+        """Return the expected length of :func:`measure` [s] (both targets, pauses, waits; not the start-up)."""
         return SETTLE_S + 2 * (self.input_s + self.pauses_s + self.segments * REPLY_WAIT_S) + TAIL_S
 
 
 def plan(rate_hz: float, duration_s: float, segment_s: float, dropouts_s: list[float], before_s: float,
          after_s: float, jitter: float, seed: int) -> Plan:
-    """The input of one rate: ``duration_s`` of samples per target, more if the dropouts need it.
+    """
+    Plan the input of one rate: ``duration_s`` of samples per target, more if the dropouts need it.
 
     Each dropout has ``before_s`` of samples before it (after the previous one's ``after_s``) and
     ``after_s`` after it: ``(len(dropouts_s) + 1) * (before_s + after_s)`` seconds of input at least;
@@ -259,7 +263,8 @@ class _Target:
 
     def result(self, expect_predictions: bool, windows: list[tuple[float, float]], p: Plan,
                clock: tuple[int, float]) -> dict:
-        """Figures of the run: all samples, the samples after each dropout, the node's /diagnostics.
+        """
+        Figures of the run: all samples, the samples after each dropout, the node's /diagnostics.
 
         ``clock``: (wall clock [ns], ``time.perf_counter()``) at the same moment, for the stamps' lag.
         """
@@ -305,9 +310,13 @@ class _Target:
 
 
 def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen) -> dict:
-    """Publish ``p`` to the echo node and to the floating_body node in turn, ``p.per_segment`` samples at a
+    """
+    Publish ``p`` to the echo node and to the floating_body node in turn.
+
+    Publish ``p`` to the echo node and to the floating_body node in turn, ``p.per_segment`` samples at a
     time, ``p.n_samples`` each: whatever else the machine does then falls on both alike.  Each target
-    pauses before the samples of ``p.pause_at`` (inside its segment, the other waiting)."""
+    pauses before the samples of ``p.pause_at`` (inside its segment, the other waiting).
+    """
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     targets = {name: _Target(env, name) for name, env in envs.items()}
     t_end = time.monotonic() + 30
@@ -375,7 +384,7 @@ def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen)
 
 
 def dropout_lines(rate_hz: float, echo: dict, node: dict) -> list[str]:
-    """The table of the samples after each dropout, echo beside node, with the target's PASS/FAIL."""
+    """Tabulate the samples after each dropout, echo beside node, with the target's PASS/FAIL."""
     lines = []
     for e, n in zip(echo["dropouts"], node["dropouts"]):
         ratio = n["rt_p99_ms"] / e["rt_p99_ms"]
@@ -392,7 +401,7 @@ DROPOUT_HEADER = ("rate  dropout  samples   echo p50/p99/max [ms] dropped   node
 
 
 def answered_line(rate_hz: float, r: dict) -> str:
-    """The fraction of samples answered by one motions message with their stamp, with PASS/FAIL."""
+    """Return the fraction of samples answered by one motions message with their stamp, with PASS/FAIL."""
     ok = r["with_motions"] == r["sent"] and r["answered_twice"] == 0
     return (f"{rate_hz:4.0f} Hz {r['target']:13s} answered {r['with_motions']}/{r['sent']} "
             f"({r['answered_pct']:.2f} %), {r['answered_twice']} twice, {r['motions_not_sent']} motions with a "
@@ -400,7 +409,7 @@ def answered_line(rate_hz: float, r: dict) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(description=__doc__.strip(), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=60.0,
                         help="seconds of input per target and rate (at least; more if --dropouts needs it)")
     parser.add_argument("--segment", type=float, default=5.0, help="seconds per turn of each target")
@@ -483,7 +492,8 @@ def main() -> None:
         cb = (f"{r['callback_p50_us']:.3f}/{r['callback_p99_us']:.3f}/{r['callback_max_us']:.3f}"
               if "callback_p99_us" in r else "-")
         print(f"{r['rate_hz']:4.0f}  {r['target']:13s} {r['sent']:5d}  {r['dropped']:7d}  {r['rt_p50_ms']:6.2f}  "
-              f"{r['rt_p99_ms']:6.2f}  {r['rt_max_ms']:6.2f}        {cb:24s}  {r.get('prediction_hz', float('nan')):.2f}")
+              f"{r['rt_p99_ms']:6.2f}  {r['rt_max_ms']:6.2f}        {cb:24s}  "
+              f"{r.get('prediction_hz', float('nan')):.2f}")
     for rate in args.rates:
         e, n = (next(r for r in rows if r["rate_hz"] == rate and r["target"] == t) for t in ("echo", "floating_body"))
         print(f"{rate:4.0f} Hz: round trip p99 node / echo = {n['rt_p99_ms'] / e['rt_p99_ms']:.2f}, "
@@ -501,4 +511,10 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from results import command_line, record_results, tee_stdout
+
+    with tee_stdout() as printed:
+        main()
+    faults = any(a.startswith(("--dropouts", "--jitter")) for a in sys.argv[1:])
+    record_results("Node latency over DDS" + (", dropouts and jitter" if faults else ""), printed.getvalue(),
+                   command_line())

@@ -1,4 +1,5 @@
-"""Replay speed: real-time factor of replaying a 20-minute wave bag end to end (read, node pipeline, write).
+"""
+Replay speed: real-time factor of replaying a 20-minute wave bag end to end (read, node pipeline, write).
 
     .venv/bin/python bench/bench_replay.py [--bag bags/jonswap_beam] [--repeats 3] [--set NAME=VALUE ...]
 
@@ -33,7 +34,7 @@ from floating_body_node.tools.replay import replay  # noqa: E402
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(description=__doc__.strip(), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--bag", default=str(ROOT / "bags" / "jonswap_beam"))
     parser.add_argument("--params", default=str(ROOT / "config" / "params.yaml"))
     parser.add_argument("--repeats", type=int, default=3)
@@ -66,4 +67,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from results import command_line, record_results, tee_stdout
+
+    with tee_stdout() as printed:
+        main()
+    record_results("Replay speed", printed.getvalue(), command_line())

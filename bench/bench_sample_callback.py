@@ -1,4 +1,5 @@
-"""CPU time of the node's sample callback, the node built in this process and fed CDR samples directly.
+"""
+CPU time of the node's sample callback, the node built in this process and fed CDR samples directly.
 
     .venv/bin/python bench/bench_sample_callback.py [--time-step 0.01] [--samples 6000] [--paced]
 
@@ -37,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument("--time-step", type=float, default=0.01, help="simulator step = input interval [s]")
     ap.add_argument("--samples", type=int, default=6000)
     ap.add_argument("--paced", action="store_true", help="sleep a time step between samples (cold caches)")
@@ -103,4 +104,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from results import command_line, record_results, tee_stdout
+
+    with tee_stdout() as printed:
+        main()
+    record_results("Sample callback, " + ("paced" if "--paced" in sys.argv else "back to back"),
+                   printed.getvalue(), command_line())

@@ -1,4 +1,5 @@
-"""Speed and memory of the simulator and predictor on the reference case (prints medians).
+"""
+Speed and memory of the simulator and predictor on the reference case (prints medians).
 
     .venv/bin/python bench/bench_simulator.py [--repeats 5] [--naive-seconds 300] [--naive-repeats 3]
         [--naive-accuracy] [--blas-threads 1]
@@ -61,7 +62,8 @@ def median_time(fn, repeats):
 
 def naive_run(db, eta, dt, heading, added_mass_inf, kernel_time=40.0, rtol=1e-6, substeps=1,
               memory="interpolated", kernel_tail=True, stats=None):
-    """Cummins with mu(t) = int_0^t K(t - s) q'(s) ds evaluated directly, time-stepped with solve_ivp.
+    """
+    Cummins with mu(t) = int_0^t K(t - s) q'(s) ds evaluated directly, time-stepped with solve_ivp.
 
     The velocity history is stored every ``h = dt / substeps``; ``solve_ivp`` (RK45, ``rtol``,
     ``atol = 1e-12``) integrates each interval ``h`` with the force linear across it.  The
@@ -132,8 +134,12 @@ def naive_run(db, eta, dt, heading, added_mass_inf, kernel_time=40.0, rtol=1e-6,
 
 
 def naive_accuracy(db, radiation, sim, omega, duration=600.0, ramp=150.0, **naive_kw):
-    """Regular wave (1 m, beam), ramped in over ``ramp`` s, both methods from rest on the same record:
-    amplitude and phase of sway, roll, pendulum gamma and heave over the last 8 periods against ``rao``."""
+    """
+    Run a regular wave through both methods.
+
+    Regular wave (1 m, beam), ramped in over ``ramp`` s, both methods from rest on the same record:
+    amplitude and phase of sway, roll, pendulum gamma and heave over the last 8 periods against ``rao``.
+    """
     from floating_body_node.core.frequency_domain import rao
     from floating_body_node.core.waves import regular_wave
 
@@ -161,7 +167,7 @@ def naive_accuracy(db, radiation, sim, omega, duration=600.0, ramp=150.0, **naiv
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--naive-seconds", type=float, default=300.0)
     parser.add_argument("--naive-repeats", type=int, default=3)
@@ -206,7 +212,8 @@ def main(argv=None) -> int:
     t_now = median_time(lambda: [pred.nowcast() for _ in range(100)], args.repeats) / 100
     print(f"nowcast (motions now, with std): median {t_now * 1e6:.1f} us")
     t_pred = median_time(lambda: [pred.predict() for _ in range(20)], args.repeats) / 20
-    print(f"one {pred.horizon_steps * sim.dt:.0f} s prediction with bands and lift window: median {t_pred * 1e3:.2f} ms")
+    print(f"one {pred.horizon_steps * sim.dt:.0f} s prediction with bands and lift window: "
+          f"median {t_pred * 1e3:.2f} ms")
 
     from floating_body_node.core.model import Crane
     lengths = iter(np.linspace(20.0, 30.0, 1000))
@@ -241,7 +248,8 @@ def main(argv=None) -> int:
         i = db.index(name)
         diffs.append(f"{name} {np.abs(y_naive[:, i] - y_ss[:, i]).max() / np.abs(y_ss[:, i]).max():.2%}")
     print(f"naive solve_ivp + direct convolution, {args.naive_seconds:.0f} s record: {t_naive:.1f} s, "
-          f"real-time factor {args.naive_seconds / t_naive:.1f} (median of {len(naive_times)}, {stats['nfev_per_step']:.1f} right-hand sides per step); largest difference to the state-space run "
+          f"real-time factor {args.naive_seconds / t_naive:.1f} (median of {len(naive_times)}, "
+          f"{stats['nfev_per_step']:.1f} right-hand sides per step); largest difference to the state-space run "
           f"(relative to the signal's max): {', '.join(diffs)}")
     print(f"speed-up of the modal whole-record path over the naive one: "
           f"{(t_naive / args.naive_seconds) / (t_fast / (3 * 3600)):,.0f}x; of the step-by-step path: "
@@ -259,4 +267,10 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from results import command_line, record_results, tee_stdout
+
+    with tee_stdout() as printed:
+        code = main()
+    naive = ", naive baseline accuracy" if "--naive-accuracy" in sys.argv else ""
+    record_results("Simulator and predictor speed" + naive, printed.getvalue(), command_line())
+    sys.exit(code)

@@ -1,4 +1,5 @@
-"""Mesh convergence of the BEM coefficients at the roll and heave resonances.
+"""
+Mesh convergence of the BEM coefficients at the roll and heave resonances.
 
 Runs the precompute's BEM (Capytaine) for the reference case at a few
 frequencies for several panel sizes and prints A, B and |F| (beam seas) of
@@ -49,7 +50,7 @@ def bem_at(case, panel_size: float, omega, cache: Path) -> BemResult:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--panel-sizes", type=float, nargs="+", default=[2.5, 1.25, 0.8333])
     parser.add_argument("--cache", type=Path, default=ROOT / "out" / "mesh_convergence")
     args = parser.parse_args(argv)
@@ -58,7 +59,8 @@ def main(argv=None) -> int:
     runs = [bem_at(case, ps, omega, args.cache) for ps in sorted(args.panel_sizes, reverse=True)]
     finest = runs[-1]
     i90 = int(np.argmin(np.abs(finest.heading_deg - 90.0)))
-    print(f"panel sizes [m]: {', '.join(f'{r.panel_size:g} ({r.n_hull_panels} hull + {r.n_lid_panels} lid)' for r in runs)}")
+    sizes = ", ".join(f"{r.panel_size:g} ({r.n_hull_panels} hull + {r.n_lid_panels} lid)" for r in runs)
+    print(f"panel sizes [m]: {sizes}")
     for name, i in (("heave", 2), ("roll", 3), ("sway", 1)):
         for label, get in (("A", lambda r, k: r.added_mass[k, i, i]), ("B", lambda r, k: r.radiation_damping[k, i, i]),
                            ("|F| 90deg", lambda r, k: abs(r.excitation[k, i90, i]))):

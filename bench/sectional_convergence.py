@@ -1,4 +1,7 @@
-"""Sectional loads of the elastic barge: end-load residuals per formulation, old vs new midship
+"""
+Sectional loads of the elastic barge: residuals, moments, convergence.
+
+Sectional loads of the elastic barge: end-load residuals per formulation, old vs new midship
 moments, and their convergence with the number of flexible modes and with the mesh.
 
     /work/venv/bin/python bench/sectional_convergence.py --out /tmp/sections
@@ -79,7 +82,7 @@ def midship(db, formulation: str) -> list[str]:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("/tmp/sectional_convergence"))
     args = parser.parse_args()
     logging.getLogger("capytaine").setLevel(logging.ERROR)

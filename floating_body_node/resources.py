@@ -10,7 +10,8 @@ PACKAGE = "floating_body_node"
 
 
 def ensure_ament_prefix() -> None:
-    """Put this Python's prefix on ``AMENT_PREFIX_PATH`` when it holds ROS packages and is missing there.
+    """
+    Put this Python's prefix on ``AMENT_PREFIX_PATH`` when it holds ROS packages and is missing there.
 
     ROS 2 from PyPI wheels installs the message packages' share directories
     (their ``.msg`` files, which the bag schemas need) into the venv, but
@@ -26,7 +27,7 @@ def ensure_ament_prefix() -> None:
 
 
 def share_directory() -> Path:
-    """The package's share directory (``config/``, ``bags/``), installed or in the source checkout."""
+    """Return the package's share directory (``config/``, ``bags/``), installed or in the source checkout."""
     here = Path(__file__).resolve().parent.parent
     if (here / "config" / "crane_barge.yaml").is_file() and (here / "package.xml").is_file():
         return here  # a source checkout (or an editable install of one)
@@ -43,5 +44,5 @@ def share_directory() -> Path:
 
 
 def bundled_database() -> Path:
-    """The bundled crane-barge database."""
+    """Return the bundled crane-barge database."""
     return share_directory() / "config" / "crane_barge.npz"

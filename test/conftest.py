@@ -23,19 +23,19 @@ BUNDLED_DB = ROOT / "config" / "crane_barge.npz"
 
 @pytest.fixture(scope="session")
 def case():
-    """The reference crane barge."""
+    """Return the reference crane barge."""
     return load_case(CASE_FILE)
 
 
 @pytest.fixture(scope="session")
 def bundled_db():
-    """The committed database of the reference case."""
+    """Return the committed database of the reference case."""
     from floating_body_node.core.database import load_database
     return load_database(BUNDLED_DB)
 
 
 def make_synthetic_database(case, n_omega: int = 6, n_heading: int = 4):
-    """A small, physically plausible database of ``case`` without a BEM run (for loader tests)."""
+    """Return a small, physically plausible database of ``case`` without a BEM run (for loader tests)."""
     import numpy as np
 
     from floating_body_node.core.database import HydroDatabase
@@ -59,13 +59,13 @@ def make_synthetic_database(case, n_omega: int = 6, n_heading: int = 4):
 
 @pytest.fixture()
 def synthetic_db(case):
-    """A small synthetic database of the reference case."""
+    """Return a small synthetic database of the reference case."""
     return make_synthetic_database(case)
 
 
 @pytest.fixture(scope="session")
 def radiation(bundled_db):
-    """The radiation state-space fit of the bundled database (a few seconds, once)."""
+    """Return the radiation state-space fit of the bundled database (a few seconds, once)."""
     from floating_body_node.core.radiation import fit_database
     db = bundled_db
     return fit_database(db)
@@ -73,7 +73,7 @@ def radiation(bundled_db):
 
 @pytest.fixture(scope="session")
 def fitted_db(bundled_db, radiation):
-    """The bundled database with A(omega), B(omega) replaced by the radiation fit's own."""
+    """Return the bundled database with A(omega), B(omega) replaced by the radiation fit's own."""
     db = bundled_db.subset(bundled_db.dof_names)
     db.added_mass, db.radiation_damping = radiation.coefficients(db.omega)
     db.added_mass_inf = radiation.added_mass_inf
@@ -85,20 +85,20 @@ ELASTIC_DB = ROOT / "config" / "elastic_barge.npz"
 
 @pytest.fixture(scope="session")
 def elastic_db():
-    """The committed database of the elastic barge (issue 6): 6 rigid + 5 beam modes, sectional arrays."""
+    """Return the committed database of the elastic barge (issue 6): 6 rigid + 5 beam modes, sectional arrays."""
     from floating_body_node.core.database import load_database
     return load_database(ELASTIC_DB)
 
 
 @pytest.fixture(scope="session")
 def elastic_radiation(elastic_db):
-    """The radiation fit of the elastic barge (about 20 s, once)."""
+    """Return the radiation fit of the elastic barge (about 20 s, once)."""
     from floating_body_node.core.radiation import fit_database
     return fit_database(elastic_db)
 
 
 @pytest.fixture(scope="session")
 def midship_sections(elastic_db):
-    """The sectional outputs at midship of the elastic barge."""
+    """Return the sectional outputs at midship of the elastic barge."""
     from floating_body_node.core.sectional_model import sectional_outputs
     return sectional_outputs(elastic_db, [0.0])

@@ -30,7 +30,7 @@ def ros_env(domain_id: int) -> dict[str, str]:
 
 
 def new_domain_id() -> int:
-    """A domain id for one test (tests on one machine must not hear each other)."""
+    """Return a domain id for one test (tests on one machine must not hear each other)."""
     return random.Random(os.getpid() * 1000 + time.monotonic_ns()).randrange(20, 200)
 
 
@@ -117,7 +117,8 @@ PUBLISHER = textwrap.dedent("""
 
 def publish_record(env: dict[str, str], times_ns: np.ndarray, elevations: np.ndarray, rate_hz: float,
                    tmp_path: Path, name: str = "record", qos: str = "reliable") -> subprocess.CompletedProcess:
-    """Publish ``(times, elevations)`` on ``wave_elevation`` from another process at ``rate_hz`` (wall).
+    """
+    Publish ``(times, elevations)`` on ``wave_elevation`` from another process at ``rate_hz`` (wall).
 
     ``qos``: "reliable" (keep last 1000) or "sensor_data" (best effort, as a sensor driver publishes).
     """

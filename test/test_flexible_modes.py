@@ -72,7 +72,8 @@ def test_bending_shapes_are_free_free(n, nodes):
 
 
 def _central_difference_tolerance(mode, points: np.ndarray, h: float) -> float:
-    """The error bound of ``(f(x + h) - f(x - h)) / 2h`` for the displacements of ``mode`` at ``points``.
+    """
+    Return the error bound of ``(f(x + h) - f(x - h)) / 2h`` for the displacements of ``mode`` at ``points``.
 
     ``|fd - f'| <= h^2 / 6 max|f'''| + 2 delta / h``: the truncation of the scheme, then the rounding
     ``delta`` of one evaluation of ``f``.  Both follow from the shape's own scales, not from the code
@@ -101,7 +102,8 @@ def _central_difference_tolerance(mode, points: np.ndarray, h: float) -> float:
 
 
 def test_mode_jacobians_are_the_gradients_of_the_displacements(elastic):
-    """[grad h] (eqs. 12-14) against central differences of h, at points of the hull and inside it.
+    """
+    [grad h] (eqs. 12-14) against central differences of h, at points of the hull and inside it.
 
     The tolerance is the difference scheme's own error bound (:func:`_central_difference_tolerance`,
     about 1e-7 at h = 1e-5 for the second bending modes); a wrong term of the Jacobian is off by the

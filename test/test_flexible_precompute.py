@@ -41,9 +41,13 @@ def test_database_holds_the_flexible_modes(coarse_elastic_db):
 
 
 def test_symmetries_of_the_excitation_hold_for_the_flexible_dofs(coarse_elastic_db):
-    """Checks that the generalized dofs sit on the right faces of the symmetric mesh: head seas do
+    """
+    Check that the generalized dofs sit on the right faces of the mesh.
+
+    Checks that the generalized dofs sit on the right faces of the symmetric mesh: head seas do
     not excite horizontal bending or torsion; beam seas do not excite the modes odd in x (the
-    3-node bending modes and the first torsion mode, which twists bow and stern oppositely)."""
+    3-node bending modes and the first torsion mode, which twists bow and stern oppositely).
+    """
     db = coarse_elastic_db
     f = np.abs(db.excitation)
     ref = f[..., 6:].max()

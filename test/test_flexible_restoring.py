@@ -42,8 +42,12 @@ def test_rigid_block_is_the_exact_box_hydrostatics(elastic, parts, formulation):
 
 
 def test_old_minus_new_is_the_second_terms_term_by_term(elastic, parts):
-    """The Kronecker-delta terms of eqs. (17) and (18), evaluated here with finite-difference
-    directional derivatives of the displacement fields instead of the modes' Jacobians."""
+    """
+    Check the Kronecker-delta terms of eqs. (17) and (18) by finite differences.
+
+    The Kronecker-delta terms of eqs. (17) and (18), evaluated here with finite-difference
+    directional derivatives of the displacement fields instead of the modes' Jacobians.
+    """
     modes = case_modes(elastic)
     n = len(modes)
     rigid = np.array([m.is_rigid for m in modes])
@@ -76,9 +80,13 @@ def test_old_minus_new_is_the_second_terms_term_by_term(elastic, parts):
 
 
 def test_horizontal_rigid_motions_restore_nothing_in_the_new_formulation(parts):
-    """Surge, sway and yaw move the barge in the horizontal plane, where pressure and weight are
+    """
+    Check that surge, sway and yaw have no restoring.
+
+    Surge, sway and yaw move the barge in the horizontal plane, where pressure and weight are
     unchanged: their columns of C must vanish.  The new formulation gives that; the old one puts
-    spurious terms on the bending and torsion rows (horizontal bending and torsion against yaw)."""
+    spurious terms on the bending and torsion rows (horizontal bending and torsion against yaw).
+    """
     names = parts["new"].names
     horizontal = [names.index(k) for k in ("surge", "sway", "yaw")]
     c_new = parts["new"].hydrostatic + parts["new"].gravity
@@ -98,7 +106,8 @@ def test_new_formulation_is_symmetric_between_rigid_and_flexible_modes(parts):
 
 
 def test_divergence_formula_is_capytaines(elastic):
-    """Our Newman term against Capytaine's compute_hydrostatic_stiffness(divergence=) on its own mesh.
+    """
+    Our Newman term against Capytaine's compute_hydrostatic_stiffness(divergence=) on its own mesh.
 
     Capytaine 3.0.0 cannot mix its rigid dof objects with array dofs in that function (it
     multiplies the normals by the dof object), so every dof, rigid ones included, is given as an
@@ -124,9 +133,13 @@ def test_divergence_formula_is_capytaines(elastic):
 
 
 def test_divergence_formula_equals_the_old_formulation(elastic):
-    """Newman's formula and the old eq. (17) are different integrands with the same integral (the
+    """
+    Check Newman's formula against the old eq. (17).
+
+    Newman's formula and the old eq. (17) are different integrands with the same integral (the
     paper's remark that [2] found one formulation by several methods): they agree to quadrature
-    accuracy, the difference falling as the 4th power of the panel size."""
+    accuracy, the difference falling as the 4th power of the panel size.
+    """
     modes = case_modes(elastic)
     residual = []
     for panel in (2.0, 1.0):

@@ -10,9 +10,13 @@ from floating_body_node.core.forecast import ArFit, ArForecaster
 
 @pytest.mark.parametrize("omega", [0.9, 0.63])
 def test_a_perfect_coarse_model_forecasts_the_fine_grid_of_a_sinusoid(omega):
-    """cos(omega t + phase) obeys x[i] = 2 cos(omega h) x[i-1] - x[i-2] on the 1 s grid exactly, so the
+    """
+    Check that a sinusoid is forecast to its interpolation error.
+
+    cos(omega t + phase) obeys x[i] = 2 cos(omega h) x[i-1] - x[i-2] on the 1 s grid exactly, so the
     forecast's only error is the interpolation to the fine grid: below 0.4 % of the amplitude at Tp 7 s
-    (linear interpolation loses (omega h)^2 / 8, 10 %)."""
+    (linear interpolation loses (omega h)^2 / 8, 10 %).
+    """
     dt, h = 0.05, 1.0
     fc = ArForecaster(dt, order=4, step_s=h, window_s=600.0)
     fc.fit_result = ArFit(np.array([2 * np.cos(omega * h), -1.0, 0.0, 0.0]), 0.1, 0.0, 600)
@@ -26,8 +30,12 @@ def test_a_perfect_coarse_model_forecasts_the_fine_grid_of_a_sinusoid(omega):
 
 
 def test_the_error_pattern_is_the_forecast_change_of_a_unit_innovation():
-    """If the coarse sample one step ahead turns out 1 m above its forecast, the next forecast changes
-    by the error pattern (the psi weights carried through the same fine-grid interpolation)."""
+    """
+    Check that a forecast error changes the next forecast by the error pattern.
+
+    If the coarse sample one step ahead turns out 1 m above its forecast, the next forecast changes
+    by the error pattern (the psi weights carried through the same fine-grid interpolation).
+    """
     rng = np.random.default_rng(3)
     fc = ArForecaster(0.05, order=6, step_s=1.0, window_s=600.0)
     x = np.zeros(12000)
@@ -44,9 +52,13 @@ def test_the_error_pattern_is_the_forecast_change_of_a_unit_innovation():
 
 
 def test_the_direct_forecast_of_an_ar1_process_is_the_analytic_one():
-    """x[t] = a x[t-1] + e: the best h-step forecast is a^h x[t], its error variance s^2 (1 - a^2h) / (1 - a^2).
+    """
+    Check the forecast and its bands of an AR(1) record.
+
+    x[t] = a x[t-1] + e: the best h-step forecast is a^h x[t], its error variance s^2 (1 - a^2h) / (1 - a^2).
     The direct forecaster finds both from a record (to its sampling error), and its bands, measured on
-    origins each fit had not seen, hold the next record's errors."""
+    origins each fit had not seen, hold the next record's errors.
+    """
     from floating_body_node.core.forecast import DirectForecaster
 
     rng = np.random.default_rng(3)
@@ -78,8 +90,12 @@ def test_the_direct_forecast_of_an_ar1_process_is_the_analytic_one():
 
 
 def test_the_direct_forecast_of_a_band_limited_record_is_almost_exact():
-    """Two sinusoids on a 0.05 s grid: the forecast 30 s ahead, interpolated from its 0.25 s targets, is
-    right to 1e-4 of the amplitude and its band says so."""
+    """
+    Check the forecast of two sinusoids 30 s ahead.
+
+    Two sinusoids on a 0.05 s grid: the forecast 30 s ahead, interpolated from its 0.25 s targets, is
+    right to 1e-4 of the amplitude and its band says so.
+    """
     from floating_body_node.core.forecast import DirectForecaster
 
     dt = 0.05
@@ -94,9 +110,13 @@ def test_the_direct_forecast_of_a_band_limited_record_is_almost_exact():
 
 
 def test_a_state_the_sharp_fit_would_amplify_falls_back_to_the_cautious_one():
-    """Fitted on a band-limited record, plain least squares forecasts through directions the record does not
+    """
+    Check that a state outside the record's range is not trusted.
+
+    Fitted on a band-limited record, plain least squares forecasts through directions the record does not
     fill; a state that fills them (the sea changed, noise) would be amplified far beyond any sea: that state
-    is not trusted, and the cautious candidate forecasts it within the record's range."""
+    is not trusted, and the cautious candidate forecasts it within the record's range.
+    """
     from floating_body_node.core.forecast import CUTOFFS, DirectForecaster
 
     from floating_body_node.core.waves import jonswap_components, sample

@@ -26,7 +26,7 @@ def analytic_rigid_stiffness(case) -> np.ndarray:
 
 
 def paper_pendulum_blocks(case):
-    """The paper's [M] and [c] pendulum rows and columns, typed in, with (x, y, z)_TG = P - G (eq. 6)."""
+    """Return the paper's [M] and [c] pendulum rows and columns, typed in, with (x, y, z)_TG = P - G (eq. 6)."""
     m, l, g = case.payload.mass, case.payload.wire_length, case.g
     x, y, z = case.payload.position - np.asarray(case.centre_of_gravity)
     M = np.zeros((8, 8))
@@ -133,10 +133,10 @@ def test_old_formulation_differs_by_the_second_terms_only(case):
     total_diff = (h_new + c_new) - (h_old + c_old)
     assert np.abs(total_diff[:6, :]).max() < 1e-12 * np.abs(h_new).max()
     # the second terms on the pendulum rows, by hand: m g ((J_j h_i) - (J_i h_j)).k at P
-    l = case.payload.wire_length
+    wire = case.payload.wire_length
     x, y, z = case.payload.position - np.asarray(case.centre_of_gravity)
-    expected = mp * g * np.array([[1, 0, 0, 0, l + z, -y, 0, 0],
-                                  [0, -1, 0, l + z, 0, -x, 0, 0]])
+    expected = mp * g * np.array([[1, 0, 0, 0, wire + z, -y, 0, 0],
+                                  [0, -1, 0, wire + z, 0, -x, 0, 0]])
     np.testing.assert_allclose(total_diff[6:], expected, rtol=1e-12, atol=1e-9 * np.abs(expected).max())
 
 

@@ -1,4 +1,5 @@
-"""What real sensors do to the input: jitter, dropouts, corrupted stamps, clock resets, malformed bytes.
+"""
+What real sensors do to the input: jitter, dropouts, corrupted stamps, clock resets, malformed bytes.
 
 The rules are :mod:`floating_body_node.core.input_checks` (one set for every input), applied by
 :class:`floating_body_node.node.pipeline.VesselPipeline` in its one-sample route (the node) and its
@@ -36,7 +37,7 @@ def make(params, bundled_db, radiation, **overrides):
 
 
 def sea(t_ns: np.ndarray, seed: int = 0) -> np.ndarray:
-    """A sum of four wave components [m] at the times ``t_ns``."""
+    """Return a sum of four wave components [m] at the times ``t_ns``."""
     rng = np.random.default_rng(seed)
     w = np.array([0.55, 0.62, 0.8, 1.1])
     a = np.array([0.5, 0.4, 0.3, 0.1])
@@ -87,7 +88,8 @@ def test_jittered_samples_are_each_answered_once_at_their_own_stamp(params, bund
 
 
 def test_a_sample_between_two_steps_is_the_motion_there_not_the_step_before(params, bundled_db, radiation):
-    """40 Hz samples on the 0.05 s step: every other one falls midway between two steps.
+    """
+    40 Hz samples on the 0.05 s step: every other one falls midway between two steps.
 
     With the elevation ahead known (a wave_forecast of the record itself) the nowcast at a step is
     the exact response there (a whole-record run); between two steps the motions must be the exact
@@ -207,8 +209,12 @@ def test_a_sensor_clock_reset_is_reacquired_after_a_few_consistent_samples(param
 
 
 def test_one_corrupted_stamp_ahead_without_a_clock_does_not_block_the_input(params, bundled_db, radiation):
-    """With no clock check (stamp_tolerance 0), a stamp decades ahead is taken as a gap, and the valid
-    samples after it re-acquire the stream instead of being refused for ever."""
+    """
+    Check that a stamp far ahead, unchecked, is a gap the stream recovers from.
+
+    With no clock check (stamp_tolerance 0), a stamp decades ahead is taken as a gap, and the valid
+    samples after it re-acquire the stream instead of being refused for ever.
+    """
     t = (100 * NS + np.arange(400) * (NS // 20)).astype(np.int64)
     pipe = make(params, bundled_db, radiation, stamp_tolerance=0.0)
     feed(pipe, t[:200], sea(t[:200]))

@@ -1,4 +1,5 @@
-"""Tests of floating_body_node.core.multibody against independent hand values.
+"""
+Tests of floating_body_node.core.multibody against independent hand values.
 
 Reference case: box barge L=100 m, B=30 m, D=6 m, m=18.45e6 kg (= rho L B D),
 G=(0, 0, 1) m, radii of gyration (11, 28, 29) m about G, payload m_p=4e5 kg on
@@ -92,20 +93,20 @@ def test_shapes_and_symmetry(matrices, case):
 
 def test_mass_matrix_hand_values(matrices):
     M, _ = matrices
-    l = WIRE
+    wire = WIRE
     rx, ry, rz = XP - XG, YP - YG, ZP - ZG
     expected = np.zeros((8, 8))
     expected[0, 0] = expected[1, 1] = expected[2, 2] = M_TOT
     expected[3, 3] = M_TOT * KXX**2
     expected[4, 4] = M_TOT * KYY**2
     expected[5, 5] = M_TOT * KZZ**2
-    expected[6, 6] = expected[7, 7] = M_P * l**2
-    expected[0, 6] = -M_P * l          # M17
-    expected[1, 7] = +M_P * l          # M28
-    expected[3, 7] = -M_P * l * rz     # M48
-    expected[4, 6] = -M_P * l * rz     # M57
-    expected[5, 6] = +M_P * l * ry     # M67
-    expected[5, 7] = +M_P * l * rx     # M68
+    expected[6, 6] = expected[7, 7] = M_P * wire**2
+    expected[0, 6] = -M_P * wire          # M17
+    expected[1, 7] = +M_P * wire          # M28
+    expected[3, 7] = -M_P * wire * rz     # M48
+    expected[4, 6] = -M_P * wire * rz     # M57
+    expected[5, 6] = +M_P * wire * ry     # M67
+    expected[5, 7] = +M_P * wire * rx     # M68
     expected = np.triu(expected) + np.triu(expected, 1).T
     np.testing.assert_allclose(M, expected, rtol=RTOL, atol=1e-6)
     # Spot-check the numbers themselves.

@@ -1,4 +1,5 @@
-"""Malformed and implausible wave_elevation messages over DDS: refused by reason, recorded, the node answering.
+"""
+Malformed and implausible wave_elevation messages over DDS: refused by reason, recorded, the node answering.
 
 A publisher in another process sends valid samples stamped by the wall clock (the node's clock, the
 default ``stamp_tolerance``), then bytes that are not a sensor's sample (random, truncated, flipped,
@@ -32,7 +33,8 @@ PUBLISHER = textwrap.dedent("""
     from builtin_interfaces.msg import Time
     rclpy.init()
     node = Node("faulty_sensor")
-    pub = node.create_publisher(PointStamped, "wave_elevation", QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    pub = node.create_publisher(PointStamped, "wave_elevation",
+                                QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     t_end = time.monotonic() + 30
     while pub.get_subscription_count() == 0 and time.monotonic() < t_end:
         time.sleep(0.05)

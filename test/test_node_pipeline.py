@@ -265,7 +265,8 @@ def test_vessel_pose_moves_the_body_origin_about_g():
     o = msg.pose.orientation
     assert np.isclose(o.x ** 2 + o.y ** 2 + o.z ** 2 + o.w ** 2, 1.0)
     assert np.allclose([o.x, o.y, o.z], theta / 2, rtol=0, atol=3e-4)   # small angles: q ~ (theta/2, 1)
-    assert BagReader.deserialize("geometry_msgs/msg/PoseStamped", cv.vessel_pose_cdr(0, "world", [0.1, 0.2, 0.3, 0.01, -0.02, 0.03], g)) == msg
+    assert BagReader.deserialize("geometry_msgs/msg/PoseStamped",
+                                 cv.vessel_pose_cdr(0, "world", [0.1, 0.2, 0.3, 0.01, -0.02, 0.03], g)) == msg
 
 
 def test_raw_samples_decode_as_the_messages_and_garbage_is_refused(params, bundled_db, radiation):
@@ -311,7 +312,7 @@ def test_a_recorded_parameter_event_gives_back_the_changes_of_this_node_only():
 
 
 def _flat(value) -> list:
-    """A message's fields, depth first: numbers as floats, text that reads as a number as its float."""
+    """List a message's fields, depth first: numbers as floats, text that reads as a number as its float."""
     if hasattr(value, "get_fields_and_field_types"):
         return [x for name in value.get_fields_and_field_types() for x in _flat(getattr(value, name))]
     if isinstance(value, str):
@@ -327,8 +328,12 @@ def _flat(value) -> list:
 
 
 def _same(a: list, b: list) -> bool:
-    """Equal to round-off: the direct forecast's weights are large (it predicts through the record's directions
-    of small variance), so a block's matrix products round its forecasts apart by up to ~1e-10."""
+    """
+    Check equality to round-off of the direct forecast.
+
+    Equal to round-off: the direct forecast's weights are large (it predicts through the record's directions
+    of small variance), so a block's matrix products round its forecasts apart by up to ~1e-10.
+    """
     if len(a) != len(b):
         return False
     for x, y in zip(a, b):
@@ -341,11 +346,15 @@ def _same(a: list, b: list) -> bool:
 
 
 def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bundled_db, radiation):
-    """on_samples (the replay's route) = on_sample + take_prediction per sample (the node's), to round-off:
+    """
+    Check that on_samples equals on_sample and take_prediction per sample.
+
+    on_samples (the replay's route) = on_sample + take_prediction per sample (the node's), to round-off:
     the messages of each sample, with refused samples, a bridged hole and a gap that re-initialises on
     the way and a wave radar's forecast at the end; the statuses asked for are those after that sample;
     a keep() that refuses leaves a
-    sample's messages out, a trajectories() that refuses leaves the lift window alone."""
+    sample's messages out, a trajectories() that refuses leaves the lift window alone.
+    """
     t, z = wave(2300)
     t = t.copy()
     t[1100:] += 60 * NS                                                  # a gap: re-initialise
@@ -411,8 +420,12 @@ def test_a_block_of_samples_gives_what_the_samples_one_at_a_time_give(params, bu
 
 
 def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db, radiation):
-    """``on_sample(wanted=...)`` (the node asks its subscribers and its bag): the messages wanted, as without
-    it (the same bytes, or to round-off where ``prepare_next(wanted)`` summed fewer outputs ahead)."""
+    """
+    Check the messages of ``on_sample(wanted=...)``.
+
+    ``on_sample(wanted=...)`` (the node asks its subscribers and its bag): the messages wanted, as without
+    it (the same bytes, or to round-off where ``prepare_next(wanted)`` summed fewer outputs ahead).
+    """
     from floating_body_node.node.recorder import message_stamp_ns
 
     t, z = wave(1200, rate_hz=20.0)                 # a sample per step: the nowcast can be summed ahead
@@ -456,7 +469,7 @@ def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db,
         n_cells += any(topic == "crane_tip_wrench" for topic, _ in got)
     # every topic was asked about, and each kind of sample came: a cell, a confirmed step, neither
     assert {topic for topic, _ in asked} == set(gated.now_topics) | {"motions/confirmed", "loads/confirmed",
-                                                                    "payload/confirmed"}
+                                                                     "payload/confirmed"}
     assert n_cells == np.sum((t // (NS // 10)) % 20 == 0) > 50 and n_confirmed > 500
     # every sample took the sum made ahead (of the outputs of the topics wanted at its stamp: motions and
     # payload, all of them at the bag's cells) where the predictor could make one: not at the first, nor

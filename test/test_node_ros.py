@@ -1,4 +1,5 @@
-"""The node over real DDS: three processes (publisher, node, this test), parameters at run time, signals, bad start.
+"""
+The node over real DDS: three processes (publisher, node, this test), parameters at run time, signals, bad start.
 
 Checks against an independent route: the node's confirmed motions equal the
 simulator's whole-record run on the samples it received (read back from its
@@ -260,8 +261,12 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
 
 @pytest.mark.parametrize("record_process", [True, False])
 def test_sigkill_leaves_a_readable_bag(domain, tmp_path, record_process):
-    """What a bag holds after the node is killed: with the writer process, everything the node had
-    passed on, finalized; with the writer thread, every chunk up to the last flush (no footer)."""
+    """
+    Check what a bag holds after the node is killed.
+
+    What a bag holds after the node is killed: with the writer process, everything the node had
+    passed on, finalized; with the writer thread, every chunk up to the last flush (no footer).
+    """
     from floating_body_node.bag.reader import BagReader
 
     bag = tmp_path / "bag"
@@ -356,9 +361,13 @@ def test_unwritable_record_path_stops_recording_not_the_node(domain, tmp_path):
 
 
 def test_the_elastic_barge_runs_from_its_database_and_publishes_sectional_loads(domain, tmp_path, elastic_db,
-                                                                                 elastic_radiation):
-    """Issue 6: the node runs the elastic barge's database with its own parameter file, no code change;
-    its sectional loads come over DDS, equal to the offline pipeline on the samples the node recorded."""
+                                                                                elastic_radiation):
+    """
+    Check the node on the elastic barge's database (issue 6).
+
+    Issue 6: the node runs the elastic barge's database with its own parameter file, no code change;
+    its sectional loads come over DDS, equal to the offline pipeline on the samples the node recorded.
+    """
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
@@ -398,8 +407,12 @@ def test_the_elastic_barge_runs_from_its_database_and_publishes_sectional_loads(
 
 
 def test_a_killed_prediction_process_leaves_the_node_predicting(domain, tmp_path):
-    """The prediction process dies (SIGKILL): the node says so on /diagnostics and in its log, and goes
-    on publishing motions and predictions (made in its worker thread from then on)."""
+    """
+    Check that the node goes on when the prediction process dies.
+
+    The prediction process dies (SIGKILL): the node says so on /diagnostics and in its log, and goes
+    on publishing motions and predictions (made in its worker thread from then on).
+    """
     import os
 
     node = NodeProcess(domain, "-p", "record:=false")

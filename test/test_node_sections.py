@@ -1,5 +1,9 @@
-"""The node's pipeline on the elastic barge (issue 6): its database runs without code changes, and the
-sectional loads are published now, confirmed and predicted like the others."""
+"""
+The node's pipeline on the elastic barge (issue 6).
+
+The node's pipeline on the elastic barge (issue 6): its database runs without code changes, and the
+sectional loads are published now, confirmed and predicted like the others.
+"""
 
 from __future__ import annotations
 
@@ -55,7 +59,7 @@ def test_the_elastic_database_publishes_the_sectional_topics(pipe_and_output, mi
     assert set(SECTIONAL_TOPICS) <= set(pipe.output_topics)
     assert set(out) <= set(pipe.output_topics)
     names = [output_name(load, 0.0) for load in ("horizontal_shear", "vertical_shear", "torsional_moment",
-                                                   "vertical_bending_moment", "horizontal_bending_moment")]
+                                                 "vertical_bending_moment", "horizontal_bending_moment")]
     now = out["sectional_loads"]
     assert len(now) == len(t) and list(now[0].name) == names
     assert [cv.from_time(m.header.stamp) for m in now] == t.tolist()
@@ -69,7 +73,7 @@ def test_the_elastic_database_publishes_the_sectional_topics(pipe_and_output, mi
 
 
 def test_the_confirmed_sectional_loads_equal_the_whole_record_run(pipe_and_output, elastic_db, elastic_radiation,
-                                                                   midship_sections):
+                                                                  midship_sections):
     pipe, t, z, out = pipe_and_output
     grid = t[0] + np.arange(2 * len(t) - 1) * (NS // 20)
     sim = Simulator(elastic_db, elastic_radiation, dt=0.05, heading_deg=150.0, sections=midship_sections)

@@ -1,4 +1,5 @@
-"""The node's prediction process (``node/prediction_process.py``), without ROS.
+"""
+The node's prediction process (``node/prediction_process.py``), without ROS.
 
 Against the node's in-thread route: the messages the child makes from a
 :class:`PredictionRequest` are, byte for byte, those of

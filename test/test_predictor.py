@@ -76,9 +76,13 @@ def test_nowcast_fast_path_equals_the_full_prediction(bundled_db, radiation, sea
 
 
 def test_bands_cover_the_truth(bundled_db, radiation, sea, truth):
-    """Over 25 minutes of irregular sea (a short version of the acceptance run), the +-2 sigma band holds
+    """
+    Check the +-2 sigma bands over 25 minutes of irregular sea.
+
+    Over 25 minutes of irregular sea (a short version of the acceptance run), the +-2 sigma band holds
     the truth 90 to 98 % of the time at each of 0, 5, 10 and 20 s for roll and the tension (with the
-    fine grid interpolated linearly between the 1 s AR points the nowcast of the tension held 88 %)."""
+    fine grid interpolated linearly between the 1 s AR points the nowcast of the tension held 88 %).
+    """
     pred = Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED))
     _, inside = prediction_errors(pred, sea, truth, ("roll", "wire_tension"), (0.0, 5.0, 10.0, 20.0),
                                   start=12000)
@@ -89,7 +93,7 @@ def test_bands_cover_the_truth(bundled_db, radiation, sea, truth):
 def test_lift_window_on_a_calm_and_a_rough_sea(bundled_db, radiation):
     sim = Simulator(bundled_db, radiation, extra_damping=TUNED)
     pred = Predictor(sim, lift=LiftThresholds(wire_angle=np.radians(1.0), dynamic_tension=2e5,
-                                             min_duration=5.0, confidence=0.9))
+                                              min_duration=5.0, confidence=0.9))
     t, calm = sample(jonswap_components(0.05, 9.0, 3.3, 90.0, seed=1), 20.0, 700.0)
     for eta in calm:
         pred.push(eta)
@@ -117,7 +121,7 @@ def test_bad_samples_are_refused_without_touching_the_state(bundled_db, radiatio
 
 
 def _stepped_reference(pred, forecast=None):
-    """The prediction's mean by stepping the simulator from the confirmed state, the force by direct sums."""
+    """Compute the prediction's mean by stepping the simulator from the confirmed state, the force by direct sums."""
     n_f = pred.m_total
     eta_ext = np.concatenate([pred.history.last(pred.n_taps), pred._future(n_f - 1, forecast)])
     taps = pred.sim.excitation.taps
@@ -127,7 +131,7 @@ def _stepped_reference(pred, forecast=None):
 
 
 def _direct_std(pred):
-    """The band table by a direct convolution of the AR error pattern and a step-by-step run from rest."""
+    """Compute the band table by a direct convolution of the AR error pattern and a step-by-step run from rest."""
     fc = pred.forecaster
     n_f = pred.m_total
     taps = pred.sim.excitation.taps
@@ -143,7 +147,7 @@ def _direct_std(pred):
 
 
 def _loop_lift_window(pred, p):
-    """The lift window by the plain loop over the points."""
+    """Compute the lift window by the plain loop over the points."""
     lim = pred.lift
     names = pred.sim.output_names
     static = pred.sim.crane.payload_mass * pred.sim.db.g
@@ -167,9 +171,13 @@ def _loop_lift_window(pred, p):
 
 @pytest.mark.parametrize("heading", [90.0, 135.0])
 def test_prediction_equals_a_step_by_step_run_from_the_confirmed_state(bundled_db, radiation, sea, heading):
-    """The FFT horizon (excited force columns, base output rows, the state carried to now) gives what
+    """
+    Check the FFT horizon against stepping the simulator.
+
+    The FFT horizon (excited force columns, base output rows, the state carried to now) gives what
     stepping the simulator gives, to round-off: the mean with the AR forecast and with some forecast
-    samples, the bands against a direct convolution, after a hoist too; and the lift window."""
+    samples, the bands against a direct convolution, after a hoist too; and the lift window.
+    """
     from floating_body_node.core.model import Crane
 
     sim = Simulator(bundled_db, radiation, heading_deg=heading, extra_damping=TUNED)
@@ -204,10 +212,14 @@ def test_prediction_equals_a_step_by_step_run_from_the_confirmed_state(bundled_d
 
 
 def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, sea):
-    """advance() by uneven blocks (refits inside them, the first one while the AR warms up) gives the
+    """
+    Check advance() by uneven blocks against push() / nowcast() / predict().
+
+    advance() by uneven blocks (refits inside them, the first one while the AR warms up) gives the
     confirmed outputs, nowcasts, bands and predictions of push() / nowcast() / predict() sample by
     sample, to round-off, and the same refits; a prediction's trajectories do not depend on the
-    others of its batch, nor its lift window on whether the trajectories were asked for."""
+    others of its batch, nor its lift window on whether the trajectories were asked for.
+    """
     lift = LiftThresholds(wire_angle=np.radians(4.0), dynamic_tension=5e5)     # found in some, not all
     sea = 0.3 * sea
     one, blocks = (Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), stride=4, lift=lift,
@@ -275,9 +287,13 @@ def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, 
 
 
 def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, radiation, sea):
-    """next_nowcast() before a sample z, a + b z, is push(z) then nowcast(), to round-off, and so is its sum of
+    """
+    Check next_nowcast() against push(z) then nowcast().
+
+    next_nowcast() before a sample z, a + b z, is push(z) then nowcast(), to round-off, and so is its sum of
     some outputs only; None where the next push is not a plain step (before the lead time is filled, a
-    refit due, a rebuild pending)."""
+    refit due, a rebuild pending).
+    """
     from floating_body_node.core.model import Crane
 
     pred = Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), ar_window_s=120.0)
@@ -307,9 +323,13 @@ def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, ra
 
 
 def test_a_predictor_standing_at_a_pickled_input_predicts_what_the_original_does(bundled_db, radiation, sea):
-    """prediction_input() -> pickle -> standing_at() of a second predictor of the same vessel and settings
+    """
+    Check a prediction made from a pickled prediction_input().
+
+    prediction_input() -> pickle -> standing_at() of a second predictor of the same vessel and settings
     (the node's prediction process) gives the original's prediction and bands, with a radar forecast too;
-    the AR products are remade from the fit once per fit."""
+    the AR products are remade from the fit once per fit.
+    """
     import pickle
 
     lift = LiftThresholds(wire_angle=np.radians(1.0), dynamic_tension=2e5)
@@ -337,8 +357,12 @@ def test_a_predictor_standing_at_a_pickled_input_predicts_what_the_original_does
 
 
 def test_a_fit_in_the_background_is_taken_at_the_step_a_fit_in_line_is(bundled_db, radiation, sea):
-    """The forecast fits run in a thread (the live node's) or in line (no threads): taken at the same steps,
-    they give the same predictions bit for bit."""
+    """
+    Check that threaded and in-line forecast fits give the same predictions.
+
+    The forecast fits run in a thread (the live node's) or in line (no threads): taken at the same steps,
+    they give the same predictions bit for bit.
+    """
     threaded, inline = (Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), ar_window_s=300.0,
                                   background_fits=flag) for flag in (True, False))
     taken = []

@@ -23,8 +23,12 @@ def idx(db, name):
 
 @pytest.mark.parametrize("heading, translation, rotation", [(90.0, "sway", "roll"), (0.0, "surge", "pitch")])
 def test_long_wave_limits(bundled_db, heading, translation, rotation):
-    """Long waves: the barge follows the surface (heave 1, the horizontal motion along the waves 1,
-    the rotation about the crests = the wave slope)."""
+    """
+    Check that the barge follows the surface in long waves.
+
+    Long waves: the barge follows the surface (heave 1, the horizontal motion along the waves 1,
+    the rotation about the crests = the wave slope).
+    """
     omega = np.array([0.02, 0.04])
     x = np.abs(rao(bundled_db, omega, heading))
     k = omega ** 2 / bundled_db.g
@@ -42,7 +46,8 @@ def test_long_wave_phases(bundled_db):
 
 
 def test_haskind_relation(bundled_db):
-    """Radiation damping from the excitation over all headings (Haskind, deep water) agrees with B.
+    """
+    Radiation damping from the excitation over all headings (Haskind, deep water) agrees with B.
 
     The heading integral uses the database's 15 deg steps, which resolve the
     excitation's directional lobes (about 2 pi / (k L) wide) only in long waves.
@@ -69,7 +74,8 @@ def test_no_irregular_frequency_spike_in_damping(bundled_db):
 
 
 def test_damping_matrix_is_positive_semidefinite(bundled_db):
-    """Radiated power is never negative: B(omega) >= 0 as a matrix, at every frequency.
+    """
+    Radiated power is never negative: B(omega) >= 0 as a matrix, at every frequency.
 
     Above 2 rad/s (fewer than 9 panels per wavelength) the smallest scaled
     eigenvalue dips to -0.4 %, a mesh effect; below it the matrix is PSD.

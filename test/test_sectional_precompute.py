@@ -1,5 +1,9 @@
-"""Sectional loads of the elastic barge from a coarse precompute: the aft panels' pressures stored by
-the BEM run, the loads at the free ends, head-sea symmetry, the beam's modal loads, the rao columns."""
+"""
+Sectional loads of the elastic barge from a coarse precompute.
+
+Sectional loads of the elastic barge from a coarse precompute: the aft panels' pressures stored by
+the BEM run, the loads at the free ends, head-sea symmetry, the beam's modal loads, the rao columns.
+"""
 
 from __future__ import annotations
 
@@ -38,8 +42,12 @@ def formulations(db):
 
 
 def test_section_arrays_sum_to_the_global_rigid_rows_at_the_bow(db):
-    """The bow section's aft part is the whole hull (bow wall included): its panel integrals must be
-    Capytaine's own forces on the rigid modes, mapped by bow_transform; the stern's must be zero."""
+    """
+    Check the panel integrals of the bow and stern sections.
+
+    The bow section's aft part is the whole hull (bow wall included): its panel integrals must be
+    Capytaine's own forces on the rigid modes, mapped by bow_transform; the stern's must be zero.
+    """
     hydro = SectionHydro.from_database(db)
     assert hydro.x.tolist() == SECTIONS and hydro.dof_names == db.dof_names
     t = bow_transform(100.0)
@@ -59,9 +67,13 @@ def test_section_arrays_sum_to_the_global_rigid_rows_at_the_bow(db):
 @pytest.mark.parametrize("variant", ["new", "old", "divergence", "rigid"])
 @pytest.mark.parametrize("heading", [0.0, 120.0, 150.0])
 def test_loads_vanish_at_the_free_ends_in_waves(db, formulations, variant, heading):
-    """Equilibrium of the free body: at the bow (whole hull) inertia, restoring, radiation and wave
+    """
+    Check the equilibrium of the free body.
+
+    Equilibrium of the free body: at the bow (whole hull) inertia, restoring, radiation and wave
     loads cancel; at the stern nothing is aft.  Also for the rigid barge (its 6 modes): the total
-    force on the hull equals M xi'' plus the restoring and radiation."""
+    force on the hull equals M xi'' plus the restoring and radiation.
+    """
     base = formulations["new" if variant == "rigid" else variant]
     model = base.subset(list(RIGID_DOF_NAMES)) if variant == "rigid" else base
     xi = rao(model, model.omega, heading)
@@ -86,9 +98,13 @@ def test_head_seas_load_no_horizontal_bending_nor_torsion(db):
 
 
 def test_force_summation_and_modal_loads_agree_to_the_modal_truncation(db):
-    """Two independent routes to the midship moments: pressures and inertia on the aft part, and
+    """
+    Check the midship moments by two independent routes.
+
+    Two independent routes to the midship moments: pressures and inertia on the aft part, and
     EI w'' of the 2 + 2 bending modes.  They differ by what the two modes per plane leave out (and
-    by the end walls' eccentric pressure, which no beam mode carries): a few per cent here."""
+    by the end walls' eccentric pressure, which no beam mode carries): a few per cent here.
+    """
     for heading, q, tol in ((0.0, 3, 0.06), (120.0, 3, 0.06), (120.0, 4, 0.15), (150.0, 4, 0.15)):
         xi = rao(db, db.omega, heading)
         loads = sectional_loads(db, db.omega, heading, xi, [0.0])
@@ -97,9 +113,13 @@ def test_force_summation_and_modal_loads_agree_to_the_modal_truncation(db):
 
 
 def test_long_waves_leave_the_new_formulation_unloaded(formulations):
-    """In waves much longer than the hull (0.2 rad/s: 1540 m) the barge rides them as a rigid body,
+    """
+    Check the horizontal bending moment in waves much longer than the hull.
+
+    In waves much longer than the hull (0.2 rad/s: 1540 m) the barge rides them as a rigid body,
     so its horizontal bending moment tends to zero.  The new formulation's does; the old one keeps a
-    spurious moment from the yaw-torsion and yaw-bending restoring its missing second terms leave."""
+    spurious moment from the yaw-torsion and yaw-bending restoring its missing second terms leave.
+    """
     out = {}
     for f in ("new", "old"):
         model = formulations[f]

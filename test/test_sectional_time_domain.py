@@ -1,6 +1,10 @@
-"""Sectional loads as outputs of the time-domain model (:mod:`floating_body_node.core.sectional_model`):
+"""
+Sectional loads as outputs of the time-domain model.
+
+Sectional loads as outputs of the time-domain model (:mod:`floating_body_node.core.sectional_model`):
 the vector fit against a known rational function, the assembled model against its own frequency-domain
-rows, the free ends, and whole-record runs in regular waves against the frequency domain of the database."""
+rows, the free ends, and whole-record runs in regular waves against the frequency domain of the database.
+"""
 
 from __future__ import annotations
 
@@ -16,8 +20,12 @@ from floating_body_node.core.waves import WaveComponents
 
 
 def test_vector_fit_recovers_a_known_rational_function():
-    """Two lightly damped pairs and a real pole, three responses sharing them, plus ``s e``: the fit
-    (from its own starting poles) must find the poles and reproduce the data to round-off."""
+    """
+    Check the vector fit against a known rational function.
+
+    Two lightly damped pairs and a real pole, three responses sharing them, plus ``s e``: the fit
+    (from its own starting poles) must find the poles and reproduce the data to round-off.
+    """
     omega = np.linspace(0.05, 2.4, 120)
     s = 1j * omega
     poles = [complex(-0.08, 0.9), complex(-0.3, 1.7), complex(-0.6, 0.0)]
@@ -46,9 +54,13 @@ def continuous_response(model, omega, u):
 @pytest.mark.parametrize("heading", [120.0, 180.0])
 def test_the_model_rows_are_the_frequency_domain_rows_of_its_own_fits(elastic_db, elastic_radiation,
                                                                       midship_sections, heading):
-    """The continuous model's sectional outputs equal, to round-off, the frequency-domain force summation
+    """
+    Check the model's sectional outputs against the frequency domain.
+
+    The continuous model's sectional outputs equal, to round-off, the frequency-domain force summation
     written with the model's own pieces: the motion model's A_inf and kernel on the rigid share W, the
-    remainder's fitted A, B, and the database's exact M^s, C^s; motions from the same model."""
+    remainder's fitted A, B, and the database's exact M^s, C^s; motions from the same model.
+    """
     db, sec = elastic_db, midship_sections
     sim = Simulator(db, elastic_radiation, dt=0.05, heading_deg=heading, sections=sec)
     model = sim.model
@@ -71,8 +83,12 @@ def test_the_model_rows_are_the_frequency_domain_rows_of_its_own_fits(elastic_db
 
 
 def test_the_loads_vanish_at_the_free_ends_in_the_time_domain(elastic_db, elastic_radiation):
-    """At the bow the sectional rows are the rigid rows of the motion model's own equation, so a time-domain
-    run in an oblique sea leaves loads of round-off there (the stern has nothing aft)."""
+    """
+    Check that a run leaves loads of round-off at the bow.
+
+    At the bow the sectional rows are the rigid rows of the motion model's own equation, so a time-domain
+    run in an oblique sea leaves loads of round-off there (the stern has nothing aft).
+    """
     db = elastic_db
     sec = sectional_outputs(db, [-50.0, 0.0, 50.0])
     sim = Simulator(db, elastic_radiation, dt=0.05, heading_deg=150.0, sections=sec)
@@ -97,10 +113,14 @@ def regular_amplitude(sim, omega, heading, rows, duration=120.0):
 @pytest.mark.parametrize("heading", [120.0, 150.0])
 def test_time_domain_bending_moments_in_regular_waves_match_the_frequency_domain(elastic_db, elastic_radiation,
                                                                                  midship_sections, heading):
-    """The issue's check: whole-record time-domain runs in regular oblique waves, the midship moments'
+    """
+    Check the midship moments in regular oblique waves (the issue's check).
+
+    The issue's check: whole-record time-domain runs in regular oblique waves, the midship moments'
     amplitudes by least squares, against ``rao`` + force summation on the database (not on the fits).
     At each moment's peak they agree to 1 %; over 0.4-2.0 rad/s to 2 % of the peak (the motion model's
-    radiation fit misses the database by up to 2 % near the 2-node horizontal mode at 2 rad/s)."""
+    radiation fit misses the database by up to 2 % near the 2-node horizontal mode at 2 rad/s).
+    """
     db = elastic_db
     sim = Simulator(db, elastic_radiation, dt=0.05, heading_deg=heading, sections=midship_sections)
     loads = ("torsional_moment", "vertical_bending_moment", "horizontal_bending_moment")
@@ -111,13 +131,13 @@ def test_time_domain_bending_moments_in_regular_waves_match_the_frequency_domain
     fd_dense = sectional_loads(db, dense, heading, rao(db, dense, heading), [0.0]).total[:, 0]
     fd = sectional_loads(db, omega, heading, rao(db, omega, heading), [0.0]).total[:, 0]
     for c, load in enumerate(loads):
-        l = LOAD_NAMES.index(load)
-        peak_at = dense[int(np.argmax(np.abs(fd_dense[:, l])))]
-        peak = np.max(np.abs(fd_dense[:, l]))
-        assert np.max(np.abs(td[:, c] - fd[:, l])) <= 0.02 * peak, load
+        i_load = LOAD_NAMES.index(load)
+        peak_at = dense[int(np.argmax(np.abs(fd_dense[:, i_load])))]
+        peak = np.max(np.abs(fd_dense[:, i_load]))
+        assert np.max(np.abs(td[:, c] - fd[:, i_load])) <= 0.02 * peak, load
         td_peak = regular_amplitude(sim, peak_at, heading, [rows[c]])[0]
         fd_peak = sectional_loads(db, np.array([peak_at]), heading, rao(db, np.array([peak_at]), heading),
-                                  [0.0]).total[0, 0, l]
+                                  [0.0]).total[0, 0, i_load]
         assert abs(td_peak - fd_peak) <= 0.01 * peak, (load, peak_at)
 
 

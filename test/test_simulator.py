@@ -23,7 +23,7 @@ def scalar_model(a: float, b: float) -> ContinuousModel:
 
 
 def test_first_order_hold_is_exact_for_a_ramp():
-    """x' = -0.7 x + 2 u with u = t: x(t) = (2 / 0.7) (t - (1 - exp(-0.7 t)) / 0.7)."""
+    """Solve x' = -0.7 x + 2 u with u = t: x(t) = (2 / 0.7) (t - (1 - exp(-0.7 t)) / 0.7)."""
     system = discretize(scalar_model(-0.7, 2.0), 0.1)
     t = np.arange(0, 5, 0.1)
     xi, out = np.zeros(1), []
@@ -61,8 +61,12 @@ def test_one_step_and_whole_record_are_the_same_matrices(sim):
 
 @pytest.mark.parametrize("n_t", [1, 7, 403, 20011])
 def test_block_modal_path_equals_the_step_path(sim, n_t):
-    """Blocks of 8 steps and chunks, a record that ends inside a block, a start away from rest, and force
-    columns that are all zero (skipped by the fast path): still the step-by-step result to round-off."""
+    """
+    Check blocks of steps against the step-by-step result.
+
+    Blocks of 8 steps and chunks, a record that ends inside a block, a start away from rest, and force
+    columns that are all zero (skipped by the fast path): still the step-by-step result to round-off.
+    """
     rng = np.random.default_rng(n_t)
     forces = rng.normal(size=(n_t, sim.model.n_dof)) * 1e6
     forces[:, [0, 4, 5]] = 0.0
@@ -150,10 +154,14 @@ def test_jonswap_run_is_the_exact_superposition(bundled_db, radiation):
 
 
 def test_jonswap_statistics_match_the_spectral_values(bundled_db, radiation):
-    """Hs 2 m, Tp 9 s beam seas, 3 hours, default tuning: std of sway, roll, gamma and the tension against the
+    """
+    Check the motion statistics of 3 hours of beam seas.
+
+    Hs 2 m, Tp 9 s beam seas, 3 hours, default tuning: std of sway, roll, gamma and the tension against the
     spectral value (the integral of |RAO|^2 S of the database's RAO) to 3 %.  The narrow-band alpha swing
     (excited in beam seas only through the payload's offset) has a sampling spread of about 5 % over one
-    3-hour record, so it is held to 10 % here; bench/acceptance_simulator.py reports several seeds."""
+    3-hour record, so it is held to 10 % here; bench/acceptance_simulator.py reports several seeds.
+    """
     from floating_body_node.core.waves import jonswap_spectrum
     sim = Simulator(bundled_db, radiation, dt=0.05, heading_deg=90.0, extra_damping=TUNED)
     omega = np.linspace(0.2, 2.5, 4601)

@@ -19,7 +19,7 @@ NS = 1_000_000_000
 
 
 def domain_id(offset: int) -> int:
-    """A domain per test (and per pytest process) so parallel runs do not hear each other."""
+    """Return a domain per test (and per pytest process) so parallel runs do not hear each other."""
     return 40 + (os.getpid() * 7 + offset) % 150
 
 

@@ -49,8 +49,12 @@ def test_perfect_prediction_has_skill_1_and_full_coverage():
 
 
 def test_the_truth_is_taken_only_at_its_own_stamps():
-    """A truth kept every 0.5 s (a bag's confirmed response): horizons whose targets fall between its stamps
-    have no pairs, not pairs with a line drawn between two samples of the response."""
+    """
+    Check that horizons between the truth's stamps have no pairs.
+
+    A truth kept every 0.5 s (a bag's confirmed response): horizons whose targets fall between its stamps
+    have no pairs, not pairs with a line drawn between two samples of the response.
+    """
     t_ns, t_s = truth_series(dt=0.5)
     truth = Series(t_ns, signal(t_s, 0))
     sk = skill_by_horizon(make_prediction(lambda t: signal(t, 0), 1e-6), truth)
@@ -129,8 +133,12 @@ SECTIONS = ("vertical_bending_moment@x=0", "horizontal_bending_moment@x=0", "tor
 
 
 def write_synthetic_bag(path, perfect=True, sections=False):
-    """A small node-layout bag: truth = zero-mean cosines, predictions perfect (or zero), bands 1e-6;
-    ``sections``: with the sectional-load topics of a flexible hull (moments of 1e7 N m)."""
+    """
+    Write a small node-layout bag.
+
+    A small node-layout bag: truth = zero-mean cosines, predictions perfect (or zero), bands 1e-6;
+    ``sections``: with the sectional-load topics of a flexible hull (moments of 1e7 N m).
+    """
     t_ns, t_s = truth_series()
     topics = {"/wave_elevation": INPUT_TOPICS["wave_elevation"], **{"/" + k: v for k, v in OUTPUT_TOPICS.items()}}
     if sections:
@@ -140,7 +148,8 @@ def write_synthetic_bag(path, perfect=True, sections=False):
             bag.add_topic(name, type_name)
         for k, (tn, ts) in enumerate(zip(t_ns, t_s)):
             if k % 2 == 0:
-                bag.write_message("/wave_elevation", cv.elevation_message(int(tn), 0.5 * math.cos(2 * np.pi * ts / PERIOD)), tn)
+                bag.write_message("/wave_elevation",
+                                  cv.elevation_message(int(tn), 0.5 * math.cos(2 * np.pi * ts / PERIOD)), tn)
             modes = np.array([signal(ts, j) for j in range(8)])
             loads = np.array([signal(ts, 8 + j) for j in range(9)]) + np.r_[3.9e6, 0, 0, 0, 0, 0, 0, 0, 0]
             for topic in ("/motions", "/motions/confirmed"):

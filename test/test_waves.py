@@ -1,4 +1,5 @@
-"""Wave spectra and elevation records (:mod:`floating_body_node.core.waves`).
+"""
+Wave spectra and elevation records (:mod:`floating_body_node.core.waves`).
 
 References used here are independent of the module's own arithmetic: adaptive quadrature of
 the whole spectrum, the closed-form Pierson-Moskowitz spectrum and its moments (Gamma

@@ -1,4 +1,5 @@
-"""Prediction skill and band coverage against the exact response (ROS-free, numpy only).
+"""
+Prediction skill and band coverage against the exact response (ROS-free, numpy only).
 
 A prediction made at ``t_p`` gives, at ``time_from_start = h``, the mean
 ``m(t_p + h)`` and standard deviation ``s(t_p + h)`` of a quantity; the truth
@@ -40,7 +41,8 @@ class Series:
 
 @dataclass
 class PredictionSet:
-    """Predictions of one quantity: made at ``stamps_ns`` (n_pred,), points at ``offsets_s`` (n_pts,).
+    """
+    Predictions of one quantity: made at ``stamps_ns`` (n_pred,), points at ``offsets_s`` (n_pts,).
 
     ``mean`` and ``std`` are (n_pred, n_pts); ``std`` may be NaN (no band yet).
     """
@@ -51,7 +53,7 @@ class PredictionSet:
     std: np.ndarray
 
     def index(self, horizon_s: float) -> int:
-        """The point closest to ``horizon_s`` [s]."""
+        """Return the point closest to ``horizon_s`` [s]."""
         return int(np.argmin(np.abs(self.offsets_s - horizon_s)))
 
 
@@ -77,9 +79,13 @@ EXACT_NS = 1_000_000
 
 
 def truth_at(truth: Series, t_ns: np.ndarray, exact: bool = False) -> np.ndarray:
-    """The truth at ``t_ns``: NaN outside its span; between its stamps linear, or with ``exact`` NaN
-    unless within :data:`EXACT_NS` of a stamp (a bag keeps the confirmed response at some steps only:
-    a value between them is not known, and a line between them is not the response)."""
+    """
+    Return the truth at ``t_ns``: NaN outside its span, and linear between its stamps unless ``exact``.
+
+    With ``exact`` it is NaN between the stamps unless within :data:`EXACT_NS` of a stamp (a bag keeps the
+    confirmed response at some steps only: a value between them is not known, and a line between them is
+    not the response).
+    """
     t = np.asarray(t_ns, dtype=np.int64)
     if len(truth.t_ns) == 0:
         return np.full(t.shape, np.nan)
@@ -99,7 +105,7 @@ def truth_at(truth: Series, t_ns: np.ndarray, exact: bool = False) -> np.ndarray
 
 
 def at_horizon(pred: PredictionSet, horizon_s: float) -> Series:
-    """The predictions made ``horizon_s`` earlier, put at their target times: (mean, std) series."""
+    """Return the predictions made ``horizon_s`` earlier, put at their target times: (mean, std) series."""
     k = pred.index(horizon_s)
     target = pred.stamps_ns + int(round(pred.offsets_s[k] * NS))
     return Series(target, pred.mean[:, k]), Series(target, pred.std[:, k])
@@ -107,7 +113,8 @@ def at_horizon(pred: PredictionSet, horizon_s: float) -> Series:
 
 def skill_by_horizon(pred: PredictionSet, truth: Series, t_min_ns: int | None = None,
                      t_max_ns: int | None = None) -> HorizonSkill:
-    """Skill and ±2 sigma coverage per horizon, over predictions made in ``[t_min_ns, t_max_ns]``.
+    """
+    Skill and ±2 sigma coverage per horizon, over predictions made in ``[t_min_ns, t_max_ns]``.
 
     Parameters
     ----------
@@ -122,6 +129,7 @@ def skill_by_horizon(pred: PredictionSet, truth: Series, t_min_ns: int | None = 
     -------
     HorizonSkill
         NaN where no pair exists (or the truth does not vary).
+
     """
     keep = np.all(np.isfinite(pred.mean), axis=1)
     if t_min_ns is not None:

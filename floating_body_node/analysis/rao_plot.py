@@ -1,4 +1,5 @@
-"""The paper's Figure 4 for our barge: sway and roll in waves, with and without the pendulum.
+"""
+The paper's Figure 4 for our barge: sway and roll in waves, with and without the pendulum.
 
 The generalized-mode route (the database's 8 x 8 ``[M]``, ``[C]``) and the old
 two-body route (:mod:`..core.multibody`, the same hydrodynamics) are overlaid.
@@ -17,7 +18,7 @@ from ..core.frequency_domain import rao
 
 
 def two_body_database(db: HydroDatabase) -> HydroDatabase:
-    """The database with ``[M]``, ``[C]`` replaced by the two-body (old route) derivation of the same case."""
+    """Return the database with ``[M]``, ``[C]`` replaced by the two-body (old route) derivation of the same case."""
     from ..core.multibody import TwoBodyCraneBarge, two_body_matrices
 
     meta = db.metadata

@@ -1,4 +1,5 @@
-"""RAO tables: the columns of ``floating-body rao --csv``.
+"""
+RAO tables: the columns of ``floating-body rao --csv``.
 
 Columns: ``omega_rad_s, heading_deg``, then for each mode in the database's
 order ``<name>_amp`` (m/m or rad/m) and ``<name>_phase_deg`` (relative to the

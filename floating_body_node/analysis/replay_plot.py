@@ -1,4 +1,5 @@
-"""Figures and the summary table of a replay: predictions against the exact response.
+"""
+Figures and the summary table of a replay: predictions against the exact response.
 
 ROS-free: it takes arrays (:mod:`.prediction_skill`), the bag is read by
 :mod:`..tools.plot`.  Three figures, one quantity per panel, in the units an
@@ -67,7 +68,8 @@ QUANTITIES: tuple[Quantity, ...] = (
     Quantity("wire_angle_y", "payload", "wire angle from the vertical, about y", "deg", DEG, "angle y"),
 )
 BY_NAME = {q.name: q for q in QUANTITIES}
-_SECTION_LOADS = {"horizontal_shear": ("horizontal shear", "kN", 1e-3), "vertical_shear": ("vertical shear", "kN", 1e-3),
+_SECTION_LOADS = {"horizontal_shear": ("horizontal shear", "kN", 1e-3),
+                  "vertical_shear": ("vertical shear", "kN", 1e-3),
                   "torsional_moment": ("torsional moment", "MN m", 1e-6),
                   "vertical_bending_moment": ("vertical bending moment", "MN m", 1e-6),
                   "horizontal_bending_moment": ("horizontal bending moment", "MN m", 1e-6)}
@@ -76,13 +78,15 @@ SECTION_TIME_SERIES = ("torsional_moment", "vertical_bending_moment", "horizonta
 
 
 def section_quantity(name: str) -> Quantity | None:
-    """The quantity of a sectional-load output ``<load>@x=<x>`` (:mod:`..core.sectional_model`), or None."""
+    """Return the quantity of a sectional-load output ``<load>@x=<x>`` (:mod:`..core.sectional_model`), or None."""
     load, sep, x = name.partition("@x=")
     if not sep or load not in _SECTION_LOADS:
         return None
     label, unit, scale = _SECTION_LOADS[load]
     short = "".join(w[0].upper() for w in load.split("_")[:-1]) + ("M" if load.endswith("moment") else "S")
     return Quantity(name, "sections", f"{label} at x = {x} m", unit, scale, f"{short} x={x}")
+
+
 #: The quantities of the time-series and spectra figures (the ones a lift is planned on).
 TIME_SERIES = ("sway", "roll", "pendulum_alpha", "pendulum_gamma", "wire_tension")
 #: Horizons [s] of the summary table.
@@ -102,7 +106,8 @@ def _plt():
 # -------------------------------------------------------------------------------------- table
 def summary_rows(quantities: Sequence[Quantity], truth: dict[str, Series], skills: dict[str, HorizonSkill],
                  t_min_ns: int | None = None) -> list[dict[str, object]]:
-    """One row per quantity: mean, std, min, max of the truth (after ``t_min_ns``), skill and coverage.
+    """
+    One row per quantity: mean, std, min, max of the truth (after ``t_min_ns``), skill and coverage.
 
     Values are in the displayed units (the ``unit`` column); coverage in percent.
     """
@@ -126,7 +131,7 @@ def summary_rows(quantities: Sequence[Quantity], truth: dict[str, Series], skill
 
 
 def write_summary_csv(rows: list[dict[str, object]], out: str | Path | TextIO) -> None:
-    """The summary table as CSV (numbers with 6 significant digits)."""
+    """Write the summary table as CSV (numbers with 6 significant digits)."""
     own = isinstance(out, (str, Path))
     fh = open(out, "w", newline="") if own else out
     try:
@@ -140,7 +145,7 @@ def write_summary_csv(rows: list[dict[str, object]], out: str | Path | TextIO) -
 
 
 def format_summary(rows: list[dict[str, object]]) -> str:
-    """The summary table as aligned text for the terminal."""
+    """Format the summary table as aligned text for the terminal."""
     head = ["quantity", "unit", "std", "min", "max"] + [f"skill {h:g}s" for h in SUMMARY_HORIZONS] + \
         [f"cov {h:g}s" for h in SUMMARY_HORIZONS]
     lines = []
@@ -151,7 +156,10 @@ def format_summary(rows: list[dict[str, object]]) -> str:
         lines.append(cells)
     widths = [max(len(h), *(len(c[i]) for c in lines)) if lines else len(h) for i, h in enumerate(head)]
     buf = io.StringIO()
-    fmt = lambda cells: "  ".join(c.rjust(w) if i > 1 else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+
+    def fmt(cells):
+        return "  ".join(c.rjust(w) if i > 1 else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+
     buf.write(fmt(head) + "\n")
     buf.write("  ".join("-" * w for w in widths) + "\n")
     for cells in lines:
@@ -168,13 +176,17 @@ def time_series_figure(quantities: Sequence[Quantity], truth: dict[str, Series],
                        predictions: dict[str, PredictionSet], origin_ns: int, window_ns: tuple[int, int],
                        output: str | Path, title: str, horizons: Sequence[float] = (5.0, 10.0),
                        elevation: Series | None = None) -> None:
-    """Truth, nowcast and the predictions made ``horizons`` s earlier (±2 sigma) over ``window_ns``.
+    """
+    Truth, nowcast and the predictions made ``horizons`` s earlier (±2 sigma) over ``window_ns``.
 
     With ``elevation``, a first panel shows the measured wave elevation (the input).
     """
     plt = _plt()
     start, end = window_ns
-    to_x = lambda t: (t - origin_ns) / NS
+
+    def to_x(t):
+        return (t - origin_ns) / NS
+
     has_elevation = elevation is not None and np.any(_in_window(elevation, start, end))
     n_panels = len(quantities) + int(has_elevation)
     heights = ([0.6] if has_elevation else []) + [1.0] * len(quantities)
@@ -245,7 +257,8 @@ def _prediction_fans(ax, pred: PredictionSet, q: Quantity, start: int, end: int,
 
 
 def welch_spectrum(s: Series, segment_s: float = 300.0) -> tuple[np.ndarray, np.ndarray]:
-    """One-sided spectrum per rad/s of a regularly sampled series: (omega [rad/s], S [unit^2 s/rad]).
+    """
+    One-sided spectrum per rad/s of a regularly sampled series: (omega [rad/s], S [unit^2 s/rad]).
 
     Each segment is detrended linearly first (sway has no restoring and drifts).
     """
@@ -261,7 +274,8 @@ def welch_spectrum(s: Series, segment_s: float = 300.0) -> tuple[np.ndarray, np.
 def spectra_figure(quantities: Sequence[Quantity], truth: dict[str, Series], elevation: Series,
                    t_min_ns: int, output: str | Path, title: str, omega_min: float = 0.2,
                    omega_max: float = 1.6) -> None:
-    """Welch spectra of the elevation and of ``quantities`` (the truth after ``t_min_ns``).
+    """
+    Welch spectra of the elevation and of ``quantities`` (the truth after ``t_min_ns``).
 
     Drawn over the wave band ``[omega_min, omega_max]`` rad/s, and each panel gives the
     significant value ``4 sqrt(m0)`` of that band (for the elevation: Hs).
@@ -300,7 +314,7 @@ def spectra_figure(quantities: Sequence[Quantity], truth: dict[str, Series], ele
         for ax in axes[-1]:
             ax.set_xlabel("frequency ω [rad/s]")
         fig.supxlabel(f"One-sided spectra per rad/s over {omega_min:g}–{omega_max:g} rad/s; 4√m0 is the "
-                 "significant value of that band (the exact response after the warm-up).", fontsize=9,
+                      "significant value of that band (the exact response after the warm-up).", fontsize=9,
                       color="0.3")
         for ax in list(axes.flat)[len(panels):]:
             ax.set_visible(False)

@@ -1,4 +1,5 @@
-"""The paper's Figure 2 for our barge: the horizontal bending moment at midship in oblique waves.
+"""
+The paper's Figure 2 for our barge: the horizontal bending moment at midship in oblique waves.
 
 Three curves per heading, from one database (the hydrodynamics do not depend on
 the restoring): the rigid barge (its 6 modes, the loads by force summation), and
@@ -23,7 +24,7 @@ from ..core.sectional import LOAD_NAMES, case_from_flexible_database, section_ma
 
 
 def formulation_database(db: HydroDatabase, formulation: str) -> HydroDatabase:
-    """The database with its stiffness recomputed in ``formulation`` (``C^hs + C^g + K``)."""
+    """Return the database with its stiffness recomputed in ``formulation`` (``C^hs + C^g + K``)."""
     case = case_from_flexible_database(db)
     parts = case_matrix_parts(case, formulation)
     if parts.names != list(db.dof_names):
@@ -56,7 +57,8 @@ def midship_load_variants(db: HydroDatabase, omega: np.ndarray, heading_deg: flo
 
 def horizontal_bending_figure(db: HydroDatabase, omega: np.ndarray, headings_deg: Sequence[float] | None,
                               output: str | Path, extra_damping: Mapping[str, float] | None = None) -> None:
-    """Write the Figure 2-like plot (|M_z| at midship per metre of wave amplitude) to ``output``.
+    """
+    Write the Figure 2-like plot (|M_z| at midship per metre of wave amplitude) to ``output``.
 
     The curves are drawn at the database's frequencies within the range of ``omega``:
     between them the linear interpolation of the complex wave loads, whose phase turns

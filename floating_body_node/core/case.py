@@ -1,4 +1,5 @@
-"""The case description read by the precompute: hull, mass, payload, BEM settings.
+"""
+The case description read by the precompute: hull, mass, payload, BEM settings.
 
 A case file is YAML (see ``config/crane_barge.yaml``).  All quantities are SI,
 in the earth frame of :mod:`floating_body_node.core.conventions`.
@@ -15,6 +16,8 @@ import numpy as np
 import yaml
 
 from .errors import CaseError
+
+__all__ = ["BoxHull", "Payload", "BeamStructure", "BemSettings", "Case", "case_from_dict", "load_case"]
 
 
 @dataclass(frozen=True)
@@ -99,7 +102,7 @@ class Case:
     structure: BeamStructure | None = None
 
     def without_payload_modes(self) -> "Case":
-        """The same case with the payload fixed at its hanging position (no pendulum modes)."""
+        """Return the same case with the payload fixed at its hanging position (no pendulum modes)."""
         return Case(self.name + "_fixed_payload", self.hull, self.total_mass,
                     self.centre_of_gravity, self.radii_of_gyration, None,
                     self.rho, self.g, self.water_depth, self.bem, self.source, self.structure)
@@ -231,7 +234,8 @@ def case_from_dict(data: dict, source: str = "<dict>") -> Case:
 
 
 def _structure(st: Any, hull: BoxHull, total_mass: float, cog, radii, source: str) -> BeamStructure:
-    """The ``structure`` section: a free-free beam of uniform mass per length along the hull.
+    """
+    Read the ``structure`` section: a free-free beam of uniform mass per length along the hull.
 
     Uniform mass per length fixes the pitch and yaw radii of gyration to
     ``k^2 = L^2/12 + r^2`` with ``r`` the section's radius of gyration; the

@@ -1,4 +1,5 @@
-"""Conventions used everywhere in :mod:`floating_body_node`.
+"""
+Conventions used everywhere in :mod:`floating_body_node`.
 
 This is the one place where the frames, the order and the sign of the modes are
 written down; every other module refers here.
@@ -74,6 +75,8 @@ diffraction part, with their phase referenced to the elevation at the origin.
 """
 
 from __future__ import annotations
+
+__all__ = ["RIGID_DOF_NAMES", "PENDULUM_DOF_NAMES", "CAPYTAINE_RIGID_DOF_NAMES"]
 
 RIGID_DOF_NAMES: tuple[str, ...] = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 PENDULUM_DOF_NAMES: tuple[str, ...] = ("pendulum_alpha", "pendulum_gamma")

@@ -1,4 +1,5 @@
-"""The hydrodynamic database: the ``.npz`` file that the precompute writes and everything else reads.
+"""
+The hydrodynamic database: the ``.npz`` file that the precompute writes and everything else reads.
 
 A database holds, for the ``N = 6 + N_gen`` modes of :mod:`.conventions`, the
 generalized mass and restoring and the BEM coefficients.  It is an ``.npz``
@@ -55,6 +56,8 @@ import numpy as np
 
 from .errors import DatabaseError
 
+__all__ = ["HydroDatabase", "load_database"]
+
 FORMAT_VERSION = 1
 
 _REQUIRED = ("dof_names", "omega", "heading_deg", "mass", "stiffness", "added_mass",
@@ -89,7 +92,7 @@ class HydroDatabase:
 
     @property
     def n_dof(self) -> int:
-        """Number of modes N."""
+        """Return the number of modes N."""
         return len(self.dof_names)
 
     def index(self, name: str) -> int:
@@ -101,7 +104,7 @@ class HydroDatabase:
                                 f"{', '.join(self.dof_names)}") from None
 
     def subset(self, names: list[str]) -> "HydroDatabase":
-        """The database restricted to the modes ``names`` (e.g. the rigid ones: the payload fixed)."""
+        """Restrict the database to the modes ``names`` (e.g. the rigid ones: the payload fixed)."""
         idx = [self.index(n) for n in names]
         ix = np.ix_(idx, idx)
         return HydroDatabase(
@@ -112,7 +115,8 @@ class HydroDatabase:
             dict(self.metadata), self.source)
 
     def excitation_at_heading(self, heading_deg: float) -> np.ndarray:
-        """Excitation (n_omega, N) at ``heading_deg``, linear in the complex amplitude between headings.
+        """
+        Excitation (n_omega, N) at ``heading_deg``, linear in the complex amplitude between headings.
 
         The headings are periodic in 360 deg.
         """
@@ -271,7 +275,7 @@ def load_database(path: str | Path) -> HydroDatabase:
             raise _fail(src, key, f"expected a number, found an array of shape {value.shape}, dtype {value.dtype}")
         scalars[key] = float(value)
     core = {key: arrays.pop(key) for key in ("omega", "heading_deg", "mass", "stiffness", "added_mass",
-                                               "radiation_damping", "added_mass_inf", "excitation")}
+                                             "radiation_damping", "added_mass_inf", "excitation")}
     for key, value in core.items():
         if not np.issubdtype(value.dtype, np.number):
             raise _fail(src, key, f"expected numbers, found dtype {value.dtype}")

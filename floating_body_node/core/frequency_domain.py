@@ -1,4 +1,5 @@
-"""Frequency-domain response: RAOs and natural periods of the 6 + N modes.
+"""
+Frequency-domain response: RAOs and natural periods of the 6 + N modes.
 
 The motion amplitudes per metre of wave amplitude solve, at each frequency,
 
@@ -20,10 +21,14 @@ import numpy as np
 from .database import HydroDatabase
 from .errors import FloatingBodyError
 
+__all__ = ["extra_damping_vector", "interpolate_coefficients", "rao", "amplitude_phase_deg", "NaturalMode",
+           "natural_modes"]
+
 
 def extra_damping_vector(db: HydroDatabase, extra_damping: Mapping[str, float] | Sequence[float] | None
                          ) -> np.ndarray:
-    """Per-mode linear damping [N s/m or N m s/rad] as a vector in the database's mode order.
+    """
+    Per-mode linear damping [N s/m or N m s/rad] as a vector in the database's mode order.
 
     ``extra_damping`` is a mapping ``{mode name: value}`` or a sequence of one
     value per mode (the node parameter ``extra_damping``).
@@ -46,7 +51,8 @@ def extra_damping_vector(db: HydroDatabase, extra_damping: Mapping[str, float] |
 
 
 def interpolate_coefficients(db: HydroDatabase, omega: np.ndarray, heading_deg: float):
-    """``A(omega)``, ``B(omega)`` (n, N, N) and ``F(omega)`` (n, N) at ``heading_deg``, linear in omega.
+    """
+    ``A(omega)``, ``B(omega)`` (n, N, N) and ``F(omega)`` (n, N) at ``heading_deg``, linear in omega.
 
     Outside the database range ``A`` takes its end values, ``B`` and ``F`` go to
     zero past the top (short waves) and are clamped at the bottom.
@@ -76,7 +82,7 @@ def interpolate_coefficients(db: HydroDatabase, omega: np.ndarray, heading_deg: 
 
 def response_matrix(db: HydroDatabase, omega: float, added_mass: np.ndarray, damping: np.ndarray,
                     extra: np.ndarray) -> np.ndarray:
-    """The dynamic stiffness ``-omega^2 (M + A) - i omega (B + B_extra) + C`` at one frequency."""
+    """Return the dynamic stiffness ``-omega^2 (M + A) - i omega (B + B_extra) + C`` at one frequency."""
     return (-omega ** 2 * (db.mass + added_mass) - 1j * omega * (damping + np.diag(extra))
             + db.stiffness)
 
@@ -94,7 +100,8 @@ def rao(db: HydroDatabase, omega: np.ndarray, heading_deg: float,
 
 
 def amplitude_phase_deg(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Amplitude and phase [deg] of complex amplitudes, a positive phase being a lag.
+    """
+    Amplitude and phase [deg] of complex amplitudes, a positive phase being a lag.
 
     With ``x(t) = Re[X exp(-i omega t)] = |X| cos(omega t - arg X)``, the lag
     behind the wave crest at the origin is ``arg X``.
@@ -117,7 +124,8 @@ class NaturalMode:
 
 
 def natural_modes(db: HydroDatabase, tol: float = 1e-10, max_iter: int = 200) -> list[NaturalMode]:
-    """Undamped natural modes of ``C v = omega^2 (M + A(omega)) v``, each at its own omega.
+    """
+    Undamped natural modes of ``C v = omega^2 (M + A(omega)) v``, each at its own omega.
 
     Every non-zero branch of the generalized eigenproblem is followed by a
     fixed-point iteration ``omega <- sqrt(eig(C, M + A(omega)))``, the branch

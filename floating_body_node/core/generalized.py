@@ -1,4 +1,5 @@
-"""Generalized inertia and restoring of 6 + N modes (Malenica & Bigot, eqs. (6), (17), (18)).
+"""
+Generalized inertia and restoring of 6 + N modes (Malenica & Bigot, eqs. (6), (17), (18)).
 
 Given mode shapes ``h_i`` and their Jacobians ``J_i = [grad h_i]`` (see
 :mod:`.modes` and :mod:`.conventions`), the mass elements and the wetted
@@ -59,8 +60,12 @@ import numpy as np
 
 from .case import Case
 from .errors import CaseError
+from .flexible import structural_stiffness
 from .hull import SurfaceQuadrature, box_wetted_surface
 from .modes import HULL, MassElement, Mode, case_modes, mass_model
+
+__all__ = ["Formulation", "FORMULATIONS", "FLEXIBLE_SURFACE_PANEL_SIZE", "generalized_mass", "gravity_stiffness",
+           "hydrostatic_stiffness", "check_equilibrium", "CaseMatrices", "case_matrix_parts", "case_matrices"]
 
 Formulation = Literal["new", "old", "divergence"]
 FORMULATIONS: tuple[str, ...] = ("new", "old", "divergence")
@@ -79,7 +84,8 @@ def _rigid_mask(modes: Sequence[Mode]) -> np.ndarray:
 
 
 def generalized_mass(modes: Sequence[Mode], elements: Sequence[MassElement]) -> np.ndarray:
-    """Generalized mass of eq. (6), ``M_ij = integral h_i . h_j dm``.
+    """
+    Generalized mass of eq. (6), ``M_ij = integral h_i . h_j dm``.
 
     Exact for modes that are affine over each element (rigid and pendulum
     modes): ``m h_i(c).h_j(c) + trace(J_i^T J_j S)`` with ``S`` the second moment
@@ -175,13 +181,14 @@ class CaseMatrices:
 
     @property
     def stiffness(self) -> np.ndarray:
-        """The total stiffness of the equation of motion, ``C^hs + C^g + K``."""
+        """Return the total stiffness of the equation of motion, ``C^hs + C^g + K``."""
         return self.hydrostatic + self.gravity + self.structural
 
 
 def case_matrix_parts(case: Case, formulation: Formulation = "new",
                       surface_panel_size: float | None = None) -> CaseMatrices:
-    """Generalized mass, the two restoring parts and the structural stiffness of ``case``.
+    """
+    Generalized mass, the two restoring parts and the structural stiffness of ``case``.
 
     ``surface_panel_size`` [m] defaults to 5 m for rigid-body cases (the
     quadrature is then exact) and to :data:`FLEXIBLE_SURFACE_PANEL_SIZE` with
@@ -189,7 +196,6 @@ def case_matrix_parts(case: Case, formulation: Formulation = "new",
     """
     if formulation not in FORMULATIONS:
         raise CaseError(f"unknown restoring formulation {formulation!r}; use one of {', '.join(FORMULATIONS)}")
-    from .flexible import structural_stiffness
     check_equilibrium(case)
     modes = case_modes(case)
     elements = mass_model(case)

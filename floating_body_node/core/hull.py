@@ -1,4 +1,5 @@
-"""The wetted surface of the hull as quadrature points, for the surface integrals of eq. (17).
+"""
+The wetted surface of the hull as quadrature points, for the surface integrals of eq. (17).
 
 Normals point out of the hull, into the water.  Each flat rectangular panel
 carries a 2 x 2 Gauss rule, exact for integrands up to cubic in each panel
@@ -12,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .case import BoxHull
+
+__all__ = ["SurfaceQuadrature", "box_wetted_surface"]
 
 _GAUSS_2 = np.array([-1.0, 1.0]) / np.sqrt(3.0)
 
@@ -44,7 +47,8 @@ def _rectangle(origin, edge_u, edge_v, n_u: int, n_v: int, normal):
 
 def box_wetted_surface(hull: BoxHull, panel_size: float = 5.0,
                        x_range: tuple[float, float] | None = None) -> SurfaceQuadrature:
-    """Quadrature of the wetted surface of a box hull at rest (bottom and four walls, no lid).
+    """
+    Quadrature of the wetted surface of a box hull at rest (bottom and four walls, no lid).
 
     With ``x_range = (x0, x1)``, only the part of the surface with ``x0 <= x <= x1`` (the
     part of the hull aft of a section, for the sectional loads): the end walls are in it

@@ -1,4 +1,5 @@
-"""The continuous linear model of the vessel: the Cummins equation in state-space form.
+"""
+The continuous linear model of the vessel: the Cummins equation in state-space form.
 
 ``(M + A_inf) q'' + mu + B_extra q' + C q = F_exc(t)``, with the radiation
 memory ``mu`` given by the fitted state-space of :mod:`.radiation`
@@ -45,6 +46,9 @@ from .errors import FloatingBodyError
 from .generalized import case_matrices
 from .modes import PAYLOAD, case_modes
 
+__all__ = ["Crane", "case_from_database", "crane_of", "crane_matrices", "PayloadMaps", "payload_maps", "load_raos",
+           "ContinuousModel", "build_continuous_model"]
+
 
 @dataclass(frozen=True)
 class Crane:
@@ -66,7 +70,7 @@ class Crane:
 
 
 def case_from_database(db: HydroDatabase) -> Case:
-    """The case parameters stored in the database's metadata (hull, mass, payload)."""
+    """Return the case parameters stored in the database's metadata (hull, mass, payload)."""
     meta = db.metadata
     try:
         payload = None
@@ -85,7 +89,7 @@ def case_from_database(db: HydroDatabase) -> Case:
 
 
 def crane_of(db: HydroDatabase) -> Crane | None:
-    """The crane of the database's case (None without pendulum modes)."""
+    """Return the crane of the database's case (None without pendulum modes)."""
     case = case_from_database(db)
     if case.payload is None or not set(PENDULUM_DOF_NAMES) <= set(db.dof_names):
         return None
@@ -120,7 +124,7 @@ class PayloadMaps:
 
 
 def payload_maps(db: HydroDatabase, crane: Crane) -> PayloadMaps:
-    """The payload outputs of the module docstring (position, wire angles, tension, tip force)."""
+    """Return the payload outputs of the module docstring (position, wire angles, tension, tip force)."""
     case = case_from_database(db)
     case = dataclasses.replace(case, payload=Payload(crane.payload_mass, crane.wire_length,
                                                      tuple(crane.crane_tip)))
@@ -146,7 +150,8 @@ def payload_maps(db: HydroDatabase, crane: Crane) -> PayloadMaps:
 
 def load_raos(db: HydroDatabase, xi: np.ndarray, omega: np.ndarray, crane: Crane | None = None
               ) -> tuple[tuple[str, ...], np.ndarray]:
-    """Dynamic payload outputs per metre of wave amplitude (n_omega, 9) from mode RAOs ``xi`` (n_omega, N).
+    """
+    Dynamic payload outputs per metre of wave amplitude (n_omega, 9) from mode RAOs ``xi`` (n_omega, N).
 
     Returns the names and the complex amplitudes (the static parts, such as
     ``m_p g``, left out); empty when the database has no crane.
@@ -174,17 +179,17 @@ class ContinuousModel:
 
     @property
     def n_dof(self) -> int:
-        """Number of modes N."""
+        """Return the number of modes N."""
         return len(self.dof_names)
 
     @property
     def n_states(self) -> int:
-        """Number of states ``2 N + n_r`` (+ the section memory states)."""
+        """Return the number of states ``2 N + n_r`` (+ the section memory states)."""
         return self.a.shape[0]
 
     @property
     def n_inputs(self) -> int:
-        """Number of inputs: the ``N`` generalized forces (+ the sections' wave loads)."""
+        """Return the number of inputs: the ``N`` generalized forces (+ the sections' wave loads)."""
         return self.b.shape[1]
 
     def output_index(self, name: str) -> int:
@@ -199,7 +204,8 @@ class ContinuousModel:
 def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarray,
                            mass: np.ndarray | None = None, stiffness: np.ndarray | None = None,
                            crane: Crane | None = None, sections=None) -> ContinuousModel:
-    """Assemble the continuous model from the database, the radiation fit and the tuning.
+    """
+    Assemble the continuous model from the database, the radiation fit and the tuning.
 
     Parameters
     ----------
@@ -218,6 +224,7 @@ def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarr
         A :class:`.sectional_model.SectionalOutputs` whose loads to add as outputs (None: none).
         Its memory states follow the radiation states, and its wave pressures ``F^s``
         are extra inputs after the ``N`` generalized forces.
+
     """
     n = db.n_dof
     mass = db.mass if mass is None else mass

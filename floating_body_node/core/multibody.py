@@ -1,4 +1,5 @@
-"""Two-body (barge + hanging payload) linear model of a crane barge.
+r"""
+Two-body (barge + hanging payload) linear model of a crane barge.
 
 This is the "old route" of Malenica & Bigot: the barge and a point-mass
 payload hanging from the crane tip on a rigid massless wire are treated as
@@ -37,7 +38,7 @@ Generalised coordinates, in this order (see :data:`COORDINATE_NAMES`):
 Potential energy
 ----------------
 ``V = m_b g z_Gb + m_p g z_p + E_hydro`` with the hydrostatic energy of the
-hull ``E_hydro = -rho g \\int_{submerged} z_earth dV``.  (The minus sign is
+hull ``E_hydro = -rho g \int_{submerged} z_earth dV``.  (The minus sign is
 what makes ``-dE_hydro/dz`` the *upward* buoyancy force ``rho g V_sub``:
 the displaced water is lifted from depth ``-z`` to the free surface.)
 
@@ -64,6 +65,7 @@ with all case parameters as symbols and lambdified; later calls only
 evaluate the generated numerical functions.
 
 This module deliberately does not import ``rclpy``.
+
 """
 
 from __future__ import annotations
@@ -97,7 +99,8 @@ COORDINATE_NAMES: tuple[str, ...] = (
 
 @dataclass(frozen=True)
 class TwoBodyCraneBarge:
-    """Crane barge (box hull) with a point-mass payload on a rigid wire.
+    """
+    Crane barge (box hull) with a point-mass payload on a rigid wire.
 
     Parameters
     ----------
@@ -125,6 +128,7 @@ class TwoBodyCraneBarge:
         Water density [kg/m^3].
     g : float, optional
         Gravitational acceleration [m/s^2].
+
     """
 
     length: float
@@ -164,7 +168,8 @@ class TwoBodyCraneBarge:
 
     @property
     def barge_inertia(self) -> np.ndarray:
-        """Barge-only inertia tensor about ``G_b`` in barge axes [kg m^2].
+        """
+        Barge-only inertia tensor about ``G_b`` in barge axes [kg m^2].
 
         Total inertia about ``G`` minus the payload point-mass contribution
         about ``G``, then shifted from ``G`` to ``G_b`` (parallel axes).
@@ -222,7 +227,8 @@ def _hydrostatic_energy(
     t_z: sp.Expr, R: sp.Matrix, G: sp.Matrix, L: sp.Symbol, B: sp.Symbol,
     D: sp.Symbol, rho: sp.Symbol, g: sp.Symbol,
 ) -> sp.Expr:
-    """Exact hydrostatic energy ``-rho g int_sub z_earth dV`` of the box hull.
+    """
+    Exact hydrostatic energy ``-rho g int_sub z_earth dV`` of the box hull.
 
     Valid while the still-water plane cuts only the vertical walls.
     """
@@ -239,7 +245,8 @@ def _hydrostatic_energy(
 
 @functools.lru_cache(maxsize=None)
 def _derive(fixed_payload: bool) -> tuple[Callable, Callable, Callable]:
-    """Build and lambdify ``M(0)``, Hessian of ``V`` at 0 and gradient of ``V`` at 0.
+    """
+    Build and lambdify ``M(0)``, Hessian of ``V`` at 0 and gradient of ``V`` at 0.
 
     Parameters
     ----------
@@ -252,6 +259,7 @@ def _derive(fixed_payload: bool) -> tuple[Callable, Callable, Callable]:
     tuple of callable
         ``(mass, stiffness, gradient)``, each taking the parameters in
         ``_PARAM_NAMES`` order and returning nested lists.
+
     """
     (L, B, D, m, xG, yG, zG, kxx, kyy, kzz, mp, xT, yT, zT, l, rho, g) = params = sp.symbols(
         " ".join(_PARAM_NAMES), real=True
@@ -327,7 +335,8 @@ def _derive(fixed_payload: bool) -> tuple[Callable, Callable, Callable]:
 # ----------------------------------------------------------------------------
 
 def _validate(case: TwoBodyCraneBarge, rtol: float) -> None:
-    """Check physical admissibility and hydrostatic equilibrium at rest.
+    """
+    Check physical admissibility and hydrostatic equilibrium at rest.
 
     Raises
     ------
@@ -337,6 +346,7 @@ def _validate(case: TwoBodyCraneBarge, rtol: float) -> None:
         rest state is not an equilibrium (``m != rho L B D`` or ``G`` not
         vertically above the centre of buoyancy ``(0, 0, -D/2)``) within the
         relative tolerance ``rtol``.
+
     """
     if rtol < 0.0:
         raise ValueError(f"rtol must be non-negative, got {rtol!r}")
@@ -416,7 +426,8 @@ def _evaluate(case: TwoBodyCraneBarge, fixed_payload: bool, rtol: float) -> tupl
 # ----------------------------------------------------------------------------
 
 def two_body_matrices(case: TwoBodyCraneBarge, *, rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
-    """8x8 (M, C) in the order surge, sway, heave, roll, pitch, yaw, pendulum_alpha, pendulum_gamma.
+    """
+    8x8 (M, C) in the order surge, sway, heave, roll, pitch, yaw, pendulum_alpha, pendulum_gamma.
 
     Parameters
     ----------
@@ -437,12 +448,14 @@ def two_body_matrices(case: TwoBodyCraneBarge, *, rtol: float = 1e-9) -> tuple[n
     ------
     ValueError
         If the inputs are not physical or not an equilibrium state.
+
     """
     return _evaluate(case, fixed_payload=False, rtol=rtol)
 
 
 def fixed_payload_matrices(case: TwoBodyCraneBarge, *, rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
-    """6x6 (M, C) of the barge with the payload rigidly fixed at its hanging position (same coordinates, first 6).
+    """
+    6x6 (M, C) of the barge with the payload rigidly fixed at its hanging position (same coordinates, first 6).
 
     Derived independently as a single rigid body of mass ``m`` and inertia
     ``diag(m k^2)`` about ``G`` with the same exact hydrostatics.
@@ -466,5 +479,6 @@ def fixed_payload_matrices(case: TwoBodyCraneBarge, *, rtol: float = 1e-9) -> tu
     ------
     ValueError
         If the inputs are not physical or not an equilibrium state.
+
     """
     return _evaluate(case, fixed_payload=True, rtol=rtol)

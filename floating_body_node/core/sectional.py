@@ -1,4 +1,5 @@
-"""Sectional loads in the frequency domain, by force summation, and from the beam's modal curvature.
+"""
+Sectional loads in the frequency domain, by force summation, and from the beam's modal curvature.
 
 The load at a section ``x = x_s`` is the force and moment that the part of the
 hull forward of the section exerts on the part aft of it (``x < x_s``), about
@@ -65,6 +66,7 @@ Arrays are indexed ``[frequency, section, load]``.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from typing import Sequence
@@ -74,9 +76,14 @@ import numpy as np
 from .case import BeamStructure, Case
 from .database import HydroDatabase
 from .errors import FloatingBodyError
+from .flexible import N_GAUSS_X, HorizontalBendingMode, TorsionMode, VerticalBendingMode, beam_mass_points
 from .generalized import FLEXIBLE_SURFACE_PANEL_SIZE, Formulation, gravity_stiffness, hydrostatic_stiffness
 from .hull import box_wetted_surface
+from .model import case_from_database
 from .modes import HULL, Mode, case_modes, skew
+
+__all__ = ["LOAD_NAMES", "section_modes", "section_dof_arrays", "case_from_flexible_database", "SectionMatrices",
+           "section_matrices", "SectionHydro", "SectionalLoads", "sectional_loads"]
 
 LOAD_NAMES: tuple[str, ...] = ("horizontal_shear", "vertical_shear", "torsional_moment",
                                "vertical_bending_moment", "horizontal_bending_moment")
@@ -85,7 +92,8 @@ _E = np.eye(3)
 
 
 def section_modes(x_section: float, axis: tuple[float, float]) -> list[Mode]:
-    """The five section modes of ``x_section`` (module docstring), as affine modes about ``c``.
+    """
+    Return the five section modes of ``x_section`` (module docstring), as affine modes about ``c``.
 
     They are defined everywhere; :func:`aft` selects where they act.
     """
@@ -99,7 +107,8 @@ def section_modes(x_section: float, axis: tuple[float, float]) -> list[Mode]:
 
 def section_dof_arrays(x_section: float, axis: tuple[float, float], points: np.ndarray,
                        normals: np.ndarray | None = None) -> np.ndarray:
-    """Displacements (5, n, 3) of the section modes at ``points`` (n, 3), zero forward of the section.
+    """
+    Displacements (5, n, 3) of the section modes at ``points`` (n, 3), zero forward of the section.
 
     A point belongs to the aft part if ``x < x_section``, or if it lies on the plane
     of the section with an outward normal ``+x`` (``normals``): the bow wall, when
@@ -115,7 +124,7 @@ def section_dof_arrays(x_section: float, axis: tuple[float, float], points: np.n
 
 
 def structure_from_database(db: HydroDatabase) -> BeamStructure | None:
-    """The beam of a flexible database's case, from its ``case_structure_*`` metadata (None if rigid)."""
+    """Return the beam of a flexible database's case, from its ``case_structure_*`` metadata (None if rigid)."""
     meta = db.metadata
     if "case_structure_mass_per_length" not in meta:
         return None
@@ -129,10 +138,7 @@ def structure_from_database(db: HydroDatabase) -> BeamStructure | None:
 
 
 def case_from_flexible_database(db: HydroDatabase) -> Case:
-    """The case of a database (hull, mass, and the beam if it has flexible modes)."""
-    import dataclasses
-
-    from .model import case_from_database
+    """Return the case of a database (hull, mass, and the beam if it has flexible modes)."""
     return dataclasses.replace(case_from_database(db), structure=structure_from_database(db))
 
 
@@ -154,7 +160,6 @@ class SectionMatrices:
 
 def modal_load_rows(modes: Sequence[Mode], beam: BeamStructure | None, x_section: float) -> np.ndarray:
     """Beam loads (5, N) per unit amplitude of each mode at ``x_section`` (module docstring, signs)."""
-    from .flexible import HorizontalBendingMode, TorsionMode, VerticalBendingMode
     out = np.zeros((5, len(modes)))
     if beam is None:
         return out
@@ -174,13 +179,13 @@ def modal_load_rows(modes: Sequence[Mode], beam: BeamStructure | None, x_section
 def section_matrices(case: Case, x_sections: Sequence[float], formulation: Formulation = "new",
                      surface_panel_size: float | None = None, n_gauss: int | None = None,
                      modes: Sequence[Mode] | None = None) -> SectionMatrices:
-    """Inertia and restoring rows of the section modes of ``x_sections`` against the case's modes.
+    """
+    Inertia and restoring rows of the section modes of ``x_sections`` against the case's modes.
 
     ``modes`` defaults to :func:`.modes.case_modes`; the mass points and the wetted
     surface are those of :mod:`.generalized`, restricted to ``x < x_s`` (each part with
     its own quadrature, so that the mass and the surface aft are exact).
     """
-    from .flexible import N_GAUSS_X, beam_mass_points
     modes = list(case_modes(case) if modes is None else modes)
     beam = case.structure
     if beam is None:
@@ -212,8 +217,12 @@ def section_matrices(case: Case, x_sections: Sequence[float], formulation: Formu
 @functools.lru_cache(maxsize=32)
 def _case_section_matrices(case: Case, x_sections: tuple[float, ...], formulation: str,
                            dof_names: tuple[str, ...]) -> SectionMatrices:
-    """:func:`section_matrices` over the modes ``dof_names`` of ``case``, kept for re-use (a few
-    tenths of a second per section: the RAO tables and figures ask for the same ones repeatedly)."""
+    """
+    Cache the section matrices of a case's modes.
+
+    :func:`section_matrices` over the modes ``dof_names`` of ``case``, kept for re-use (a few
+    tenths of a second per section: the RAO tables and figures ask for the same ones repeatedly).
+    """
     modes = [m for m in case_modes(case) if m.name in dof_names]
     if tuple(m.name for m in modes) != dof_names:
         raise FloatingBodyError(f"the modes {list(dof_names)} are not those of the case {case.name}")
@@ -279,8 +288,8 @@ def _interp_omega(db_omega: np.ndarray, values: np.ndarray, omega: np.ndarray) -
     out = np.empty((len(omega), flat.shape[1]), dtype=flat.dtype)
     for k in range(flat.shape[1]):
         if np.iscomplexobj(flat):
-            out[:, k] = np.interp(omega, db_omega, flat[:, k].real) + 1j * np.interp(omega, db_omega,
-                                                                                   flat[:, k].imag)
+            out[:, k] = (np.interp(omega, db_omega, flat[:, k].real)
+                         + 1j * np.interp(omega, db_omega, flat[:, k].imag))
         else:
             out[:, k] = np.interp(omega, db_omega, flat[:, k])
     return out.reshape((len(omega),) + values.shape[1:])
@@ -302,7 +311,8 @@ class SectionalLoads:
 def sectional_loads(db: HydroDatabase, omega: np.ndarray, heading_deg: float, xi: np.ndarray,
                     x_sections: Sequence[float], matrices: SectionMatrices | None = None,
                     formulation: Formulation | None = None) -> SectionalLoads:
-    """Force-summation and modal loads at ``x_sections`` for the motions ``xi`` (n_omega, N).
+    """
+    Force-summation and modal loads at ``x_sections`` for the motions ``xi`` (n_omega, N).
 
     ``matrices`` (default: computed from the database's case and its
     ``restoring_formulation``, or ``formulation``) must be over the database's modes.

@@ -1,4 +1,5 @@
-"""Sectional loads in the time domain: outputs of the Cummins model of :mod:`.model`.
+"""
+Sectional loads in the time domain: outputs of the Cummins model of :mod:`.model`.
 
 The frequency-domain load at a section (:mod:`.sectional`) is the aft part's row
 of the equation of motion.  In the time domain the same row reads
@@ -71,12 +72,16 @@ import numpy as np
 
 from .database import HydroDatabase
 from .errors import FloatingBodyError
+from .modes import HULL, rigid_modes
 from .radiation import OMEGA_FIT_MAX
-from .sectional import LOAD_NAMES, SectionHydro, _case_section_matrices, _heading_interp, case_from_flexible_database
+from .sectional import (LOAD_NAMES, SectionHydro, _case_section_matrices, _heading_interp, case_from_flexible_database,
+                        section_modes)
+
+__all__ = ["output_name", "pole_realization", "vector_fit", "SectionalOutputs", "sectional_outputs"]
 
 
 def output_name(load: str, x_section: float) -> str:
-    """The output (and rao column) name of a load at a section: ``vertical_bending_moment@x=0``."""
+    """Return the output (and rao column) name of a load at a section: ``vertical_bending_moment@x=0``."""
     return f"{load}@x={float(x_section):g}"
 
 
@@ -84,8 +89,12 @@ def output_name(load: str, x_section: float) -> str:
 
 
 def _pole_basis(s: np.ndarray, poles: Sequence[complex]) -> np.ndarray:
-    """Real basis (n_s, n) of strictly proper functions with the poles: ``1/(s - p)`` for a real pole,
-    ``1/(s - p) + 1/(s - p*)`` and ``i/(s - p) - i/(s - p*)`` for a pair (``p`` with Im > 0)."""
+    """
+    Return the real basis of strictly proper functions with the poles.
+
+    Real basis (n_s, n) of strictly proper functions with the poles: ``1/(s - p)`` for a real pole,
+    ``1/(s - p) + 1/(s - p*)`` and ``i/(s - p) - i/(s - p*)`` for a pair (``p`` with Im > 0).
+    """
     cols = []
     for p in poles:
         if p.imag == 0.0:
@@ -97,8 +106,12 @@ def _pole_basis(s: np.ndarray, poles: Sequence[complex]) -> np.ndarray:
 
 
 def pole_realization(poles: Sequence[complex]) -> tuple[np.ndarray, np.ndarray]:
-    """``a`` (n, n), ``b`` (n,) with ``(s I - a)^-1 b`` equal to :func:`_pole_basis`: a real pole gives
-    ``[p]``, ``[1]``; a pair ``alpha + i beta`` the block ``[[alpha, beta], [-beta, alpha]]``, ``[2, 0]``."""
+    """
+    Return the state-space realisation of the pole basis.
+
+    ``a`` (n, n), ``b`` (n,) with ``(s I - a)^-1 b`` equal to :func:`_pole_basis`: a real pole gives
+    ``[p]``, ``[1]``; a pair ``alpha + i beta`` the block ``[[alpha, beta], [-beta, alpha]]``, ``[2, 0]``.
+    """
     n = sum(1 if p.imag == 0.0 else 2 for p in poles)
     a = np.zeros((n, n))
     b = np.zeros(n)
@@ -115,7 +128,7 @@ def pole_realization(poles: Sequence[complex]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _stable_poles(z: np.ndarray) -> list[complex]:
-    """The eigenvalues ``z`` as poles: unstable ones reflected, one of each conjugate pair kept."""
+    """Return the eigenvalues ``z`` as poles: unstable ones reflected, one of each conjugate pair kept."""
     out = []
     for v in z:
         v = complex(-abs(v.real), v.imag)
@@ -132,7 +145,8 @@ def _real_rows(m: np.ndarray) -> np.ndarray:
 
 def vector_fit(omega: np.ndarray, data: np.ndarray, order: int, n_iter: int = 12
                ) -> tuple[list[complex], np.ndarray, np.ndarray]:
-    """Common-pole fit ``data[:, m] ~ sum_k r_mk phi_k(i omega) + i omega e_m`` (module docstring).
+    """
+    Common-pole fit ``data[:, m] ~ sum_k r_mk phi_k(i omega) + i omega e_m`` (module docstring).
 
     ``data`` (n_omega, n_resp) complex; each response is scaled by its largest
     value.  Starting poles: ``order / 2`` lightly damped pairs spread over the
@@ -179,7 +193,8 @@ def vector_fit(omega: np.ndarray, data: np.ndarray, order: int, n_iter: int = 12
 
 @dataclass(frozen=True)
 class SectionalOutputs:
-    """The sectional loads as linear outputs of the motions, the section memory and the wave pressures.
+    """
+    The sectional loads as linear outputs of the motions, the section memory and the wave pressures.
 
     ``L = inertia q'' + c x_s + stiffness q - F^s``, ``x_s' = a x_s + b q'``
     (module docstring); one row per output of :attr:`names`.
@@ -202,7 +217,7 @@ class SectionalOutputs:
 
     @property
     def n_outputs(self) -> int:
-        """Number of sectional outputs (5 per section)."""
+        """Return the number of sectional outputs (5 per section)."""
         return len(self.names)
 
     @property
@@ -212,7 +227,7 @@ class SectionalOutputs:
 
     @property
     def n_states(self) -> int:
-        """Number of section memory states."""
+        """Return the number of section memory states."""
         return self.a.shape[0]
 
     def excitation(self, heading_deg: float) -> np.ndarray:
@@ -226,22 +241,21 @@ class SectionalOutputs:
         return np.array([self.c @ np.linalg.solve(1j * w * eye - self.a, self.b) for w in omega])
 
     def coefficients(self, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The remainder's fitted ``A(omega) = A_inf + Im K / omega`` and ``B = Re K``, (n_omega, n_out, N)."""
+        """Return the remainder's fitted ``A(omega) = A_inf + Im K / omega`` and ``B = Re K``, (n_omega, n_out, N)."""
         omega = np.atleast_1d(np.asarray(omega, dtype=float))
         k = self.memory_transfer(omega)
         return self.added_mass_inf[None] + k.imag / omega[:, None, None], k.real
 
 
 def rigid_share(case, x_sections: Sequence[float], aft_mass: np.ndarray, n_dof: int) -> np.ndarray:
-    """``W = f T(x)`` (5 n_section, N) of the module docstring, on the six rigid columns.
+    """
+    ``W = f T(x)`` (5 n_section, N) of the module docstring, on the six rigid columns.
 
     ``T(x)`` takes the rigid modes (about G, :mod:`.conventions`) to the section
     modes of ``x`` moving the whole hull: found from the displacement fields
     (affine, so a least-squares solve on a few points is exact); ``f`` is
     ``aft_mass`` (n_section,) over the hull's mass.
     """
-    from .modes import HULL, rigid_modes
-    from .sectional import section_modes
     rigid = rigid_modes(case.centre_of_gravity)
     pts = np.array([[3.0, -1.0, 2.0], [-7.0, 4.0, -1.5], [11.0, 2.5, 0.5], [-2.0, -6.0, 3.0], [5.0, 7.0, -4.0]])
     basis = np.stack([m.displacement(pts, HULL).ravel() for m in rigid], axis=1)        # (3 n_p, 6)
@@ -255,7 +269,7 @@ def rigid_share(case, x_sections: Sequence[float], aft_mass: np.ndarray, n_dof: 
 
 
 def database_sections(db: HydroDatabase) -> np.ndarray:
-    """The sections of a database at which loads are not trivially zero (the free ends left out)."""
+    """Return the sections of a database at which loads are not trivially zero (the free ends left out)."""
     try:
         hydro = SectionHydro.from_database(db)
     except FloatingBodyError:
@@ -267,7 +281,8 @@ def database_sections(db: HydroDatabase) -> np.ndarray:
 def sectional_outputs(db: HydroDatabase, x_sections: Sequence[float] | None = None,
                       formulation: str | None = None, *, tolerance: float = 5e-3, max_order: int = 20,
                       omega_fit_max: float = OMEGA_FIT_MAX) -> SectionalOutputs | None:
-    """The sectional outputs of ``db`` at ``x_sections`` (default: :func:`database_sections`).
+    """
+    Return the sectional outputs of ``db`` at ``x_sections`` (default: :func:`database_sections`).
 
     None if the database has no sectional data (a rigid vessel) and no sections
     are asked for; raises if sections are asked for that it does not hold.

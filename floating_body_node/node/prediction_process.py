@@ -1,4 +1,5 @@
-"""The live node's predictions in a process of their own, at low CPU priority.
+"""
+The live node's predictions in a process of their own, at low CPU priority.
 
 A prediction over the horizon takes milliseconds (2-5 ms at a 0.01 s step).
 In a thread of the node it shares the interpreter with the sample callbacks:
@@ -50,7 +51,8 @@ CHILD_NICE = 19
 
 
 def one_blas_thread() -> None:
-    """From now on, numpy's BLAS in this process runs in the calling thread only.
+    """
+    From now on, numpy's BLAS in this process runs in the calling thread only.
 
     OpenBLAS splits a large enough product (the node's per-sample nowcast
     sums 8,851 taps at a 0.01 s step, a prediction far more) over every
@@ -74,7 +76,7 @@ def _write_frame(stream, obj: Any) -> None:
 
 
 def _read_frame(stream) -> Any | None:
-    """The next frame's object, or None at the end of the stream."""
+    """Read the next frame's object, or None at the end of the stream."""
     head = stream.read(LENGTH.size)
     if len(head) < LENGTH.size:
         return None
@@ -86,7 +88,8 @@ def _read_frame(stream) -> Any | None:
 
 
 class PredictionProcess:
-    """The child that makes the node's predictions.
+    """
+    The child that makes the node's predictions.
 
     Parameters
     ----------
@@ -101,6 +104,7 @@ class PredictionProcess:
         (cannot start, crashed): the node then predicts in a thread.
     log
         Called with (level, message).
+
     """
 
     def __init__(self, pipeline, on_result: Callable[[list, int, float, Any], None],
@@ -125,7 +129,7 @@ class PredictionProcess:
 
     @property
     def running(self) -> bool:
-        """True while the child takes requests (also while it is still building its pipeline)."""
+        """Return True while the child takes requests (also while it is still building its pipeline)."""
         return self.state in ("starting", "running")
 
     @property
@@ -206,13 +210,13 @@ class PredictionProcess:
             self.state = was
 
     def values(self) -> dict[str, Any]:
-        """What /diagnostics says of it."""
+        """Return what /diagnostics says of it."""
         return {"prediction_process": self.state, "prediction_process_pid": self._proc.pid,
                 "prediction_process_startup_s": self.startup_s, "prediction_process_errors": self.errors}
 
 
 def _child() -> int:
-    """The prediction process: requests from stdin, results on the stdout it was started with."""
+    """Run the prediction process: requests from stdin, results on the stdout it was started with."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)           # it ends when the node closes the pipe
     results = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)                  # whatever a library prints goes to stderr, not into the frames
@@ -253,7 +257,7 @@ def _child() -> int:
 
 
 def _predict(pipeline, request, now_ns: int) -> tuple:
-    """A ``result`` frame: the messages of one request (CDR bytes), its time, its lift window, or the error."""
+    """Make a ``result`` frame: the messages of one request (CDR bytes), its time, its lift window, or the error."""
     pipeline.last_lift_window = None
     t1 = time.perf_counter()
     try:

@@ -1,4 +1,5 @@
-"""The node's recorder: what it receives and what it publishes, into a rosbag2-layout MCAP bag.
+"""
+The node's recorder: what it receives and what it publishes, into a rosbag2-layout MCAP bag.
 
 A thin guard over :class:`..bag.writer.BagWriter`: a failure (unwritable
 directory, full disk) stops the recording, says why on /diagnostics and in the
@@ -27,7 +28,7 @@ from . import conversions as cv
 
 
 def best_effort_profiles(depth: int = 100) -> list[dict]:
-    """The offered QoS of a sensor-data publisher (best effort, keep last ``depth``), rosbag2 form."""
+    """Return the offered QoS of a sensor-data publisher (best effort, keep last ``depth``), rosbag2 form."""
     profile = dict(default_qos_profiles()[0], reliability="best_effort", depth=depth)
     return [profile]
 
@@ -39,7 +40,8 @@ def default_bag_path(now: _dt.datetime | None = None) -> str:
 
 
 class Decimator:
-    """Keeps one message of each listed topic per period of its stamp (the predictions, the per-sample outputs).
+    """
+    Keeps one message of each listed topic per period of its stamp (the predictions, the per-sample outputs).
 
     The periods are cells of the stamps (``stamp // period``): the first
     message in a cell is kept.  Every message of one sample shares its stamp,
@@ -74,13 +76,13 @@ class Decimator:
         return True
 
     def planner(self) -> "Decimator":
-        """A copy to plan ahead with: its :meth:`keep` says what this one will keep of messages written in that order."""
+        """Return a copy to plan ahead with: its :meth:`keep` says what this one keeps of messages in that order."""
         copy = Decimator()
         copy._period, copy._last = self._period, dict(self._last)
         return copy
 
     def describe(self) -> str:
-        """What is decimated, for the bag's ``custom_data`` (empty: nothing)."""
+        """Return what is decimated, for the bag's ``custom_data`` (empty: nothing)."""
         groups: dict[int, list[str]] = {}
         for topic, period in self._period.items():
             groups.setdefault(period, []).append(topic)
@@ -100,7 +102,8 @@ def message_stamp_ns(msg: Any, default: int) -> int:
 
 
 def record_periods(params: dict[str, Any], topics=None) -> dict[str, float]:
-    """Relative topic -> recording period [s] for :class:`Decimator`, from the ``record_*_period`` parameters.
+    """
+    Relative topic -> recording period [s] for :class:`Decimator`, from the ``record_*_period`` parameters.
 
     The predictions (their trajectories) every ``record_prediction_period``;
     the outputs published with every sample (motions, loads, payload, sectional
@@ -128,7 +131,8 @@ def with_decimation(custom_data: dict[str, str] | None, decimator: Decimator) ->
 
 
 class Recorder:
-    """Records topics into one bag; ``state`` is 'off', 'recording', 'stopped: <why>' or 'closed'.
+    """
+    Records topics into one bag; ``state`` is 'off', 'recording', 'stopped: <why>' or 'closed'.
 
     Parameters
     ----------
@@ -149,6 +153,7 @@ class Recorder:
     decimate
         Topic -> period [s]: keep one message of the topic per period of its stamp
         (:class:`Decimator`); ``custom_data`` then says so (key ``decimation``).
+
     """
 
     def __init__(self, path: str, topics: dict[str, str], *, compression: str = "zstd",
@@ -183,7 +188,7 @@ class Recorder:
 
     @property
     def recording(self) -> bool:
-        """True while messages are written."""
+        """Return True while messages are written."""
         return self.state == "recording"
 
     def _fail(self, exc: Exception) -> None:
@@ -245,8 +250,12 @@ class Recorder:
         return self._decimator.would_keep(topic, stamp_ns)
 
     def keep_planner(self) -> Callable[[str, int], bool]:
-        """``keep(topic, stamp_ns)`` for messages not built yet: what the recorder will keep of them if they
-        are written in the order asked (a replay builds a prediction's trajectories only then)."""
+        """
+        Plan what the recorder keeps of messages not built yet.
+
+        ``keep(topic, stamp_ns)`` for messages not built yet: what the recorder will keep of them if they
+        are written in the order asked (a replay builds a prediction's trajectories only then).
+        """
         return self._decimator.planner().keep
 
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
@@ -276,7 +285,7 @@ class Recorder:
             self._writer = None
 
     def status(self):
-        """A ``DiagnosticStatus`` of the recording."""
+        """Return a ``DiagnosticStatus`` of the recording."""
         values = {"path": self.path, "state": self.state, "messages": self.messages, "errors": self.errors,
                   "dropped_queue_full": self.dropped,
                   "queued": 0 if self._queue is None else self._queue.qsize()}

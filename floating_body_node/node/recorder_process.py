@@ -1,4 +1,5 @@
-"""The live node's recorder in a process of its own: the callbacks only write bytes into a pipe.
+"""
+The live node's recorder in a process of its own: the callbacks only write bytes into a pipe.
 
 Writing a bag (MCAP records, zstd, fsync, metadata.yaml) is Python work that,
 in the node's process, would share the interpreter with the callbacks. Here
@@ -91,7 +92,7 @@ class RecorderProcess:
 
     @property
     def recording(self) -> bool:
-        """True while the child writes."""
+        """Return True while the child writes."""
         return self.state == "recording"
 
     def _read_status(self) -> None:
@@ -125,12 +126,12 @@ class RecorderProcess:
             self._out += data
             self.messages += 1
             if len(self._out) >= _BATCH_BYTES or (self.send_inline and
-                                                   time.monotonic() - self._last_send >= self.send_interval_s):
+                                                  time.monotonic() - self._last_send >= self.send_interval_s):
                 self._send()
 
     @property
     def send_due(self) -> bool:
-        """True when a batch waits longer than ``send_interval_s`` (the node then sends it at a quiet moment)."""
+        """Return True when a batch waits longer than ``send_interval_s`` (the node then sends it at a quiet moment)."""
         return bool(self._out) and time.monotonic() - self._last_send >= self.send_interval_s
 
     def _send(self) -> None:
@@ -183,7 +184,7 @@ class RecorderProcess:
             self.state = "closed"
 
     def status(self):
-        """A ``DiagnosticStatus`` of the recording."""
+        """Return a ``DiagnosticStatus`` of the recording."""
         values = {"path": self.path, "state": self.state, "messages_sent": self.messages,
                   "messages_written": self._child_messages, "errors": self.errors,
                   "dropped_backlog_full": self.dropped, "backlog_bytes": len(self._out),
@@ -196,7 +197,7 @@ class RecorderProcess:
 
 
 def _child(config_json: str) -> int:
-    """The writer process: frames from stdin into a bag; state lines on stdout."""
+    """Run the writer process: frames from stdin into a bag; state lines on stdout."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)           # it ends when the node closes the pipe
     config = json.loads(config_json)
     names = [t[0] for t in config["topics"]]

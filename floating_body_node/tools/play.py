@@ -1,4 +1,5 @@
-"""``floating-body play``: publish a bag's messages on their topics with their recorded timing.
+"""
+``floating-body play``: publish a bag's messages on their topics with their recorded timing.
 
 For testing the live node where ``ros2 bag play`` is not installed (rclpy from
 PyPI wheels has no rosbag2).  An rclpy node ``floating_body_player``:
@@ -48,7 +49,7 @@ class PlayStats:
 
 
 def _profiles(entry: Any) -> list[dict]:
-    """The offered QoS profiles of one topic's metadata (a list, or a YAML string in older bags)."""
+    """Return the offered QoS profiles of one topic's metadata (a list, or a YAML string in older bags)."""
     import yaml
 
     if isinstance(entry, str):
@@ -60,7 +61,7 @@ def _profiles(entry: Any) -> list[dict]:
 
 
 def qos_from_metadata(profiles: Sequence[dict]):
-    """An rclpy ``QoSProfile`` from recorded offered profiles (the first; rclpy's default if none)."""
+    """Return an rclpy ``QoSProfile`` from recorded offered profiles (the first; rclpy's default if none)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     if not profiles:
@@ -86,12 +87,14 @@ def _topic_qos(reader: BagReader) -> dict[str, list[dict]]:
 
 def play(bag: str | Path, *, rate: float = 1.0, clock: bool = False, topics: Iterable[str] | None = None,
          loop: bool = False, wait_s: float = 3.0, log=print) -> PlayStats:
-    """Publish the messages of ``bag`` with their timing scaled by ``rate`` (see the module docstring).
+    """
+    Publish the messages of ``bag`` with their timing scaled by ``rate`` (see the module docstring).
 
     Raises
     ------
     BagError
         If the bag cannot be read, a requested topic is not in it, or a message type is not installed.
+
     """
     import rclpy
     from rclpy.signals import SignalHandlerOptions
@@ -200,7 +203,7 @@ def _play_once(reader: BagReader, topics: list[str], publishers: dict, clock_pub
 
 
 def main_play(args) -> int:
-    """The ``play`` subcommand (called by :mod:`..cli`)."""
+    """Run the ``play`` subcommand (called by :mod:`..cli`)."""
     stats = play(args.bag, rate=args.rate, clock=args.clock, topics=args.topics, loop=args.loop,
                  wait_s=args.wait_for_subscribers, log=lambda m: print(m, file=sys.stderr))
     what = "stopped" if stats.interrupted else "played"
