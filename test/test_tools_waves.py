@@ -131,3 +131,53 @@ def test_bad_settings_exit_2(tmp_path, capsys):
     assert waves("--output", tmp_path / "z", "--regular", "--amplitude", 1, "--omega", 1,
                  "--start-time", "yesterday") == 2
     assert "ISO 8601" in capsys.readouterr().err
+
+
+def read_sensors(path: Path) -> dict:
+    """Per frame id: (stamps [ns], x, y, z) through rosbags' AnyReader, in the bag's order."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    out: dict = {}
+    order = []
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic == "/wave_elevation"]
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            t = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+            order.append(t)
+            out.setdefault(msg.header.frame_id, []).append((t, msg.point.x, msg.point.y, msg.point.z))
+    assert order == sorted(order)                               # every sensor's samples in stamp order
+    return {k: tuple(np.array(col) for col in zip(*v)) for k, v in out.items()}
+
+
+def test_probes_at_their_positions_and_rates(tmp_path):
+    out = tmp_path / "probes"
+    assert waves("--output", out, "--jonswap", "--hs", 2, "--tp", 9, "--seed", 3, "--duration", 60, "--rate", 10,
+                 "--probe", "radar,0,0", "--probe", "buoy,0,-150,4", "--spreading", 0) == 0
+    sensors = read_sensors(out)
+    assert set(sensors) == {"radar", "buoy"}
+    t_r, x_r, y_r, z_r = sensors["radar"]
+    t_b, x_b, y_b, z_b = sensors["buoy"]
+    assert len(t_r) == 600 and len(t_b) == 240                 # each at its own rate
+    assert np.all(x_r == 0) and np.all(y_r == 0) and np.all(x_b == 0) and np.all(y_b == -150)
+    comps = jonswap_components(2.0, 9.0, 3.3, 90.0, 3, duration_hint=60.0)
+    assert np.allclose(z_r, sample(comps, 10.0, 60.0)[1], atol=1e-12)
+    # the buoy's elevation: the same components shifted by exp(i k y sin(beta)), deep water, written here
+    k = comps.omega ** 2 / 9.81
+    x = comps.complex_amplitudes * np.exp(1j * k * (-150.0))
+    t = np.arange(240) / 4.0
+    expected = (np.exp(-1j * np.outer(t, comps.omega)) @ x).real
+    assert np.allclose(z_b, expected, atol=1e-9)
+    assert custom_data(out)["probes"] == "radar:0:0:10 buoy:0:-150:4"
+
+
+def test_short_crested_probes_decorrelate_across_the_waves(tmp_path):
+    out = tmp_path / "short"
+    assert waves("--output", out, "--jonswap", "--hs", 2, "--tp", 9, "--duration", 600, "--rate", 2,
+                 "--probe", "a,-60,0", "--probe", "b,60,0", "--spreading", 4) == 0
+    sensors = read_sensors(out)
+    assert np.corrcoef(sensors["a"][3], sensors["b"][3])[0, 1] < 0.9
+    assert waves("--output", tmp_path / "bad", "--jonswap", "--hs", 2, "--tp", 9, "--probe", "a,1") == 2
+    assert waves("--output", tmp_path / "bad2", "--regular", "--amplitude", 1, "--omega", 1,
+                 "--spreading", 2) == 2

@@ -47,6 +47,8 @@ from .database import HydroDatabase
 from .errors import FloatingBodyError
 from .wave_sensors import along_waves_m, wavenumber
 
+__all__ = ["ExcitationFilter", "excitation_filter", "impulse_response"]
+
 
 @dataclass(frozen=True)
 class ExcitationFilter:

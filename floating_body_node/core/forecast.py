@@ -33,6 +33,9 @@ from scipy.signal import lfilter
 
 from .errors import FloatingBodyError
 
+__all__ = ["ArFit", "ArForecaster", "DirectFit", "DirectForecaster", "CUTOFFS", "SCORE_SPAN_S", "LIMIT_STD",
+           "AUX_MIN_SHARE"]
+
 #: Coarse samples before and after each coarse interval that interpolate the fine grid: a 6-point
 #: Lagrange stencil (quintic).  Linear interpolation over 1 s loses about (omega h)^2 / 12 of the
 #: amplitude in the wave band (7 % at Tp 7 s), an error the innovations do not describe: it left

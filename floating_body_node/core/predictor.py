@@ -36,6 +36,9 @@ from .forecast import ArFit, ArForecaster, DirectForecaster
 from .model import payload_maps
 from .simulator import Simulator
 
+__all__ = ["Predictor", "Prediction", "PredictionInput", "StatePoint", "ArProducts", "LiftThresholds",
+           "LiftWindow", "prediction_errors"]
+
 
 @dataclass(frozen=True)
 class LiftThresholds:
@@ -781,7 +784,7 @@ class Predictor:
         """
         hist, fc = self.history, self.forecaster
         count = hist.count + 1
-        if count <= self.n_lead or self._next_step_changes_fit() or self.sim._pending_g2 is not None:
+        if count <= self.n_lead or self._next_step_changes_fit() or self.sim.change_pending:
             return None
         if self._aux:
             return None               # the other sensors' next samples enter the state too: summed then
@@ -846,8 +849,7 @@ class Predictor:
                 windows = hist.windows(self.n_taps, counts[first:])      # (K, n_taps), a strided view
                 forces[:, self._active] = windows @ self._taps_rev
             else:                                                      # a replay's block: by FFT
-                end = int(hist.end_positions([counts[-1]])[0])
-                segment = hist._buf[end - (k_all - first) - self.n_taps + 1:end]
+                segment = hist.last(k_all - first + self.n_taps - 1)      # counts[-1] is the latest
                 forces[:, self._active] = oaconvolve(segment[:, None], self._taps_rev[::-1], mode="valid", axes=0)
             xi_before[first:], out[first:] = self.sim.advance(forces)
         # the fits started and taken where the one-sample route would have, and the model at each step

@@ -187,6 +187,11 @@ class Simulator:
         # correction needs the next force, so it is applied at the next step.
         self._pending_g2 = old_g2 if self._pending_g2 is None else self._pending_g2
 
+    @property
+    def change_pending(self) -> bool:
+        """Whether a rebuild's correction of the state waits for the next step's force."""
+        return self._pending_g2 is not None
+
     def set_extra_damping(self, extra_damping) -> None:
         """Set a new per-mode linear damping; the motion state is kept."""
         self.extra_damping = extra_damping_vector(self.db, extra_damping)
