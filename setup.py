@@ -13,7 +13,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.npz")),
+        ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.npz") + glob("config/*.json")
+         + glob("config/*.rviz")),
     ] + [
         # the bundled wave bags and their replays (bags/<name>/..., bags/replay/<name>/...)
         ("share/" + package_name + "/" + d.rstrip("/"), glob(d + "*"))

@@ -426,11 +426,12 @@ def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db,
     ``on_sample(wanted=...)`` (the node asks its subscribers and its bag): the messages wanted, as without
     it (the same bytes, or to round-off where ``prepare_next(wanted)`` summed fewer outputs ahead).
     """
-    from floating_body_node.node.recorder import message_stamp_ns
+    from floating_body_node.node.recorder import STAMP_OFFSETS, message_stamp_ns
 
     t, z = wave(1200, rate_hz=20.0)                 # a sample per step: the nowcast can be summed ahead
-    full = make(params, bundled_db, radiation, ar_window=120.0, ar_order=1, horizon=10.0)   # fitted at 50 s
-    gated = make(params, bundled_db, radiation, ar_window=120.0, ar_order=1, horizon=10.0)
+    # (the scene on, at a viewer's 5 Hz: it is asked about too)
+    full = make(params, bundled_db, radiation, ar_window=120.0, ar_order=1, horizon=10.0, scene_rate=5.0)
+    gated = make(params, bundled_db, radiation, ar_window=120.0, ar_order=1, horizon=10.0, scene_rate=5.0)
     asked: list[tuple[str, int]] = []
 
     def wanted(topic, stamp_ns):
@@ -456,7 +457,8 @@ def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db,
         gated.prepare_next(wanted)                  # here of the outputs of the next step's topics only
         none_after.append(gated._next_nowcast is None)  # the predictor could not sum the next one ahead
         keep = [(topic, m) for topic, m in ref
-                if topic in subscribed or (message_stamp_ns(m, -1) // (NS // 10)) % 20 == 0]
+                if topic in subscribed
+                or (message_stamp_ns(m, -1, STAMP_OFFSETS.get(OUTPUT_TOPICS[topic], 0)) // (NS // 10)) % 20 == 0]
         assert [topic for topic, _ in got] == [topic for topic, _ in keep], i
         for (topic, a), (_, b) in zip(got, keep):
             if a != b:                              # the sum ahead of fewer outputs: equal to round-off
@@ -469,7 +471,7 @@ def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db,
         n_cells += any(topic == "crane_tip_wrench" for topic, _ in got)
     # every topic was asked about, and each kind of sample came: a cell, a confirmed step, neither
     assert {topic for topic, _ in asked} == set(gated.now_topics) | {"motions/confirmed", "loads/confirmed",
-                                                                     "payload/confirmed"}
+                                                                     "payload/confirmed", "scene"}
     assert n_cells == np.sum((t // (NS // 10)) % 20 == 0) > 50 and n_confirmed > 500
     # every sample took the sum made ahead (of the outputs of the topics wanted at its stamp: motions and
     # payload, all of them at the bag's cells) where the predictor could make one: not at the first, nor

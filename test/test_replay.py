@@ -173,6 +173,8 @@ def test_the_bag_holds_the_full_rate_messages_at_its_record_periods(tmp_path, bu
     assert set(got) == set(every)
     periods = {t: params["record_output_period"] for t in PER_SAMPLE}
     periods.update({t: params["record_prediction_period"] for t in PREDICTIONS})
+    if not hindcast:
+        periods["/scene"] = params["record_output_period"]          # stamped by its first marker
     assert params["record_output_period"] > 0 and params["record_prediction_period"] > 0
     assert len(got["/wave_elevation"]) == 1500
     for topic, messages in every.items():
@@ -184,7 +186,7 @@ def test_the_bag_holds_the_full_rate_messages_at_its_record_periods(tmp_path, bu
             continue
         expected, cell = [], None
         for log_time, raw in messages:
-            sec, nanosec = struct.unpack_from("<iI", raw, 4)          # header.stamp
+            sec, nanosec = struct.unpack_from("<iI", raw, 8 if topic == "/scene" else 4)   # header.stamp
             if (sec * 1_000_000_000 + nanosec) // period_ns != cell:
                 cell = (sec * 1_000_000_000 + nanosec) // period_ns
                 expected.append((log_time, raw))

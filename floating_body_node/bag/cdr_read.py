@@ -161,14 +161,16 @@ def read_point_stamped(data: bytes) -> tuple[int, str, float, float, float]:
     return sec * 1_000_000_000 + nanosec, frame, x, y, z
 
 
-def read_stamp(data: bytes) -> int:
+def read_stamp(data: bytes, offset: int = 0) -> int:
     """
     ``header.stamp`` [ns] of the CDR bytes of a message whose first field is a ``std_msgs/Header``.
 
     The stamp is the payload's first 8 bytes (int32 sec, uint32 nanosec), read
-    in place: the recorder reads it from every message it decimates.
+    in place: the recorder reads it from every message it decimates.  ``offset``:
+    the stamp is that many bytes into the payload (4 for the first marker of a
+    ``visualization_msgs/MarkerArray``, after the count).
     """
-    if len(data) < 12 or data[1] != 1:
-        raise BagError("cannot decode a header stamp: not 12 bytes of little-endian plain CDR")
-    sec, nanosec = _TIME.unpack_from(data, 4)
+    if len(data) < 12 + offset or data[1] != 1:
+        raise BagError("cannot decode a header stamp: not enough bytes of little-endian plain CDR")
+    sec, nanosec = _TIME.unpack_from(data, 4 + offset)
     return sec * 1_000_000_000 + nanosec

@@ -37,7 +37,7 @@ from .model import payload_maps
 from .simulator import Simulator
 
 __all__ = ["Predictor", "Prediction", "PredictionInput", "StatePoint", "ArProducts", "LiftThresholds",
-           "LiftWindow", "prediction_errors"]
+           "LiftWindow", "lift_probability", "prediction_errors"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,21 @@ class LiftWindow:
     end: float            # [s] from now; the horizon end if the window is still open there
     confidence: float     # the least probability over the window that all limits hold
     open_ended: bool      # the window reaches the end of the horizon
+
+
+def lift_probability(mean: np.ndarray, std: np.ndarray, lift: LiftThresholds, static_tension: float) -> np.ndarray:
+    """
+    Return the probability that every lift limit holds, from the predicted wire angles and tension.
+
+    ``mean`` and ``std`` are (..., 3): ``wire_angle_x``, ``wire_angle_y`` [rad] and ``wire_tension`` [N],
+    each taken as Gaussian and independent; ``static_tension`` is ``m g`` [N].  Gives (...): the
+    product over the three of the probability of lying within its limit (a NaN std gives NaN).
+    """
+    centre = np.array([0.0, 0.0, static_tension])
+    limit = np.array([lift.wire_angle, lift.wire_angle, lift.dynamic_tension])
+    mu, sd = mean - centre, np.maximum(std, 1e-12 * np.maximum(limit, 1e-300))
+    each = np.clip(ndtr((limit - mu) / sd) - ndtr((-limit - mu) / sd), 0.0, 1.0)
+    return each[..., 0] * each[..., 1] * each[..., 2]
 
 
 @dataclass(frozen=True)
@@ -1121,12 +1136,7 @@ class Predictor:
         ``min_duration`` in which all three hold with the required confidence, as long as it lasts.
         """
         lim = self.lift
-        static = self.sim.crane.payload_mass * self.sim.db.g
-        centre = np.array([0.0, 0.0, static])
-        limit = np.array([lim.wire_angle, lim.wire_angle, lim.dynamic_tension])
-        mu, sd = mean - centre, np.maximum(std, 1e-12 * np.maximum(limit, 1e-300))
-        each = np.clip(ndtr((limit - mu) / sd) - ndtr((-limit - mu) / sd), 0.0, 1.0)
-        prob = each[..., 0] * each[..., 1] * each[..., 2]                  # (n_predictions, n_points)
+        prob = lift_probability(mean, std, lim, self.sim.crane.payload_mass * self.sim.db.g)
         good = prob >= lim.confidence
         n = good.shape[1]
         step = offsets[1] - offsets[0] if len(offsets) > 1 else self.dt

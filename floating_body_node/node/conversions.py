@@ -11,20 +11,21 @@ from __future__ import annotations
 
 import array
 import functools
-import math
 import struct
 from typing import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
+from geometry_msgs.msg import Point, PointStamped, PoseStamped, WrenchStamped
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
+from std_msgs.msg import ColorRGBA, Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
 
 from ..bag.cdr import _pad as _cdr_pad
 from ..bag.cdr import _write_string as _cdr_string
+from ..core.scene import SceneMarker, quaternion_from_euler, rigid_displacement
 
 FORECAST_JOINT = "wave_elevation"
 PAYLOAD_OUTPUTS = ("payload_x", "payload_y", "payload_z", "wire_angle_x", "wire_angle_y")
@@ -158,15 +159,6 @@ def wrench(t_ns: int, frame_id: str, force) -> WrenchStamped:
     return msg
 
 
-def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of the rotation R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy)
-
-
 def vessel_pose(t_ns: int, frame_id: str, q_rigid: Sequence[float], centre_of_gravity: Sequence[float]
                 ) -> PoseStamped:
     """
@@ -185,11 +177,9 @@ def vessel_pose(t_ns: int, frame_id: str, q_rigid: Sequence[float], centre_of_gr
 
 
 def _pose(q_rigid: Sequence[float], centre_of_gravity: Sequence[float]):
-    tx, ty, tz = (float(v) for v in q_rigid[:3])
-    rx, ry, rz = (float(v) for v in q_rigid[3:6])
-    gx, gy, gz = (-float(v) for v in centre_of_gravity)          # O - G
-    origin = (tx + ry * gz - rz * gy, ty + rz * gx - rx * gz, tz + rx * gy - ry * gx)   # t + theta x (O - G)
-    return origin, quaternion_from_euler(rx, ry, rz)
+    # the body frame's origin O moves by t + theta x (O - G) (first order, as the model)
+    origin = rigid_displacement(np.zeros(3), q_rigid, centre_of_gravity)
+    return tuple(float(v) for v in origin), quaternion_from_euler(*(float(v) for v in q_rigid[3:6]))
 
 
 def trajectory(t_ns: int, frame_id: str, names: Sequence[str], offsets_s: np.ndarray, positions: np.ndarray,
@@ -450,3 +440,68 @@ def _strings(buf: bytearray, texts) -> None:
 
 
 _ZEROS4 = {1: b"\x00\x00\x00", 2: b"\x00\x00", 3: b"\x00"}
+
+
+# -- the scene (visualization_msgs/MarkerArray) ------------------------------------------------------
+_MARKER_CODES = struct.Struct("<iii")
+_MARKER_POSE = struct.Struct("<10d")          # position, orientation (x, y, z, w), scale
+_RGBA = struct.Struct("<4f")
+#: A marker's fields after its colours that the scene leaves empty: texture_resource, texture (a
+#: CompressedImage: stamp, frame_id, format, data), uv_coordinates, text, mesh_resource, mesh_file
+#: (filename, data), mesh_use_embedded_materials.  Laid out at an offset that is 4-aligned.
+_MARKER_TAIL = (b"\x01\x00\x00\x00\x00\x00\x00\x00" + bytes(8) + b"\x01\x00\x00\x00\x00\x00\x00\x00"
+                + b"\x01\x00\x00\x00\x00\x00\x00\x00" + bytes(4) + bytes(4) + b"\x01\x00\x00\x00\x00\x00\x00\x00"
+                + b"\x01\x00\x00\x00\x00\x00\x00\x00" + b"\x01\x00\x00\x00\x00\x00\x00\x00" + bytes(4) + b"\x00")
+ADD = 0
+
+
+def marker_array(t_ns: int, frame_id: str, markers: Sequence[SceneMarker]) -> MarkerArray:
+    """Return the ``visualization_msgs/MarkerArray`` of a scene (:mod:`..core.scene`), every marker ADD, lifetime 0."""
+    out = []
+    for m in markers:
+        msg = Marker(header=header(t_ns, frame_id), ns=m.ns, id=int(m.id), type=int(m.kind), action=Marker.ADD)
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in m.position)
+        o = msg.pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in m.orientation)
+        msg.scale.x, msg.scale.y, msg.scale.z = (float(v) for v in m.scale)
+        msg.color.r, msg.color.g, msg.color.b, msg.color.a = (float(v) for v in m.color)
+        msg.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in m.points]
+        msg.colors = [ColorRGBA(r=float(c[0]), g=float(c[1]), b=float(c[2]), a=float(c[3])) for c in m.colors]
+        out.append(msg)
+    return MarkerArray(markers=out)
+
+
+def marker_array_cdr(t_ns: int, frame_id: str, markers: Sequence[SceneMarker]) -> bytes:
+    """
+    Return the CDR bytes of :func:`marker_array`'s message, built directly (equal bytes: tested).
+
+    Each marker is its header, namespace, codes, pose, scale and colour, its
+    points and their colours as numpy blocks, then the fields the scene leaves
+    empty (texture, mesh, text) as one constant.
+    """
+    stamp = _TIME.pack(*divmod(int(t_ns), _NS))
+    buf = bytearray(_CDR_HEADER)
+    buf += _U32.pack(len(markers))
+    for m in markers:
+        _pad(buf, 4)
+        buf += stamp
+        _string(buf, frame_id)
+        _string(buf, m.ns)
+        _pad(buf, 4)
+        buf += _MARKER_CODES.pack(int(m.id), int(m.kind), ADD)
+        _pad(buf, 8)
+        buf += _MARKER_POSE.pack(*m.position, *m.orientation, *m.scale)
+        buf += _RGBA.pack(*m.color)
+        buf += bytes(9)                               # lifetime 0 (forever), frame_locked false
+        points, colors = m.points, m.colors
+        _pad(buf, 4)
+        buf += _U32.pack(len(points))
+        if len(points):
+            _pad(buf, 8)
+            buf += np.ascontiguousarray(points, dtype="<f8").tobytes()
+        _pad(buf, 4)
+        buf += _U32.pack(len(colors))
+        buf += np.ascontiguousarray(colors, dtype="<f4").tobytes()
+        _pad(buf, 4)
+        buf += _MARKER_TAIL
+    return bytes(buf)

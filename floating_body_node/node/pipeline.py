@@ -26,6 +26,11 @@ over the horizon: positions, velocities, accelerations), ``prediction/std``
 (their standard deviations, same layout), ``prediction/loads`` and
 ``prediction/loads_std`` (payload and loads), ``prediction/sectional_loads``
 and ``prediction/sectional_loads_std`` (with sections), and ``lift_window``.
+
+Every ``1 / scene_rate`` seconds of input time: ``scene``, the operator's 3D
+view (:mod:`..core.scene`): the vessel, crane, wire and payload now, and the
+payload's path as the latest prediction made before now has it, coloured by
+whether the lift limits hold.
 The topics a vessel has are :attr:`VesselPipeline.output_topics`.
 """
 
@@ -46,8 +51,9 @@ from ..core.elevation_stream import ElevationStream, StreamUpdate
 from ..core.errors import FloatingBodyError
 from ..core.input_checks import Rejection, StampRules, valid_stamp
 from ..core.model import Crane, case_from_database, crane_matrices, crane_of
-from ..core.predictor import LiftThresholds, PredictionInput, Predictor
+from ..core.predictor import LiftThresholds, PredictionInput, Predictor, lift_probability
 from ..core.radiation.cache import fitted_radiation
+from ..core.scene import PayloadPath, scene_geometry, scene_markers
 from ..core.sectional_model import sectional_outputs
 from ..core.simulator import Simulator
 from ..core.wave_sensors import SensorPosition, WaveSensorSet
@@ -76,6 +82,7 @@ OUTPUT_TOPICS = {
     "prediction/loads": "trajectory_msgs/msg/JointTrajectory",
     "prediction/loads_std": "trajectory_msgs/msg/JointTrajectory",
     "lift_window": "diagnostic_msgs/msg/DiagnosticArray",
+    "scene": "visualization_msgs/msg/MarkerArray",
 }
 SECTIONAL_TOPICS = {
     "sectional_loads": "sensor_msgs/msg/JointState",
@@ -120,6 +127,7 @@ class _Planned:
     forecast: np.ndarray | None
     predict: bool = False
     sample_ns: int | None = None
+    scene: bool = False
 
 
 @dataclass
@@ -290,10 +298,15 @@ class VesselPipeline:
         # (the motions read the accelerations too: a sample between two steps is answered from them)
         self._topic_outputs = {"motions": np.concatenate([self._q, self._qd, self._qdd]), "loads": self._loads,
                                "payload": self._payload, "crane_tip_wrench": self._loads, "vessel_pose": self._q,
-                               "sectional_loads": self._sectional}
+                               "sectional_loads": self._sectional,
+                               "scene": np.concatenate([self._q[:6], self._payload])}
+        # the lift rows of a prediction (wire angles, tension), for the scene's colours
+        self._lift_cols = (np.array([idx[k] for k in ("wire_angle_x", "wire_angle_y", "wire_tension")])
+                           if self.has_crane else np.zeros(0, int))
         self._forecast: tuple[np.ndarray, np.ndarray] | None = None
         self._next_nowcast: _Ahead | None = None      # prepare_next's
         self._next_prediction_ns: int | None = None
+        self._next_scene_ns: int | None = None
         self._prediction_due: int | None = None
         self.step_timing = Timing.new("step")
         self.sample_timing = Timing.new("sample")
@@ -306,6 +319,7 @@ class VesselPipeline:
         self.transient_until_ns: int | None = None
         self.last_event = ""
         self.last_lift_window = None
+        self.last_payload_path: PayloadPath | None = None     # the latest prediction's, for the scene
 
     @property
     def output_topics(self) -> dict[str, str]:
@@ -553,6 +567,9 @@ class VesselPipeline:
         ahead, self._next_nowcast = self._next_nowcast, None
         now = out = None
         later: tuple[str, ...] = ()                   # topics wanted now that the sum ahead left out
+        scene_due = self._scene_now(t_now)            # and wanted: asked once the motions are out
+        scene_row = None                              # the outputs the scene reads, once known
+        wanted_scene = wanted or _every_topic
         if (ahead is not None and ahead.predictor is pred and ahead.count == pred.history.count
                 and ahead.t_ns == t_now and len(update.elevations) == 1 and self._forecast is None):
             # made after the previous sample: the motions go out before the step is taken
@@ -560,6 +577,7 @@ class VesselPipeline:
             summed = ahead.topics
             if summed is None:
                 out = self.now_messages(t_now, now, early, wanted, sample_ns)
+                scene_row = now
             else:
                 now, some = np.full(len(self.names), np.nan), now     # the outputs summed, the others NaN
                 now[ahead.outputs] = some
@@ -569,20 +587,29 @@ class VesselPipeline:
                                         sample_ns)
                 # asked after the motions are out: a subscriber that came since prepare_next
                 later = tuple(t for t in self.now_topics if t not in summed and wanted(t, t_now))
+                if "scene" in summed:
+                    scene_row = now
+            if scene_due and scene_row is None:
+                scene_due = wanted_scene("scene", t_now)
         aux = self._aux_at(update.times_ns)
         for i, zk in enumerate(update.elevations):
             confirmed = pred.push(zk, None if aux is None else aux[i])
         t0 = time.perf_counter()
-        if now is None or later:
+        if now is None or later or (scene_due and scene_row is None):
             full, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
             if now is None:
                 now = full
                 out = self.now_messages(t_now, full, early, wanted, sample_ns)
-            else:                                      # in now_messages' order, motions (out already) first
+                scene_due = scene_due and wanted_scene("scene", t_now)
+            elif later:                                # in now_messages' order, motions (out already) first
                 out += self.now_messages(t_now, full, None, lambda topic, stamp_ns: topic in later, sample_ns)
                 out.sort(key=lambda message: self.now_topics.index(message[0]))
+            if scene_row is None:
+                scene_row = full
         self._last_now = (t_now, now)
         out += self._confirmed_messages(t_now, confirmed, wanted)
+        if scene_due:
+            out.append(("scene", self.scene_cdr(t_now, scene_row)))
         if self._prediction_now(t_now):
             self._prediction_due = t_now
         self.step_timing.add(time.perf_counter() - t0)
@@ -608,10 +635,23 @@ class VesselPipeline:
             topics = outputs = None
             if wanted is not None:
                 topics = tuple(t for t in self.now_topics if wanted(t, t_next))
+                if self._scene_due_at(t_next) and wanted("scene", t_next):
+                    topics += ("scene",)
                 outputs = np.unique(np.concatenate([self._topic_outputs[t] for t in topics] + [np.zeros(0, int)]))
             ahead = pred.next_nowcast(outputs)
             if ahead is not None:
                 self._next_nowcast = _Ahead(pred, pred.history.count, t_next, topics, outputs, *ahead)
+
+    def _scene_due_at(self, t_ns: int) -> bool:
+        """Whether a scene is due at the grid time ``t_ns`` (every 1 / scene_rate of input time), not counting it."""
+        return self.params["scene_rate"] > 0 and (self._next_scene_ns is None or t_ns >= self._next_scene_ns)
+
+    def _scene_now(self, t_now: int) -> bool:
+        """Whether a scene is due at the grid time ``t_now``; if so, the next one is 1 / scene_rate later."""
+        if not self._scene_due_at(t_now):
+            return False
+        self._next_scene_ns = t_now + int(round(1e9 / self.params["scene_rate"]))
+        return True
 
     def _prediction_now(self, t_now: int) -> bool:
         """Whether a prediction is due at the grid time ``t_now`` (every 1 / prediction_rate of input time)."""
@@ -670,7 +710,7 @@ class VesselPipeline:
                 auxs.extend(aux if aux is not None else [None] * len(update.times_ns))
                 t_now = update.times_ns[-1]
                 entry = _Planned(t_now, len(etas) - 1, self._forecast_after(t_now), self._prediction_now(t_now),
-                                 update.sample_ns)
+                                 update.sample_ns, self._scene_now(t_now))
             elif update is not None and update.rejected is None:
                 entry = _Between(update.sample_ns)
             if statuses_due is not None and arrival_ns is not None and statuses_due(arrival_ns):
@@ -715,6 +755,8 @@ class VesselPipeline:
             elif entry is not None:
                 out = self._sample_messages(entry.t_ns, now[j], confirmed[entry.step], keep, entry.sample_ns)
                 self._last_now = (entry.t_ns, now[j])
+                if entry.scene and (keep is None or keep("scene", entry.t_ns)):
+                    out.append(("scene", self.scene_cdr(entry.t_ns, now[j])))     # before this step's prediction
                 if j in predictions:
                     out += self._prediction_messages(predictions[j], entry.t_ns, points[j].ar is not None)
                 latest = points[j]
@@ -887,6 +929,8 @@ class VesselPipeline:
         self._next_nowcast = None
         self._last_now = None
         self._next_prediction_ns = None
+        self._next_scene_ns = None
+        self.last_payload_path = None
         self._prediction_due = None
         self.transient_until_ns = sample_ns + int(self.settling_time_s * 1e9)
         self.last_event = (f"{cause}: the motions restart from rest and are a transient for "
@@ -1046,6 +1090,8 @@ class VesselPipeline:
     def _prediction_messages(self, prediction, t_ns: int, bands_ready: bool) -> list[Outgoing]:
         """Return the trajectories of a prediction (if it has them) and its lift window."""
         out = self._trajectory_messages(t_ns, prediction) if prediction.mean is not None else []
+        if prediction.mean is not None and self.has_crane:
+            self.last_payload_path = self._payload_path(t_ns, prediction)
         window = prediction.lift_window
         if window is not None:
             self.last_lift_window = window
@@ -1060,6 +1106,38 @@ class VesselPipeline:
             out.append(("lift_window", cv.diagnostic_array_cdr(
                 t_ns, [("floating_body: lift window", level, message, values)])))
         return out
+
+    def _payload_path(self, t_ns: int, prediction) -> PayloadPath:
+        """Return a prediction's payload path for the scene: positions, their std, where the lift limits hold."""
+        xyz = self._payload[:3]
+        holds = np.zeros(len(prediction.time_offsets), dtype=bool)
+        lift = self.predictor.lift
+        if lift is not None:
+            cols = self._lift_cols
+            probability = lift_probability(prediction.mean[:, cols], prediction.std[:, cols], lift,
+                                           self.sim.crane.payload_mass * self.db.g)
+            holds = probability >= lift.confidence
+        return PayloadPath(t_ns, np.asarray(prediction.time_offsets), prediction.mean[:, xyz],
+                           prediction.std[:, xyz], holds)
+
+    def take_payload_path(self, path: PayloadPath | None) -> None:
+        """Use a prediction's payload path made elsewhere (the prediction process's) in the next scenes."""
+        if path is not None:
+            self.last_payload_path = path
+
+    def scene_cdr(self, t_ns: int, outputs: np.ndarray) -> bytes:
+        """
+        Return the ``scene`` MarkerArray (CDR bytes) at ``t_ns`` from a row of outputs now and the latest path.
+
+        The row needs the rigid modes and the payload's position (the outputs
+        ``_topic_outputs['scene']``); the path is that of the latest
+        prediction taken before (:attr:`last_payload_path`).
+        """
+        crane = self.sim.crane
+        geometry = scene_geometry(self.case, None if crane is None or not self.has_crane else crane.crane_tip)
+        payload = outputs[self._payload[:3]] if self.has_crane else None
+        markers = scene_markers(geometry, outputs[self._q[:6]], payload, self.last_payload_path)
+        return cv.marker_array_cdr(t_ns, self.params["earth_frame"], markers)
 
     def _trajectory_messages(self, t_ns: int, prediction) -> list[Outgoing]:
         """Return the four trajectories of a prediction, as CDR bytes built directly (objects of 101 points cost ms)."""

@@ -23,7 +23,7 @@ subscribers leave, and still a share when the machine is saturated.
 Frames both ways: a 4-byte little-endian length, then a pickle.  The node
 sends ``("start", params, database, radiation)``, ``("predict", request,
 now_ns)`` and ``("set", changes)``; the child answers ``("ready", seconds)``,
-``("result", now_ns, messages, seconds, lift_window, error)`` per request
+``("result", now_ns, messages, seconds, lift_window, error, payload_path)`` per request
 (``error`` the reason a prediction failed, else None), ``("error", text)``
 for a parameter change it could not apply and ``("fatal", text)`` if it
 cannot start.
@@ -98,7 +98,9 @@ class PredictionProcess:
         database and radiation model.
     on_result
         Called in a reader thread with ``(messages, now_ns, seconds,
-        lift_window)`` for each prediction made, in order.
+        lift_window)`` for each prediction made, in order; the prediction's
+        payload path goes to ``pipeline.take_payload_path`` just before (the
+        node's scenes draw it).
     on_failure
         Called in the reader thread with the reason when the child stops
         (cannot start, crashed): the node then predicts in a thread.
@@ -112,6 +114,7 @@ class PredictionProcess:
         self.log = log or (lambda level, message: None)
         self._on_result = on_result
         self._on_failure = on_failure
+        self._pipeline = pipeline
         self.state = "starting"
         self.errors = 0
         self.made = 0
@@ -177,7 +180,8 @@ class PredictionProcess:
                 if self.state == "starting":
                     self.state = "running"
             elif kind == "result":
-                _, now_ns, messages, seconds, window, error = frame
+                _, now_ns, messages, seconds, window, error, path = frame
+                self._pipeline.take_payload_path(path)
                 if error is None:
                     self.made += 1
                 else:
@@ -257,14 +261,16 @@ def _child() -> int:
 
 
 def _predict(pipeline, request, now_ns: int) -> tuple:
-    """Make a ``result`` frame: the messages of one request (CDR bytes), its time, its lift window, or the error."""
+    """Make a ``result`` frame: one request's messages (CDR bytes), time, lift window or error, payload path."""
     pipeline.last_lift_window = None
+    pipeline.last_payload_path = None
     t1 = time.perf_counter()
     try:
         messages = [(topic, bytes(msg)) for topic, msg in pipeline.predict_request(request)]
     except Exception as exc:  # noqa: BLE001 - one failed prediction is reported; the next may go
-        return ("result", now_ns, [], time.perf_counter() - t1, None, f"{type(exc).__name__}: {exc}")
-    return ("result", now_ns, messages, time.perf_counter() - t1, pipeline.last_lift_window, None)
+        return ("result", now_ns, [], time.perf_counter() - t1, None, f"{type(exc).__name__}: {exc}", None)
+    return ("result", now_ns, messages, time.perf_counter() - t1, pipeline.last_lift_window, None,
+            pipeline.last_payload_path)
 
 
 if __name__ == "__main__":

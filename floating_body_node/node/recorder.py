@@ -90,13 +90,30 @@ class Decimator:
                          for period, topics in sorted(groups.items()))
 
 
-def message_stamp_ns(msg: Any, default: int) -> int:
-    """``header.stamp`` [ns] of a message object or of its CDR bytes; ``default`` if it has none."""
+#: Types without a header of their own: how far into the payload the stamp they are decimated by is (a
+#: MarkerArray's: its first marker's, after the count).
+STAMP_OFFSETS = {"visualization_msgs/msg/MarkerArray": 4}
+
+
+def stamp_offsets(topics: dict[str, str]) -> dict[str, int]:
+    """Topic -> :data:`STAMP_OFFSETS` of its type, for the topics whose stamp is not the first field."""
+    return {topic: STAMP_OFFSETS[type_name] for topic, type_name in topics.items() if type_name in STAMP_OFFSETS}
+
+
+def message_stamp_ns(msg: Any, default: int, offset: int = 0) -> int:
+    """
+    ``header.stamp`` [ns] of a message object or of its CDR bytes; ``default`` if it has none.
+
+    ``offset``: where the stamp is in the bytes' payload (:data:`STAMP_OFFSETS`); an object without a
+    header is read by its first marker's.
+    """
     if isinstance(msg, (bytes, bytearray, memoryview)):
         try:
-            return read_stamp(bytes(msg))
+            return read_stamp(bytes(msg), offset)
         except BagError:
             return default
+    if not hasattr(msg, "header") and getattr(msg, "markers", None):
+        msg = msg.markers[0]
     stamp = getattr(getattr(msg, "header", None), "stamp", None)
     return default if stamp is None else cv.from_time(stamp)
 
@@ -171,6 +188,7 @@ class Recorder:
         self._queue: queue.Queue | None = None
         self.batch_delay_s = 0.004
         self._decimator = Decimator({t: p for t, p in (decimate or {}).items() if t in topics})
+        self._stamp_offsets = stamp_offsets(topics)
         self._thread: threading.Thread | None = None
         try:
             self._writer = BagWriter(self.path, compression=compression, max_file_size_bytes=max_file_size_bytes,
@@ -260,7 +278,8 @@ class Recorder:
 
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
         """Record a message object (serialized exactly, :mod:`..bag.cdr`) or its CDR bytes."""
-        if topic in self._decimator and not self._decimator.keep(topic, message_stamp_ns(msg, log_time_ns)):
+        if topic in self._decimator and not self._decimator.keep(
+                topic, message_stamp_ns(msg, log_time_ns, self._stamp_offsets.get(topic, 0))):
             return
         if self._queue is not None:
             self._put(topic, msg, log_time_ns)

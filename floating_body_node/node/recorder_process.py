@@ -36,7 +36,7 @@ from typing import Any, Callable
 from ..bag import cdr
 from ..bag.writer import _qos_to_dict
 from . import conversions as cv
-from .recorder import Decimator, Recorder, message_stamp_ns, with_decimation
+from .recorder import Decimator, Recorder, message_stamp_ns, stamp_offsets, with_decimation
 
 FRAME = struct.Struct("<HqI")            # topic index, log time [ns], length of the CDR bytes
 _PIPE_SIZE = 1 << 20                     # the pipe's buffer [bytes] (Linux default max)
@@ -67,6 +67,7 @@ class RecorderProcess:
         self._names = list(topics)
         self._index = {name: i for i, name in enumerate(self._names)}
         self._decimator = Decimator({t: p for t, p in (decimate or {}).items() if t in topics})
+        self._stamp_offsets = stamp_offsets(topics)
         config = {
             "path": self.path,
             "topics": [[name, topics[name], [_qos_to_dict(p) for p in (qos or {}).get(name) or []] or None]
@@ -151,7 +152,8 @@ class RecorderProcess:
 
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
         """Record a message object or its CDR bytes (decimated topics: one per period of their stamp)."""
-        if topic in self._decimator and not self._decimator.keep(topic, message_stamp_ns(msg, log_time_ns)):
+        if topic in self._decimator and not self._decimator.keep(
+                topic, message_stamp_ns(msg, log_time_ns, self._stamp_offsets.get(topic, 0))):
             return
         self.write_raw(topic, msg if isinstance(msg, (bytes, bytearray)) else cdr.serialize(msg), log_time_ns)
 

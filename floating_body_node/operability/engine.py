@@ -68,6 +68,10 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     n = default_workers() if workers is None else int(workers)
     if n < 1:
         raise EngineError(f"--workers must be >= 1 for a LocalCluster, found {n}")
+    # the nanny sets OMP/OPENBLAS/MKL_NUM_THREADS, PYTHONHASHSEED and more in this process's environment
+    # for its workers and leaves them: processes started here later (the node's prediction process)
+    # would inherit them, so the environment is put back as it was
+    environment = dict(os.environ)
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=logging.ERROR)
     try:
@@ -78,6 +82,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
             client.close()
     finally:
         cluster.close()
+        os.environ.clear()
+        os.environ.update(environment)
 
 
 class ProgressBar:

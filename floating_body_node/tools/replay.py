@@ -219,10 +219,15 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     recorder_status = ("floating_body: recorder", 0, "replay", {"path": recorder.path})
 
     def run_block() -> None:
-        # the same predictions as live; their trajectories are built only if the bag will keep them
+        # the same predictions as live; their trajectories are made only if the bag will keep them, or the
+        # scenes draw their payload paths
         planned = recorder.keep_planner()
+
+        def trajectories(stamp_ns: int) -> bool:
+            return pipe.params["scene_rate"] > 0 or planned(prefix + PREDICTION_TOPICS[0], stamp_ns)
+
         outputs = pipe.on_samples([b[:4] + b[5:] for b in block], keep=keep, statuses_due=statuses_due,
-                                  trajectories=lambda stamp_ns: planned(prefix + PREDICTION_TOPICS[0], stamp_ns))
+                                  trajectories=trajectories)
         for (_, _, _, log_time, data, _, _), output in zip(block, outputs):
             recorder.write_raw(wave_topic, data, log_time)
             for out_topic, out in output.messages:

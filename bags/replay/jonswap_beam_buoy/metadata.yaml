@@ -316,6 +316,28 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
     message_count: 2400
   - topic_metadata:
+      name: /scene
+      type: visualization_msgs/msg/MarkerArray
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 10
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
+    message_count: 0
+  - topic_metadata:
       name: /diagnostics
       type: diagnostic_msgs/msg/DiagnosticArray
       serialization_format: cdr
@@ -372,6 +394,6 @@ rosbag2_bagfile_information:
     heading_deg: '90'
     database: crane_barge.npz
     decimation: 'one per 0.5 s of stamp: /crane_tip_wrench /loads /loads/confirmed
-      /motions /motions/confirmed /payload /payload/confirmed /vessel_pose; one per
-      60 s of stamp: /prediction /prediction/loads /prediction/loads_std /prediction/std'
+      /motions /motions/confirmed /payload /payload/confirmed /scene /vessel_pose;
+      one per 60 s of stamp: /prediction /prediction/loads /prediction/loads_std /prediction/std'
   ros_distro: jazzy
