@@ -56,7 +56,7 @@ def _cmd_precompute(args: argparse.Namespace) -> int:
     from .precompute.run import precompute
     options = dict(panel_size=args.panel_size, omega_min=args.omega_min, omega_max=args.omega_max,
                    omega_step=args.omega_step, heading_step_deg=args.heading_step, hydro_from=args.hydro_from,
-                   formulation=args.formulation, sections=_floats(args.sections, "--sections"), quiet=args.quiet)
+                   formulation=args.formulation, sections=comma_floats(args.sections, "--sections"), quiet=args.quiet)
     if args.workers is None and args.scheduler is None and len(args.case) == 1:
         precompute(args.case[0], args.output, **options)
     else:
@@ -65,14 +65,15 @@ def _cmd_precompute(args: argparse.Namespace) -> int:
     return 0
 
 
-def _floats(text: str | None, option: str) -> list[float] | None:
-    """``"x1,x2,..."`` as floats (None if not given)."""
+def comma_floats(text: str | None, option: str, error: type[FloatingBodyError] = FloatingBodyError
+                 ) -> list[float] | None:
+    """Return ``"x1,x2,..."`` as floats (None if not given); raise ``error`` naming ``option`` if not numbers."""
     if text is None:
         return None
     try:
         return [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise FloatingBodyError(f"{option}: expected comma-separated numbers, found {text!r}") from None
+        raise error(f"{option}: expected comma-separated numbers, found {text!r}") from None
 
 
 def _cmd_rao(args: argparse.Namespace) -> int:
@@ -88,7 +89,7 @@ def _cmd_rao(args: argparse.Namespace) -> int:
     extra = _params_damping(args.params, db.dof_names) if args.params else {}
     extra.update(_key_values(args.extra_damping, "--extra-damping"))
     table = rao_table(db, omega, args.heading, extra, fixed_payload=args.fixed_payload,
-                      x_sections=_floats(args.sections, "--sections"))
+                      x_sections=comma_floats(args.sections, "--sections"))
     if args.csv:
         write_rao_csv(table, args.csv)
         print(f"wrote {args.csv}")
@@ -100,7 +101,7 @@ def _cmd_rao(args: argparse.Namespace) -> int:
         print(f"wrote {args.plot}")
     if args.plot_bending:
         from .analysis.sectional_plot import horizontal_bending_figure
-        headings = _floats(args.plot_headings, "--plot-headings")
+        headings = comma_floats(args.plot_headings, "--plot-headings")
         horizontal_bending_figure(db, omega, headings, args.plot_bending, extra)
         print(f"wrote {args.plot_bending}")
     return 0

@@ -858,19 +858,15 @@ class VesselPipeline:
             return False
         if route == "aux":
             new, _ = self.sensors.take_aux(frame, where, t_ns, z, arrival_ns)
-            if new and self.params["wave_sensor_order"] > 0 and self.params["wave_forecast_method"] == "direct":
-                self._aux_names.append(frame)
-                self.predictor.add_sensor(frame)
+            if new:
+                self._forecast_from(frame)
             return False
         if route == "switch":
             old = self.sensors.reference
             silent = self.stream.last_time_ns is not None and t_ns - self.stream.last_time_ns > \
                 self.stream.gap_bridge_s * 1e9
             self.stream = self.sensors.switch_to(frame, where, t_ns, self.stream)
-            if old not in self._aux_names and self.params["wave_sensor_order"] > 0 \
-                    and self.params["wave_forecast_method"] == "direct":
-                self._aux_names.append(old)
-                self.predictor.add_sensor(old)
+            self._forecast_from(old)
             why = (f"'{old}' silent" if silent else "the one named by wave_reference_sensor"
                    if self.params["wave_reference_sensor"] else "nearer the origin than the first one heard")
             self._drive_from(where, f"wave sensor '{frame}' at ({where.x_m:g}, {where.y_m:g}) m drives the vessel "
@@ -882,6 +878,13 @@ class VesselPipeline:
         elif (where.x_m, where.y_m) != self.sim.sensor_xy_m and not self.stream.started:
             self._drive_from(where, "", t_ns)          # the first sample: its sensor's filter
         return True
+
+    def _forecast_from(self, name: str) -> None:
+        """Give the sensor ``name`` a slot among the forecast's regressors (if the forecast takes other sensors)."""
+        if (name not in self._aux_names and self.params["wave_sensor_order"] > 0
+                and self.params["wave_forecast_method"] == "direct"):
+            self._aux_names.append(name)
+            self.predictor.add_sensor(name)
 
     def _drive_from(self, where: SensorPosition, cause: str, t_ns: int) -> None:
         """

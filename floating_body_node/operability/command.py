@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..cli import comma_floats
 from .cases import OperabilityError, case_grid, read_scatter
 
 
@@ -45,15 +46,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _floats(text: str | None, option: str) -> list[float] | None:
-    if text is None:
-        return None
-    try:
-        return [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise OperabilityError(f"{option}: expected comma-separated numbers, found {text!r}") from None
-
-
 def run_command(args: argparse.Namespace, overrides: dict[str, Any]) -> int:
     """Run ``floating-body operability`` with parsed ``args`` and ``--set`` ``overrides``."""
     from ..core.database import load_database
@@ -72,14 +64,14 @@ def run_command(args: argparse.Namespace, overrides: dict[str, Any]) -> int:
     if base is None:
         raise OperabilityError(f"{path} has no crane payload: the operability limits are the payload's")
     scatter = read_scatter(args.scatter) if args.scatter else None
-    hs = _floats(args.hs, "--hs") or (list(scatter.hs_m) if scatter is not None else None)
-    tp = _floats(args.tp, "--tp") or (list(scatter.tp_s) if scatter is not None else None)
+    hs = comma_floats(args.hs, "--hs", OperabilityError) or (list(scatter.hs_m) if scatter is not None else None)
+    tp = comma_floats(args.tp, "--tp", OperabilityError) or (list(scatter.tp_s) if scatter is not None else None)
     if hs is None or tp is None:
         raise OperabilityError("give --hs and --tp, or a --scatter diagram to take them from")
-    headings = _floats(args.headings, "--headings") or [params["heading_deg"]]
-    wires = _floats(args.wire_lengths, "--wire-lengths") or [
+    headings = comma_floats(args.headings, "--headings", OperabilityError) or [params["heading_deg"]]
+    wires = comma_floats(args.wire_lengths, "--wire-lengths", OperabilityError) or [
         base.wire_length if params["wire_length"] is None else params["wire_length"]]
-    masses = _floats(args.payload_masses, "--payload-masses") or [
+    masses = comma_floats(args.payload_masses, "--payload-masses", OperabilityError) or [
         base.payload_mass if params["payload_mass"] is None else params["payload_mass"]]
     cases = case_grid(hs, tp, headings, wires, masses)
     study = Study(params, duration_s=args.duration, seeds=args.seeds, warmup_s=args.warmup, seed_base=args.seed_base)
