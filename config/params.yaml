@@ -13,9 +13,16 @@ floating_body:
                                  # a viewer; a replay then makes every prediction's trajectories: slower)
     # linear damping added per mode, in the database's mode order
     # (surge, sway, heave, roll, pitch, yaw, pendulum_alpha, pendulum_gamma) [N s/m, N m s/rad]:
+    # surge, sway and yaw 0.15 of critical with the station keeping below (the DP controller's damping,
+    # 2 * 0.15 * (M + A) * 2 pi / 120 s; frequency_domain.dp_station_keeping; more would damp the
+    # wave-frequency motions too, which a DP system's wave filter leaves alone: docs/method.md),
     # roll about 2 % of critical (bilge and skin friction that potential flow misses),
     # the pendulum about 1 % of critical (wire and air)
-    extra_damping: [0.0, 0.0, 0.0, 1.0e+8, 0.0, 0.0, 3.0e+6, 3.0e+6]
+    extra_damping: [3.26e+5, 4.33e+5, 0.0, 1.0e+8, 0.0, 3.38e+8, 3.0e+6, 3.0e+6]
+    # station keeping (DP) as a linear spring per mode, same order [N/m, N m/rad]; 0: free (drifts):
+    # surge, sway and yaw natural periods of 120 s, a DP system's usual bandwidth, far below the waves
+    # ((M + A) * (2 pi / 120 s)^2, A at the database's lowest frequency; frequency_domain.dp_station_keeping)
+    station_keeping_stiffness: [5.69e+4, 7.56e+4, 0.0, 0.0, 0.0, 5.90e+7, 0.0, 0.0]
     payload_mass: 400000.0       # [kg]
     wire_length: 25.0            # [m]
     crane_tip: [30.0, 12.0, 45.0]  # body frame [m]

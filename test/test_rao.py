@@ -182,7 +182,9 @@ def test_rao_command_takes_the_damping_of_the_parameter_file(tmp_path):
     plain = subprocess.run(base, env=env, capture_output=True, text=True, timeout=120)
     tuned = subprocess.run(base + ["--params", str(ROOT / "config" / "params.yaml")], env=env,
                            capture_output=True, text=True, timeout=120)
-    same = subprocess.run(base + ["--extra-damping", "roll=1e8,pendulum_alpha=3e6,pendulum_gamma=3e6"], env=env,
+    same = subprocess.run(base + ["--extra-damping", "surge=3.26e5,sway=4.33e5,roll=1e8,yaw=3.38e8,"
+                                  "pendulum_alpha=3e6,pendulum_gamma=3e6",
+                                  "--station-keeping", "surge=5.69e4,sway=7.56e4,yaw=5.9e7"], env=env,
                           capture_output=True, text=True, timeout=120)
     assert tuned.returncode == 0 and tuned.stdout == same.stdout != plain.stdout
     bad = tmp_path / "params.yaml"

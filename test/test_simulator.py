@@ -129,7 +129,7 @@ def test_wire_force_is_consistent_with_the_payload_equation(sim):
     assert get("wire_tension").mean() == pytest.approx(m * g, rel=1e-3)
 
 
-TUNED = {"roll": 1.0e8, "pendulum_alpha": 3.0e6, "pendulum_gamma": 3.0e6}   # config/params.yaml
+TUNED = {"roll": 1.0e8, "pendulum_alpha": 3.0e6, "pendulum_gamma": 3.0e6}   # config/params.yaml's, without DP
 
 
 def _jonswap_run(sim, seed):

@@ -7,6 +7,7 @@ two-body route (:mod:`..core.multibody`, the same hydrodynamics) are overlaid.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Mapping
 
@@ -36,19 +37,26 @@ def two_body_database(db: HydroDatabase) -> HydroDatabase:
 
 
 def pendulum_rao_figure(db: HydroDatabase, omega: np.ndarray, heading_deg: float,
-                        extra_damping: Mapping[str, float] | None, output: str | Path) -> None:
-    """Write the sway and roll RAO figure (payload free, payload fixed; new and old routes) to ``output``."""
+                        extra_damping: Mapping[str, float] | None, output: str | Path,
+                        station_keeping: Mapping[str, float] | None = None) -> None:
+    """
+    Write the sway and roll RAO figure (payload free, payload fixed; new and old routes) to ``output``.
+
+    ``extra_damping`` and ``station_keeping`` are ``{mode: value}`` [N s/m, N m s/rad; N/m, N m/rad].
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     extra = dict(extra_damping or {})
+    keeping = dict(station_keeping or {})
     rigid = db.subset(list(RIGID_DOF_NAMES))
     # the lightly damped pendulum peaks are narrower than the table's step: draw the lines finely
     dense = np.linspace(omega[0], omega[-1], 10 * len(omega) + 1)
-    free_new = rao(db, dense, heading_deg, extra)
-    free_old = rao(two_body_database(db), omega, heading_deg, extra)
-    fixed = rao(rigid, dense, heading_deg, {k: v for k, v in extra.items() if k in RIGID_DOF_NAMES})
+    free_new = rao(db, dense, heading_deg, extra, keeping)
+    free_old = rao(two_body_database(db), omega, heading_deg, extra, keeping)
+    fixed = rao(rigid, dense, heading_deg, {k: v for k, v in extra.items() if k in RIGID_DOF_NAMES},
+                {k: v for k, v in keeping.items() if k in RIGID_DOF_NAMES})
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     for ax, name, scale, unit in ((axes[0], "sway", 1.0, "m/m"), (axes[1], "roll", np.degrees(1.0), "deg/m")):
         k = db.index(name)
@@ -64,9 +72,17 @@ def pendulum_rao_figure(db: HydroDatabase, omega: np.ndarray, heading_deg: float
         ax.set_xlim(omega[0], omega[-1])
         ax.set_ylim(bottom=0)
     axes[0].legend(loc="upper right", fontsize=8.5)
-    units = {"surge": "N s/m", "sway": "N s/m", "heave": "N s/m"}
-    damp = ", ".join(f"{k} {v:.2g} {units.get(k, 'N m s/rad')}" for k, v in extra.items()) or "none"
-    fig.suptitle(f"Crane barge with hanging payload: RAOs per metre of wave amplitude\n"
-                 f"extra linear damping: {damp}", fontsize=10)
+
+    def listed(values: Mapping[str, float], digits: int, translation: str, rotation: str) -> str:
+        # one entry per mode, wrapped between entries only (no-break spaces within them)
+        units = {"surge": translation, "sway": translation, "heave": translation}
+        return ", ".join(f"{k} {v:.{digits}g} {units.get(k, rotation)}".replace(" ", "\u00a0")
+                         for k, v in values.items())
+
+    lines = ["extra linear damping: " + (listed(extra, 2, "N s/m", "N m s/rad") or "none")]
+    if keeping:
+        lines.append("station keeping: " + listed(keeping, 3, "N/m", "N m/rad"))
+    fig.suptitle("Crane barge with hanging payload: RAOs per metre of wave amplitude\n"
+                 + "\n".join(textwrap.fill(line, 130) for line in lines), fontsize=10)
     fig.savefig(output, dpi=130)
     plt.close(fig)

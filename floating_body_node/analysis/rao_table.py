@@ -41,12 +41,20 @@ def section_label(x: float) -> str:
 
 def rao_table(db: HydroDatabase, omega: np.ndarray, heading_deg: float,
               extra_damping: Mapping[str, float] | None = None, fixed_payload: bool = False,
-              x_sections: Sequence[float] | None = None) -> dict[str, np.ndarray]:
-    """Column name -> values of the RAO table at ``omega`` for ``heading_deg``."""
+              x_sections: Sequence[float] | None = None,
+              station_keeping: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+    """
+    Column name -> values of the RAO table at ``omega`` for ``heading_deg``.
+
+    ``extra_damping`` and ``station_keeping`` are ``{mode: value}`` (the node's
+    ``extra_damping`` [N s/m, N m s/rad] and ``station_keeping_stiffness``
+    [N/m, N m/rad]); with ``fixed_payload`` only the rigid modes' values are kept.
+    """
     if fixed_payload:
         db = db.subset(list(RIGID_DOF_NAMES))
         extra_damping = {k: v for k, v in (extra_damping or {}).items() if k in RIGID_DOF_NAMES}
-    xi = rao(db, omega, heading_deg, extra_damping)
+        station_keeping = {k: v for k, v in (station_keeping or {}).items() if k in RIGID_DOF_NAMES}
+    xi = rao(db, omega, heading_deg, extra_damping, station_keeping)
     amp, phase = amplitude_phase_deg(xi)
     table: dict[str, np.ndarray] = {"omega_rad_s": np.asarray(omega, float),
                                     "heading_deg": np.full(len(omega), float(heading_deg))}

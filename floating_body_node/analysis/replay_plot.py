@@ -14,9 +14,11 @@ engineer reads (m, deg, kN):
 - ``skill.png``: skill ``1 - RMSE / std(truth)`` and ±2 sigma coverage against
   the horizon, 0 to 20 s.
 
-Sway has no restoring and drifts slowly: its ``std`` (and so its skill) holds
-the drift, which is easy to predict; the spectra are detrended and drawn over
-the wave band, where its wave-frequency part shows.
+With station keeping off (``station_keeping_stiffness`` not set or zero in
+sway), sway has no restoring and drifts slowly: its ``std`` (and so its skill)
+holds the drift, which is easy to predict; the spectra are detrended and drawn
+over the wave band, where its wave-frequency part shows.  With station keeping
+the drift is held and sway swings slowly about its station instead.
 """
 
 from __future__ import annotations
@@ -260,7 +262,7 @@ def welch_spectrum(s: Series, segment_s: float = 300.0) -> tuple[np.ndarray, np.
     """
     One-sided spectrum per rad/s of a regularly sampled series: (omega [rad/s], S [unit^2 s/rad]).
 
-    Each segment is detrended linearly first (sway has no restoring and drifts).
+    Each segment is detrended linearly first (without station keeping sway has no restoring and drifts).
     """
     from scipy.signal import welch
 

@@ -36,33 +36,42 @@ def formulation_database(db: HydroDatabase, formulation: str) -> HydroDatabase:
 
 
 def midship_load_variants(db: HydroDatabase, omega: np.ndarray, heading_deg: float, load: str,
-                          extra_damping: Mapping[str, float] | None = None, x_section: float = 0.0
-                          ) -> dict[str, np.ndarray]:
-    """Complex load ``load`` at ``x_section`` (n_omega,) for the rigid, elastic old and elastic new barge."""
+                          extra_damping: Mapping[str, float] | None = None, x_section: float = 0.0,
+                          station_keeping: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+    """
+    Complex load ``load`` at ``x_section`` (n_omega,) for the rigid, elastic old and elastic new barge.
+
+    ``extra_damping`` and ``station_keeping`` are ``{mode: value}`` [N s/m, N m s/rad; N/m, N m/rad];
+    the rigid barge keeps those of its rigid modes.
+    """
     q = LOAD_NAMES.index(load)
     extra = dict(extra_damping or {})
+    keeping = dict(station_keeping or {})
     out = {}
     rigid = formulation_database(db, "new").subset(list(RIGID_DOF_NAMES))
     case = case_from_flexible_database(db)
     rigid_modes = [m for m in case_modes(case) if m.is_rigid]
     mats = section_matrices(case, [x_section], "new", modes=rigid_modes)
-    xi = rao(rigid, omega, heading_deg, {k: v for k, v in extra.items() if k in RIGID_DOF_NAMES})
+    xi = rao(rigid, omega, heading_deg, {k: v for k, v in extra.items() if k in RIGID_DOF_NAMES},
+             {k: v for k, v in keeping.items() if k in RIGID_DOF_NAMES})
     out["rigid"] = sectional_loads(rigid, omega, heading_deg, xi, [x_section], mats).total[:, 0, q]
     for formulation in ("old", "new"):
         flex = formulation_database(db, formulation)
-        xi = rao(flex, omega, heading_deg, extra)
+        xi = rao(flex, omega, heading_deg, extra, keeping)
         out[f"elastic {formulation}"] = sectional_loads(flex, omega, heading_deg, xi, [x_section]).total[:, 0, q]
     return out
 
 
 def horizontal_bending_figure(db: HydroDatabase, omega: np.ndarray, headings_deg: Sequence[float] | None,
-                              output: str | Path, extra_damping: Mapping[str, float] | None = None) -> None:
+                              output: str | Path, extra_damping: Mapping[str, float] | None = None,
+                              station_keeping: Mapping[str, float] | None = None) -> None:
     """
     Write the Figure 2-like plot (|M_z| at midship per metre of wave amplitude) to ``output``.
 
     The curves are drawn at the database's frequencies within the range of ``omega``:
     between them the linear interpolation of the complex wave loads, whose phase turns
-    quickly along a 100 m hull in short waves, would draw false dips.
+    quickly along a 100 m hull in short waves, would draw false dips.  ``extra_damping``
+    and ``station_keeping``: as in :func:`midship_load_variants`.
     """
     import matplotlib
     matplotlib.use("Agg")
@@ -78,7 +87,7 @@ def horizontal_bending_figure(db: HydroDatabase, omega: np.ndarray, headings_deg
               "elastic new": dict(color="C0", lw=2.0)}
     for ax, heading in zip(axes[0], headings):
         for label, values in midship_load_variants(db, omega, heading, "horizontal_bending_moment",
-                                                   extra_damping).items():
+                                                   extra_damping, station_keeping=station_keeping).items():
             ax.plot(omega, np.abs(values) / 1e6, label=label, marker="o", ms=2.5, **styles[label])
         ax.set_xlabel("wave frequency ω [rad/s]")
         ax.set_ylabel("|M_z| at midship [MN m/m]")

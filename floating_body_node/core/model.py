@@ -1,9 +1,11 @@
 """
 The continuous linear model of the vessel: the Cummins equation in state-space form.
 
-``(M + A_inf) q'' + mu + B_extra q' + C q = F_exc(t)``, with the radiation
-memory ``mu`` given by the fitted state-space of :mod:`.radiation`
-(``x_r' = Ar x_r + Br q'``, ``mu = Cr x_r``).  State ``x = [q, q', x_r]``
+``(M + A_inf) q'' + mu + B_extra q' + (C + K_sk) q = F_exc(t)``, with the
+radiation memory ``mu`` given by the fitted state-space of :mod:`.radiation`
+(``x_r' = Ar x_r + Br q'``, ``mu = Cr x_r``), ``B_extra`` the diagonal extra
+damping and ``K_sk`` the diagonal station-keeping stiffness (moorings or DP;
+zero: surge, sway and yaw have no restoring).  State ``x = [q, q', x_r]``
 (``2 N + n_r``), input ``u = F_exc`` (``N`` generalized forces), outputs
 ``y = c x + d u + y0`` named by :attr:`ContinuousModel.output_names`.  With
 sectional loads (:mod:`.sectional_model`) the state ends with their memory
@@ -203,7 +205,8 @@ class ContinuousModel:
 
 def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarray,
                            mass: np.ndarray | None = None, stiffness: np.ndarray | None = None,
-                           crane: Crane | None = None, sections=None) -> ContinuousModel:
+                           crane: Crane | None = None, sections=None,
+                           station_keeping: np.ndarray | None = None) -> ContinuousModel:
     """
     Assemble the continuous model from the database, the radiation fit and the tuning.
 
@@ -224,11 +227,18 @@ def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarr
         A :class:`.sectional_model.SectionalOutputs` whose loads to add as outputs (None: none).
         Its memory states follow the radiation states, and its wave pressures ``F^s``
         are extra inputs after the ``N`` generalized forces.
+    station_keeping
+        Station-keeping stiffness per mode (N,) [N/m or N m/rad], added to the
+        diagonal of ``C`` (None: none).  The sectional loads leave its forces out
+        (where the lines or thrusters act is not modelled); they enter only
+        through the motions.
 
     """
     n = db.n_dof
     mass = db.mass if mass is None else mass
     stiffness = db.stiffness if stiffness is None else stiffness
+    if station_keeping is not None:
+        stiffness = stiffness + np.diag(np.asarray(station_keeping, dtype=float))
     # the A_inf that goes with the fitted kernel (fitted with it, Kramers-Kronig consistent with
     # A(omega), B(omega)), else the database's
     added_mass_inf = getattr(radiation, "added_mass_inf", None)

@@ -27,7 +27,7 @@ from scipy.linalg import expm
 from .database import HydroDatabase
 from .errors import FloatingBodyError
 from .excitation import ExcitationFilter, excitation_filter
-from .frequency_domain import extra_damping_vector
+from .frequency_domain import extra_damping_vector, station_keeping_vector
 from .model import ContinuousModel, Crane, build_continuous_model, crane_matrices, crane_of
 
 __all__ = ["DiscreteSystem", "discretize", "Simulator", "steady_sea_run"]
@@ -142,6 +142,10 @@ class Simulator:
         Wave heading [deg], :mod:`.conventions`.
     extra_damping
         Linear damping per mode, mapping or sequence [N s/m, N m s/rad].
+    station_keeping
+        Station-keeping stiffness per mode (moorings or dynamic positioning),
+        mapping or sequence [N/m, N m/rad], added to the diagonal of the
+        restoring; None or zero: the mode is free (:attr:`station_keeping`).
     crane
         Payload mass, wire length and crane tip (default: the database's).
     sections
@@ -154,13 +158,15 @@ class Simulator:
 
     def __init__(self, db: HydroDatabase, radiation, *, dt: float = 0.05, heading_deg: float = 90.0,
                  extra_damping=None, crane: Crane | None = None, sections=None,
-                 sensor_xy_m: tuple[float, float] = (0.0, 0.0)) -> None:
+                 sensor_xy_m: tuple[float, float] = (0.0, 0.0), station_keeping=None) -> None:
         self.db = db
         self.radiation = radiation
         self.dt = float(dt)
         self.heading_deg = float(heading_deg)
         self.sensor_xy_m = (float(sensor_xy_m[0]), float(sensor_xy_m[1]))
         self.extra_damping = extra_damping_vector(db, extra_damping)
+        #: station-keeping stiffness per mode (N,) [N/m or N m/rad]
+        self.station_keeping = station_keeping_vector(db, station_keeping)
         self.crane = crane_of(db) if crane is None else crane
         self._mass, self._stiffness = (db.mass, db.stiffness) if crane is None else crane_matrices(db, crane)
         self.sections = sections
@@ -174,7 +180,8 @@ class Simulator:
     def _build(self) -> None:
         t0 = time.perf_counter()
         self.model = build_continuous_model(self.db, self.radiation, self.extra_damping, self._mass,
-                                            self._stiffness, self.crane, self.sections)
+                                            self._stiffness, self.crane, self.sections,
+                                            station_keeping=self.station_keeping)
         self.system = discretize(self.model, self.dt)
         self._fused = self.system.fused
         self._nx = self.model.n_states
@@ -195,6 +202,11 @@ class Simulator:
     def set_extra_damping(self, extra_damping) -> None:
         """Set a new per-mode linear damping; the motion state is kept."""
         self.extra_damping = extra_damping_vector(self.db, extra_damping)
+        self._rebuild_keeping_state()
+
+    def set_station_keeping(self, station_keeping) -> None:
+        """Set a new per-mode station-keeping stiffness [N/m, N m/rad]; the motion state is kept."""
+        self.station_keeping = station_keeping_vector(self.db, station_keeping)
         self._rebuild_keeping_state()
 
     def set_crane(self, crane: Crane) -> None:
@@ -309,10 +321,11 @@ class Simulator:
         modal coordinates (:func:`_modal_scan`), once per real eigenvalue or
         complex-conjugate pair (the pair's partner is its conjugate, so the
         real coordinates ``2 Re``, ``-2 Im`` of one of them carry both).  The
-        positions of modes without restoring (surge, sway, yaw of a free vessel)
-        feed back into nothing: they are pure integrators, whose Jordan blocks
-        would make a modal basis singular, so they are summed (``cumsum``) from
-        block to block.  Only the force columns that are not all zero enter
+        positions of modes without restoring (surge, sway, yaw of a free vessel,
+        those of them without station keeping) feed back into nothing: they are
+        pure integrators, whose Jordan blocks would make a modal basis singular,
+        so they are summed (``cumsum``) from block to block; with station
+        keeping a position feeds back and joins the modal basis.  Only the force columns that are not all zero enter
         (a beam sea excites three of the eight); ``chunk`` steps are done at a
         time so that the memory stays bounded.
 

@@ -19,8 +19,9 @@ The integration runs over the database's frequency band on a grid of
 ``omega_step`` (the spectrum beyond the band, under 1 % of its variance for
 Tp >= 6 s with the crane barge's 3 rad/s, is left out, as the RAOs are not
 known there).  The damping is the database's radiation damping plus the
-node's ``extra_damping``; the package has no station-keeping model, so surge,
-sway and yaw are free (no restoring), as in the node.
+node's ``extra_damping``, and the restoring the database's plus the node's
+``station_keeping_stiffness`` (moorings or DP as a linear spring per mode), as
+in the node; without station keeping surge, sway and yaw are free (no restoring).
 """
 
 from __future__ import annotations
@@ -84,8 +85,8 @@ def most_probable_maximum(std: np.ndarray, tz_s: np.ndarray, duration_s: float =
 
 
 def response_statistics(db: HydroDatabase, crane: Crane | None, heading_deg: float, hs_m: float, tp_s: float,
-                        extra_damping=None, omega: np.ndarray | None = None, gamma: float = GAMMA
-                        ) -> ResponseStatistics:
+                        extra_damping=None, omega: np.ndarray | None = None, gamma: float = GAMMA,
+                        station_keeping=None) -> ResponseStatistics:
     """
     Compute the standard deviations and 3-hour MPMs of every mode and payload output in a JONSWAP sea.
 
@@ -105,11 +106,14 @@ def response_statistics(db: HydroDatabase, crane: Crane | None, heading_deg: flo
         Integration frequencies [rad/s], increasing; default :func:`frequency_grid`.
     gamma
         JONSWAP peak enhancement [-].
+    station_keeping
+        Station-keeping stiffness per mode (the node parameter ``station_keeping_stiffness``)
+        [N/m, N m/rad], or None.
 
     """
     omega = frequency_grid(db) if omega is None else np.asarray(omega, dtype=float)
     vessel = crane_database(db, crane)
-    xi = rao(vessel, omega, heading_deg, extra_damping)                       # (n_omega, N)
+    xi = rao(vessel, omega, heading_deg, extra_damping, station_keeping)      # (n_omega, N)
     load_names, loads = load_raos(vessel, xi, omega, crane)
     names = tuple(vessel.dof_names) + tuple(load_names)
     transfer = np.hstack([xi, loads])

@@ -125,7 +125,8 @@ def _evaluate(case: Case, study: Study, model: Model) -> dict[str, Any]:
     crane = Crane(params["payload_mass"], params["wire_length"],
                   tuple(base.crane_tip if params["crane_tip"] is None else params["crane_tip"]))
     fd = response_statistics(db, crane, case.heading_deg, case.hs_m, case.tp_s, params["extra_damping"],
-                             frequency_grid(db, study.omega_step), study.gamma)
+                             frequency_grid(db, study.omega_step), study.gamma,
+                             station_keeping=params.get("station_keeping_stiffness"))
     out: dict[str, Any] = fd.as_dict()
     records = []
     band = (max(RECORD_OMEGA_MIN, float(db.omega[0])), float(db.omega[-1]))
