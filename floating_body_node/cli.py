@@ -33,23 +33,38 @@ def _key_values(items: Sequence[str], what: str) -> dict[str, float]:
     return out
 
 
-def _params_damping(path: str, dof_names: Sequence[str]) -> dict[str, float]:
-    """Read the ``extra_damping`` list of a node parameter file, as {mode: value}."""
+def _params_tuning(path: str, dof_names: Sequence[str]) -> tuple[dict[str, float], dict[str, float]]:
+    """
+    Read ``extra_damping`` and ``station_keeping_stiffness`` of a node parameter file, each as {mode: value}.
+
+    Both are lists of one number per mode in the database's order; zeros are
+    left out.  ``extra_damping`` must be there; without
+    ``station_keeping_stiffness`` (or with it null) there is no station keeping.
+    """
     import yaml
 
     try:
         data = yaml.safe_load(Path(path).read_text())
         params = data["floating_body"]["ros__parameters"]
-        values = [float(v) for v in params["extra_damping"]]
+        damping = [float(v) for v in params["extra_damping"]]
     except OSError as exc:
         raise FloatingBodyError(f"cannot read parameter file {path}: {exc.strerror}") from None
     except (yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
         raise FloatingBodyError(f"{path}: expected floating_body: ros__parameters: extra_damping: [one number per "
                                 f"mode] ({type(exc).__name__}: {exc})") from None
-    if len(values) != len(dof_names):
-        raise FloatingBodyError(f"{path}: extra_damping has {len(values)} values, the database has "
-                                f"{len(dof_names)} modes ({', '.join(dof_names)})")
-    return {name: v for name, v in zip(dof_names, values) if v}
+    keeping = params.get("station_keeping_stiffness")
+    try:
+        keeping = None if keeping is None else [float(v) for v in keeping]
+    except (TypeError, ValueError) as exc:
+        raise FloatingBodyError(f"{path}: station_keeping_stiffness must be a list of one number per mode "
+                                f"[N/m, N m/rad] ({type(exc).__name__}: {exc})") from None
+    out = []
+    for name, values in (("extra_damping", damping), ("station_keeping_stiffness", keeping)):
+        if values is not None and len(values) != len(dof_names):
+            raise FloatingBodyError(f"{path}: {name} has {len(values)} values, the database has "
+                                    f"{len(dof_names)} modes ({', '.join(dof_names)}): give one per mode")
+        out.append({mode: v for mode, v in zip(dof_names, values or []) if v})
+    return out[0], out[1]
 
 
 def _cmd_precompute(args: argparse.Namespace) -> int:
@@ -86,10 +101,11 @@ def _cmd_rao(args: argparse.Namespace) -> int:
     if args.omega_step <= 0 or args.omega_max < args.omega_min:
         raise FloatingBodyError("--omega-step must be > 0 and --omega-max >= --omega-min")
     omega = np.arange(args.omega_min, args.omega_max + 0.5 * args.omega_step, args.omega_step)
-    extra = _params_damping(args.params, db.dof_names) if args.params else {}
+    extra, keeping = _params_tuning(args.params, db.dof_names) if args.params else ({}, {})
     extra.update(_key_values(args.extra_damping, "--extra-damping"))
+    keeping.update(_key_values(args.station_keeping, "--station-keeping"))
     table = rao_table(db, omega, args.heading, extra, fixed_payload=args.fixed_payload,
-                      x_sections=comma_floats(args.sections, "--sections"))
+                      x_sections=comma_floats(args.sections, "--sections"), station_keeping=keeping)
     if args.csv:
         write_rao_csv(table, args.csv)
         print(f"wrote {args.csv}")
@@ -97,12 +113,12 @@ def _cmd_rao(args: argparse.Namespace) -> int:
         write_rao_csv(table, sys.stdout)
     if args.plot:
         from .analysis.rao_plot import pendulum_rao_figure
-        pendulum_rao_figure(db, omega, args.heading, extra, args.plot)
+        pendulum_rao_figure(db, omega, args.heading, extra, args.plot, station_keeping=keeping)
         print(f"wrote {args.plot}")
     if args.plot_bending:
         from .analysis.sectional_plot import horizontal_bending_figure
         headings = comma_floats(args.plot_headings, "--plot-headings")
-        horizontal_bending_figure(db, omega, headings, args.plot_bending, extra)
+        horizontal_bending_figure(db, omega, headings, args.plot_bending, extra, station_keeping=keeping)
         print(f"wrote {args.plot_bending}")
     return 0
 
@@ -144,6 +160,53 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _truth_given(args: argparse.Namespace) -> bool:
+    names = ("truth_roll_damping", "truth_gm", "truth_wave_loads", "truth_measure", "truth_rate", "truth_noise")
+    return any(getattr(args, name) is not None for name in names)
+
+
+def _truth_settings(args: argparse.Namespace) -> dict[str, str]:
+    if not _truth_given(args):
+        return {}
+    return {"truth_roll_damping_factor": repr(args.truth_roll_damping or 1.0),
+            "truth_gm_factor": repr(args.truth_gm or 1.0),
+            "truth_wave_load_factor": repr(args.truth_wave_loads or 1.0)}
+
+
+def _truth_motions(args: argparse.Namespace, record, wv):
+    """Return the ``--truth-*`` measured motions of a real vessel that differs from the model (None: not asked)."""
+    if not _truth_given(args):
+        return None
+    from .core.model_error import ModelError
+    from .node.parameters import load_parameter_file
+
+    params = load_parameter_file(args.truth_params or _bundled_params())
+    error = ModelError(args.truth_roll_damping or 1.0, args.truth_gm or 1.0, args.truth_wave_loads or 1.0)
+    channels = wv.TRUTH_MEASURED
+    if args.truth_measure is not None:
+        channels = tuple(c.strip() for c in args.truth_measure.split(",") if c.strip())
+    try:
+        error.check()
+    except FloatingBodyError as exc:
+        raise FloatingBodyError(f"--truth-*: {exc}") from None
+    rate = 10.0 if args.truth_rate is None else args.truth_rate
+    if not rate > 0:
+        raise FloatingBodyError(f"--truth-rate must be positive [Hz], found {rate}")
+    return wv.truth_motions(record, params, error, channels=channels, rate_hz=rate,
+                            noise_factor=1.0 if args.truth_noise is None else args.truth_noise, seed=args.seed)
+
+
+def _bundled_params() -> str:
+    from pathlib import Path as _Path
+
+    here = _Path(__file__).resolve().parent
+    for candidate in (here.parent / "config" / "params.yaml", here.parents[3] / "share" / "floating_body_node"
+                      / "config" / "params.yaml"):
+        if candidate.exists():
+            return str(candidate)
+    raise FloatingBodyError("--truth-*: give the model's parameter file with --truth-params")
+
+
 def _cmd_waves(args: argparse.Namespace) -> int:
     from .tools import waves as wv
 
@@ -179,8 +242,9 @@ def _cmd_waves(args: argparse.Namespace) -> int:
     if args.ramp:
         record = wv.ramp_in(record, args.ramp)
     start_ns = wv.parse_start_time(args.start_time)
+    motions = _truth_motions(args, record, wv)
     n = wv.write_wave_bag(args.output, record, heading_deg=args.heading, start_ns=start_ns, frame_id=args.frame,
-                          extra_settings={"start_time": args.start_time})
+                          extra_settings={"start_time": args.start_time, **_truth_settings(args)}, motions=motions)
     span = (record.stamps_ns[-1] if len(record.stamps_ns) else 0) * 1e-9
     print(f"wrote {args.output}: {n} samples of {wv.TOPIC} over {span:.1f} s ({kind}, heading {args.heading:g} deg)")
     return 0
@@ -256,9 +320,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "elastic new (a database with flexible modes)")
     p.add_argument("--plot-headings", default="120,150", metavar="DEG,...",
                    help="headings of --plot-bending [deg] (default 120,150)")
-    p.add_argument("--params", help="take the extra damping of a node parameter file (config/params.yaml)")
+    p.add_argument("--params", help="take the extra damping and the station-keeping stiffness of a node "
+                   "parameter file (config/params.yaml)")
     p.add_argument("--extra-damping", action="append", default=[], metavar="MODE=VALUE[,...]",
                    help="linear damping per mode [N s/m or N m s/rad], e.g. roll=1e8 (after --params)")
+    p.add_argument("--station-keeping", action="append", default=[], metavar="MODE=VALUE[,...]",
+                   help="station-keeping stiffness per mode [N/m or N m/rad], e.g. sway=7.56e4 (after --params; "
+                        "0: free)")
     p.set_defaults(func=_cmd_rao)
 
     p = sub.add_parser("replay", help="run the node's code path over a wave bag, write the bag it publishes")
@@ -308,6 +376,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--depth", type=float, default=float("inf"),
                    help="water depth [m] for the dispersion to the probes (default inf: deep water, as the "
                         "bundled database)")
+    truth = p.add_argument_group(
+        "measured motions of a real vessel that differs from the model (any of these writes /measured_motions "
+        "and the noise-free /truth_motions)")
+    truth.add_argument("--truth-roll-damping", type=float, metavar="F",
+                       help="its roll damping (radiation + extra, at the roll natural frequency) is F times the "
+                            "model's (default 1)")
+    truth.add_argument("--truth-gm", type=float, metavar="F", help="its metacentric height is F times the model's")
+    truth.add_argument("--truth-wave-loads", type=float, metavar="F", help="its wave loads are F times the model's")
+    truth.add_argument("--truth-measure", metavar="NAMES",
+                       help="comma-separated outputs measured (default heave,roll,pitch,wire_angle_x,wire_angle_y)")
+    truth.add_argument("--truth-rate", type=float, metavar="HZ", help="measurement rate [Hz] (default 10)")
+    truth.add_argument("--truth-noise", type=float, metavar="F",
+                       help="noise of F times the node's defaults for those channels (default 1; 0: none)")
+    truth.add_argument("--truth-params", metavar="FILE",
+                       help="the model's parameter file (database, damping, station keeping, noise; default the "
+                            "bundled config/params.yaml)")
     p.set_defaults(func=_cmd_waves)
 
     p = sub.add_parser("play", help="publish a bag's messages with their recorded timing (and /clock)",

@@ -34,6 +34,7 @@ from scipy.special import ndtr
 from .errors import FloatingBodyError
 from .forecast import ArFit, ArForecaster, DirectForecaster
 from .model import payload_maps
+from .motion_filter import MotionCorrection
 from .simulator import Simulator
 
 __all__ = ["Predictor", "Prediction", "PredictionInput", "StatePoint", "ArProducts", "LiftThresholds",
@@ -120,6 +121,7 @@ class StatePoint:
     xi: np.ndarray
     ar: ArProducts | None
     refits: int = 0              # AR refits so far
+    motion: MotionCorrection | None = None   # the measured motions' correction then (:mod:`.motion_filter`)
 
 
 @dataclass(frozen=True)
@@ -143,9 +145,11 @@ class PredictionInput:
     refits: int = 0
     products: ArProducts | None = field(default=None, compare=False, repr=False)
     aux_window: np.ndarray | None = None    # (n_sensors, n_window) the other sensors' at the same steps [m]
+    motion: MotionCorrection | None = None  # the measured motions' correction (:mod:`.motion_filter`)
 
     def __reduce__(self):
-        return PredictionInput, (self.count, self.xi, self.window, self.fit, self.refits, None, self.aux_window)
+        return PredictionInput, (self.count, self.xi, self.window, self.fit, self.refits, None, self.aux_window,
+                                 self.motion)
 
 
 class _History:
@@ -451,6 +455,9 @@ class Predictor:
         self._phi_lead_t = np.linalg.matrix_power(sysd.phi, self.n_lead).T.copy()
         self._lead_map_t = lead_map.reshape(nx, -1).T.copy()
         self._free_points_t = free_points.reshape(-1, nx).T.copy()    # from the state at now
+        self._free_points = free_points                               # (n_points, n_b, nx)
+        self._w_out = w_out                                           # (ny, n_b)
+        self._force_noise_table: np.ndarray | None = None             # _motion_variance's
         # FFT lengths: a circular convolution equals the linear one on the samples kept
         n_ahead = m - self.n_lead                                     # steps now .. now + horizon
         self._n_fft_u = next_fast_len(self.n_taps + m - 1, real=True)    # eta_ext (n_taps + m - 1) * taps
@@ -578,7 +585,7 @@ class Predictor:
             fit = dataclasses.replace(fit, fallback=None)     # the point's choice is made: not needed there
         aux = np.array([h.last(n_window) for h in self._aux]) if self._aux else None
         return PredictionInput(point.count, point.xi.copy(), self.history.last(n_window).copy(),
-                               fit, point.refits, point.ar, aux)
+                               fit, point.refits, point.ar, aux, point.motion)
 
     def standing_at(self, state: PredictionInput) -> "Predictor":
         """
@@ -598,7 +605,7 @@ class Predictor:
         if products is None and state.fit is not None:
             products = self._products_of(state.fit)
         snap._ar = products
-        snap._point = StatePoint(state.count, state.xi, products, state.refits)
+        snap._point = StatePoint(state.count, state.xi, products, state.refits, state.motion)
         snap.sim = copy.copy(self.sim)
         snap._job = None
         return snap
@@ -955,9 +962,19 @@ class Predictor:
             mean += self._futures([point], self.n_lead, [forecast])[0] @ self._g_now_future.T
         elif ar is not None:
             mean += self._states([point.count], ar.fit)[0] @ ar.g_ar.T + ar.g_mean * ar.fit.mean
+        if point.motion is not None:
+            mean += self.sim.system.c @ point.motion.delta
         if not with_std:
             return mean, None
-        return mean, self._std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast))[0]
+        std = self._std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast))[0]
+        if point.motion is not None:
+            c = self.sim.system.c
+            std = np.sqrt(std ** 2 + np.sum((c @ point.motion.cov) * c, axis=1))
+        return mean, std
+
+    def correct(self, motion: MotionCorrection | None) -> None:
+        """Set the measured motions' correction of the latest step (:mod:`.motion_filter`); None: none."""
+        self._point = dataclasses.replace(self._point, motion=motion)
 
     def nowcasts(self, points: list[StatePoint], forecasts=None, with_std: bool = False):
         """Return the outputs at each point's sample time: mean (len(points), ny), and std (or None)."""
@@ -975,11 +992,17 @@ class Predictor:
         if other:
             future = self._futures([points[i] for i in other], self.n_lead, [forecasts[i] for i in other])
             mean[other] += future @ self._g_now_future.T
+        corrected = [i for i, p in enumerate(points) if p.motion is not None]
+        if corrected:
+            mean[corrected] += np.array([points[i].motion.delta for i in corrected]) @ self.sim.system.c.T
         if not with_std:
             return mean, None
         std = np.array([self._std(p.ar, np.array([self.n_lead]),
                                   0 if forecasts is None or forecasts[i] is None else len(forecasts[i]))[0]
                         for i, p in enumerate(points)]).reshape(len(points), -1)
+        c = self.sim.system.c
+        for i in corrected:
+            std[i] = np.sqrt(std[i] ** 2 + np.sum((c @ points[i].motion.cov) * c, axis=1))
         return mean, std
 
     def _std(self, ar: ArProducts | None, m: np.ndarray, n_forecast: int) -> np.ndarray:
@@ -1032,18 +1055,27 @@ class Predictor:
         lift = self.lift is not None and self._lift_rows is not None
         lift_map = self._lift_map() if lift and n_p >= LIFT_MAP_MIN_BATCH else None
         u_spec = None
+        corrected = [i for i, p in enumerate(points) if p.motion is not None]
         if lift_map is not None:
             response = eta_ext @ lift_map[0] + xi @ lift_map[1]
             nx = xi.shape[1]
             xi_now, lift_mean = response[:, :nx], response[:, nx:].reshape(n_p, len(pts), -1)
+            if corrected:
+                # the correction of the state now moves the lift rows by its free response
+                delta = np.array([points[i].motion.delta for i in corrected])
+                xi_now[corrected] += delta
+                lift_mean[corrected] += (delta @ self._free_lift_t).reshape(len(corrected), len(pts), -1)
         else:
             xi_now, u_spec = self._state_now(eta_ext, xi)
+            if corrected:
+                xi_now[corrected] += np.array([points[i].motion.delta for i in corrected])
             lift_mean = self._lift_forced(xi_now, u_spec) if lift else None
         n_forecast = [0 if forecasts is None or forecasts[i] is None else len(forecasts[i]) for i in range(n_p)]
+        stds = [self._band_points(p, n_forecast[i]) for i, p in enumerate(points)]
         windows = [None] * n_p
         if lift:
             rows = self._lift_rows
-            lift_std = np.array([self._std_points(p.ar, n_forecast[i])[:, rows] for i, p in enumerate(points)])
+            lift_std = np.array([std[:, rows] for std in stds])
             windows = self._lift_windows(offsets, lift_mean + y0[rows], lift_std)
         out = [Prediction(offsets, None, None, self.sim.output_names, windows[i]) for i in range(n_p)]
         n2 = self._n_fft_h
@@ -1054,10 +1086,50 @@ class Predictor:
             spec = u_spec[i] if u_spec is not None else self._state_now(eta_ext[i:i + 1], xi[i:i + 1])[1][0]
             y_forced = np.fft.irfft(_apply(self._h_spec_ahead, spec), n2, axis=0)[pts - n_lead]
             base = (self._free_points_t.T @ xi_now[i]).reshape(len(pts), -1) + y_forced
-            out[i] = Prediction(offsets, base @ self._w_out_t + y0,
-                                self._std_points(points[i].ar, n_forecast[i]).copy(), self.sim.output_names,
+            out[i] = Prediction(offsets, base @ self._w_out_t + y0, stds[i].copy(), self.sim.output_names,
                                 windows[i])
         return out
+
+    def _band_points(self, point: StatePoint, n_forecast: int) -> np.ndarray:
+        """Return the std at the published points: the forecast's, with the motion filter's where it corrects."""
+        std = self._std_points(point.ar, n_forecast)
+        if point.motion is None:
+            return std
+        return np.sqrt(std ** 2 + self._motion_variance(point.motion))
+
+    def _motion_variance(self, motion: MotionCorrection) -> np.ndarray:
+        """
+        Variance (n_points, ny) the motion filter adds at the published points.
+
+        The covariance of the state now carried by the free response, ``c phi^o P phi^o' c'``, and the
+        model's force error from now to each point, ``sum_m s_m sum_{l < o} (c phi^l gamma_m)^2``
+        (:mod:`.motion_filter`).
+        """
+        fp = self._free_points                                       # (n_pts, n_b, nx)
+        cov = (fp @ motion.cov) @ fp.transpose(0, 2, 1)              # (n_pts, n_b, n_b)
+        w = self._w_out.T                                            # (n_b, ny)
+        var = np.einsum("pbc,bk,ck->pk", cov, w, w)
+        return np.maximum(var, 0.0) + self._force_noise() @ motion.force_var
+
+    def _force_noise(self) -> np.ndarray:
+        """``sum_{l < o} (c phi^l gamma_m)^2`` at each published point's offset ``o`` (n_points, ny, N), once."""
+        table = self._force_noise_table
+        if table is None:
+            sysd = self.sim.system
+            n = self.sim.db.n_dof
+            offsets = self._points - self.n_lead
+            cols = sysd.gamma[:, :n].copy()                              # phi^l gamma
+            acc = np.zeros((len(sysd.y0), n))
+            table = np.empty((len(offsets), len(sysd.y0), n))
+            k = 0
+            for o in range(int(offsets.max()) + 1):
+                while k < len(offsets) and offsets[k] == o:
+                    table[k] = acc
+                    k += 1
+                acc = acc + (sysd.c @ cols) ** 2
+                cols = sysd.phi @ cols
+            self._force_noise_table = table
+        return table
 
     def _state_now(self, eta_ext: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """

@@ -72,6 +72,12 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("extra_damping", None, "linear damping added per mode, in the database's mode order "
                   "[N s/m for translations, N m s/rad for rotations]; one value per mode; not set: none",
                   0.0, None, kind_if_unset="float_list"),
+    ParameterSpec("station_keeping_stiffness", None, "station keeping (moorings or dynamic positioning) as a "
+                  "linear spring per mode, added to the restoring, in the database's mode order [N/m for "
+                  "translations, N m/rad for rotations]; one value per mode, 0: the mode is free (surge, sway and "
+                  "yaw have no other restoring and drift); give those modes damping in extra_damping too (there is "
+                  "next to no radiation damping at such slow periods); not set: none", 0.0, None,
+                  kind_if_unset="float_list"),
     ParameterSpec("payload_mass", None, "crane payload mass [kg]; not set: the database's", 1.0, None,
                   kind_if_unset="float"),
     ParameterSpec("wire_length", None, "crane wire length from the tip to the payload [m]; not set: the "
@@ -121,6 +127,27 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("wave_sensor_position_tolerance", 2.0, "a wave sensor that moves farther than this from "
                   "where it was [m] starts anew there (a drifting buoy); the reference re-initialises the "
                   "simulator", 0.01, 1000.0, read_only=True),
+    ParameterSpec("imu_position", [0.0, 0.0, 0.0], "where the IMU (motion reference unit) of topic imu sits, "
+                  "body frame [m]; its axes are the body's", None, None, read_only=True, length=3),
+    ParameterSpec("imu_orientation_noise", 3.5e-4, "std of the IMU's roll and pitch when its message gives "
+                  "no covariance [rad] (a survey-grade MRU: 0.02 deg)", 1e-7, 1.0),
+    ParameterSpec("imu_angular_velocity_noise", 1.0e-3, "std of the IMU's angular velocity when its message "
+                  "gives no covariance [rad/s]", 1e-7, 10.0),
+    ParameterSpec("imu_linear_acceleration_noise", 0.01, "std of the IMU's linear acceleration when its "
+                  "message gives no covariance [m/s^2]", 1e-6, 100.0),
+    ParameterSpec("motion_translation_noise", 0.05, "std of a measured_motions position in metres (heave, "
+                  "payload_z, ...) [m]; velocities: the same per second", 1e-6, 100.0),
+    ParameterSpec("motion_rotation_noise", 3.5e-4, "std of a measured_motions angle of the vessel (roll, "
+                  "pitch, yaw) [rad]; angular velocities: the same per second", 1e-8, 1.0),
+    ParameterSpec("wire_angle_noise", 1.7e-3, "std of a measured wire or pendulum angle (wire_angle_x, "
+                  "pendulum_gamma, ...) [rad] (a crane's wire-angle sensor: 0.1 deg)", 1e-8, 1.0),
+    ParameterSpec("motion_force_noise", 2.0e4, "std of a measured force (wire_tension, tip_force_*, loads) [N]",
+                  1e-3, 1e9),
+    ParameterSpec("motion_innovation_limit", 5.0, "a measured motion farther than this many standard "
+                  "deviations from the filter's prediction of it is refused as an outlier", 1.0, 100.0),
+    ParameterSpec("motion_sensor_timeout", 1.0, "a motion input (measured_motions, imu) silent this long "
+                  "[s of input time] is reported silent on /diagnostics; the node goes on without it", 0.05,
+                  600.0),
     ParameterSpec("earth_frame", "world", "earth-fixed frame of the pose and the payload position",
                   read_only=True),
     ParameterSpec("body_frame", "vessel", "body frame of the vessel (the motions)", read_only=True),

@@ -36,6 +36,7 @@ The topics a vessel has are :attr:`VesselPipeline.output_topics`.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
@@ -44,6 +45,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterator
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..core.database import HydroDatabase, load_database
 from ..bag.errors import StampError
@@ -51,6 +53,7 @@ from ..core.elevation_stream import ElevationStream, StreamUpdate
 from ..core.errors import FloatingBodyError
 from ..core.input_checks import Rejection, StampRules, valid_stamp
 from ..core.model import Crane, case_from_database, crane_matrices, crane_of
+from ..core.motion_filter import MotionMeasurement
 from ..core.predictor import LiftThresholds, PredictionInput, Predictor, lift_probability
 from ..core.radiation.cache import fitted_radiation
 from ..core.scene import PayloadPath, scene_geometry, scene_markers
@@ -58,11 +61,13 @@ from ..core.sectional_model import sectional_outputs
 from ..core.simulator import Simulator
 from ..core.wave_sensors import SensorPosition, WaveSensorSet
 from . import conversions as cv
+from .motion_inputs import MOTION_TOPICS, MotionInputs
 from .parameters import SPEC_BY_NAME, ParameterError, check_value
 
 INPUT_TOPICS = {
     "wave_elevation": "geometry_msgs/msg/PointStamped",
     "wave_forecast": "trajectory_msgs/msg/JointTrajectory",
+    **MOTION_TOPICS,
 }
 #: Run-time parameter changes, recorded by the node (the standard topic and type) so that a replay
 #: of its bag applies them where they happened: :func:`parameter_changes`.
@@ -103,6 +108,8 @@ class SampleOutput:
 
     messages: list[Outgoing]
     statuses: list[tuple[str, int, str, dict]] | None = None
+    now: np.ndarray | None = None          # the outputs at the sample's grid time (a sample that closes one)
+    prediction: Any = None                 # the prediction made there (:class:`..core.predictor.Prediction`)
 
 
 @dataclass(frozen=True)
@@ -135,6 +142,13 @@ class _Between:
     """An accepted sample of a block that closes no grid point (its stamp falls before the next one)."""
 
     sample_ns: int
+
+
+@dataclass
+class _Measured:
+    """A measured motion of a block, where it came among the samples."""
+
+    measurement: MotionMeasurement
 
 
 def _restarts(update: StreamUpdate) -> bool:
@@ -261,12 +275,13 @@ class VesselPipeline:
         self.case = case_from_database(self.db)
         crane = self._crane_from(self.params)
         extra = self._extra_damping_from(self.params)
+        keeping = self._per_mode(self.params, "station_keeping_stiffness")
         try:
             self.sections = sectional_outputs(self.db, params.get("sections"))
         except FloatingBodyError as exc:
             raise ParameterError(f"parameter 'sections': {exc}") from None
         self.sim = Simulator(self.db, self.radiation, dt=params["time_step"], heading_deg=params["heading_deg"],
-                             extra_damping=extra, crane=crane, sections=self.sections)
+                             extra_damping=extra, crane=crane, sections=self.sections, station_keeping=keeping)
         self.stream = self._sensor_stream(params["elevation_frame"])
         # the wave sensors: the reference drives the vessel (self.stream checks its samples), the others'
         # pasts feed the forecast
@@ -281,6 +296,9 @@ class VesselPipeline:
                                          gap_bridge_s=params["input_gap_bridge"],
                                          reacquire_samples=params["reacquire_samples"])
         self.predictor = self._new_predictor()
+        self.motions = MotionInputs(self.sim, self.case, self.params)
+        self._latest_step: tuple[int, int] | None = None     # (count, grid time [ns]) of the latest step
+        self._last_open: np.ndarray | None = None            # its open-loop outputs (before the motion filter)
         self.names = self.sim.output_names
         idx = {n: i for i, n in enumerate(self.names)}
         n = len(self.dof_names)
@@ -350,11 +368,15 @@ class VesselPipeline:
         return crane
 
     def _extra_damping_from(self, params: dict[str, Any]) -> np.ndarray:
-        values = params["extra_damping"]
+        return self._per_mode(params, "extra_damping")
+
+    def _per_mode(self, params: dict[str, Any], name: str) -> np.ndarray:
+        """Return a per-mode list parameter (``extra_damping``, ``station_keeping_stiffness``) as a vector."""
+        values = params[name]
         if values is None:
             return np.zeros(len(self.dof_names))
         if len(values) != len(self.dof_names):
-            raise ParameterError(f"parameter 'extra_damping' has {len(values)} values; the database has "
+            raise ParameterError(f"parameter {name!r} has {len(values)} values; the database has "
                                  f"{len(self.dof_names)} modes ({', '.join(self.dof_names)}): give one per mode")
         return np.asarray(values, dtype=float)
 
@@ -395,6 +417,7 @@ class VesselPipeline:
         except FloatingBodyError as exc:
             raise ParameterError(str(exc)) from None
         extra = self._extra_damping_from(new) if "extra_damping" in checked else None
+        keeping = self._per_mode(new, "station_keeping_stiffness") if "station_keeping_stiffness" in checked else None
         t0 = time.perf_counter()
         self.params = new
         self._next_nowcast = None
@@ -402,10 +425,14 @@ class VesselPipeline:
             self.sim.set_crane(crane)
         if extra is not None:
             self.sim.set_extra_damping(extra)
+        if keeping is not None:
+            self.sim.set_station_keeping(keeping)
         if "heading_deg" in checked:
             self.sim.set_heading(new["heading_deg"])
-        if crane is not None or extra is not None or "heading_deg" in checked:
+        if crane is not None or extra is not None or keeping is not None or "heading_deg" in checked:
             self.predictor.rebuild()
+            self.motions.rebuild()
+        self.motions.configure(new)
         if {"lift_max_wire_angle_deg", "lift_max_dynamic_tension", "lift_min_duration",
                 "lift_confidence"} & checked.keys():
             self.predictor.lift = self._lift()
@@ -414,7 +441,7 @@ class VesselPipeline:
         for stream in [self.stream] + [aux.stream for aux in self.sensors.aux.values()]:
             stream.configure(max_elevation_m=new["max_elevation"], **rules)
         self.forecast_rules.configure(**rules)
-        if crane is not None or extra is not None:
+        if crane is not None or extra is not None or keeping is not None:
             self.settling_time_s = self._settling_time()
         self.rebuild_timing.add(time.perf_counter() - t0)
         self.last_event = f"parameters set: {', '.join(sorted(checked))}"
@@ -573,7 +600,7 @@ class VesselPipeline:
         if (ahead is not None and ahead.predictor is pred and ahead.count == pred.history.count
                 and ahead.t_ns == t_now and len(update.elevations) == 1 and self._forecast is None):
             # made after the previous sample: the motions go out before the step is taken
-            now = ahead.a + ahead.b * update.elevations[0]
+            now = self._filtered(ahead.count + 1, t_now, ahead.a + ahead.b * update.elevations[0])
             summed = ahead.topics
             if summed is None:
                 out = self.now_messages(t_now, now, early, wanted, sample_ns)
@@ -597,6 +624,7 @@ class VesselPipeline:
         t0 = time.perf_counter()
         if now is None or later or (scene_due and scene_row is None):
             full, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
+            full = self._filtered(pred.history.count, t_now, full)
             if now is None:
                 now = full
                 out = self.now_messages(t_now, full, early, wanted, sample_ns)
@@ -633,7 +661,7 @@ class VesselPipeline:
         if self._forecast is None and t_last is not None:
             t_next = t_last + self.stream.dt_ns
             topics = outputs = None
-            if wanted is not None:
+            if wanted is not None and not self.motions.filter.active:     # the filter reads all outputs
                 topics = tuple(t for t in self.now_topics if wanted(t, t_next))
                 if self._scene_due_at(t_next) and wanted("scene", t_next):
                     topics += ("scene",)
@@ -690,6 +718,9 @@ class VesselPipeline:
         plan: list[_Planned | None] = []
         inputs: dict[int, tuple] = {}               # plan index -> the input's status after that sample
         for sample in samples:
+            if isinstance(sample, MotionMeasurement):
+                plan.append(_Measured(sample))
+                continue
             t_ns, z, frame, arrival_ns = sample[:4]
             position = (float(sample[4]), float(sample[5])) if len(sample) > 4 else (0.0, 0.0)
             route = self._route(frame, position, t_ns)
@@ -739,6 +770,7 @@ class VesselPipeline:
         plain = all(f is None for f in forecasts)
         now, _ = pred.nowcasts(points, None if plain else forecasts) if live else (None, None)
         due = [j for j, e in enumerate(live) if e.predict]
+        self._filter_block(plan, points, now, set(due))
         predictions = {}
         if due:
             flags = [True if trajectories is None else bool(trajectories(live[j].t_ns)) for j in due]
@@ -750,21 +782,88 @@ class VesselPipeline:
         j = 0
         for i, entry in enumerate(plan):
             out: list[Outgoing] = []
+            row = made = None
             if isinstance(entry, _Between):
                 out = self._between_messages(entry.sample_ns, None, keep)
-            elif entry is not None:
+            elif isinstance(entry, _Planned):
                 out = self._sample_messages(entry.t_ns, now[j], confirmed[entry.step], keep, entry.sample_ns)
                 self._last_now = (entry.t_ns, now[j])
                 if entry.scene and (keep is None or keep("scene", entry.t_ns)):
                     out.append(("scene", self.scene_cdr(entry.t_ns, now[j])))     # before this step's prediction
                 if j in predictions:
                     out += self._prediction_messages(predictions[j], entry.t_ns, points[j].ar is not None)
+                    made = predictions[j]
+                row = now[j]
                 latest = points[j]
                 j += 1
             statuses = None
             if i in inputs:
                 statuses = [inputs[i], self._simulator_status(False, latest)]
-            yield SampleOutput(out, statuses)
+                motion = self._motion_status()
+                if motion is not None:
+                    statuses.append(motion)
+            yield SampleOutput(out, statuses, row, made)
+
+    def _filter_block(self, plan: list, points: list, now: np.ndarray | None, due: set) -> None:
+        """
+        Run the motion filter over a block in the order its samples and measurements came (as :meth:`on_sample`).
+
+        The nowcasts ``now`` (open loop in, corrected out) and the points of the predictions due (``due``)
+        and of the latest step take the filter's correction.
+        """
+        live = [e for e in plan if isinstance(e, _Planned)]
+        if not live and not any(isinstance(e, _Measured) for e in plan):
+            return
+        filt = self.motions.filter
+        if not filt.active and not any(isinstance(e, _Measured) for e in plan):
+            self._latest_step = (points[-1].count, live[-1].t_ns)
+            self._last_open = now[-1].copy()
+            filt.step_to(points[-1].count, now[-1])
+            return
+        j = 0
+        with threadpool_limits(limits=1, user_api="blas"):    # small products, beside a fit's thread
+            for entry in plan:
+                if isinstance(entry, _Measured):
+                    self._take_measurement(entry.measurement)
+                elif isinstance(entry, _Planned):
+                    now[j] = self._filtered(points[j].count, entry.t_ns, now[j])
+                    if filt.active and (j in due or j == len(live) - 1):
+                        points[j] = dataclasses.replace(points[j], motion=filt.correction())
+                    j += 1
+        self._correct_predictor()
+
+    def _filtered(self, count: int, t_ns: int, open_now: np.ndarray) -> np.ndarray:
+        """Return the outputs of step ``count`` at ``t_ns`` corrected by the motion filter (open loop in)."""
+        self._latest_step = (count, t_ns)
+        self._last_open = np.array(open_now, dtype=float)
+        filt = self.motions.filter
+        if not filt.active:
+            filt.step_to(count, self._last_open)
+            return open_now
+        return open_now + filt.step_to(count, self._last_open)
+
+    def _take_measurement(self, measurement: MotionMeasurement) -> None:
+        """Give a measured motion to the filter at the step of its stamp ."""
+        filt = self.motions.filter
+        was_active = filt.active
+        self.motions.measure(measurement, self._latest_step, self.stream.dt_ns, self._last_open)
+        if filt.active and not was_active:
+            self._next_nowcast = None         # summed ahead for some outputs only: the filter reads them all
+
+    def on_motion(self, source: str, msg, arrival_ns: int | None = None) -> None:
+        """
+        Take one ``measured_motions`` or ``imu`` message (None: its bytes did not decode).
+
+        It is checked (:mod:`.motion_inputs`; a refused one is counted, with why, on /diagnostics) and
+        given to the motion filter; it gives no messages of its own.
+        """
+        measurement = self.motions.decode(source, msg, arrival_ns)
+        if measurement is not None:
+            self._take_measurement(measurement)
+
+    def decode_motion(self, source: str, msg, arrival_ns: int | None = None) -> MotionMeasurement | None:
+        """Return the measurement of a motion message, checked, for :meth:`on_samples` (None: refused, counted)."""
+        return self.motions.decode(source, msg, arrival_ns)
 
     @property
     def prediction_due(self) -> bool:
@@ -781,6 +880,7 @@ class VesselPipeline:
         if self._prediction_due is None:
             return None
         t_ns, self._prediction_due = self._prediction_due, None
+        self._correct_predictor()
         snapshot = self.predictor.snapshot()
         forecast = self._forecast_after(t_ns)
         return lambda: self._predict(snapshot, t_ns, forecast)
@@ -800,7 +900,13 @@ class VesselPipeline:
         if self._prediction_due is None:
             return None
         t_ns, self._prediction_due = self._prediction_due, None
+        self._correct_predictor()
         return PredictionRequest(t_ns, self.predictor.prediction_input(), self._forecast_after(t_ns))
+
+    def _correct_predictor(self) -> None:
+        """Give the predictor's latest step the motion filter's correction (before a prediction from it)."""
+        if self.motions.filter.active:
+            self.predictor.correct(self.motions.filter.correction())
 
     def predict_request(self, request: PredictionRequest) -> list[Outgoing]:
         """Return the messages of a :meth:`prediction_request` (made here, or by another pipeline)."""
@@ -929,6 +1035,9 @@ class VesselPipeline:
         """Restart the vessel from rest at the sample stamped ``sample_ns``, for ``cause`` (logged, on /diagnostics)."""
         self.reinitialisations += 1
         self.predictor.reset()
+        self.motions.reset()
+        self._latest_step = None
+        self._last_open = None
         self._next_nowcast = None
         self._last_now = None
         self._next_prediction_ns = None
@@ -1168,7 +1277,13 @@ class VesselPipeline:
     # -- diagnostics -----------------------------------------------------------------------------
     def statuses(self, now_ns: int, timings: bool = True) -> list:
         """Diagnostic statuses of the input and of the simulator (``timings``: with processing times)."""
-        return [cv.status(*self._input_status(now_ns)), cv.status(*self._simulator_status(timings))]
+        out = [cv.status(*self._input_status(now_ns)), cv.status(*self._simulator_status(timings))]
+        motion = self._motion_status()
+        return out + ([cv.status(*motion)] if motion is not None else [])
+
+    def _motion_status(self) -> tuple[str, int, str, dict] | None:
+        """Return the measured motions' status at the latest step's input time (None while none was heard)."""
+        return self.motions.status(None if self._latest_step is None else self._latest_step[1])
 
     def _input_status(self, now_ns: int) -> tuple[str, int, str, dict]:
         """Return the input's status (name, level, message, values) now."""

@@ -14,6 +14,7 @@ effort, which matches both sensor-data (best-effort) and reliable publishers.
 
 from __future__ import annotations
 
+import functools
 import gc
 import signal
 import sys
@@ -34,6 +35,7 @@ from rclpy.serialization import deserialize_message
 
 from ..core.errors import FloatingBodyError
 from . import conversions as cv
+from .motion_inputs import MOTION_TOPICS
 from .parameters import NODE_NAME, SPECS, ParameterSpec, check_value
 from .pipeline import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_TOPIC,
                        PredictionRequest, Timing, VesselPipeline, parameter_event)
@@ -124,6 +126,9 @@ class FloatingBodyNode(Node):
                                  INPUT_QOS, raw=True)
         self.create_subscription(self._input_types["wave_forecast"], "wave_forecast", self._on_forecast,
                                  INPUT_QOS, raw=True)
+        for source in MOTION_TOPICS:
+            self.create_subscription(self._input_types[source], source,
+                                     functools.partial(self._on_motion, source), INPUT_QOS, raw=True)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(values["diagnostics_period"], self._publish_diagnostics)
         if isinstance(self.recorder, RecorderProcess):
@@ -297,6 +302,16 @@ class FloatingBodyNode(Node):
             self.pipeline.on_forecast(msg, now)
         except ValueError as exc:  # a bad forecast is ignored, said, counted by reason
             self.get_logger().warning(f"wave_forecast ignored: {exc}", throttle_duration_sec=5.0)
+
+    def _on_motion(self, source: str, data: bytes) -> None:
+        now = self._now_ns()
+        if self.recorder is not None:
+            self.recorder.write_raw(self._resolved[source], data, now)
+        try:
+            msg = deserialize_message(data, self._input_types[source])
+        except Exception:  # noqa: BLE001 - bytes that are not the topic's type: refused, counted
+            msg = None
+        self.pipeline.on_motion(source, msg, now)
 
     def _publish(self, outgoing, now_ns: int, published: int = 0) -> None:
         """Publish the messages (but the first ``published``, out already) and record them all."""

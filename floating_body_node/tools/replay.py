@@ -32,6 +32,7 @@ from ..node import conversions as cv
 from ..node.parameters import NODE_NAME, ParameterError
 from ..node.pipeline import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PREDICTION_TOPICS,
                              VesselPipeline, parameter_changes)
+from ..node.motion_inputs import MOTION_TOPICS
 from ..node.recorder import Recorder, best_effort_profiles, record_periods
 
 ELEVATION_TYPE = INPUT_TOPICS["wave_elevation"]
@@ -154,6 +155,10 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
         raise FloatingBodyError(f"{input_path} has no wave_elevation topic of type {ELEVATION_TYPE} (topics: "
                                 f"{', '.join(f'{t} [{ty}]' for t, ty in sorted(topics.items())) or 'none'})")
     forecast_topic = None if hindcast else _topic(topics, None, FORECAST_TYPE, "wave_forecast")
+    # the measured motions (not in a hindcast: it is the model's own response)
+    motion_topics = {} if hindcast else {
+        found: source for source, type_name in MOTION_TOPICS.items()
+        if (found := _topic(topics, None, type_name, source)) is not None}
     params = dict(params)
     if heading_deg is not None:
         params["heading_deg"], source = float(heading_deg), "--heading"
@@ -170,6 +175,8 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     out_topics = {wave_topic: ELEVATION_TYPE}
     if forecast_topic:
         out_topics[forecast_topic] = FORECAST_TYPE
+    for motion_topic, source in motion_topics.items():
+        out_topics[motion_topic] = MOTION_TOPICS[source]
     # the run-time parameter changes a node recorded: applied where they happened (not in a hindcast)
     events_topic = None if hindcast else next((t for t, ty in topics.items() if ty == PARAMETER_EVENT_TYPE), None)
     if events_topic:
@@ -188,7 +195,7 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                         max_file_size_bytes=params["record_max_file_size"],
                         max_duration_s=params["record_max_duration"], flush_interval_s=0.0,
                         log=lambda level, message: None,
-                        qos={t: best_effort_profiles() for t in (wave_topic, forecast_topic) if t},
+                        qos={t: best_effort_profiles() for t in (wave_topic, forecast_topic, *motion_topics) if t},
                         custom_data=custom,
                         decimate={prefix + t: period for t, period in record_periods(params, topics_of_vessel).items()})
     if not recorder.recording:
@@ -199,11 +206,13 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     first_stamp = last_stamp = None
     diag_period = int(round(params["diagnostics_period"] * 1e9))
     next_diag = None
-    wanted = [wave_topic] + [t for t in (forecast_topic, events_topic) if t]
+    wanted = [wave_topic] + [t for t in (forecast_topic, events_topic) if t] + list(motion_topics)
     record_t, record_z, record_log = [], [], []
     # live: the samples are taken by blocks (the numerics of a block at once, :meth:`VesselPipeline.on_samples`),
-    # cut where something else happens: a forecast, a parameter change, a malformed message
-    block: list[tuple[int, float, str, int, bytes]] = []
+    # cut where something else happens: a forecast, a parameter change, a malformed message; the measured
+    # motions go in the block where they came.  Each entry: (what the pipeline takes or None, topic, bytes,
+    # log time)
+    block: list[tuple[Any, str, bytes, int]] = []
 
     def keep(out_topic: str, stamp_ns: int) -> bool:
         return recorder.would_keep(prefix + out_topic, stamp_ns)
@@ -226,10 +235,13 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
         def trajectories(stamp_ns: int) -> bool:
             return pipe.params["scene_rate"] > 0 or planned(prefix + PREDICTION_TOPICS[0], stamp_ns)
 
-        outputs = pipe.on_samples([b[:4] + b[5:] for b in block], keep=keep, statuses_due=statuses_due,
-                                  trajectories=trajectories)
-        for (_, _, _, log_time, data, _, _), output in zip(block, outputs):
-            recorder.write_raw(wave_topic, data, log_time)
+        outputs = iter(pipe.on_samples([b[0] for b in block if b[0] is not None], keep=keep,
+                                       statuses_due=statuses_due, trajectories=trajectories))
+        for item, in_topic, data, log_time in block:
+            recorder.write_raw(in_topic, data, log_time)
+            if item is None:
+                continue
+            output = next(outputs)
             for out_topic, out in output.messages:
                 recorder.write(prefix + out_topic, out, log_time)
             if output.statuses is not None:
@@ -241,6 +253,17 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
         for t, type_name, data, log_time in reader.messages(wanted):
             if not recorder.recording:
                 raise FloatingBodyError(f"writing {output_path} failed: {recorder.state.removeprefix('stopped: ')}")
+            if t in motion_topics:
+                try:
+                    msg = BagReader.deserialize(type_name, data)
+                except Exception:  # noqa: BLE001 - bytes that are not the topic's type: refused, counted
+                    msg = None
+                measurement = pipe.decode_motion(motion_topics[t], msg, log_time)
+                if measurement is None:
+                    rules = pipe.motions.rules[motion_topics[t]]
+                    log("warn", f"{t} message at {log_time * 1e-9:.3f} s refused: {rules.stats.last_detail}")
+                block.append((measurement, t, data, log_time))
+                continue
             if t != wave_topic:
                 run_block()
                 recorder.write_raw(t, data, log_time)
@@ -285,7 +308,7 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
                 # outputs once per sample, at its last grid point, as the live node publishes
                 record_log.extend([None] * (len(update.times_ns) - 1) + [log_time] * bool(update.times_ns))
             else:
-                block.append((stamp, z, frame, log_time, data, x, y))
+                block.append(((stamp, z, frame, log_time, x, y), t, data, log_time))
                 if len(block) >= BLOCK_SAMPLES:
                     run_block()
             bar.update(samples)

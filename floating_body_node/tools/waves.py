@@ -30,8 +30,9 @@ import numpy as np
 
 from ..core.errors import FloatingBodyError
 
-__all__ = ["TOPIC", "TYPE_NAME", "DEFAULT_START", "WaveRecord", "SensorRecord", "Probe", "parse_probe",
-           "parse_start_time", "ramp_in", "regular_record", "jonswap_record", "csv_record", "write_wave_bag"]
+__all__ = ["TOPIC", "TYPE_NAME", "DEFAULT_START", "WaveRecord", "SensorRecord", "MotionRecord", "Probe",
+           "parse_probe", "parse_start_time", "ramp_in", "regular_record", "jonswap_record", "csv_record",
+           "truth_motions", "TRUTH_MEASURED", "write_wave_bag"]
 
 TOPIC = "/wave_elevation"
 TYPE_NAME = "geometry_msgs/msg/PointStamped"
@@ -70,6 +71,18 @@ class WaveRecord:
     settings: dict[str, str] = field(default_factory=dict)
     stamps_ns: np.ndarray | None = None   # exact offsets [ns] from the start, if known
     sensors: list[SensorRecord] | None = None
+    components: object = None             # the sea (:class:`..core.waves.WaveComponents`) if generated
+
+
+@dataclass
+class MotionRecord:
+    """Joint states to write on ``topic`` (``sensor_msgs/msg/JointState``): offsets [ns], names, positions."""
+
+    topic: str
+    frame_id: str
+    names: tuple[str, ...]
+    stamps_ns: np.ndarray
+    positions: np.ndarray                 # (n, len(names))
 
 
 @dataclass(frozen=True)
@@ -119,7 +132,7 @@ def _with_probes(record: WaveRecord, components, probes, rate_hz, duration_s, de
     settings = dict(record.settings, probes=" ".join(f"{p.name}:{p.x_m:g}:{p.y_m:g}:{p.rate_hz or rate_hz:g}"
                                                      for p in probes), water_depth_m=repr(float(depth_m)))
     first = sensors[0]
-    return WaveRecord(first.t_s, first.elevation_m, settings, first.stamps_ns, sensors)
+    return WaveRecord(first.t_s, first.elevation_m, settings, first.stamps_ns, sensors, record.components)
 
 
 def ramp_in(record: WaveRecord, ramp_s: float) -> WaveRecord:
@@ -143,7 +156,83 @@ def ramp_in(record: WaveRecord, ramp_s: float) -> WaveRecord:
     settings = dict(record.settings, ramp_s=repr(float(ramp_s)))
     sensors = None if record.sensors is None else [
         SensorRecord(s.name, s.x_m, s.y_m, s.t_s, faded(s.t_s, s.elevation_m), s.stamps_ns) for s in record.sensors]
-    return WaveRecord(record.t_s, faded(record.t_s, record.elevation_m), settings, record.stamps_ns, sensors)
+    return WaveRecord(record.t_s, faded(record.t_s, record.elevation_m), settings, record.stamps_ns, sensors,
+                      record.components)
+
+
+#: What ``--truth-measure`` measures unless told: what a crane vessel's MRU and wire-angle sensor give.
+TRUTH_MEASURED = ("heave", "roll", "pitch", "wire_angle_x", "wire_angle_y")
+
+
+def truth_motions(record: WaveRecord, params: dict, error, *, channels=TRUTH_MEASURED, rate_hz: float = 10.0,
+                  noise_factor: float = 1.0, seed: int = 0) -> list[MotionRecord]:
+    """
+    Return the measured motions of a real vessel that differs from the model by ``error``, and its true motions.
+
+    The real vessel (:func:`..core.model_error.vessel_with_error`, the model of ``params``: its
+    database, damping, station keeping) answers the sea of ``record`` at the origin exactly: in its
+    steady state, or from rest if the record is faded in.  ``channels`` of it are sampled at
+    ``rate_hz`` with white noise of ``noise_factor`` times the node's noise for them
+    (``motion_*_noise``, ``wire_angle_noise``), on ``/measured_motions``; the modes and the
+    channels without noise go on ``/truth_motions``.
+    """
+    from ..core.database import load_database
+    from ..core.model_error import measured_motions, vessel_with_error
+    from ..core.radiation.cache import fitted_radiation
+    from ..core.simulator import steady_sea_run
+    from ..core.waves import sample
+    from ..node.motion_inputs import channels_of
+    from ..node.pipeline import resolve_database
+
+    comps = record.components
+    if comps is None:
+        raise WaveBagError("--truth-* needs a generated sea (--regular or --jonswap): a CSV record has no sea to "
+                           "answer from")
+    if getattr(comps, "direction_deg", None) is not None:
+        raise WaveBagError("--truth-* needs a long-crested sea (no --spreading)")
+    if not (math.isfinite(noise_factor) and noise_factor >= 0):
+        raise WaveBagError(f"--truth-noise must be >= 0, found {noise_factor}")
+    db = load_database(resolve_database(params["database"]))
+    radiation = fitted_radiation(db)
+    dt = params["time_step"]
+    options = dict(extra_damping=params["extra_damping"], dt=dt, heading_deg=float(comps.heading_deg))
+    if params.get("station_keeping_stiffness") is not None:
+        options["station_keeping"] = params["station_keeping_stiffness"]
+    try:
+        real = vessel_with_error(db, radiation, error, **options)
+    except FloatingBodyError as exc:
+        raise WaveBagError(f"--truth-*: {exc}") from None
+    duration = float(record.t_s[-1] - record.t_s[0]) + dt
+    n = int(round(duration / dt))
+    ramp = float(record.settings.get("ramp_s", 0.0))
+    if ramp > 0:
+        pad = real.excitation.n_taps
+        t, eta = sample(comps, 1 / dt, (n + pad) * dt)
+        eta = eta * np.where(t < ramp, 0.5 * (1.0 - np.cos(np.pi * np.minimum(t, ramp) / ramp)), 1.0)
+        outputs = real.simulate_elevation(eta, fast=True)[:n]
+    else:
+        outputs = steady_sea_run(real, comps, n * dt)
+    names = real.output_names
+    noise_of = {c.name: c.noise_std for c in channels_of(real, _case_of(db), params)}
+    missing = [c for c in channels if c not in names]
+    if missing:
+        raise WaveBagError(f"--truth-measure: no output {', '.join(missing)}; outputs are {', '.join(names)}")
+    times = np.arange(n) * dt
+    noise = [noise_factor * noise_of[c] for c in channels]
+    t_meas, values = measured_motions(times, outputs, names, channels, rate_hz, noise, seed)
+    stamps = np.round(t_meas * NS).astype(np.int64)
+    true_names = tuple(dict.fromkeys(list(db.dof_names) + list(channels)))
+    rows = np.round(t_meas / dt).astype(int)
+    true_values = outputs[np.ix_(rows, [names.index(c) for c in true_names])]
+    frame = params["body_frame"]
+    return [MotionRecord("/measured_motions", frame, tuple(channels), stamps, values),
+            MotionRecord("/truth_motions", frame, true_names, stamps, true_values)]
+
+
+def _case_of(db):
+    from ..core.model import case_from_database
+
+    return case_from_database(db)
 
 
 def parse_start_time(text: str) -> int:
@@ -188,8 +277,8 @@ def regular_record(amplitude: float, omega: float, heading_deg: float, rate_hz: 
     t, eta = sample(components, rate_hz, duration_s)
     settings = {"wave_kind": "regular", "amplitude_m": repr(float(amplitude)),
                 "omega_rad_s": repr(float(omega)), "period_s": repr(2 * math.pi / float(omega))}
-    return _with_probes(WaveRecord(t, eta, settings, _grid_ns(len(t), rate_hz)), components, probes, rate_hz,
-                        duration_s, depth_m)
+    return _with_probes(WaveRecord(t, eta, settings, _grid_ns(len(t), rate_hz), components=components), components,
+                        probes, rate_hz, duration_s, depth_m)
 
 
 def jonswap_record(hs: float, tp: float, gamma: float, seed: int, heading_deg: float, rate_hz: float,
@@ -212,8 +301,8 @@ def jonswap_record(hs: float, tp: float, gamma: float, seed: int, heading_deg: f
                 "omega_max_rad_s": repr(float(components.omega.max()))}
     if spreading_s:
         settings["spreading_s"] = repr(float(spreading_s))
-    return _with_probes(WaveRecord(t, eta, settings, _grid_ns(len(t), rate_hz)), components, probes, rate_hz,
-                        duration_s, depth_m)
+    return _with_probes(WaveRecord(t, eta, settings, _grid_ns(len(t), rate_hz), components=components), components,
+                        probes, rate_hz, duration_s, depth_m)
 
 
 def _is_number_row(cells: list[str]) -> bool:
@@ -286,16 +375,17 @@ def csv_record(path: str | Path) -> WaveRecord:
 
 def write_wave_bag(output: str | Path, record: WaveRecord, *, heading_deg: float = 90.0,
                    start_ns: int | None = None, frame_id: str = "world", rate_hz: float | None = None,
-                   extra_settings: dict[str, str] | None = None) -> int:
+                   extra_settings: dict[str, str] | None = None, motions: list[MotionRecord] | None = None) -> int:
     """
     Write ``record`` to the bag directory ``output`` (zstd chunks); returns the number of messages.
 
     The first sample is stamped ``start_ns`` (default :data:`DEFAULT_START`) and sample ``j``
-    ``start_ns + offset_j``; ``log_time`` = the stamp.
+    ``start_ns + offset_j``; ``log_time`` = the stamp.  ``motions`` (:func:`truth_motions`) are
+    written among the samples in stamp order, after the samples of the same stamp.
     """
     from ..bag.cdr import serialize
     from ..bag.writer import BagWriter
-    from ..node.conversions import elevation_message
+    from ..node.conversions import elevation_message, joint_state_cdr
 
     start = parse_start_time(DEFAULT_START) if start_ns is None else int(start_ns)
     offsets = record.stamps_ns
@@ -319,11 +409,24 @@ def write_wave_bag(output: str | Path, record: WaveRecord, *, heading_deg: float
     custom["samples"] = str(len(order))
     if record.sensors:
         custom["frame_id"] = " ".join(s.name for s in sensors)
+    motions = motions or []
+    n_sensors = len(sensors)
+    if motions:
+        stamps = np.concatenate([stamps] + [m.stamps_ns for m in motions])
+        which = np.concatenate([which] + [np.full(len(m.stamps_ns), n_sensors + i) for i, m in enumerate(motions)])
+        index = np.concatenate([index] + [np.arange(len(m.stamps_ns)) for m in motions])
+        order = np.lexsort((which, stamps))
     with BagWriter(output, compression="zstd", flush_interval_s=0.0, custom_data=custom) as bag:
         bag.add_topic(TOPIC, TYPE_NAME)
+        for m in motions:
+            bag.add_topic(m.topic, "sensor_msgs/msg/JointState")
         for j in order.tolist():
-            s_ = sensors[which[j]]
             t_ns = start + int(stamps[j])
+            if which[j] >= n_sensors:
+                m = motions[which[j] - n_sensors]
+                bag.write(m.topic, joint_state_cdr(t_ns, m.frame_id, m.names, m.positions[index[j]]), t_ns)
+                continue
+            s_ = sensors[which[j]]
             z = float(s_.elevation_m[index[j]])
             bag.write(TOPIC, serialize(elevation_message(t_ns, z, s_.name, s_.x_m, s_.y_m)), t_ns)
     return len(order)

@@ -1,0 +1,444 @@
+"""
+State estimation from measured motions: a Kalman filter on the discrete model, as a correction of its state.
+
+The live simulator is driven by the measured elevation only (open loop); the
+real vessel differs from its model (roll damping, metacentric height, wave
+loads).  With motions measured on board (an MRU, a wire-angle sensor), the
+estimate of the state at the latest step ``n`` is
+
+``xi_hat[n] = xi_open[n] + delta[n]``
+
+where ``xi_open`` is the predictor's open-loop state at ``n`` (the confirmed
+state carried over the lead time with the known and forecast elevation,
+:mod:`.predictor`) and ``delta`` the filter's correction.  The model is linear,
+so the Kalman filter on ``xi_hat`` is one on ``delta`` alone, with no input:
+
+``delta[n+1] = phi delta[n] + w[n]``, ``P[n+1] = phi P[n] phi' + Q``,
+
+and a measurement ``z = h_y y + z0 + v`` (``h_y`` a combination of the model's
+outputs :mod:`.model`, ``z0`` a constant such as ``g`` for an accelerometer's
+vertical axis, noise ``v`` of std ``r``) has the innovation
+``e = z - h_y y_open - z0 - h delta`` with ``h = h_y c``.  Channels are taken one
+at a time (scalar updates, Joseph-free ``P - K S K'`` with ``S = h P h' + r^2``).
+
+Process noise: the model's error is a force error (a damping, restoring or
+excitation error is a force proportional to a motion or to the wave), so
+``w`` is a white force on each mode through the discrete input matrix,
+``Q = gamma diag(s) gamma'``, ``s_m = eps^2 ((M + A_inf)_mm a_m)^2`` with ``a_m``
+the running r.m.s. acceleration of mode ``m`` (the inertial force it moves with)
+and one relative level ``eps`` learnt from the innovations: it is raised while
+their normalized squares ``e^2 / S`` average above 1 and lowered while below
+(covariance matching), so that ``P`` and the bands that come from it
+(:meth:`MotionFilter.band_variance`) have the size of the model's real error.
+
+Outliers: a channel whose ``e^2 / S`` exceeds ``innovation_limit^2`` is
+refused and counted; after :data:`REACQUIRE_REFUSALS` refusals in a row on one
+channel the filter has lost the vessel there, and the next measurement is taken
+with ``P`` widened to it (counted as ``reacquired``).
+
+A measurement stamped before the latest step (late) is taken at its own step
+from the outputs and corrections kept for the last ``buffer_steps`` steps, its
+correction carried to now by ``phi^j``; one stamped after it waits for its step.
+
+Steps are counted as the predictor counts samples; outputs as :mod:`.model`;
+SI units.
+"""
+
+from __future__ import annotations
+
+import collections
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import FloatingBodyError
+from .simulator import Simulator
+
+__all__ = ["Channel", "MotionMeasurement", "MotionCorrection", "MotionFilter", "imu_channels",
+           "output_channel", "REACQUIRE_REFUSALS"]
+
+#: Refusals in a row on one channel after which the next measurement re-acquires it.
+REACQUIRE_REFUSALS = 10
+#: Initial relative level of the model's force error, before the innovations tell.
+EPS_START = 0.3
+EPS_RANGE = (1e-4, 10.0)
+#: Time constant [s] of the running mode accelerations that scale the process noise.
+ACCELERATION_TIME_S = 60.0
+#: Longest jump of the covariance at once [steps] (longer ones are made of these).
+JUMP_STEPS = 8
+#: Scalar updates over which the normalized innovations are averaged, and the adaptation gain per update.
+NIS_MEMORY = 200
+ADAPT_GAIN = 0.01
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One measured quantity: ``value = row @ outputs + offset`` (+ noise of std ``noise_std``)."""
+
+    name: str
+    row: np.ndarray          # (n_outputs,)
+    offset: float
+    noise_std: float
+
+
+@dataclass(frozen=True)
+class MotionMeasurement:
+    """
+    Values of some channels at one stamp: what one ``measured_motions`` or ``imu`` message says.
+
+    ``noise_std`` per value (NaN: the channel's default).
+    """
+
+    t_ns: int
+    source: str                       # the input: "measured_motions" or "imu"
+    channels: tuple[str, ...]
+    values: np.ndarray
+    noise_std: np.ndarray
+
+
+@dataclass(frozen=True)
+class MotionCorrection:
+    """The filter at one step: correction ``delta`` (nx,), its covariance (nx, nx), the force-noise levels (N,)."""
+
+    count: int
+    delta: np.ndarray
+    cov: np.ndarray
+    force_var: np.ndarray
+
+
+def output_channel(names, name: str, noise_std: float) -> Channel:
+    """Return the channel of the model output ``name`` measured directly."""
+    names = tuple(names)
+    if name not in names:
+        raise FloatingBodyError(f"no output named {name!r} to measure; outputs are {', '.join(names)}")
+    row = np.zeros(len(names))
+    row[names.index(name)] = 1.0
+    return Channel(name, row, 0.0, float(noise_std))
+
+
+def imu_channels(names, position_m, centre_of_gravity_m, g: float, *, orientation_std: float,
+                 angular_velocity_std: float, linear_acceleration_std: float) -> list[Channel]:
+    """
+    Return the channels of an MRU at ``position_m`` (body frame [m]), its axes those of the body.
+
+    To first order in the motions, with the rotations ``theta = (roll, pitch,
+    yaw)`` about G (:mod:`.conventions`) and ``r = position - G``:
+
+    - ``imu/roll``, ``imu/pitch``: the orientation (yaw is a compass heading whose mean the model does
+      not know: not used);
+    - ``imu/angular_velocity_x, _y, _z``: ``theta'``;
+    - ``imu/linear_acceleration_x, _y, _z``: the specific force an accelerometer reads,
+      ``a_P - g_vec`` in the body frame, ``a_P = q_t'' + theta'' x r``:
+      ``(a_x - g pitch, a_y + g roll, g + a_z)``.
+    """
+    names = tuple(names)
+    idx = {n: i for i, n in enumerate(names)}
+    need = ["surge", "sway", "heave", "roll", "pitch", "yaw"]
+    missing = [n for n in need + [f"{m}_acceleration" for m in need] if n not in idx]
+    if missing:
+        raise FloatingBodyError(f"an IMU needs the rigid modes; outputs {', '.join(missing)} missing")
+    r = np.asarray(position_m, dtype=float) - np.asarray(centre_of_gravity_m, dtype=float)
+
+    def row(terms: dict[str, float]) -> np.ndarray:
+        out = np.zeros(len(names))
+        for n, v in terms.items():
+            out[idx[n]] += v
+        return out
+
+    ax, ay, az = "roll_acceleration", "pitch_acceleration", "yaw_acceleration"
+    return [
+        Channel("imu/roll", row({"roll": 1.0}), 0.0, orientation_std),
+        Channel("imu/pitch", row({"pitch": 1.0}), 0.0, orientation_std),
+        Channel("imu/angular_velocity_x", row({"roll_velocity": 1.0}), 0.0, angular_velocity_std),
+        Channel("imu/angular_velocity_y", row({"pitch_velocity": 1.0}), 0.0, angular_velocity_std),
+        Channel("imu/angular_velocity_z", row({"yaw_velocity": 1.0}), 0.0, angular_velocity_std),
+        # theta'' x r = (ay r_z - az r_y, az r_x - ax r_z, ax r_y - ay r_x)
+        Channel("imu/linear_acceleration_x", row({"surge_acceleration": 1.0, ay: r[2], az: -r[1], "pitch": -g}),
+                0.0, linear_acceleration_std),
+        Channel("imu/linear_acceleration_y", row({"sway_acceleration": 1.0, az: r[0], ax: -r[2], "roll": g}),
+                0.0, linear_acceleration_std),
+        Channel("imu/linear_acceleration_z", row({"heave_acceleration": 1.0, ax: r[1], ay: -r[0]}),
+                float(g), linear_acceleration_std),
+    ]
+
+
+@dataclass
+class ChannelStats:
+    """Counters of one channel, for /diagnostics."""
+
+    accepted: int = 0
+    refused: int = 0                 # innovation test
+    reacquired: int = 0
+    late: int = 0                    # taken at a step before the latest
+    refused_in_row: int = 0
+    last_count: int | None = None
+
+
+@dataclass
+class _Step:
+    count: int
+    y_open: np.ndarray
+    delta: np.ndarray
+
+
+@dataclass
+class _Pending:
+    count: int
+    measurement: MotionMeasurement
+    order: int = field(default=0)
+
+
+class MotionFilter:
+    """
+    Kalman filter of the model's state from measured motions, as a correction of the open-loop state.
+
+    Parameters
+    ----------
+    simulator
+        The vessel (its discrete system, mode inertias and output names); after a rebuild
+        call :meth:`rebuild`.
+    channels
+        The channels that can be measured, by name.
+    innovation_limit
+        A channel whose innovation exceeds this many of its standard deviations is refused.
+    buffer_steps
+        Steps kept for measurements that arrive late.
+
+    """
+
+    def __init__(self, simulator: Simulator, channels: list[Channel], *, innovation_limit: float = 5.0,
+                 buffer_steps: int = 200) -> None:
+        if not (np.isfinite(innovation_limit) and innovation_limit > 0):
+            raise FloatingBodyError(f"innovation limit must be positive, found {innovation_limit}")
+        self.channels = {c.name: c for c in channels}
+        self.innovation_limit = float(innovation_limit)
+        self.buffer_steps = int(buffer_steps)
+        self.stats = {name: ChannelStats() for name in self.channels}
+        self.eps2 = EPS_START ** 2
+        self.nis_mean = 1.0
+        self._sim = simulator
+        self.rebuild()
+        self.reset()
+
+    # -- matrices -------------------------------------------------------------------------------
+    def rebuild(self) -> None:
+        """Take the simulator's current system (damping, crane, station keeping changed); the estimate is kept."""
+        sim = self._sim
+        sysd = sim.system
+        self._phi = sysd.phi
+        self._c = sysd.c
+        self._dt = sim.dt
+        n = sim.db.n_dof
+        self._n_dof = n
+        self._gamma = sysd.gamma[:, :n]
+        model = sim.model
+        # (M + A_inf)_mm from the model: q'' = a[n:2n] x + b[n:2n] u, b[n:2n] = (M + A_inf)^-1
+        self._inertia = 1.0 / np.diag(model.b[n:2 * n, :n])
+        names = sim.output_names
+        self._acc_rows = np.array([names.index(f"{m}_acceleration") for m in sim.db.dof_names])
+        self._h = {name: ch.row @ self._c for name, ch in self.channels.items()}
+        self._jumps: dict[int, tuple[np.ndarray, np.ndarray]] = {}     # _jump's
+
+    def reset(self) -> None:
+        """Forget the estimate (a restart of the vessel): no correction, the filter idle until a measurement."""
+        nx = self._phi.shape[0]
+        self.active = False
+        self.count: int | None = None
+        self.delta = np.zeros(nx)
+        self.cov = np.zeros((nx, nx))
+        self._cov_count: int | None = None         # the step self.cov is of (carried on when needed)
+        self._acc_ms = np.zeros(self._n_dof)       # running mean square of the mode accelerations
+        self._steps: collections.deque[_Step] = collections.deque(maxlen=self.buffer_steps)
+        self._pending: list[_Pending] = []
+        self._order = 0
+
+    @property
+    def force_var(self) -> np.ndarray:
+        """Variance of the white force on each mode per step, ``s_m`` of the module docstring [N^2]."""
+        return self.eps2 * (self._inertia ** 2) * np.maximum(self._acc_ms, 1e-12)
+
+    def _jump(self, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """``phi^j`` and ``sum_{i < j} phi^i g_m g_m' phi^i'`` per mode (N, nx, nx), for ``j = steps`` (cached)."""
+        made = self._jumps.get(steps)
+        if made is None:
+            phi, g = self._phi, self._gamma
+            power = np.eye(len(phi))
+            acc = np.zeros((g.shape[1], len(phi), len(phi)))
+            for _ in range(steps):
+                col = power @ g                                           # phi^i g (nx, N)
+                acc += col.T[:, :, None] * col.T[:, None, :]
+                power = phi @ power
+            made = self._jumps[steps] = (power, acc)
+        return made
+
+    def _bring_cov(self) -> None:
+        """Carry the covariance to the latest step, ``P <- phi^j P phi^j' + Q_j`` (the force noise as it is now)."""
+        left = self.count - self._cov_count
+        while left > 0:
+            j = min(left, JUMP_STEPS)
+            power, acc = self._jump(j)
+            q = np.tensordot(self.force_var, acc, axes=1)
+            cov = power @ self.cov @ power.T + q
+            self.cov = 0.5 * (cov + cov.T)
+            left -= j
+        self._cov_count = self.count
+
+    # -- stepping -------------------------------------------------------------------------------
+    def _propagate(self, steps: int) -> None:
+        phi = self._phi
+        for _ in range(max(steps, 0)):
+            self.delta = phi @ self.delta
+
+    def step_to(self, count: int, y_open: np.ndarray) -> np.ndarray:
+        """
+        Bring the filter to step ``count`` whose open-loop outputs are ``y_open``; return the output correction.
+
+        Measurements waiting for this step (or an earlier one) are taken; the
+        corrected outputs are ``y_open + returned``.  Zero while no measurement came.
+        """
+        if not self.active:
+            self.count = count
+            return np.zeros(len(y_open))
+        if count == self.count and self._steps and self._steps[-1].count == count:
+            return self._c @ self.delta           # this step's, asked again
+        self._propagate(count - self.count)
+        self.count = count
+        self._steps.append(_Step(count, np.array(y_open, dtype=float), self.delta.copy()))
+        due = [p for p in self._pending if p.count <= count]
+        if due:
+            self._pending = [p for p in self._pending if p.count > count]
+            for p in sorted(due, key=lambda p: (p.count, p.order)):
+                self._update(p.measurement, count, y_open)
+            self._steps[-1].delta = self.delta.copy()
+        corr = self._c @ self.delta
+        acc = y_open[self._acc_rows] + corr[self._acc_rows]
+        alpha = min(1.0, self._dt / ACCELERATION_TIME_S)
+        self._acc_ms += alpha * (np.where(np.isfinite(acc), acc, 0.0) ** 2 - self._acc_ms)
+        return corr
+
+    def measure(self, measurement: MotionMeasurement, count: int, y_open_now: np.ndarray | None = None) -> str:
+        """
+        Take a measurement whose stamp falls on step ``count``; return what was done with it.
+
+        ``"pending"``: after the latest step, kept until :meth:`step_to` reaches it;
+        ``"taken"``: at the latest step or within the buffer (late);
+        ``"too_late"``: before the steps kept (refused).  ``y_open_now``: the latest
+        step's open-loop outputs (default those kept for it).
+        """
+        unknown = [c for c in measurement.channels if c not in self.channels]
+        if unknown:
+            raise FloatingBodyError(f"{measurement.source}: no channel {', '.join(map(repr, unknown))}; "
+                                    f"channels are {', '.join(self.channels)}")
+        if not self.active:
+            self._activate(count, y_open_now)
+        if self.count is None or count > self.count:
+            self._order += 1
+            self._pending.append(_Pending(count, measurement, self._order))
+            return "pending"
+        oldest = self._steps[0].count if self._steps else self.count
+        if count < oldest:
+            return "too_late"
+        y_now = self._steps[-1].y_open if y_open_now is None and self._steps else y_open_now
+        self._update(measurement, count, y_now)
+        if self._steps:
+            self._steps[-1].delta = self.delta.copy()
+        return "taken"
+
+    def _activate(self, count: int, y_open_now: np.ndarray | None) -> None:
+        """
+        Start filtering: the correction from zero, its covariance that of 20 s of force noise at the full level.
+
+        The open-loop state may be off by the whole motion (a restart from rest while the vessel moves):
+        the start-up covariance is the response to a force error as large as the inertial forces.
+        """
+        self.active = True
+        if y_open_now is not None:
+            acc = np.asarray(y_open_now, dtype=float)[self._acc_rows]
+            self._acc_ms = np.where(np.isfinite(acc), acc, 0.0) ** 2
+        self._acc_ms = np.maximum(self._acc_ms, 1e-6)
+        if self.count is None:
+            self.count = count
+        self.cov = np.zeros_like(self.cov)
+        self._cov_count = self.count - int(round(20.0 / self._dt))
+        eps2, self.eps2 = self.eps2, 1.0
+        self._bring_cov()
+        self.eps2 = eps2
+        if y_open_now is not None and not self._steps:
+            self._steps.append(_Step(self.count, np.array(y_open_now, dtype=float), self.delta.copy()))
+
+    def _update(self, m: MotionMeasurement, count: int, y_now: np.ndarray) -> None:
+        """Scalar updates with the channels of ``m`` at step ``count`` (the latest or a kept one)."""
+        self._bring_cov()
+        lag = self.count - count
+        if lag > 0:
+            step = next(s for s in self._steps if s.count == count)
+            y_open, delta_then = step.y_open, step.delta
+            carry = np.linalg.matrix_power(self._phi, lag)
+        else:
+            y_open, delta_then, carry = y_now, self.delta, None
+        limit2 = self.innovation_limit ** 2
+        for name, value, std in zip(m.channels, m.values, m.noise_std):
+            ch = self.channels[name]
+            st = self.stats[name]
+            if not np.isfinite(value):
+                st.refused += 1
+                continue
+            r = ch.noise_std if not np.isfinite(std) or std <= 0 else float(std)
+            h = self._h[name]
+            predicted = ch.row @ y_open + ch.offset + h @ delta_then
+            if not np.isfinite(predicted):
+                continue
+            e = float(value - predicted)
+            # a late measurement is weighed with the latest P (the filter's is nearly steady from step to
+            # step) and its correction carried to now by phi^lag
+            ph = self.cov @ h
+            s = float(h @ ph) + r * r
+            z2 = e * e / s
+            if z2 > limit2:
+                if st.refused_in_row < REACQUIRE_REFUSALS:
+                    st.refused += 1
+                    st.refused_in_row += 1
+                    continue
+                # lost there: widen P to the innovation seen, then take it
+                self.cov = self.cov * z2
+                ph = ph * z2
+                s = float(h @ ph) + r * r
+                z2 = e * e / s
+                st.reacquired += 1
+            st.refused_in_row = 0
+            st.accepted += 1
+            st.late += lag > 0
+            st.last_count = count
+            gain = ph / s
+            if carry is None:
+                self.delta = self.delta + gain * e
+                delta_then = self.delta
+                self.cov = self.cov - np.outer(gain, ph)
+            else:
+                delta_then = delta_then + gain * e
+                moved = carry @ gain
+                self.delta = self.delta + moved * e
+                self.cov = self.cov - s * np.outer(moved, moved)
+            self._adapt(z2)
+        self.cov = 0.5 * (self.cov + self.cov.T)
+
+    def _adapt(self, z2: float) -> None:
+        """Covariance matching: move ``eps`` so that the normalized innovations average 1."""
+        self.nis_mean += (min(z2, 100.0) - self.nis_mean) / NIS_MEMORY
+        self.eps2 = float(np.clip(self.eps2 * np.exp(ADAPT_GAIN * (self.nis_mean - 1.0)),
+                                  EPS_RANGE[0] ** 2, EPS_RANGE[1] ** 2))
+
+    # -- results --------------------------------------------------------------------------------
+    def correction(self) -> MotionCorrection | None:
+        """Return the filter at the latest step, for predictions from it (None while idle)."""
+        if not self.active or self.count is None:
+            return None
+        self._bring_cov()
+        # delta and cov are replaced, never changed in place: shared, not copied
+        return MotionCorrection(self.count, self.delta, self.cov, self.force_var)
+
+    def channels_of(self, source: str) -> tuple[str, ...]:
+        """Return the channel names a source can carry (by their prefix: ``imu/`` for the IMU)."""
+        if source == "imu":
+            return tuple(n for n in self.channels if n.startswith("imu/"))
+        return tuple(n for n in self.channels if not n.startswith("imu/"))

@@ -1,0 +1,311 @@
+"""The measured motions: the Kalman filter's correction, its inputs' checks, both routes, the bands."""
+
+import math
+
+import numpy as np
+import pytest
+
+from floating_body_node.core.errors import FloatingBodyError
+from floating_body_node.core.model_error import ModelError, measured_motions, vessel_with_error
+from floating_body_node.core.motion_filter import REACQUIRE_REFUSALS, MotionMeasurement, imu_channels
+from floating_body_node.core.simulator import steady_sea_run
+from floating_body_node.core.waves import jonswap_components, sample
+from floating_body_node.node.parameters import defaults
+from floating_body_node.node.pipeline import VesselPipeline
+
+T0 = 1_767_225_600 * 10 ** 9
+DT = 0.05
+MEASURED = ("heave", "roll", "pitch", "wire_angle_x", "wire_angle_y")
+NOISE = np.array([0.05, 3.5e-4, 3.5e-4, 1.7e-3, 1.7e-3])
+
+
+def _params(**changes):
+    p = defaults()
+    p.update(record=False, prediction_rate=0.0, stamp_tolerance=0.0,
+             extra_damping=[0.0, 0.0, 0.0, 1.0e8, 0.0, 0.0, 3.0e6, 3.0e6])
+    p.update(changes)
+    return p
+
+
+@pytest.fixture(scope="module")
+def sea(bundled_db, radiation):
+    """Return a 400 s beam sea's elevation at the origin and the truth of a vessel that differs from the model."""
+    duration = 400.0
+    comps = jonswap_components(2.5, 10.0, 3.3, 90.0, 3, duration_hint=duration)
+    _, eta = sample(comps, 1 / DT, duration)
+    p = _params()
+    real = vessel_with_error(bundled_db, radiation, ModelError(3.0, 0.92, 1.08), extra_damping=p["extra_damping"],
+                             dt=DT, heading_deg=90.0)
+    truth = steady_sea_run(real, comps, duration)[:len(eta)]
+    return eta, truth, real.output_names
+
+
+def _items(eta, truth, names, *, every=2, noise=NOISE, seed=5, corrupt=None):
+    """Elevation samples and measured motions (after the sample of the same stamp), as a replay feeds them."""
+    rng = np.random.default_rng(seed)
+    cols = [names.index(c) for c in MEASURED]
+    items = []
+    for k in range(len(eta)):
+        t_ns = T0 + int(round(k * DT * 1e9))
+        items.append((t_ns, float(eta[k]), "origin", t_ns))
+        if every and k % every == 0:
+            values = truth[k, cols] + rng.standard_normal(len(cols)) * noise
+            if corrupt is not None and k in corrupt:
+                values = values.copy()
+                values[1] += corrupt[k]
+            items.append(MotionMeasurement(t_ns, "measured_motions", MEASURED, values, np.full(len(cols), np.nan)))
+    return items
+
+
+def _nowcasts(pipe, items, n):
+    now = np.full((n, len(pipe.names)), np.nan)
+    k = 0
+    for item, out in zip(items, pipe.on_samples(items)):
+        if isinstance(item, tuple):
+            now[k] = out.now
+            k += 1
+    return now
+
+
+def _rmse(a, b):
+    return float(np.sqrt(np.mean((a - b) ** 2)))
+
+
+def test_the_filter_follows_a_vessel_that_differs_from_the_model(bundled_db, radiation, sea):
+    eta, truth, names = sea
+    open_loop = _nowcasts(VesselPipeline(_params(), database=bundled_db, radiation=radiation),
+                          _items(eta, truth, names, every=0), len(eta))
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    filtered = _nowcasts(pipe, _items(eta, truth, names), len(eta))
+    late = slice(len(eta) // 2, None)
+    for name in ("roll", "pendulum_gamma", "heave", "wire_angle_x"):
+        c = names.index(name)
+        err_open = _rmse(open_loop[late, c], truth[late, c])
+        err_filt = _rmse(filtered[late, c], truth[late, c])
+        assert err_filt < 0.5 * err_open, (name, err_filt, err_open)
+        assert 1 - err_filt / np.std(truth[late, c]) > 0.95, name
+    stats = pipe.motions.filter.stats
+    assert stats["roll"].accepted > 0.95 * (len(eta) // 2)
+    assert pipe.motions.filter.active
+
+
+def test_live_one_sample_route_equals_the_block_route(bundled_db, radiation, sea):
+    eta, truth, names = sea
+    n = 2400
+    items = _items(eta[:n], truth[:n], names)
+    block = _nowcasts(VesselPipeline(_params(), database=bundled_db, radiation=radiation), items, n)
+    live = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    rows = []
+    for item in items:
+        if isinstance(item, MotionMeasurement):
+            live._take_measurement(item)
+            continue
+        live.on_sample(*item)
+        rows.append(live._last_now[1])
+        live.prepare_next()
+    rows = np.array(rows)
+    scale = np.nanmax(np.abs(block), axis=0) + 1e-30
+    assert np.nanmax(np.abs(rows - block) / scale) < 1e-8
+
+
+def test_an_outlier_is_refused_and_a_lost_channel_is_reacquired(bundled_db, radiation, sea):
+    eta, truth, names = sea
+    n = 2000
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    _nowcasts(pipe, _items(eta[:n], truth[:n], names), n)
+    clean = pipe.motions.filter.stats["roll"]
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    corrupt = {1000: 0.3}                                  # one roll sample 17 deg off
+    _nowcasts(pipe, _items(eta[:n], truth[:n], names, corrupt=corrupt), n)
+    st = pipe.motions.filter.stats["roll"]
+    assert st.refused == clean.refused + 1 and st.reacquired == clean.reacquired
+    # a roll sensor offset by 0.2 rad for good: refused REACQUIRE_REFUSALS times, then taken
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    offset = {k: 0.2 for k in range(1000, n, 2)}
+    _nowcasts(pipe, _items(eta[:n], truth[:n], names, corrupt=offset), n)
+    st = pipe.motions.filter.stats["roll"]
+    assert st.refused >= REACQUIRE_REFUSALS and st.reacquired >= 1
+
+
+def test_a_late_measurement_is_taken_at_its_stamp_and_one_too_late_is_counted(bundled_db, radiation, sea):
+    eta, truth, names = sea
+    n = 1200
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    _nowcasts(pipe, _items(eta[:n], truth[:n], names), n)
+    filt = pipe.motions.filter
+    before = filt.stats["roll"].late
+    k = n - 11                                             # 0.5 s behind the latest step
+    cols = [names.index(c) for c in MEASURED]
+    t_ns = T0 + int(round(k * DT * 1e9))
+    pipe._take_measurement(MotionMeasurement(t_ns, "measured_motions", MEASURED, truth[k, cols], np.full(5, np.nan)))
+    assert filt.stats["roll"].late == before + 1
+    old = T0 + int(round((n - 400) * DT * 1e9))            # 20 s behind: beyond the 10 s kept
+    pipe._take_measurement(MotionMeasurement(old, "measured_motions", MEASURED, truth[n - 400, cols],
+                                             np.full(5, np.nan)))
+    assert pipe.motions.too_late == 1
+
+
+def test_a_silent_sensor_is_reported_and_the_node_goes_on(bundled_db, radiation, sea):
+    eta, truth, names = sea
+    n = 1600
+    items = [it for it in _items(eta[:n], truth[:n], names)
+             if not (isinstance(it, MotionMeasurement) and it.t_ns > T0 + int(40e9))]
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    now = _nowcasts(pipe, items, n)
+    assert np.all(np.isfinite(now[:, names.index("roll")]))
+    name, level, message, values = pipe.motions.status(pipe._latest_step[1])
+    assert level == 1 and "measured_motions silent" in message
+    assert values["measured_motions_state"] == "silent"
+
+
+def test_the_bands_widen_with_the_model_error_and_the_mean_starts_from_the_correction(bundled_db, radiation, sea):
+    eta, truth, names = sea
+    n = 4000
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    _nowcasts(pipe, _items(eta[:n], truth[:n], names), n)
+    pred = pipe.predictor
+    pipe._correct_predictor()
+    point = pred.point
+    assert point.motion is not None
+    corrected = pred.predictions([point])[0]
+    bare = pred.predictions([type(point)(point.count, point.xi, point.ar, point.refits)])[0]
+    now, _ = pred.nowcast()
+    c = names.index("roll")
+    assert corrected.mean[0, c] == pytest.approx(now[c], rel=1e-9, abs=1e-12)
+    assert corrected.mean[0, c] == pytest.approx(pipe._last_now[1][c], rel=1e-6, abs=1e-9)
+    # the model's error learnt from the measurements widens the bands ahead
+    assert np.all(corrected.std[1:, c] > bare.std[1:, c])
+
+
+def test_the_prediction_process_path_carries_the_correction(bundled_db, radiation, sea):
+    import pickle
+
+    eta, truth, names = sea
+    n = 2400
+    p = _params(prediction_rate=1.0)
+    pipe = VesselPipeline(p, database=bundled_db, radiation=radiation)
+    _nowcasts(pipe, _items(eta[:n], truth[:n], names), n)
+    pipe._prediction_due = int(pipe._latest_step[1])
+    request = pickle.loads(pickle.dumps(pipe.prediction_request()))
+    assert request.state.motion is not None
+    other = VesselPipeline(p, database=bundled_db, radiation=radiation)
+    pipe._prediction_due = int(pipe._latest_step[1])
+    here = pipe.take_prediction()
+    there = other.predict_request(request)
+    assert [t for t, _ in here] == [t for t, _ in there]
+    assert [m for _, m in here] == [m for _, m in there]
+
+
+def test_imu_channels_are_the_specific_force_at_the_lever_arm(bundled_db, radiation):
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    names = pipe.names
+    g = bundled_db.g
+    centre = pipe.case.centre_of_gravity
+    position = (10.0, -4.0, 8.0)
+    ch = {c.name: c for c in imu_channels(names, position, centre, g, orientation_std=1e-3,
+                                          angular_velocity_std=1e-3, linear_acceleration_std=1e-2)}
+    y = np.zeros(len(names))
+    y[names.index("roll")] = 0.01                            # heeled to port side up, at rest
+    y[names.index("yaw_acceleration")] = 0.002               # and turning faster
+    r = np.subtract(position, centre)
+    fx = ch["imu/linear_acceleration_x"].row @ y + ch["imu/linear_acceleration_x"].offset
+    fy = ch["imu/linear_acceleration_y"].row @ y + ch["imu/linear_acceleration_y"].offset
+    fz = ch["imu/linear_acceleration_z"].row @ y + ch["imu/linear_acceleration_z"].offset
+    # a = alpha x r with alpha = (0, 0, 0.002); gravity seen tilted by the roll: + g roll on y
+    assert fx == pytest.approx(-0.002 * r[1])
+    assert fy == pytest.approx(0.002 * r[0] + g * 0.01)
+    assert fz == pytest.approx(g)
+    assert ch["imu/roll"].row @ y == pytest.approx(0.01)
+
+
+class _Stamp:
+    def __init__(self, t_ns):
+        self.sec, self.nanosec = divmod(int(t_ns), 10 ** 9)
+
+
+class _Header:
+    def __init__(self, t_ns):
+        self.stamp = _Stamp(t_ns)
+        self.frame_id = "vessel"
+
+
+def _imu(t_ns, roll=0.0, norm=1.0, orientation_given=True):
+    from sensor_msgs.msg import Imu
+
+    msg = Imu()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(t_ns), 10 ** 9)
+    msg.orientation.x = math.sin(roll / 2) * norm
+    msg.orientation.w = math.cos(roll / 2) * norm
+    if not orientation_given:
+        msg.orientation_covariance[0] = -1.0
+    msg.angular_velocity_covariance[0] = -1.0
+    msg.linear_acceleration.z = 9.81
+    msg.linear_acceleration_covariance = [1e-4, 0, 0, 0, 1e-4, 0, 0, 0, 1e-4]
+    return msg
+
+
+def _joint_state(t_ns, names, position, velocity=()):
+    from sensor_msgs.msg import JointState
+
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(t_ns), 10 ** 9)
+    msg.name = list(names)
+    msg.position = [float(v) for v in position]
+    msg.velocity = [float(v) for v in velocity]
+    return msg
+
+
+def test_imu_messages_decode_to_channels_with_their_covariances(bundled_db, radiation):
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    m = pipe.decode_motion("imu", _imu(T0, roll=0.01), T0)
+    values = dict(zip(m.channels, m.values))
+    assert values["imu/roll"] == pytest.approx(0.01)
+    assert values["imu/pitch"] == pytest.approx(0.0, abs=1e-12)
+    assert "imu/angular_velocity_x" not in values               # marked not given
+    stds = dict(zip(m.channels, m.noise_std))
+    assert stds["imu/linear_acceleration_z"] == pytest.approx(0.01)
+    assert math.isnan(stds["imu/roll"])                           # zero covariance: the parameter's
+    assert pipe.decode_motion("imu", _imu(T0 + 10 ** 8, norm=1.5), T0) is None
+    rules = pipe.motions.rules["imu"]
+    assert rules.stats.rejected["malformed"] == 1 and "unit quaternion" in rules.stats.last_detail
+    m = pipe.decode_motion("imu", _imu(T0 + 2 * 10 ** 8, orientation_given=False), T0)
+    assert "imu/roll" not in m.channels
+
+
+def test_joint_state_messages_are_checked(bundled_db, radiation):
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    m = pipe.decode_motion("measured_motions", _joint_state(T0, ["roll", "crane_boom", "heave"], [0.01, 3.0, 0.2],
+                                                            [0.001, 0.0, 0.1]), T0)
+    assert m.channels == ("roll", "roll_velocity", "heave", "heave_velocity")
+    assert pipe.motions.unknown_names == 1
+    rules = pipe.motions.rules["measured_motions"]
+    assert pipe.decode_motion("measured_motions", _joint_state(T0 + 1, ["roll"], [0.1, 0.2]), T0) is None
+    assert rules.stats.rejected["malformed"] == 1
+    assert pipe.decode_motion("measured_motions", _joint_state(T0 + 2, ["crane_boom"], [1.0]), T0) is None
+    assert "measurable" in rules.stats.last_detail
+    m = pipe.decode_motion("measured_motions", _joint_state(T0 + 3, ["roll", "pitch"], [float("nan"), 0.01]), T0)
+    assert m.channels == ("pitch",) and rules.stats.rejected["not_finite"] == 1
+    assert pipe.decode_motion("measured_motions", _joint_state(T0 + 3, ["roll"], [0.0]), T0) is None
+    assert rules.stats.rejected["stamp_not_after_previous"] == 1
+    assert pipe.decode_motion("measured_motions", None, T0) is None
+    assert rules.stats.rejected["undecodable"] == 1
+
+
+def test_the_model_error_vessel_has_the_damping_restoring_and_loads_asked(bundled_db, radiation):
+    from floating_body_node.core.frequency_domain import interpolate_coefficients
+    from floating_body_node.core.model_error import roll_natural_frequency
+
+    extra = [0.0, 0.0, 0.0, 1.0e8, 0.0, 0.0, 3.0e6, 3.0e6]
+    real = vessel_with_error(bundled_db, radiation, ModelError(3.0, 0.92, 1.08), extra_damping=extra, dt=DT)
+    roll = bundled_db.index("roll")
+    w = roll_natural_frequency(bundled_db)
+    _, damping, _ = interpolate_coefficients(bundled_db, np.array([w]), 90.0)
+    assert damping[0, roll, roll] + real.extra_damping[roll] == pytest.approx(3 * (damping[0, roll, roll] + 1e8))
+    assert real.db.stiffness[roll, roll] == pytest.approx(0.92 * bundled_db.stiffness[roll, roll])
+    assert np.allclose(real.db.excitation, 1.08 * bundled_db.excitation)
+    with pytest.raises(FloatingBodyError, match="gm_factor"):
+        vessel_with_error(bundled_db, radiation, ModelError(gm_factor=-1.0), dt=DT)
+    t = np.arange(100) * DT
+    outputs = np.tile(np.arange(3.0), (100, 1))
+    ts, values = measured_motions(t, outputs, ("a", "b", "c"), ("c", "a"), 10.0, [0.0, 0.0])
+    assert np.allclose(ts, t[::2]) and np.allclose(values, [[2.0, 0.0]] * 50)
