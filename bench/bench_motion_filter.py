@@ -15,7 +15,9 @@ the same elevation at the origin:
 
 1. the model right (the real vessel is the model), elevation only;
 2. the model wrong, elevation only;
-3. the model wrong, with the measured motions.
+3. the model wrong, with the measured motions;
+4. the model right, with the measured motions (what the filter and the estimates cost when there is
+   nothing to correct).
 
 Printed per run: the nowcast skill (1 - RMSE / std of the truth) after the
 first 30 minutes, the skill of the predictions at 5 and 10 s (one per second),
@@ -139,6 +141,7 @@ def main(argv=None) -> int:
     ap.add_argument("--wave-loads", type=float, default=1.08)
     ap.add_argument("--rate", type=float, default=10.0, help="measured motions [Hz]")
     ap.add_argument("--params", default=str(ROOT / "config" / "params.yaml"))
+    ap.add_argument("--runs", default="1,2,3,4", help="which of the runs (comma-separated numbers)")
     args = ap.parse_args(argv)
     hs, tp, heading, seed = (float(v) for v in args.case.split(","))
     params = dict(load_parameter_file(args.params), heading_deg=heading)
@@ -158,7 +161,10 @@ def main(argv=None) -> int:
         options["station_keeping"] = params["station_keeping_stiffness"]
     runs = [("1. model right, elevation only", ModelError(), None),
             ("2. model wrong, elevation only", error, None),
-            ("3. model wrong, with measured motions", error, args.rate)]
+            ("3. model wrong, with measured motions", error, args.rate),
+            ("4. model right, with measured motions", ModelError(), args.rate)]
+    wanted = {int(v) for v in args.runs.split(",")}
+    runs = [r for i, r in enumerate(runs, start=1) if i in wanted]
     for label, err, rate in runs:
         real = vessel_with_error(db, radiation, err, **options)
         truth = steady_sea_run(real, comps, duration)[:len(eta)]
@@ -172,6 +178,12 @@ def main(argv=None) -> int:
             refused = sum(st.refused for st in filt.stats.values())
             extra += (f"; model error level {np.sqrt(filt.eps2):.3g}, normalized innovation {filt.nis_mean:.3g}, "
                       f"{refused} refused as outliers")
+            est = pipe.motions.applied
+            if est is not None:
+                extra += (f"; model run with roll damping x{est.roll_damping_factor:.3f} +- {est.std[0]:.3f}, roll "
+                          f"restoring x{est.roll_restoring_factor:.3f} +- {est.std[1]:.3f}, wave loads "
+                          f"x{est.wave_load_factor:.3f} +- {est.std[2]:.3f} ({pipe.motions.model_version} estimates "
+                          f"applied of {pipe.motions.identification.fits} made)")
         report(label, res, extra)
     return 0
 

@@ -197,14 +197,12 @@ def _truth_motions(args: argparse.Namespace, record, wv):
 
 
 def _bundled_params() -> str:
-    from pathlib import Path as _Path
+    from .resources import share_directory
 
-    here = _Path(__file__).resolve().parent
-    for candidate in (here.parent / "config" / "params.yaml", here.parents[3] / "share" / "floating_body_node"
-                      / "config" / "params.yaml"):
-        if candidate.exists():
-            return str(candidate)
-    raise FloatingBodyError("--truth-*: give the model's parameter file with --truth-params")
+    try:
+        return str(share_directory() / "config" / "params.yaml")
+    except FileNotFoundError:
+        raise FloatingBodyError("--truth-*: give the model's parameter file with --truth-params") from None
 
 
 def _cmd_waves(args: argparse.Namespace) -> int:

@@ -94,17 +94,25 @@ PUBLISHER = textwrap.dedent("""
     qos = (qos_profile_sensor_data if sys.argv[3] == "sensor_data"
            else QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     pub = node.create_publisher(PointStamped, "wave_elevation", qos)
+    measured = None
+    if data.shape[1] > 2:                     # a third column: the roll measured at the same stamps [rad]
+        from sensor_msgs.msg import JointState
+        measured = node.create_publisher(JointState, "measured_motions", qos)
     t_end = time.monotonic() + 30
     while pub.get_subscription_count() == 0 and time.monotonic() < t_end:
         time.sleep(0.05)
     time.sleep(0.5)
     t0 = time.monotonic()
-    for i, (t_ns, z) in enumerate(data):
+    for i, (t_ns, *z) in enumerate(data):
         msg = PointStamped()
         msg.header.stamp = Time(sec=int(t_ns) // 1_000_000_000, nanosec=int(t_ns) % 1_000_000_000)
         msg.header.frame_id = "world"
-        msg.point.z = float(z)
+        msg.point.z = float(z[0] if np.ndim(z) else z)
         pub.publish(msg)
+        if measured is not None:
+            state = JointState(name=["roll"], position=[float(data[i, 2])])
+            state.header.stamp = msg.header.stamp
+            measured.publish(state)
         delay = t0 + (i + 1) / rate - time.monotonic()
         if delay > 0:
             time.sleep(delay)
@@ -116,14 +124,17 @@ PUBLISHER = textwrap.dedent("""
 
 
 def publish_record(env: dict[str, str], times_ns: np.ndarray, elevations: np.ndarray, rate_hz: float,
-                   tmp_path: Path, name: str = "record", qos: str = "reliable") -> subprocess.CompletedProcess:
+                   tmp_path: Path, name: str = "record", qos: str = "reliable", rolls: np.ndarray | None = None
+                   ) -> subprocess.CompletedProcess:
     """
     Publish ``(times, elevations)`` on ``wave_elevation`` from another process at ``rate_hz`` (wall).
 
     ``qos``: "reliable" (keep last 1000) or "sensor_data" (best effort, as a sensor driver publishes).
+    ``rolls``: a roll [rad] at each stamp, published on ``measured_motions`` after the sample.
     """
     data = tmp_path / f"{name}.npy"
-    np.save(data, np.column_stack([times_ns.astype(np.float64), elevations]))
+    columns = [times_ns.astype(np.float64), elevations] + ([] if rolls is None else [rolls])
+    np.save(data, np.column_stack(columns))
     # float64 holds ns stamps exactly below 2**53 ns (104 days): the tests use small stamps
     assert np.all(times_ns < 2 ** 53)
     return subprocess.run([sys.executable, "-c", PUBLISHER, str(data), str(rate_hz), qos], env=env,

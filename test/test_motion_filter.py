@@ -309,3 +309,96 @@ def test_the_model_error_vessel_has_the_damping_restoring_and_loads_asked(bundle
     outputs = np.tile(np.arange(3.0), (100, 1))
     ts, values = measured_motions(t, outputs, ("a", "b", "c"), ("c", "a"), 10.0, [0.0, 0.0])
     assert np.allclose(ts, t[::2]) and np.allclose(values, [[2.0, 0.0]] * 50)
+
+
+def _channel_rows(names):
+    rows = {}
+    for n in names:
+        row = np.zeros(len(names))
+        row[names.index(n)] = 1.0
+        rows[n] = row
+    return rows
+
+
+def test_the_estimates_recover_the_real_vessels_damping_restoring_and_loads(bundled_db, radiation):
+    from floating_body_node.core.model import crane_of
+    from floating_body_node.core.model_identification import ModelIdentification
+
+    duration, extra = 1900.0, [0.0, 0.0, 0.0, 1.0e8, 0.0, 0.0, 3.0e6, 3.0e6]
+    comps = jonswap_components(2.5, 9.0, 3.3, 90.0, 12, duration_hint=duration)
+    _, eta = sample(comps, 1 / DT, duration)
+    real = vessel_with_error(bundled_db, radiation, ModelError(2.5, 0.9, 1.1), extra_damping=extra, dt=DT)
+    truth = steady_sea_run(real, comps, duration)[:len(eta)]
+    names = real.output_names
+    ident = ModelIdentification(bundled_db, crane_of(bundled_db), 90.0, extra, None, DT, _channel_rows(names), names,
+                                window_s=1800.0, segment_s=512.0)
+    rng = np.random.default_rng(2)
+    cols = [names.index(c) for c in MEASURED]
+    for k in range(len(eta)):
+        ident.add_elevation(k, eta[k])
+        if k % 2 == 0:
+            ident.add_measurement(k, MEASURED, truth[k, cols] + rng.standard_normal(len(cols)) * NOISE)
+    ident.start(0)
+    assert not ident.due(100) and ident.due(len(eta) - 1)
+    est = ident.fit(len(eta) - 1)
+    assert est is not None, ident.last_failure
+    assert est.roll_damping_factor == pytest.approx(2.5, rel=0.1)
+    assert est.roll_restoring_factor == pytest.approx(0.9, rel=0.03)
+    assert est.wave_load_factor == pytest.approx(1.1, rel=0.03)
+    assert all(0 < s < 0.2 * f for s, f in zip(est.std, est.factors))
+    # the model itself: the factors stay at 1
+    model = vessel_with_error(bundled_db, radiation, ModelError(), extra_damping=extra, dt=DT)
+    truth = steady_sea_run(model, comps, duration)[:len(eta)]
+    ident = ModelIdentification(bundled_db, crane_of(bundled_db), 90.0, extra, None, DT, _channel_rows(names), names,
+                                window_s=1800.0, segment_s=512.0)
+    for k in range(len(eta)):
+        ident.add_elevation(k, eta[k])
+        if k % 2 == 0:
+            ident.add_measurement(k, MEASURED, truth[k, cols] + rng.standard_normal(len(cols)) * NOISE)
+    est = ident.fit(len(eta) - 1)
+    # the roll damping (a resonance a few bins wide) to some per cent over 30 minutes, the others closer
+    assert abs(est.roll_damping_factor - 1.0) < 0.06 and np.allclose(est.factors[1:], 1.0, atol=0.02), est.factors
+
+
+def test_an_estimate_runs_the_model_here_and_in_the_prediction_process(bundled_db, radiation):
+    import pickle
+
+    duration = 720.0
+    comps = jonswap_components(2.5, 10.0, 3.3, 90.0, 4, duration_hint=duration)
+    _, eta = sample(comps, 1 / DT, duration)
+    p = _params(model_estimate_window=600.0, model_estimate_interval=60.0, prediction_rate=1.0)
+    real = vessel_with_error(bundled_db, radiation, ModelError(3.0, 0.92, 1.08), extra_damping=p["extra_damping"],
+                             dt=DT)
+    truth = steady_sea_run(real, comps, duration)[:len(eta)]
+    pipe = VesselPipeline(p, database=bundled_db, radiation=radiation)
+    _nowcasts(pipe, _items(eta, truth, real.output_names), len(eta))
+    est = pipe.motions.applied
+    assert est is not None and pipe.motions.model_version >= 1
+    assert pipe.sim.roll_restoring_factor == est.roll_restoring_factor
+    assert pipe.sim.wave_load_factor == est.wave_load_factor
+    assert pipe.sim.extra_damping[bundled_db.index("roll")] == pytest.approx(est.extra_roll_damping)
+    values = pipe.motions.status(pipe._latest_step[1])[3]
+    assert values["model_estimate_applied"] == "yes" and "+-" in values["roll_damping_factor"]
+    pipe._prediction_due = int(pipe._latest_step[1])
+    request = pickle.loads(pickle.dumps(pipe.prediction_request()))
+    other = VesselPipeline(p, database=bundled_db, radiation=radiation)
+    there = other.predict_request(request)
+    assert other.sim.roll_restoring_factor == est.roll_restoring_factor
+    pipe._prediction_due = int(pipe._latest_step[1])
+    here = pipe.take_prediction()
+    assert [m for _, m in here] == [m for _, m in there]
+    # a new damping given by the user: the model is the database's again, the estimates start anew
+    pipe.set_parameters({"extra_damping": [0.0, 0.0, 0.0, 2.0e8, 0.0, 0.0, 3.0e6, 3.0e6]})
+    assert pipe.motions.applied is None and pipe.sim.roll_restoring_factor == 1.0
+    assert pipe.motions.identification.estimate is None
+
+
+def test_the_corrections_are_checked(bundled_db, radiation):
+    from floating_body_node.core.simulator import Simulator
+
+    sim = Simulator(bundled_db, radiation, dt=DT)
+    with pytest.raises(FloatingBodyError, match="wave_load_factor"):
+        sim.set_corrections(1.0, 0.0)
+    taps = sim.excitation.taps.copy()
+    sim.set_corrections(0.9, 1.1)
+    assert np.allclose(sim.excitation.taps, 1.1 * taps)

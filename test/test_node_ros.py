@@ -443,3 +443,28 @@ def test_a_killed_prediction_process_leaves_the_node_predicting(domain, tmp_path
     assert code == 0, node.output
     assert "the predictions go on in a thread of the node" in node.output
     assert "Traceback" not in node.output, node.output
+
+
+def test_measured_motions_over_dds_are_taken_counted_and_recorded(domain, tmp_path):
+    """A roll measured on measured_motions from another process: the filter takes it, /diagnostics says so."""
+    bag = tmp_path / "bag"
+    node = NodeProcess(domain, "-p", f"record_path:={bag}", "-p", "prediction_rate:=0.0")
+    listener = Listener(domain)
+    try:
+        node.wait_for("floating_body: 8 modes")
+        t, z = wave_record(100.0, 30.0)
+        rolls = 0.01 * np.sin(0.6 * (t - t[0]) / NS)
+        rolls[len(rolls) // 2] = 1.0                      # one corrupted reading: an outlier
+        assert publish_record(domain, t, z, 50.0, tmp_path, rolls=rolls).returncode == 0
+        listener.wait(lambda: len(listener.messages["motions"]) >= len(t) - 5, what="motions")
+        status = "floating_body: measured motions"
+        listener.wait(lambda: listener.diagnostic(status, "filter") == "on", what="the filter on /diagnostics")
+        listener.wait(lambda: int(listener.diagnostic(status, "roll_accepted") or 0) >= 0.8 * len(t),
+                      what="the measured rolls taken")
+        assert int(listener.diagnostic(status, "roll_outliers")) >= 1
+    finally:
+        code = node.stop(signal.SIGINT)
+        listener.close()
+    assert code == 0, node.output
+    recorded = read_bag(bag)
+    assert len(recorded["/measured_motions"]) == len(t)

@@ -181,3 +181,64 @@ def test_short_crested_probes_decorrelate_across_the_waves(tmp_path):
     assert waves("--output", tmp_path / "bad", "--jonswap", "--hs", 2, "--tp", 9, "--probe", "a,1") == 2
     assert waves("--output", tmp_path / "bad2", "--regular", "--amplitude", 1, "--omega", 1,
                  "--spreading", 2) == 2
+
+
+def _joint_states(path: Path, topic: str):
+    """Stamps [ns], names and positions of a JointState topic through rosbags' AnyReader."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    stamps, names, positions = [], None, []
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        assert len(conns) == 1 and conns[0].msgtype == "sensor_msgs/msg/JointState"
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            stamps.append(msg.header.stamp.sec * NS + msg.header.stamp.nanosec)
+            names = tuple(msg.name)
+            positions.append(np.array(msg.position))
+    return np.array(stamps), names, np.array(positions)
+
+
+def test_truth_measured_motions_of_a_vessel_that_differs_from_the_model(tmp_path, capsys):
+    out = tmp_path / "truth"
+    assert waves("--output", out, "--jonswap", "--hs", 2.0, "--tp", 9.0, "--seed", 3, "--duration", 60,
+                 "--truth-roll-damping", 3, "--truth-gm", 0.92, "--truth-wave-loads", 1.08) == 0
+    stamps, names, measured = _joint_states(out, "/measured_motions")
+    t_true, true_names, truth = _joint_states(out, "/truth_motions")
+    start = parse_start_time(DEFAULT_START)
+    assert names == ("heave", "roll", "pitch", "wire_angle_x", "wire_angle_y")
+    assert len(stamps) == 600 and np.array_equal(stamps - start, np.arange(600) * NS // 10)
+    assert np.array_equal(t_true, stamps) and true_names[:8][3] == "roll"
+    # the noise is the node's defaults: heave 0.05 m, roll 3.5e-4 rad
+    diff = measured - truth[:, [true_names.index(n) for n in names]]
+    assert np.std(diff[:, 0]) == pytest.approx(0.05, rel=0.15)
+    assert np.std(diff[:, 1]) == pytest.approx(3.5e-4, rel=0.15)
+    settings = custom_data(out)
+    assert settings["truth_roll_damping_factor"] == "3.0"
+    # the elevation is as without the truth: the same bytes of /wave_elevation
+    plain = tmp_path / "plain"
+    assert waves("--output", plain, "--jonswap", "--hs", 2.0, "--tp", 9.0, "--seed", 3, "--duration", 60) == 0
+    assert np.array_equal(read_rosbags(out)[2], read_rosbags(plain)[2])
+    # replayed: the node's filter takes them, twice the same
+    replays = []
+    for name in ("r1", "r2"):
+        assert main(["replay", str(out), "--params", str(Path(__file__).parents[1] / "config" / "params.yaml"),
+                     "--output", str(tmp_path / name)]) == 0
+        replays.append(_joint_states(tmp_path / name, "/motions"))
+    assert len(_joint_states(tmp_path / "r1", "/measured_motions")[0]) == 600
+    assert np.array_equal(replays[0][2], replays[1][2])
+    capsys.readouterr()
+
+
+def test_truth_options_refuse_what_they_cannot_make(tmp_path, capsys):
+    csv = tmp_path / "eta.csv"
+    csv.write_text("time_s,elevation_m\n0,0\n0.1,0.1\n")
+    assert main(["waves", "--output", str(tmp_path / "a"), "--csv", str(csv), "--truth-gm", "0.9"]) == 2
+    assert "generated sea" in capsys.readouterr().err
+    assert waves("--output", tmp_path / "b", "--jonswap", "--hs", 2, "--tp", 9, "--duration", 30,
+                 "--truth-measure", "heave,crane_boom") == 2
+    assert "crane_boom" in capsys.readouterr().err
+    assert waves("--output", tmp_path / "c", "--jonswap", "--hs", 2, "--tp", 9, "--duration", 30,
+                 "--truth-gm", -1) == 2
+    assert "gm_factor" in capsys.readouterr().err

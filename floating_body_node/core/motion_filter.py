@@ -237,6 +237,11 @@ class MotionFilter:
         names = sim.output_names
         self._acc_rows = np.array([names.index(f"{m}_acceleration") for m in sim.db.dof_names])
         self._h = {name: ch.row @ self._c for name, ch in self.channels.items()}
+        # the modes each channel sees: its row over the states reads their position or velocity
+        self._sees = {}
+        for name, h in self._h.items():
+            scale = np.abs(h).max()
+            self._sees[name] = (np.abs(h[:n]) > 1e-9 * scale) | (np.abs(h[n:2 * n]) > 1e-9 * scale)
         self._jumps: dict[int, tuple[np.ndarray, np.ndarray]] = {}     # _jump's
 
     def reset(self) -> None:
@@ -248,14 +253,20 @@ class MotionFilter:
         self.cov = np.zeros((nx, nx))
         self._cov_count: int | None = None         # the step self.cov is of (carried on when needed)
         self._acc_ms = np.zeros(self._n_dof)       # running mean square of the mode accelerations
+        self._seen = np.zeros(self._n_dof, dtype=bool)   # the modes a measured channel has seen
         self._steps: collections.deque[_Step] = collections.deque(maxlen=self.buffer_steps)
         self._pending: list[_Pending] = []
         self._order = 0
 
     @property
     def force_var(self) -> np.ndarray:
-        """Variance of the white force on each mode per step, ``s_m`` of the module docstring [N^2]."""
-        return self.eps2 * (self._inertia ** 2) * np.maximum(self._acc_ms, 1e-12)
+        """
+        Variance of the white force on each mode per step, ``s_m`` of the module docstring [N^2].
+
+        Zero on the modes no measured channel sees (their force error cannot be told from the
+        measurements: the model is left to them, and a correction of them comes through the coupling only).
+        """
+        return self.eps2 * (self._inertia ** 2) * np.maximum(self._acc_ms, 1e-12) * self._seen
 
     def _jump(self, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """``phi^j`` and ``sum_{i < j} phi^i g_m g_m' phi^i'`` per mode (N, nx, nx), for ``j = steps`` (cached)."""
@@ -316,6 +327,10 @@ class MotionFilter:
         self._acc_ms += alpha * (np.where(np.isfinite(acc), acc, 0.0) ** 2 - self._acc_ms)
         return corr
 
+    def _see(self, channels) -> None:
+        for name in channels:
+            self._seen |= self._sees[name]
+
     def measure(self, measurement: MotionMeasurement, count: int, y_open_now: np.ndarray | None = None) -> str:
         """
         Take a measurement whose stamp falls on step ``count``; return what was done with it.
@@ -329,6 +344,7 @@ class MotionFilter:
         if unknown:
             raise FloatingBodyError(f"{measurement.source}: no channel {', '.join(map(repr, unknown))}; "
                                     f"channels are {', '.join(self.channels)}")
+        self._see(measurement.channels)
         if not self.active:
             self._activate(count, y_open_now)
         if self.count is None or count > self.count:

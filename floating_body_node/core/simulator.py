@@ -18,6 +18,7 @@ Arrays are indexed (time, signal); times in seconds, the time step ``dt``.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -167,6 +168,8 @@ class Simulator:
         self.extra_damping = extra_damping_vector(db, extra_damping)
         #: station-keeping stiffness per mode (N,) [N/m or N m/rad]
         self.station_keeping = station_keeping_vector(db, station_keeping)
+        self.roll_restoring_factor = 1.0       # estimated corrections of the model (:meth:`set_corrections`)
+        self.wave_load_factor = 1.0
         self.crane = crane_of(db) if crane is None else crane
         self._mass, self._stiffness = (db.mass, db.stiffness) if crane is None else crane_matrices(db, crane)
         self.sections = sections
@@ -179,8 +182,13 @@ class Simulator:
     # -- construction ---------------------------------------------------------------------------
     def _build(self) -> None:
         t0 = time.perf_counter()
+        stiffness = self._stiffness
+        if self.roll_restoring_factor != 1.0 and "roll" in self.db.dof_names:
+            stiffness = stiffness.copy()
+            roll = self.db.index("roll")
+            stiffness[roll, roll] *= self.roll_restoring_factor
         self.model = build_continuous_model(self.db, self.radiation, self.extra_damping, self._mass,
-                                            self._stiffness, self.crane, self.sections,
+                                            stiffness, self.crane, self.sections,
                                             station_keeping=self.station_keeping)
         self.system = discretize(self.model, self.dt)
         self._fused = self.system.fused
@@ -219,9 +227,32 @@ class Simulator:
         sec = self.sections
         x, y = self.sensor_xy_m
         if sec is None:
-            return excitation_filter(self.db, heading_deg, self.dt, sensor_x_m=x, sensor_y_m=y)
-        return excitation_filter(self.db, heading_deg, self.dt, extra=sec.excitation(heading_deg),
-                                 extra_scale=sec.wave_scale, sensor_x_m=x, sensor_y_m=y)
+            filt = excitation_filter(self.db, heading_deg, self.dt, sensor_x_m=x, sensor_y_m=y)
+        else:
+            filt = excitation_filter(self.db, heading_deg, self.dt, extra=sec.excitation(heading_deg),
+                                     extra_scale=sec.wave_scale, sensor_x_m=x, sensor_y_m=y)
+        if self.wave_load_factor != 1.0:
+            filt = dataclasses.replace(filt, taps=filt.taps * self.wave_load_factor)
+        return filt
+
+    def set_corrections(self, roll_restoring_factor: float = 1.0, wave_load_factor: float = 1.0) -> None:
+        """
+        Correct the model as estimated from measured motions (:mod:`.model_identification`); the state is kept.
+
+        The roll restoring ``C[roll, roll]`` (``rho g V GM``) is taken times ``roll_restoring_factor``
+        and every wave load times ``wave_load_factor`` (1, 1: the database's).
+        """
+        for name, value in (("roll_restoring_factor", roll_restoring_factor), ("wave_load_factor", wave_load_factor)):
+            if not (np.isfinite(value) and value > 0):
+                raise FloatingBodyError(f"{name} must be a positive number, found {value}")
+        restoring = float(roll_restoring_factor) != self.roll_restoring_factor
+        loads = float(wave_load_factor) != self.wave_load_factor
+        self.roll_restoring_factor = float(roll_restoring_factor)
+        self.wave_load_factor = float(wave_load_factor)
+        if restoring:
+            self._rebuild_keeping_state()
+        if loads:
+            self.excitation = self._excitation_filter(self.heading_deg)
 
     def set_sensor_position(self, x_m: float, y_m: float) -> None:
         """Take the elevation as measured at ``(x_m, y_m)`` from now on: a new excitation filter (state untouched)."""

@@ -31,6 +31,7 @@ import numpy as np
 from ..core.case import Case
 from ..core.errors import FloatingBodyError
 from ..core.input_checks import NS_PER_S, Rejection, StampRules, valid_stamp
+from ..core.model_identification import ModelIdentification, VesselEstimate
 from ..core.motion_filter import (Channel, MotionFilter, MotionMeasurement, imu_channels,
                                   output_channel)
 from ..core.simulator import Simulator
@@ -105,21 +106,37 @@ class MotionInputs:
                                          reacquire_samples=params["reacquire_samples"])
                       for source in MOTION_TOPICS}
         self.timeout_s = float(params["motion_sensor_timeout"])
+        self.estimating = bool(params["model_estimate"])
+        self.identification = self._identification(params)
+        self.applied: VesselEstimate | None = None     # the estimate the model runs with (None: the database's)
+        self.model_version = 0                          # counts the estimates applied
         self.unknown_names = 0
         self.too_late = 0
         self.before_elevation = 0
         self.last_stamp_ns: dict[str, int | None] = {source: None for source in MOTION_TOPICS}
 
     # -- configuration ---------------------------------------------------------------------------
+    def _identification(self, params: dict[str, Any]) -> ModelIdentification:
+        sim = self._sim
+        return ModelIdentification(sim.db, sim.crane, sim.heading_deg, params["extra_damping"], sim.station_keeping,
+                                   sim.dt, {name: ch.row for name, ch in self.filter.channels.items()},
+                                   sim.output_names, window_s=params["model_estimate_window"],
+                                   refit_s=params["model_estimate_interval"])
+
     def configure(self, params: dict[str, Any]) -> None:
         """Apply changed noise levels, innovation limit, timeout and stamp rules; the estimate is kept."""
         self.filter.channels = {c.name: c for c in channels_of(self._sim, self._case, params)}
         self.filter.innovation_limit = float(params["motion_innovation_limit"])
         self.filter.rebuild()
         self.timeout_s = float(params["motion_sensor_timeout"])
+        self.estimating = bool(params["model_estimate"])
         for rules in self.rules.values():
             rules.configure(stamp_tolerance_s=params["stamp_tolerance"], gap_bridge_s=params["input_gap_bridge"],
                             reacquire_samples=params["reacquire_samples"])
+
+    def renew_identification(self, params: dict[str, Any]) -> None:
+        """Start the estimates anew on the model as it now is (a new heading, crane, damping, station keeping)."""
+        self.identification = self._identification(params)
 
     def rebuild(self) -> None:
         """Follow the simulator's new system (damping, crane, heading)."""
@@ -250,6 +267,23 @@ class MotionInputs:
         at = count + int(round((measurement.t_ns - t_ns) / dt_ns))
         if self.filter.measure(measurement, at, y_open_now) == "too_late":
             self.too_late += 1
+            return
+        if self.estimating:
+            self.identification.start(count)
+            self.identification.add_measurement(at, measurement.channels, measurement.values)
+
+    def worth_applying(self, estimate: VesselEstimate) -> bool:
+        """
+        Whether the model should take ``estimate``: a fit that explains the data, sure of its factors, moving one.
+
+        Sure: each factor's std under a fifth of it; explains: a relative residual under 0.7; moves: a
+        factor off the one in use by more than twice its std and 2 %.
+        """
+        factors, std = estimate.factors, np.asarray(estimate.std)
+        if not (estimate.residual < 0.7 and np.all(std < 0.2 * factors)):
+            return False
+        current = self.applied.factors if self.applied is not None else np.ones(3)
+        return bool(np.any(np.abs(factors - current) > np.maximum(2 * std, 0.02 * current)))
 
     # -- diagnostics -----------------------------------------------------------------------------
     def silent(self, now_ns: int | None) -> list[str]:
@@ -272,6 +306,18 @@ class MotionInputs:
                                   "normalized_innovation": f"{filt.nis_mean:.3g}",
                                   "too_late": self.too_late, "unknown_names": self.unknown_names,
                                   "before_elevation": self.before_elevation}
+        ident = self.identification
+        if self.estimating:
+            values["model_estimates"] = ident.fits
+            est = ident.estimate
+            if est is not None:
+                values.update({"roll_damping_factor": f"{est.roll_damping_factor:.3g} +- {est.std[0]:.2g}",
+                               "roll_restoring_factor": f"{est.roll_restoring_factor:.3g} +- {est.std[1]:.2g}",
+                               "wave_load_factor": f"{est.wave_load_factor:.3g} +- {est.std[2]:.2g}",
+                               "model_estimate_residual": f"{est.residual:.3g}",
+                               "model_estimate_applied": "yes" if est is self.applied else "no"})
+            if ident.last_failure:
+                values["model_estimate_failure"] = ident.last_failure
         for source, rules in self.rules.items():
             values[f"{source}_accepted"] = rules.stats.accepted
             values[f"{source}_refused"] = refused[source]

@@ -148,6 +148,14 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("motion_sensor_timeout", 1.0, "a motion input (measured_motions, imu) silent this long "
                   "[s of input time] is reported silent on /diagnostics; the node goes on without it", 0.05,
                   600.0),
+    ParameterSpec("model_estimate", True, "estimate the model's roll damping, metacentric height (roll "
+                  "restoring) and wave-load level from the measured motions and the elevation, and run the model "
+                  "with them once sure (core/model_identification.py); false: the database's model always",
+                  read_only=True),
+    ParameterSpec("model_estimate_window", 1800.0, "span of input the estimates are fitted on [s]; the first fit "
+                  "comes after half of it", 600.0, 14400.0, read_only=True),
+    ParameterSpec("model_estimate_interval", 300.0, "time between fits of the estimates [s of input time]", 30.0,
+                  3600.0, read_only=True),
     ParameterSpec("earth_frame", "world", "earth-fixed frame of the pose and the payload position",
                   read_only=True),
     ParameterSpec("body_frame", "vessel", "body frame of the vessel (the motions)", read_only=True),

@@ -119,6 +119,7 @@ class PredictionRequest:
     t_ns: int
     state: PredictionInput
     forecast: np.ndarray | None
+    model: tuple | None = None       # (version, estimate) the model ran with (:mod:`.motion_inputs`), None: none
 
 
 @dataclass
@@ -298,6 +299,7 @@ class VesselPipeline:
         self.predictor = self._new_predictor()
         self.motions = MotionInputs(self.sim, self.case, self.params)
         self._latest_step: tuple[int, int] | None = None     # (count, grid time [ns]) of the latest step
+        self._estimate_at: int | None = None                 # the step a fit of the model is due after
         self._last_open: np.ndarray | None = None            # its open-loop outputs (before the motion filter)
         self.names = self.sim.output_names
         idx = {n: i for i, n in enumerate(self.names)}
@@ -427,12 +429,19 @@ class VesselPipeline:
             self.sim.set_extra_damping(extra)
         if keeping is not None:
             self.sim.set_station_keeping(keeping)
+        if extra is not None and self.motions.applied is not None:
+            # the estimate's roll damping was relative to the damping given: the model is the database's again
+            self.sim.set_corrections(1.0, 1.0)
+            self.motions.applied = None
+            self.motions.model_version += 1
         if "heading_deg" in checked:
             self.sim.set_heading(new["heading_deg"])
         if crane is not None or extra is not None or keeping is not None or "heading_deg" in checked:
             self.predictor.rebuild()
             self.motions.rebuild()
         self.motions.configure(new)
+        if crane is not None or extra is not None or keeping is not None or "heading_deg" in checked:
+            self.motions.renew_identification(new)
         if {"lift_max_wire_angle_deg", "lift_max_dynamic_tension", "lift_min_duration",
                 "lift_confidence"} & checked.keys():
             self.predictor.lift = self._lift()
@@ -575,6 +584,7 @@ class VesselPipeline:
         node asks its subscribers and its bag; default: all are built).
         """
         t_start = time.perf_counter()
+        self._estimate_due()
         if not self._reference_sample(t_ns, z, frame, arrival_ns, position):
             return []
         update = self.stream.add(t_ns, z, frame, arrival_ns)
@@ -619,8 +629,10 @@ class VesselPipeline:
             if scene_due and scene_row is None:
                 scene_due = wanted_scene("scene", t_now)
         aux = self._aux_at(update.times_ns)
+        count0 = pred.history.count
         for i, zk in enumerate(update.elevations):
             confirmed = pred.push(zk, None if aux is None else aux[i])
+        self._keep_elevations(count0, update.elevations)
         t0 = time.perf_counter()
         if now is None or later or (scene_due and scene_row is None):
             full, _ = pred.nowcast(self._forecast_after(t_now), with_std=False)
@@ -720,6 +732,9 @@ class VesselPipeline:
         for sample in samples:
             if isinstance(sample, MotionMeasurement):
                 plan.append(_Measured(sample))
+                steps = self.predictor.history.count + len(etas)
+                if self.motions.estimating and steps > 0:
+                    self.motions.identification.start(steps)     # as the filter will when it takes it
                 continue
             t_ns, z, frame, arrival_ns = sample[:4]
             position = (float(sample[4]), float(sample[5])) if len(sample) > 4 else (0.0, 0.0)
@@ -747,6 +762,12 @@ class VesselPipeline:
             if statuses_due is not None and arrival_ns is not None and statuses_due(arrival_ns):
                 inputs[len(plan)] = self._input_status(arrival_ns)
             plan.append(entry)
+            next_fit = self.motions.identification.next_fit
+            if (isinstance(entry, _Planned) and next_fit is not None and self.motions.estimating
+                    and self.predictor.history.count + len(etas) >= next_fit):
+                # the model may change after this step (an estimate from the measured motions): the block ends
+                yield from self._run(etas, plan, keep, trajectories, inputs, auxs)
+                etas, auxs, plan, inputs = [], [], [], {}
         yield from self._run(etas, plan, keep, trajectories, inputs, auxs)
 
     def _run(self, etas: list[float], plan: list, keep, trajectories, inputs: dict, auxs=None
@@ -754,6 +775,7 @@ class VesselPipeline:
         """Run the numerics of one block of grid steps, then yield each sample's messages in turn."""
         if not plan:
             return
+        self._estimate_due()
         t0 = time.perf_counter()
         live = [e for e in plan if isinstance(e, _Planned)]
         pred = self.predictor
@@ -764,8 +786,10 @@ class VesselPipeline:
             aux = np.array([np.full(width, np.nan) if row is None else np.pad(row, (0, width - len(row)),
                                                                               constant_values=np.nan)
                             for row in auxs])
+        count0 = pred.history.count
         confirmed, points = (pred.advance(np.asarray(etas, dtype=float), [e.step for e in live], aux) if etas
                              else (np.zeros((0, len(self.names))), []))
+        self._keep_elevations(count0, etas)
         forecasts = [e.forecast for e in live]
         plain = all(f is None for f in forecasts)
         now, _ = pred.nowcasts(points, None if plain else forecasts) if live else (None, None)
@@ -839,8 +863,52 @@ class VesselPipeline:
         filt = self.motions.filter
         if not filt.active:
             filt.step_to(count, self._last_open)
-            return open_now
-        return open_now + filt.step_to(count, self._last_open)
+            out = open_now
+        else:
+            out = open_now + filt.step_to(count, self._last_open)
+        if self.motions.estimating and self.motions.identification.due(count):
+            self._estimate_at = count          # fitted and taken before the next step (_estimate_due)
+        return out
+
+    def _keep_elevations(self, count0: int, etas) -> None:
+        """Give the model's estimates the elevations of the steps after ``count0``."""
+        if self.motions.estimating:
+            add = self.motions.identification.add_elevation
+            for i, z in enumerate(etas):
+                add(count0 + 1 + i, z)
+
+    def _estimate_due(self) -> None:
+        """
+        Fit the model's uncertain parameters to the measured motions if due; run the model with them if sure.
+
+        Called before a step (of a sample, or of a block): the fit of step ``n`` is of the samples up to
+        ``n`` and changes the model from step ``n + 1`` on, the same in both routes.
+        """
+        count, self._estimate_at = self._estimate_at, None
+        if count is None:
+            return
+        estimate = self.motions.identification.fit(count)
+        if estimate is None or not self.motions.worth_applying(estimate):
+            return
+        self._apply_estimate(estimate, self.motions.model_version + 1)
+        self.last_event = (f"model estimated from the measured motions: roll damping "
+                           f"x{estimate.roll_damping_factor:.3g}, roll restoring x{estimate.roll_restoring_factor:.3g}, wave loads "
+                           f"x{estimate.wave_load_factor:.3g}")
+        self.log("info", self.last_event)
+
+    def _apply_estimate(self, estimate, version: int) -> None:
+        """Run the model with an estimate (:meth:`..core.simulator.Simulator.set_corrections`); the state is kept."""
+        extra = self._extra_damping_from(self.params).copy()
+        extra[self.db.index("roll")] = estimate.extra_roll_damping
+        self.sim.set_extra_damping(extra)
+        self.sim.set_corrections(estimate.roll_restoring_factor, estimate.wave_load_factor)
+        self.predictor.rebuild()
+        self.motions.applied = estimate
+        self.motions.model_version = version
+        self.motions.rebuild()
+        self.motions.filter.reset()           # its correction was of the previous model's open loop
+        self._next_nowcast = None
+        self.settling_time_s = self._settling_time()
 
     def _take_measurement(self, measurement: MotionMeasurement) -> None:
         """Give a measured motion to the filter at the step of its stamp ."""
@@ -901,7 +969,8 @@ class VesselPipeline:
             return None
         t_ns, self._prediction_due = self._prediction_due, None
         self._correct_predictor()
-        return PredictionRequest(t_ns, self.predictor.prediction_input(), self._forecast_after(t_ns))
+        model = None if self.motions.applied is None else (self.motions.model_version, self.motions.applied)
+        return PredictionRequest(t_ns, self.predictor.prediction_input(), self._forecast_after(t_ns), model)
 
     def _correct_predictor(self) -> None:
         """Give the predictor's latest step the motion filter's correction (before a prediction from it)."""
@@ -910,6 +979,8 @@ class VesselPipeline:
 
     def predict_request(self, request: PredictionRequest) -> list[Outgoing]:
         """Return the messages of a :meth:`prediction_request` (made here, or by another pipeline)."""
+        if request.model is not None and request.model[0] != self.motions.model_version:
+            self._apply_estimate(request.model[1], request.model[0])    # the model the request was made on
         return self._predict(self.predictor.standing_at(request.state), request.t_ns, request.forecast)
 
     def take_prediction(self) -> list[Outgoing]:
@@ -1036,6 +1107,7 @@ class VesselPipeline:
         self.reinitialisations += 1
         self.predictor.reset()
         self.motions.reset()
+        self.motions.identification.clear()
         self._latest_step = None
         self._last_open = None
         self._next_nowcast = None
