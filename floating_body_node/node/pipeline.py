@@ -892,8 +892,8 @@ class VesselPipeline:
             return
         self._apply_estimate(estimate, self.motions.model_version + 1)
         self.last_event = (f"model estimated from the measured motions: roll damping "
-                           f"x{estimate.roll_damping_factor:.3g}, roll restoring x{estimate.roll_restoring_factor:.3g}, wave loads "
-                           f"x{estimate.wave_load_factor:.3g}")
+                           f"x{estimate.roll_damping_factor:.3g}, roll restoring "
+                           f"x{estimate.roll_restoring_factor:.3g}, wave loads x{estimate.wave_load_factor:.3g}")
         self.log("info", self.last_event)
 
     def _apply_estimate(self, estimate, version: int) -> None:
