@@ -189,4 +189,9 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from results import command_line, record_results, tee_stdout
+
+    with tee_stdout() as printed:
+        code = main()
+    record_results("Measured motions", printed.getvalue(), command_line())
+    sys.exit(code)
