@@ -468,3 +468,14 @@ def test_measured_motions_over_dds_are_taken_counted_and_recorded(domain, tmp_pa
     assert code == 0, node.output
     recorded = read_bag(bag)
     assert len(recorded["/measured_motions"]) == len(t)
+    # a replay of the node's bag takes the measured motions where they came: the live motions again
+    from floating_body_node.node.parameters import load_parameter_file
+    from floating_body_node.tools.replay import replay
+    params = dict(load_parameter_file(PARAMS), prediction_rate=0.0, stamp_tolerance=0.0)
+    replay(str(bag), str(tmp_path / "replayed"), params, log=lambda level, message: None)
+    replayed = [m for _, m in read_bag(tmp_path / "replayed")["/motions"]]
+    live_at = dict(zip(stamps(listener.messages["motions"]).tolist(), listener.messages["motions"]))
+    assert len(replayed) > 30 and all(s in live_at for s in stamps(replayed).tolist())
+    r = np.array([list(m.position) for m in replayed])
+    live = np.array([list(live_at[s].position) for s in stamps(replayed).tolist()])
+    assert np.max(np.abs(r - live)) <= 1e-9 * np.max(np.abs(live))
