@@ -67,7 +67,7 @@ def test_confirmed_motions_equal_the_whole_record_run(params, bundled_db, radiat
     grid = t[0] + np.arange(2 * len(t) - 1) * (NS // 20)
     eta = np.interp(grid, t, z)
     sim = Simulator(bundled_db, radiation, dt=0.05, heading_deg=90.0, extra_damping=params["extra_damping"],
-                    crane=pipe.sim.crane)
+                    crane=pipe.sim.crane, station_keeping=params["station_keeping_stiffness"])
     whole = sim.simulate_elevation(eta)
     confirmed = out["motions/confirmed"]
     stamps = np.array([cv.from_time(m.header.stamp) for m in confirmed])
@@ -100,7 +100,7 @@ def test_perfect_forecast_makes_the_motions_now_exact(params, bundled_db, radiat
     grid = np.arange(2 * len(t) + 2 * ahead - 1) * (NS // 20)
     eta = np.interp(grid, t_full, z_full)
     sim = Simulator(bundled_db, radiation, dt=0.05, heading_deg=90.0, extra_damping=params["extra_damping"],
-                    crane=pipe.sim.crane)
+                    crane=pipe.sim.crane, station_keeping=params["station_keeping_stiffness"])
     whole = sim.simulate_elevation(eta)[:2 * len(t) - 1:2, :8]          # at the sample times
     got = positions(motions)
     late = slice(len(got) // 2, None)      # after the warm-up at the start of the record

@@ -184,7 +184,7 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     grid = t_in[0] + np.arange((t_in[-1] - t_in[0]) // (NS // 20) + 1) * (NS // 20)
     eta = np.interp(grid.astype(float), t_in.astype(float), z_in)
     sim = Simulator(bundled_db, radiation, dt=0.05, heading_deg=params["heading_deg"],
-                    extra_damping=params["extra_damping"])
+                    extra_damping=params["extra_damping"], station_keeping=params["station_keeping_stiffness"])
     whole = sim.simulate_elevation(eta)
     confirmed = listener.messages["motions/confirmed"]
     c_stamps = stamps(confirmed)
