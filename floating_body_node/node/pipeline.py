@@ -32,6 +32,11 @@ view (:mod:`..core.scene`): the vessel, crane, wire and payload now, and the
 payload's path as the latest prediction made before now has it, coloured by
 whether the lift limits hold.
 The topics a vessel has are :attr:`VesselPipeline.output_topics`.
+
+Measured motions (``measured_motions``, ``imu``; :mod:`.motion_inputs`) correct the
+state the outputs come from (:mod:`..core.motion_filter`) and, once sure, the model
+itself (:mod:`..core.model_identification`): in :meth:`VesselPipeline.on_motion` and
+among the samples of :meth:`VesselPipeline.on_samples`, the same in both routes.
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@ Bag replay: the node's own code path over every wave message of a bag, as fast a
 
 ``floating-body replay INPUT --params config/params.yaml --output OUT [--hindcast]``
 
-Each ``wave_elevation`` (and ``wave_forecast``) message of the input goes
-through :class:`..node.pipeline.VesselPipeline` -- the conversions, checks,
+Each ``wave_elevation`` (and ``wave_forecast``, ``measured_motions``, ``imu``) message of the
+input goes through :class:`..node.pipeline.VesselPipeline` -- the conversions, checks,
 simulator and predictor the live node runs -- and what it gives is written
 with the node's :class:`..node.recorder.Recorder`, with the input's own log
 times.  Nothing depends on the wall clock: the same input and parameters give
