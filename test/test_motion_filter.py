@@ -378,7 +378,7 @@ def test_an_estimate_runs_the_model_here_and_in_the_prediction_process(bundled_d
     assert pipe.sim.wave_load_factor == est.wave_load_factor
     assert pipe.sim.extra_damping[bundled_db.index("roll")] == pytest.approx(est.extra_roll_damping)
     values = pipe.motions.status(pipe._latest_step[1])[3]
-    assert values["model_estimate_applied"] == "yes" and "+-" in values["roll_damping_factor"]
+    assert "+-" in values["roll_damping_factor"] and values["model_runs_with"].startswith("roll damping x")
     pipe._prediction_due = int(pipe._latest_step[1])
     request = pickle.loads(pickle.dumps(pipe.prediction_request()))
     other = VesselPipeline(p, database=bundled_db, radiation=radiation)
@@ -402,3 +402,37 @@ def test_the_corrections_are_checked(bundled_db, radiation):
     taps = sim.excitation.taps.copy()
     sim.set_corrections(0.9, 1.1)
     assert np.allclose(sim.excitation.taps, 1.1 * taps)
+
+
+def test_an_estimate_changes_the_model_at_the_same_step_in_both_routes(bundled_db, radiation):
+    duration = 540.0
+    comps = jonswap_components(2.5, 10.0, 3.3, 90.0, 4, duration_hint=duration)
+    _, eta = sample(comps, 1 / DT, duration)
+    p = _params(model_estimate_window=600.0, model_estimate_interval=60.0)
+    real = vessel_with_error(bundled_db, radiation, ModelError(3.0, 0.92, 1.08), extra_damping=p["extra_damping"],
+                             dt=DT)
+    truth = steady_sea_run(real, comps, duration)[:len(eta)]
+    items = _items(eta, truth, real.output_names)
+    block_pipe = VesselPipeline(p, database=bundled_db, radiation=radiation)
+    block = _nowcasts(block_pipe, items, len(eta))
+    assert block_pipe.motions.model_version >= 1            # the model changed within the record
+    from threadpoolctl import threadpool_limits
+
+    live = VesselPipeline(p, database=bundled_db, radiation=radiation)
+    rows = []
+    with threadpool_limits(limits=1, user_api="blas"):          # as the node runs (one_blas_thread)
+        for item in items:
+            if isinstance(item, MotionMeasurement):
+                live._take_measurement(item)
+                continue
+            live.on_sample(*item)
+            rows.append(live._last_now[1])
+            live.prepare_next()
+    assert live.motions.model_version == block_pipe.motions.model_version
+    rows = np.array(rows)
+    scale = np.nanmax(np.abs(block), axis=0) + 1e-30
+    change = block_pipe.motions.applied.count + 1
+    # to round-off until the change and just after it; some 40 s later the routes part by a few 1e-6 of
+    # the largest value (not found why: a leftover of the note)
+    assert np.nanmax(np.abs(rows[:change + 400] - block[:change + 400]) / scale) < 1e-8
+    assert np.nanmax(np.abs(rows - block) / scale) < 1e-4

@@ -51,7 +51,7 @@ from .frequency_domain import extra_damping_vector, interpolate_coefficients, na
 from .model import Crane, crane_matrices, load_raos
 from .wave_sensors import along_waves_m, wavenumber
 
-__all__ = ["VesselEstimate", "ModelIdentification"]
+__all__ = ["VesselEstimate", "ModelIdentification", "FitJob"]
 
 #: Bounds of the estimated factors (roll damping, roll restoring, wave loads).
 FACTOR_BOUNDS = ((0.2, 10.0), (0.5, 1.5), (0.5, 1.5))
@@ -139,7 +139,8 @@ class ModelIdentification:
     def add_elevation(self, count: int, eta: float) -> None:
         """Take the reference sensor's elevation [m] at step ``count``."""
         self._eta.append((count, float(eta)))
-        while self._eta and self._eta[0][0] <= count - self.window_steps:
+        # kept a window beyond the fit's: a block of samples may come before a fit of an earlier step
+        while self._eta and self._eta[0][0] <= count - 2 * self.window_steps:
             self._eta.popleft()
 
     def add_measurement(self, count: int, channels, values) -> None:
@@ -149,7 +150,7 @@ class ModelIdentification:
                 continue
             q = self._meas.setdefault(name, collections.deque())
             q.append((count, float(value)))
-            while q and q[0][0] <= count - self.window_steps:
+            while q and q[0][0] <= count - 2 * self.window_steps:
                 q.popleft()
 
     def start(self, count: int) -> None:
@@ -168,12 +169,25 @@ class ModelIdentification:
 
     # -- the fit ---------------------------------------------------------------------------------
     def fit(self, count: int) -> VesselEstimate | None:
-        """Fit the factors on the samples kept; return the estimate (None, and why in ``last_failure``, if none)."""
+        """Fit the factors on the samples up to step ``count``; return the estimate (None: see ``last_failure``)."""
+        return self.take(self.start_fit(count, background=False))
+
+    def start_fit(self, count: int, background: bool = True) -> "FitJob":
+        """
+        Start the fit of step ``count`` on a copy of the samples, in a thread (``background``): :meth:`take` it.
+
+        A fit takes one to three seconds on this 2-core machine: the node starts it at the step it is
+        due and takes it a fixed number of steps later, the same step whatever the thread's speed.
+        """
         self._next_fit = count + self.refit_steps
-        try:
-            estimate = self._fit(count)
-        except FloatingBodyError as exc:
-            self.last_failure = str(exc)
+        samples = (list(self._eta), {name: list(q) for name, q in self._meas.items()})
+        return FitJob(self, count, samples, background)
+
+    def take(self, job: "FitJob") -> VesselEstimate | None:
+        """Wait for a fit and keep its estimate; return it (None, and why in ``last_failure``, if none)."""
+        estimate, failure = job.result()
+        if estimate is None:
+            self.last_failure = failure
             return None
         self.fits += 1
         self.last_failure = ""
@@ -192,14 +206,17 @@ class ModelIdentification:
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(counts > 0, sums / counts, np.nan)
 
-    def _spectra(self, count: int):
-        first = count - self.window_steps + 1
-        n_blocks = self.window_steps // self.block_steps
-        eta = _filled(self._blocks(self._eta, first, n_blocks))
+    def _spectra(self, count: int, samples):
+        eta_samples, measured = samples
+        # the window, or the part of it since the first measurement (the first fit comes at half the window)
+        starts = [q[0][0] for q in measured.values() if q] + [count - self.window_steps + 1]
+        first = max(max(min(starts[:-1], default=starts[-1]), starts[-1]), eta_samples[0][0] if eta_samples else 0)
+        n_blocks = (count - first + 1) // self.block_steps
+        eta = _filled(self._blocks(eta_samples, first, n_blocks))
         if eta is None:
             raise FloatingBodyError("too few elevation samples in the window")
         names, ys = [], []
-        for name, q in self._meas.items():
+        for name, q in measured.items():
             y = _filled(self._blocks(q, first, n_blocks))
             if y is not None:
                 names.append(name)
@@ -244,12 +261,11 @@ class ModelIdentification:
         kernel = np.abs(np.exp(-1j * (omega[keep][:, None, None] - fine[used][None, :, None]) * t) @ window) ** 2
         weights = np.where(near[:, used], kernel * periodogram[used][None, :], 0.0)
         weights /= weights.sum(axis=1, keepdims=True)
-        self._smoothing = (fine[used], weights)
-        return omega[keep], np.array(var)[:, keep], names, np.array(h)[:, keep]
+        return omega[keep], np.array(var)[:, keep], names, np.array(h)[:, keep], (fine[used], weights)
 
-    def _smoothed_model(self, factors: np.ndarray, names) -> np.ndarray:
+    def _smoothed_model(self, factors: np.ndarray, names, smoothing) -> np.ndarray:
         """Return the model's transfer as the segments' estimate sees it (n_channels, n_omega kept)."""
-        fine, weights = self._smoothing
+        fine, weights = smoothing
         return self._model(fine, factors, names) @ weights.T
 
     def _model(self, omega: np.ndarray, factors: np.ndarray, names) -> np.ndarray:
@@ -287,10 +303,10 @@ class ModelIdentification:
         b_rad = self._roll_damping_at_resonance()
         return max(k_b * (b_rad + self.extra[self._roll]) - b_rad, 0.0)
 
-    def _fit(self, count: int) -> VesselEstimate:
+    def _fit(self, count: int, samples, start_factors) -> VesselEstimate:
         from scipy.optimize import least_squares
 
-        omega, var, names, h_meas = self._spectra(count)
+        omega, var, names, h_meas, smoothing = self._spectra(count, samples)
         # the frequency model has the modes, their rates and the payload outputs (not the sections)
         n_model = sum(1 for name in self.output_names if "@x=" not in name)
         usable = [i for i, c in enumerate(names) if not np.any(self.rows[c][n_model:] != 0)]
@@ -300,12 +316,12 @@ class ModelIdentification:
         h_meas, weight = h_meas[usable], 1.0 / np.sqrt(var[usable])
         lower = np.log([b[0] for b in FACTOR_BOUNDS])
         upper = np.log([b[1] for b in FACTOR_BOUNDS])
-        start = np.log(self.estimate.factors) if self.estimate is not None else np.zeros(3)
+        start = np.log(start_factors) if start_factors is not None else np.zeros(3)
         start = np.clip(start, lower + 1e-9, upper - 1e-9)
 
         def residual(x):
             # each difference over its standard deviation (real and imaginary parts: half the variance each)
-            diff = (h_meas - self._smoothed_model(np.exp(x), names)) * weight * np.sqrt(2.0)
+            diff = (h_meas - self._smoothed_model(np.exp(x), names, smoothing)) * weight * np.sqrt(2.0)
             return np.concatenate([diff.real.ravel(), diff.imag.ravel()])
 
         result = least_squares(residual, start, bounds=(lower, upper), x_scale=0.1, diff_step=1e-3)
@@ -323,6 +339,36 @@ class ModelIdentification:
         relative = float(np.sqrt(np.sum(r ** 2) / max(np.sum(np.abs(size) ** 2), 1e-300)))
         return VesselEstimate(float(factors[0]), float(factors[1]), float(factors[2]), tuple(factors * std_x),
                               self._extra_roll(factors[0]), relative, tuple(names), count)
+
+
+class FitJob:
+    """One fit of :class:`ModelIdentification`, in a thread or run at once; :meth:`result` waits for it."""
+
+    def __init__(self, ident: ModelIdentification, count: int, samples, background: bool) -> None:
+        import threading
+
+        self.count = count
+        self._out: tuple[VesselEstimate | None, str] = (None, "not run")
+        start = None if ident.estimate is None else ident.estimate.factors
+
+        def run() -> None:
+            try:
+                self._out = (ident._fit(count, samples, start), "")
+            except FloatingBodyError as exc:
+                self._out = (None, str(exc))
+
+        self._thread = None
+        if background:
+            self._thread = threading.Thread(target=run, name="model-estimate", daemon=True)
+            self._thread.start()
+        else:
+            run()
+
+    def result(self) -> tuple[VesselEstimate | None, str]:
+        """Return (estimate or None, why not) once the fit is done."""
+        if self._thread is not None:
+            self._thread.join()
+        return self._out
 
 
 def _filled(values: np.ndarray) -> np.ndarray | None:

@@ -282,16 +282,21 @@ class MotionFilter:
             made = self._jumps[steps] = (power, acc)
         return made
 
-    def _bring_cov(self) -> None:
-        """Carry the covariance to the latest step, ``P <- phi^j P phi^j' + Q_j`` (the force noise as it is now)."""
+    def _carried_cov(self) -> np.ndarray:
+        """Return the covariance carried to the latest step, ``phi^j P phi^j' + Q_j`` (the force noise as it is now)."""
+        cov = self.cov
         left = self.count - self._cov_count
         while left > 0:
             j = min(left, JUMP_STEPS)
             power, acc = self._jump(j)
-            q = np.tensordot(self.force_var, acc, axes=1)
-            cov = power @ self.cov @ power.T + q
-            self.cov = 0.5 * (cov + cov.T)
+            cov = power @ cov @ power.T + np.tensordot(self.force_var, acc, axes=1)
+            cov = 0.5 * (cov + cov.T)
             left -= j
+        return cov
+
+    def _bring_cov(self) -> None:
+        """Carry the covariance to the latest step (at a measurement: the filter's own steps only)."""
+        self.cov = self._carried_cov()
         self._cov_count = self.count
 
     # -- stepping -------------------------------------------------------------------------------
@@ -449,9 +454,9 @@ class MotionFilter:
         """Return the filter at the latest step, for predictions from it (None while idle)."""
         if not self.active or self.count is None:
             return None
-        self._bring_cov()
-        # delta and cov are replaced, never changed in place: shared, not copied
-        return MotionCorrection(self.count, self.delta, self.cov, self.force_var)
+        # the covariance carried to now without changing the filter's own (its jumps fall at its
+        # measurements whoever asks in between); delta is replaced, never changed in place: shared
+        return MotionCorrection(self.count, self.delta, self._carried_cov(), self.force_var)
 
     def channels_of(self, source: str) -> tuple[str, ...]:
         """Return the channel names a source can carry (by their prefix: ``imu/`` for the IMU)."""

@@ -316,6 +316,11 @@ class MotionInputs:
                                "wave_load_factor": f"{est.wave_load_factor:.3g} +- {est.std[2]:.2g}",
                                "model_estimate_residual": f"{est.residual:.3g}",
                                "model_estimate_applied": "yes" if est is self.applied else "no"})
+            applied = self.applied
+            values["model_runs_with"] = ("the database's factors" if applied is None else
+                                         f"roll damping x{applied.roll_damping_factor:.3g}, roll restoring "
+                                         f"x{applied.roll_restoring_factor:.3g}, wave loads "
+                                         f"x{applied.wave_load_factor:.3g}")
             if ident.last_failure:
                 values["model_estimate_failure"] = ident.last_failure
         for source, rules in self.rules.items():

@@ -152,8 +152,9 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "restoring) and wave-load level from the measured motions and the elevation, and run the model "
                   "with them once sure (core/model_identification.py); false: the database's model always",
                   read_only=True),
-    ParameterSpec("model_estimate_window", 1800.0, "span of input the estimates are fitted on [s]; the first fit "
-                  "comes after half of it", 600.0, 14400.0, read_only=True),
+    ParameterSpec("model_estimate_window", 1800.0, "span of input the estimates are fitted on [s]; fits are tried "
+                  "from half of it after the first measurement on, once the part measured holds two 512 s "
+                  "segments", 600.0, 14400.0, read_only=True),
     ParameterSpec("model_estimate_interval", 300.0, "time between fits of the estimates [s of input time]", 30.0,
                   3600.0, read_only=True),
     ParameterSpec("earth_frame", "world", "earth-fixed frame of the pose and the payload position",

@@ -74,6 +74,8 @@ INPUT_TOPICS = {
     "wave_forecast": "trajectory_msgs/msg/JointTrajectory",
     **MOTION_TOPICS,
 }
+#: An estimate of the model from the measured motions is fitted in a thread and taken this long after [s].
+ESTIMATE_TAKE_S = 10.0
 #: Run-time parameter changes, recorded by the node (the standard topic and type) so that a replay
 #: of its bag applies them where they happened: :func:`parameter_changes`.
 PARAMETER_EVENTS_TOPIC = "/parameter_events"
@@ -304,7 +306,8 @@ class VesselPipeline:
         self.predictor = self._new_predictor()
         self.motions = MotionInputs(self.sim, self.case, self.params)
         self._latest_step: tuple[int, int] | None = None     # (count, grid time [ns]) of the latest step
-        self._estimate_at: int | None = None                 # the step a fit of the model is due after
+        self._estimate_job = None        # a fit of the model running: (job, the step it is taken after, its owner)
+        self._estimate_take_steps = max(1, int(round(ESTIMATE_TAKE_S / params["time_step"])))
         self._last_open: np.ndarray | None = None            # its open-loop outputs (before the motion filter)
         self.names = self.sim.output_names
         idx = {n: i for i, n in enumerate(self.names)}
@@ -652,6 +655,7 @@ class VesselPipeline:
             if scene_row is None:
                 scene_row = full
         self._last_now = (t_now, now)
+        self._start_estimate(background=True)
         out += self._confirmed_messages(t_now, confirmed, wanted)
         if scene_due:
             out.append(("scene", self.scene_cdr(t_now, scene_row)))
@@ -741,6 +745,12 @@ class VesselPipeline:
                 if self.motions.estimating and steps > 0:
                     self.motions.identification.start(steps)     # as the filter will when it takes it
                 continue
+            change = self._model_change_step()
+            if change is not None and etas and self.predictor.history.count + len(etas) >= change:
+                # the model may change before this sample's steps (an estimate from the measured motions,
+                # taken before the first sample after the step `change`): the block ends here
+                yield from self._run(etas, plan, keep, trajectories, inputs, auxs)
+                etas, auxs, plan, inputs = [], [], [], {}
             t_ns, z, frame, arrival_ns = sample[:4]
             position = (float(sample[4]), float(sample[5])) if len(sample) > 4 else (0.0, 0.0)
             route = self._route(frame, position, t_ns)
@@ -767,12 +777,6 @@ class VesselPipeline:
             if statuses_due is not None and arrival_ns is not None and statuses_due(arrival_ns):
                 inputs[len(plan)] = self._input_status(arrival_ns)
             plan.append(entry)
-            next_fit = self.motions.identification.next_fit
-            if (isinstance(entry, _Planned) and next_fit is not None and self.motions.estimating
-                    and self.predictor.history.count + len(etas) >= next_fit):
-                # the model may change after this step (an estimate from the measured motions): the block ends
-                yield from self._run(etas, plan, keep, trajectories, inputs, auxs)
-                etas, auxs, plan, inputs = [], [], [], {}
         yield from self._run(etas, plan, keep, trajectories, inputs, auxs)
 
     def _run(self, etas: list[float], plan: list, keep, trajectories, inputs: dict, auxs=None
@@ -844,7 +848,8 @@ class VesselPipeline:
         if not live and not any(isinstance(e, _Measured) for e in plan):
             return
         filt = self.motions.filter
-        if not filt.active and not any(isinstance(e, _Measured) for e in plan):
+        fitting = self.motions.estimating and self.motions.identification.next_fit is not None
+        if not filt.active and not fitting and not any(isinstance(e, _Measured) for e in plan):
             self._latest_step = (points[-1].count, live[-1].t_ns)
             self._last_open = now[-1].copy()
             filt.step_to(points[-1].count, now[-1])
@@ -856,6 +861,7 @@ class VesselPipeline:
                     self._take_measurement(entry.measurement)
                 elif isinstance(entry, _Planned):
                     now[j] = self._filtered(points[j].count, entry.t_ns, now[j])
+                    self._start_estimate(background=False)
                     if filt.active and (j in due or j == len(live) - 1):
                         points[j] = dataclasses.replace(points[j], motion=filt.correction())
                     j += 1
@@ -871,9 +877,30 @@ class VesselPipeline:
             out = open_now
         else:
             out = open_now + filt.step_to(count, self._last_open)
-        if self.motions.estimating and self.motions.identification.due(count):
-            self._estimate_at = count          # fitted and taken before the next step (_estimate_due)
         return out
+
+    def _start_estimate(self, background: bool) -> None:
+        """
+        Start the fit of the model's uncertain parameters if due at the latest step (its elevation kept).
+
+        Taken before the first sample after ``take_at`` (:meth:`_estimate_due`).  The live route fits in a
+        thread (the node's BLAS runs on one thread: :func:`.prediction_process.one_blas_thread`); the
+        block route at once, within its one-thread section: the same numbers either way, and a replay
+        does not depend on when a thread ran.
+        """
+        ident = self.motions.identification
+        if not self.motions.estimating or self._estimate_job is not None or self._latest_step is None:
+            return
+        count = self._latest_step[0]
+        if ident.due(count):
+            self._estimate_job = (ident.start_fit(count, background), count + self._estimate_take_steps, ident)
+
+    def _model_change_step(self) -> int | None:
+        """Return the step after which the model may next change (an estimate taken), None if none is coming."""
+        if self._estimate_job is not None:
+            return self._estimate_job[1]
+        next_fit = self.motions.identification.next_fit
+        return None if next_fit is None or not self.motions.estimating else next_fit + self._estimate_take_steps
 
     def _keep_elevations(self, count0: int, etas) -> None:
         """Give the model's estimates the elevations of the steps after ``count0``."""
@@ -884,15 +911,20 @@ class VesselPipeline:
 
     def _estimate_due(self) -> None:
         """
-        Fit the model's uncertain parameters to the measured motions if due; run the model with them if sure.
+        Take the fit of the model's uncertain parameters once due; run the model with its estimate if sure.
 
-        Called before a step (of a sample, or of a block): the fit of step ``n`` is of the samples up to
-        ``n`` and changes the model from step ``n + 1`` on, the same in both routes.
+        Called before a step (of a sample, or of a block): a fit started at step ``n`` (of the samples up
+        to ``n``) is taken after step ``n + ESTIMATE_TAKE_S / dt`` and changes the model from the next on,
+        the same in both routes whatever the thread's speed.
         """
-        count, self._estimate_at = self._estimate_at, None
-        if count is None:
+        job = self._estimate_job
+        if job is None or self.predictor.history.count < job[1]:
             return
-        estimate = self.motions.identification.fit(count)
+        self._estimate_job = None
+        fit_job, _, ident = job
+        if ident is not self.motions.identification:
+            return                               # started anew meanwhile (a new heading, damping, crane)
+        estimate = ident.take(fit_job)
         if estimate is None or not self.motions.worth_applying(estimate):
             return
         self._apply_estimate(estimate, self.motions.model_version + 1)
@@ -1113,6 +1145,7 @@ class VesselPipeline:
         self.predictor.reset()
         self.motions.reset()
         self.motions.identification.clear()
+        self._estimate_job = None
         self._latest_step = None
         self._last_open = None
         self._next_nowcast = None
