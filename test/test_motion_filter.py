@@ -67,6 +67,22 @@ def _nowcasts(pipe, items, n):
     return now
 
 
+def _live_nowcasts(pipe, items):
+    """Feed the items one at a time, as the node does (BLAS on one thread: one_blas_thread); the nowcasts."""
+    from threadpoolctl import threadpool_limits
+
+    rows = []
+    with threadpool_limits(limits=1, user_api="blas"):
+        for item in items:
+            if isinstance(item, MotionMeasurement):
+                pipe._take_measurement(item)
+                continue
+            pipe.on_sample(*item)
+            rows.append(pipe._last_now[1])
+            pipe.prepare_next()
+    return np.array(rows)
+
+
 def _rmse(a, b):
     return float(np.sqrt(np.mean((a - b) ** 2)))
 
@@ -94,16 +110,7 @@ def test_live_one_sample_route_equals_the_block_route(bundled_db, radiation, sea
     n = 2400
     items = _items(eta[:n], truth[:n], names)
     block = _nowcasts(VesselPipeline(_params(), database=bundled_db, radiation=radiation), items, n)
-    live = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
-    rows = []
-    for item in items:
-        if isinstance(item, MotionMeasurement):
-            live._take_measurement(item)
-            continue
-        live.on_sample(*item)
-        rows.append(live._last_now[1])
-        live.prepare_next()
-    rows = np.array(rows)
+    rows = _live_nowcasts(VesselPipeline(_params(), database=bundled_db, radiation=radiation), items)
     scale = np.nanmax(np.abs(block), axis=0) + 1e-30
     assert np.nanmax(np.abs(rows - block) / scale) < 1e-8
 
@@ -416,20 +423,9 @@ def test_an_estimate_changes_the_model_at_the_same_step_in_both_routes(bundled_d
     block_pipe = VesselPipeline(p, database=bundled_db, radiation=radiation)
     block = _nowcasts(block_pipe, items, len(eta))
     assert block_pipe.motions.model_version >= 1            # the model changed within the record
-    from threadpoolctl import threadpool_limits
-
     live = VesselPipeline(p, database=bundled_db, radiation=radiation)
-    rows = []
-    with threadpool_limits(limits=1, user_api="blas"):          # as the node runs (one_blas_thread)
-        for item in items:
-            if isinstance(item, MotionMeasurement):
-                live._take_measurement(item)
-                continue
-            live.on_sample(*item)
-            rows.append(live._last_now[1])
-            live.prepare_next()
+    rows = _live_nowcasts(live, items)
     assert live.motions.model_version == block_pipe.motions.model_version
-    rows = np.array(rows)
     scale = np.nanmax(np.abs(block), axis=0) + 1e-30
     change = block_pipe.motions.applied.count + 1
     # to round-off until the change and just after it; some 40 s later the routes part by a few 1e-6 of

@@ -25,7 +25,8 @@ from .database import HydroDatabase
 from .errors import FloatingBodyError
 
 __all__ = ["extra_damping_vector", "station_keeping_vector", "dp_station_keeping", "interpolate_coefficients",
-           "rao", "amplitude_phase_deg", "NaturalMode", "natural_modes"]
+           "rao", "amplitude_phase_deg", "NaturalMode", "natural_modes", "roll_natural_frequency",
+           "roll_radiation_damping_at_resonance"]
 
 #: The modes a mooring or a DP system holds (:func:`dp_station_keeping`).
 STATION_KEPT_MODES = ("surge", "sway", "yaw")
@@ -267,3 +268,25 @@ def natural_modes(db: HydroDatabase, tol: float = 1e-10, max_iter: int = 200,
         dominant = int(np.argmax(np.abs(energy)))
         out.append(NaturalMode(db.dof_names[dominant], float(w), v / v[dominant]))
     return out
+
+
+def roll_natural_frequency(db: HydroDatabase, station_keeping=None) -> float:
+    """Return the natural frequency [rad/s] of the mode dominated by roll (:func:`natural_modes`)."""
+    modes = [m for m in natural_modes(db, station_keeping=station_keeping) if m.label == "roll"]
+    if not modes:
+        raise FloatingBodyError(f"{db.source}: no natural mode dominated by roll")
+    return modes[0].omega
+
+
+def roll_radiation_damping_at_resonance(db: HydroDatabase, station_keeping=None) -> float:
+    """
+    Return the radiation roll damping ``B[roll, roll]`` [N m s/rad] at the roll natural frequency.
+
+    The frequency is held within the database's range.  A roll damping "k times the model's" is
+    ``k (B_rad + b_extra) - B_rad`` of extra damping at that frequency (:mod:`.model_error`,
+    :mod:`.model_identification`).
+    """
+    roll = db.index("roll")
+    omega_n = float(np.clip(roll_natural_frequency(db, station_keeping), db.omega[0], db.omega[-1]))
+    _, damping, _ = interpolate_coefficients(db, np.array([omega_n]), 0.0)
+    return float(damping[0, roll, roll])

@@ -26,7 +26,7 @@ import numpy as np
 
 from .database import HydroDatabase
 from .errors import FloatingBodyError
-from .frequency_domain import extra_damping_vector, interpolate_coefficients, natural_modes
+from .frequency_domain import extra_damping_vector, roll_natural_frequency, roll_radiation_damping_at_resonance
 from .simulator import Simulator
 
 __all__ = ["ModelError", "roll_natural_frequency", "vessel_with_error", "measured_motions"]
@@ -47,19 +47,6 @@ class ModelError:
             if not (np.isfinite(value) and value > 0):
                 raise FloatingBodyError(f"{name} must be a positive number, found {value}")
 
-    @property
-    def is_none(self) -> bool:
-        """True when the vessel is its model."""
-        return self.roll_damping_factor == 1.0 and self.gm_factor == 1.0 and self.wave_load_factor == 1.0
-
-
-def roll_natural_frequency(db: HydroDatabase, station_keeping=None) -> float:
-    """Return the natural frequency [rad/s] of the mode dominated by roll (:func:`.frequency_domain.natural_modes`)."""
-    modes = [m for m in natural_modes(db, station_keeping=station_keeping) if m.label == "roll"]
-    if not modes:
-        raise FloatingBodyError(f"{db.source}: no natural mode dominated by roll")
-    return modes[0].omega
-
 
 def vessel_with_error(db: HydroDatabase, radiation, error: ModelError, *, extra_damping=None,
                       station_keeping=None, **simulator_options) -> Simulator:
@@ -76,10 +63,7 @@ def vessel_with_error(db: HydroDatabase, radiation, error: ModelError, *, extra_
     stiffness[roll, roll] *= error.gm_factor
     real = dataclasses.replace(db, stiffness=stiffness, excitation=db.excitation * error.wave_load_factor)
     if error.roll_damping_factor != 1.0:
-        omega_n = roll_natural_frequency(db, station_keeping)
-        omega_n = float(np.clip(omega_n, db.omega[0], db.omega[-1]))
-        _, damping, _ = interpolate_coefficients(db, np.array([omega_n]), 90.0)
-        radiation_roll = float(damping[0, roll, roll])
+        radiation_roll = roll_radiation_damping_at_resonance(db, station_keeping)
         total = radiation_roll + extra[roll]
         extra[roll] = error.roll_damping_factor * total - radiation_roll
         if extra[roll] < 0:

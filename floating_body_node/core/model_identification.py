@@ -47,7 +47,7 @@ import numpy as np
 
 from .database import HydroDatabase
 from .errors import FloatingBodyError
-from .frequency_domain import extra_damping_vector, interpolate_coefficients, natural_modes, rao
+from .frequency_domain import extra_damping_vector, rao, roll_radiation_damping_at_resonance
 from .model import Crane, crane_matrices, load_raos
 from .wave_sensors import along_waves_m, wavenumber
 
@@ -126,7 +126,7 @@ class ModelIdentification:
         self.fits = 0
         self.last_failure = ""
         self._roll = db.index("roll") if "roll" in db.dof_names else None
-        self._omega_n = None
+        self._b_rad: float | None = None        # the radiation roll damping at the roll resonance, once
         self.clear()
 
     def clear(self) -> None:
@@ -288,19 +288,10 @@ class ModelIdentification:
         n = outputs.shape[1]
         return np.array([(self.rows[c][:n] @ outputs.T) * phase for c in names])
 
-    def _roll_damping_at_resonance(self) -> float:
-        if self._omega_n is None:
-            modes = [m for m in natural_modes(self.db, station_keeping=self.station_keeping) if m.label == "roll"]
-            if not modes:
-                raise FloatingBodyError("no natural mode dominated by roll")
-            w = float(np.clip(modes[0].omega, self.db.omega[0], self.db.omega[-1]))
-            _, damping, _ = interpolate_coefficients(self.db, np.array([w]), self.heading_deg)
-            self._omega_n = w
-            self._b_rad = float(damping[0, self._roll, self._roll])
-        return self._b_rad
-
     def _extra_roll(self, k_b: float) -> float:
-        b_rad = self._roll_damping_at_resonance()
+        if self._b_rad is None:
+            self._b_rad = roll_radiation_damping_at_resonance(self.db, self.station_keeping)
+        b_rad = self._b_rad
         return max(k_b * (b_rad + self.extra[self._roll]) - b_rad, 0.0)
 
     def _fit(self, count: int, samples, start_factors) -> VesselEstimate:

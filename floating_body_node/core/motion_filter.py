@@ -47,7 +47,7 @@ SI units.
 from __future__ import annotations
 
 import collections
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -171,7 +171,6 @@ class ChannelStats:
     reacquired: int = 0
     late: int = 0                    # taken at a step before the latest
     refused_in_row: int = 0
-    last_count: int | None = None
 
 
 @dataclass
@@ -185,7 +184,6 @@ class _Step:
 class _Pending:
     count: int
     measurement: MotionMeasurement
-    order: int = field(default=0)
 
 
 class MotionFilter:
@@ -255,8 +253,7 @@ class MotionFilter:
         self._acc_ms = np.zeros(self._n_dof)       # running mean square of the mode accelerations
         self._seen = np.zeros(self._n_dof, dtype=bool)   # the modes a measured channel has seen
         self._steps: collections.deque[_Step] = collections.deque(maxlen=self.buffer_steps)
-        self._pending: list[_Pending] = []
-        self._order = 0
+        self._pending: list[_Pending] = []      # in the order they came
 
     @property
     def force_var(self) -> np.ndarray:
@@ -323,7 +320,7 @@ class MotionFilter:
         due = [p for p in self._pending if p.count <= count]
         if due:
             self._pending = [p for p in self._pending if p.count > count]
-            for p in sorted(due, key=lambda p: (p.count, p.order)):
+            for p in sorted(due, key=lambda p: p.count):          # stable: in the order they came
                 self._update(p.measurement, count, y_open)
             self._steps[-1].delta = self.delta.copy()
         corr = self._c @ self.delta
@@ -353,8 +350,7 @@ class MotionFilter:
         if not self.active:
             self._activate(count, y_open_now)
         if self.count is None or count > self.count:
-            self._order += 1
-            self._pending.append(_Pending(count, measurement, self._order))
+            self._pending.append(_Pending(count, measurement))
             return "pending"
         oldest = self._steps[0].count if self._steps else self.count
         if count < oldest:
@@ -429,7 +425,6 @@ class MotionFilter:
             st.refused_in_row = 0
             st.accepted += 1
             st.late += lag > 0
-            st.last_count = count
             gain = ph / s
             if carry is None:
                 self.delta = self.delta + gain * e

@@ -446,8 +446,7 @@ class VesselPipeline:
             self.sim.set_heading(new["heading_deg"])
         if crane is not None or extra is not None or keeping is not None or "heading_deg" in checked:
             self.predictor.rebuild()
-            self.motions.rebuild()
-        self.motions.configure(new)
+        self.motions.configure(new)             # the filter takes the new system there too
         if crane is not None or extra is not None or keeping is not None or "heading_deg" in checked:
             self.motions.renew_identification(new)
         if {"lift_max_wire_angle_deg", "lift_max_dynamic_tension", "lift_min_duration",

@@ -177,6 +177,7 @@ def truth_motions(record: WaveRecord, params: dict, error, *, channels=TRUTH_MEA
     channels without noise go on ``/truth_motions``.
     """
     from ..core.database import load_database
+    from ..core.model import case_from_database
     from ..core.model_error import measured_motions, vessel_with_error
     from ..core.radiation.cache import fitted_radiation
     from ..core.simulator import steady_sea_run
@@ -213,7 +214,7 @@ def truth_motions(record: WaveRecord, params: dict, error, *, channels=TRUTH_MEA
     else:
         outputs = steady_sea_run(real, comps, n * dt)
     names = real.output_names
-    noise_of = {c.name: c.noise_std for c in channels_of(real, _case_of(db), params)}
+    noise_of = {c.name: c.noise_std for c in channels_of(real, case_from_database(db), params)}
     missing = [c for c in channels if c not in names]
     if missing:
         raise WaveBagError(f"--truth-measure: no output {', '.join(missing)}; outputs are {', '.join(names)}")
@@ -227,12 +228,6 @@ def truth_motions(record: WaveRecord, params: dict, error, *, channels=TRUTH_MEA
     frame = params["body_frame"]
     return [MotionRecord("/measured_motions", frame, tuple(channels), stamps, values),
             MotionRecord("/truth_motions", frame, true_names, stamps, true_values)]
-
-
-def _case_of(db):
-    from ..core.model import case_from_database
-
-    return case_from_database(db)
 
 
 def parse_start_time(text: str) -> int:
