@@ -251,11 +251,19 @@ def _cmd_waves(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from .tools.plot import make_plots, parse_window
 
+    from .analysis.operator_plot import window_text
+
     window = parse_window(args.window) if args.window else None
-    result = make_plots(args.bag, args.output, window)
+    result = make_plots(args.bag, args.output, window, at_s=args.at, params_file=args.params)
     print(f"skill and coverage from predictions with bands, after the warm-up; "
           f"time series {result.window_s[0]:g} to {result.window_s[1]:g} s")
     print(result.table, end="")
+    if result.outlook is not None:
+        o = result.outlook
+        print(f"operator.png: the prediction issued at {(o.stamp_ns - o.asked_ns) / 1e9 + result.at_s:g} s "
+              f"(--at {result.at_s:g}): {window_text(o)}")
+    for note in result.notes:
+        print(note)
     for path in [*result.figures, result.csv]:
         print(f"wrote {path}")
     return 0
@@ -405,12 +413,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_play)
 
     p = sub.add_parser("plot", help="figures and a summary table of a replay (or node) bag",
-                       description="PNG figures of the predictions against the exact response, the spectra and "
-                                   "the prediction skill, and a summary table (printed and summary.csv).")
+                       description="PNG figures of the predictions against the exact response, the spectra, "
+                                   "the prediction skill and the lift outlook of one prediction (operator.png), "
+                                   "and a summary table (printed and summary.csv).")
     p.add_argument("bag", help="bag written by replay or recorded by the node")
     p.add_argument("--output", "-o", required=True, help="directory for the PNG figures and summary.csv")
     p.add_argument("--window", metavar="START,END",
                    help="time-series window [s from the start of the bag] (default: 120 s after the warm-up)")
+    p.add_argument("--at", type=float, metavar="SECONDS",
+                   help="operator.png: the prediction issued at or just before this instant [s from the start of "
+                        "the bag] (default: the middle of the window, after the first band)")
+    p.add_argument("--params", metavar="YAML",
+                   help="the node parameter file the bag was made with: the lift limits and payload mass a bag "
+                        "does not record (default: the package defaults)")
     p.set_defaults(func=_cmd_plot)
 
     from .operability.command import add_arguments as operability_arguments

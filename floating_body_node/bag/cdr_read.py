@@ -20,8 +20,8 @@ import numpy as np
 from ..core.input_checks import valid_stamp
 from .errors import BagError, StampError
 
-__all__ = ["Trajectory", "JointStateArrays", "read_joint_trajectory", "read_joint_state", "read_point_stamped",
-           "read_stamp"]
+__all__ = ["Trajectory", "JointStateArrays", "DiagnosticStatusFields", "DiagnosticArrayFields",
+           "read_joint_trajectory", "read_joint_state", "read_diagnostic_array", "read_point_stamped", "read_stamp"]
 
 _U32 = struct.Struct("<I")
 _TIME = struct.Struct("<iI")
@@ -50,6 +50,24 @@ class JointStateArrays(NamedTuple):
     effort: np.ndarray
 
 
+class DiagnosticStatusFields(NamedTuple):
+    """A ``DiagnosticStatus``: level (0 OK, 1 WARN, 2 ERROR, 3 STALE), texts, and its key-values in order."""
+
+    level: int
+    name: str
+    message: str
+    hardware_id: str
+    values: dict[str, str]
+
+
+class DiagnosticArrayFields(NamedTuple):
+    """A ``DiagnosticArray``: its header and statuses."""
+
+    stamp_ns: int
+    frame_id: str
+    status: tuple[DiagnosticStatusFields, ...]
+
+
 class _Cursor:
     __slots__ = ("data", "pos")
 
@@ -63,6 +81,11 @@ class _Cursor:
         rem = (self.pos - 4) % size
         if rem:
             self.pos += size - rem
+
+    def u8(self) -> int:
+        value = self.data[self.pos]
+        self.pos += 1
+        return value
 
     def u32(self) -> int:
         self.align(4)
@@ -126,6 +149,25 @@ def read_joint_state(data: bytes) -> JointStateArrays:
     except (struct.error, ValueError, IndexError) as exc:
         raise BagError(f"cannot decode a JointState ({exc})") from None
     return JointStateArrays(stamp, frame, names, position.copy(), velocity.copy(), effort.copy())
+
+
+def read_diagnostic_array(data: bytes) -> DiagnosticArrayFields:
+    """Decode ``diagnostic_msgs/msg/DiagnosticArray`` CDR bytes (the node's ``/diagnostics`` and ``/lift_window``)."""
+    try:
+        c = _Cursor(data)
+        stamp, frame = _header(c)
+        statuses = []
+        for _ in range(c.u32()):
+            level = c.u8()
+            name, message, hardware_id = c.string(), c.string(), c.string()
+            values = {}
+            for _ in range(c.u32()):
+                key = c.string()
+                values[key] = c.string()
+            statuses.append(DiagnosticStatusFields(level, name, message, hardware_id, values))
+    except (struct.error, ValueError, IndexError) as exc:
+        raise BagError(f"cannot decode a DiagnosticArray ({exc})") from None
+    return DiagnosticArrayFields(stamp, frame, tuple(statuses))
 
 
 _STAMP_AND_LENGTH = struct.Struct("<iII")      # header.stamp (sec, nanosec), then the frame_id's length

@@ -38,7 +38,7 @@ from .motion_filter import MotionCorrection
 from .simulator import Simulator
 
 __all__ = ["Predictor", "Prediction", "PredictionInput", "StatePoint", "ArProducts", "LiftThresholds",
-           "LiftWindow", "lift_probability", "prediction_errors"]
+           "LiftWindow", "lift_probability", "lift_windows", "prediction_errors"]
 
 
 @dataclass(frozen=True)
@@ -1204,29 +1204,39 @@ class Predictor:
         """
         Return the lift windows of predictions from the wire angles' and the tension's mean and std.
 
-        ``mean`` and ``std`` are (n_predictions, n_points, 3), in that order.  A window is the first run of
-        ``min_duration`` in which all three hold with the required confidence, as long as it lasts.
+        ``mean`` and ``std`` are (n_predictions, n_points, 3), in that order (:func:`lift_windows`).
         """
-        lim = self.lift
-        prob = lift_probability(mean, std, lim, self.sim.crane.payload_mass * self.sim.db.g)
-        good = prob >= lim.confidence
-        n = good.shape[1]
-        step = offsets[1] - offsets[0] if len(offsets) > 1 else self.dt
-        need = max(1, int(np.ceil(lim.min_duration / step)))
-        # the first run of `need` good points: where the run length (points since the last bad one) reaches it
-        idx = np.arange(n)
-        run = idx - np.maximum.accumulate(np.where(good, -1, idx), axis=1)
-        reached = run >= need
-        found = reached.any(axis=1)
-        start = np.argmax(reached, axis=1) - need + 1
-        bad_after = ~good & (idx >= start[:, None])
-        end = np.where(bad_after.any(axis=1), np.argmax(bad_after, axis=1) - 1, n - 1)
-        inside = (idx >= start[:, None]) & (idx <= end[:, None])
-        confidence = np.where(inside, prob, np.inf).min(axis=1)
-        return [LiftWindow(True, float(offsets[start[i]]), float(offsets[end[i]]), float(confidence[i]),
-                           bool(end[i] == n - 1)) if found[i] else LiftWindow(False, float("nan"), float("nan"),
-                                                                              0.0, False)
-                for i in range(len(good))]
+        prob = lift_probability(mean, std, self.lift, self.sim.crane.payload_mass * self.sim.db.g)
+        return lift_windows(offsets, prob, self.lift, self.dt)
+
+
+def lift_windows(offsets: np.ndarray, probability: np.ndarray, lift: LiftThresholds,
+                 dt: float | None = None) -> list[LiftWindow]:
+    """
+    Return the lift window of each prediction from the probability that every limit holds at its points.
+
+    ``probability`` (n_predictions, n_points) at ``offsets`` [s] (:func:`lift_probability`).  A window
+    is the first run of ``lift.min_duration`` in which all limits hold with ``lift.confidence``, as long
+    as it lasts.  ``dt``: the points' spacing when there is one point only.
+    """
+    good = np.asarray(probability) >= lift.confidence
+    n = good.shape[1]
+    step = offsets[1] - offsets[0] if len(offsets) > 1 else (dt or np.inf)
+    need = max(1, int(np.ceil(lift.min_duration / step)))
+    # the first run of `need` good points: where the run length (points since the last bad one) reaches it
+    idx = np.arange(n)
+    run = idx - np.maximum.accumulate(np.where(good, -1, idx), axis=1)
+    reached = run >= need
+    found = reached.any(axis=1)
+    start = np.argmax(reached, axis=1) - need + 1
+    bad_after = ~good & (idx >= start[:, None])
+    end = np.where(bad_after.any(axis=1), np.argmax(bad_after, axis=1) - 1, n - 1)
+    inside = (idx >= start[:, None]) & (idx <= end[:, None])
+    confidence = np.where(inside, probability, np.inf).min(axis=1)
+    return [LiftWindow(True, float(offsets[start[i]]), float(offsets[end[i]]), float(confidence[i]),
+                       bool(end[i] == n - 1)) if found[i] else LiftWindow(False, float("nan"), float("nan"),
+                                                                          0.0, False)
+            for i in range(len(good))]
 
 
 def prediction_errors(predictor: Predictor, eta: np.ndarray, truth: np.ndarray, names, horizons, *,
