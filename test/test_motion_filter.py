@@ -1,5 +1,6 @@
 """The measured motions: the Kalman filter's correction, its inputs' checks, both routes, the bands."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -432,3 +433,54 @@ def test_an_estimate_changes_the_model_at_the_same_step_in_both_routes(bundled_d
     # the largest value (not found why: a leftover of the issue's note)
     assert np.nanmax(np.abs(rows[:change + 400] - block[:change + 400]) / scale) < 1e-8
     assert np.nanmax(np.abs(rows - block) / scale) < 1e-4
+
+
+def test_the_band_calibration_finds_the_excess_of_the_residuals_over_the_filters_account():
+    from floating_body_node.core.motion_filter import CALIBRATION_MEMORY, _Calibration
+
+    rng = np.random.default_rng(3)
+    noise2, model = 1.0, 0.5
+    for real_over_model, expected in ((2.0, 2.0), (4.0, 4.0), (1.0, None)):
+        cal = _Calibration()
+        e = rng.standard_normal(CALIBRATION_MEMORY) * math.sqrt(noise2 + real_over_model * model)
+        for k, value in enumerate(e):
+            cal.add(2 * k, value * value - noise2, model)
+        ratio = cal.ratio(lag_steps=20)
+        if expected is None:
+            assert ratio is None          # residuals as the filter accounts for them: no widening
+        else:
+            assert ratio == pytest.approx(expected, rel=0.1)
+    # too few residuals: none
+    cal = _Calibration()
+    for k in range(50):
+        cal.add(k, 10.0, model)
+    assert cal.ratio(lag_steps=20) is None
+
+
+def test_the_bands_take_the_filters_calibration_and_none_without_an_excess(bundled_db, radiation, sea):
+    from floating_body_node.core.motion_filter import CALIBRATION_MIN
+
+    eta, truth, names = sea
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    _nowcasts(pipe, _items(eta, truth, names), len(eta))
+    filt = pipe.motions.filter
+    for name in MEASURED:                  # every accepted measurement of the last 400 s, checked 1 s ahead
+        assert filt.calibration[name].count > CALIBRATION_MIN
+    # over the first minutes the filter starts wide: its residuals show no excess, the bands are its own
+    roll_cal = filt.calibration["roll"]
+    assert roll_cal.excess < roll_cal.model and roll_cal.ratio(filt._lag_steps) is None
+    np.testing.assert_array_equal(filt.variance_scale(len(names)), np.ones(len(names)))
+    # a calibration of 4 on roll: the filter's share of the roll band's variance four times, the rest as it was
+    pipe._correct_predictor()
+    point = pipe.predictor.point
+    bare = pipe.predictor.predictions([dataclasses.replace(point, motion=None)])[0]
+    plain = pipe.predictor.predictions([point])[0]
+    scale = np.ones(len(names))
+    c, h = names.index("roll"), names.index("heave")
+    scale[c] = 4.0
+    four = pipe.predictor.predictions([dataclasses.replace(point, motion=dataclasses.replace(point.motion,
+                                                                                             variance_scale=scale))])[0]
+    ok = np.isfinite(bare.std[:, c])
+    np.testing.assert_allclose(four.std[ok, c] ** 2 - bare.std[ok, c] ** 2,
+                               4.0 * (plain.std[ok, c] ** 2 - bare.std[ok, c] ** 2), rtol=1e-9, atol=1e-24)
+    np.testing.assert_array_equal(four.std[:, h], plain.std[:, h])

@@ -31,6 +31,19 @@ their normalized squares ``e^2 / S`` average above 1 and lowered while below
 (covariance matching), so that ``P`` and the bands that come from it
 (:meth:`MotionFilter.band_variance`) have the size of the model's real error.
 
+Band calibration: the white-force model leaves out that the real error is
+coloured (a damping or restoring error forces at the vessel's own periods),
+and at the sensors' noise the innovations barely tell ``P``.  Each accepted
+measurement is therefore also compared with the filter's prediction of it
+:data:`CALIBRATION_LAG_S` before, made without the measurements since:
+``e_L = z - h_y y_open - z0 - h phi^L delta[n-L]``, of expected variance
+``h (phi^L P phi^L' + Q_L) h' + r^2`` by the filter's own account.  The ratio
+of the mean of ``e_L^2 - r^2`` to the mean of the model part, per channel, is
+the factor by which the filter's share of the bands is widened
+(:attr:`MotionCorrection.variance_scale`, never below 1, and only where the
+excess stands out of the sensor's noise); an output measured directly takes
+its channel's, the others the median over the channels.
+
 Outliers: a channel whose ``e^2 / S`` exceeds ``innovation_limit^2`` is
 refused and counted; after :data:`REACQUIRE_REFUSALS` refusals in a row on one
 channel the filter has lost the vessel there, and the next measurement is taken
@@ -69,6 +82,12 @@ JUMP_STEPS = 8
 #: Scalar updates over which the normalized innovations are averaged, and the adaptation gain per update.
 NIS_MEMORY = 200
 ADAPT_GAIN = 0.01
+#: How far ahead [s] the filter's predictions of the measurements are checked for the bands' calibration,
+#: over how many accepted measurements per channel (exponential memory), and after how many it is used.
+CALIBRATION_LAG_S = 1.0
+CALIBRATION_MEMORY = 6000
+CALIBRATION_MIN = 300
+CALIBRATION_RANGE = (1.0, 25.0)
 
 
 @dataclass(frozen=True)
@@ -98,12 +117,18 @@ class MotionMeasurement:
 
 @dataclass(frozen=True)
 class MotionCorrection:
-    """The filter at one step: correction ``delta`` (nx,), its covariance (nx, nx), the force-noise levels (N,)."""
+    """
+    The filter at one step: correction ``delta`` (nx,), its covariance (nx, nx), the force-noise levels (N,).
+
+    ``variance_scale`` (n_outputs,): the factor on the filter's share of each output's band variance,
+    from the measured residuals (module docstring, band calibration).
+    """
 
     count: int
     delta: np.ndarray
     cov: np.ndarray
     force_var: np.ndarray
+    variance_scale: np.ndarray
 
 
 def output_channel(names, name: str, noise_std: float) -> Channel:
@@ -174,6 +199,53 @@ class ChannelStats:
 
 
 @dataclass
+class _Calibration:
+    """
+    Running means of one channel's lagged residuals: ``e_L^2 - r^2``, the filter's account of it, their spread.
+
+    Residuals closer than the lag apart share the model's error over their windows, not the sensor's
+    noise: for Gaussian residuals of variance ``sigma^2`` of which ``m`` is shared, the squares of
+    two of them correlate by ``(m / sigma^2)^2``, so ``n`` of them, ``L / interval`` to a window, weigh
+    as ``n / (1 + 2 (L / interval) (m / sigma^2)^2)`` independent ones.
+    """
+
+    excess: float = 0.0
+    model: float = 0.0
+    square: float = 0.0              # mean of (e_L^2 - r^2)^2, for the excess's standard error
+    count: int = 0
+    interval_steps: float = 1.0      # between the channel's residuals
+    last_step: int | None = None
+
+    def add(self, step: int, excess: float, model: float) -> None:
+        a = max(1.0 / CALIBRATION_MEMORY, 1.0 / (self.count + 1))
+        if self.last_step is not None and step > self.last_step:
+            self.interval_steps += a * (step - self.last_step - self.interval_steps)
+        self.last_step = step
+        self.excess += a * (excess - self.excess)
+        self.model += a * (model - self.model)
+        self.square += a * (excess * excess - self.square)
+        self.count += 1
+
+    def ratio(self, lag_steps: int) -> float | None:
+        """
+        Return ``mean(e_L^2 - r^2) / mean(model)`` if the residuals show it, else None.
+
+        None: fewer than :data:`CALIBRATION_MIN` residuals, or an excess over the filter's account
+        within two standard errors of the mean (the sensor's noise hides it).
+        """
+        if self.count < CALIBRATION_MIN or not self.model > 0:
+            return None
+        spread = max(self.square - self.excess ** 2, 0.0)           # variance of e_L^2 - r^2, ~ 2 sigma^4
+        sigma2 = np.sqrt(spread / 2.0)
+        shared = min(1.0, max(self.excess, 0.0) / sigma2) if sigma2 > 0 else 1.0
+        per_window = max(1.0, lag_steps / max(self.interval_steps, 1.0))
+        independent = min(self.count, CALIBRATION_MEMORY) / (1.0 + 2.0 * per_window * shared ** 2)
+        if self.excess - self.model <= 2.0 * np.sqrt(spread / max(independent, 1.0)):
+            return None
+        return self.excess / self.model
+
+
+@dataclass
 class _Step:
     count: int
     y_open: np.ndarray
@@ -241,6 +313,17 @@ class MotionFilter:
             scale = np.abs(h).max()
             self._sees[name] = (np.abs(h[:n]) > 1e-9 * scale) | (np.abs(h[n:2 * n]) > 1e-9 * scale)
         self._jumps: dict[int, tuple[np.ndarray, np.ndarray]] = {}     # _jump's
+        # the lagged predictions of the band calibration: h phi^L and h Q_L,m h' per channel
+        self._lag_steps = max(1, int(round(CALIBRATION_LAG_S / self._dt)))
+        power, acc = self._jump(self._lag_steps)
+        self._h_lag = {name: h @ power for name, h in self._h.items()}
+        self._q_lag = {name: np.einsum("i,mij,j->m", h, acc, h) for name, h in self._h.items()}
+        # the output each channel measures alone (its calibration is that output's)
+        self._direct = {}
+        for name, ch in self.channels.items():
+            nonzero = np.flatnonzero(ch.row)
+            if len(nonzero) == 1 and ch.offset == 0.0:
+                self._direct[name] = int(nonzero[0])
 
     def reset(self) -> None:
         """Forget the estimate (a restart of the vessel): no correction, the filter idle until a measurement."""
@@ -254,6 +337,7 @@ class MotionFilter:
         self._seen = np.zeros(self._n_dof, dtype=bool)   # the modes a measured channel has seen
         self._steps: collections.deque[_Step] = collections.deque(maxlen=self.buffer_steps)
         self._pending: list[_Pending] = []      # in the order they came
+        self.calibration = {name: _Calibration() for name in self.channels}
 
     @property
     def force_var(self) -> np.ndarray:
@@ -425,6 +509,8 @@ class MotionFilter:
             st.refused_in_row = 0
             st.accepted += 1
             st.late += lag > 0
+            if lag == 0:
+                self._calibrate(name, value, ch.row @ y_open + ch.offset, r)
             gain = ph / s
             if carry is None:
                 self.delta = self.delta + gain * e
@@ -437,6 +523,50 @@ class MotionFilter:
                 self.cov = self.cov - s * np.outer(moved, moved)
             self._adapt(z2)
         self.cov = 0.5 * (self.cov + self.cov.T)
+
+    def _calibrate(self, name: str, value: float, open_loop: float, noise_std: float) -> None:
+        """Compare a measurement at the latest step with the filter's prediction of it ``L`` steps before."""
+        lag = self._lag_steps
+        if len(self._steps) <= lag:
+            return
+        then = self._steps[-1 - lag]
+        if self._steps[-1].count != self.count or then.count != self.count - lag:    # steps jumped
+            return
+        e = value - open_loop - self._h_lag[name] @ then.delta
+        h = self._h_lag[name]
+        model = float(h @ self.cov @ h + self._q_lag[name] @ self.force_var)
+        if np.isfinite(e) and np.isfinite(model):
+            self.calibration.setdefault(name, _Calibration()).add(self.count, e * e - noise_std * noise_std, model)
+
+    def band_calibration(self) -> dict[str, float]:
+        """Return each channel's factor on the filter's share of the band variance (the channels with residuals)."""
+        lo, hi = CALIBRATION_RANGE
+        out = {}
+        for name, cal in self.calibration.items():
+            if cal.count:
+                ratio = cal.ratio(self._lag_steps)
+                out[name] = lo if ratio is None else float(np.clip(ratio, lo, hi))
+        return out
+
+    def variance_scale(self, n_outputs: int) -> np.ndarray:
+        """
+        Return the factor on the filter's share of each output's band variance (n_outputs,).
+
+        Per channel, the mean of ``e_L^2 - r^2`` over that of the filter's account of it where the
+        residuals show an excess (:meth:`_Calibration.ratio`; 1 elsewhere), clipped to
+        :data:`CALIBRATION_RANGE`.  An output a channel measures alone takes that channel's (the largest
+        if several do); the others the median over the measuring channels.
+        """
+        lo = CALIBRATION_RANGE[0]
+        ratios = self.band_calibration()
+        scale = np.full(n_outputs, float(np.median(list(ratios.values()))) if ratios else lo)
+        direct: dict[int, float] = {}
+        for name, j in self._direct.items():
+            if name in ratios:
+                direct[j] = max(direct.get(j, lo), ratios[name])
+        for j, ratio in direct.items():
+            scale[j] = ratio
+        return scale
 
     def _adapt(self, z2: float) -> None:
         """Covariance matching: move ``eps`` so that the normalized innovations average 1."""
@@ -451,7 +581,8 @@ class MotionFilter:
             return None
         # the covariance carried to now without changing the filter's own (its jumps fall at its
         # measurements whoever asks in between); delta is replaced, never changed in place: shared
-        return MotionCorrection(self.count, self.delta, self._carried_cov(), self.force_var)
+        return MotionCorrection(self.count, self.delta, self._carried_cov(), self.force_var,
+                                self.variance_scale(len(self._c)))
 
     def channels_of(self, source: str) -> tuple[str, ...]:
         """Return the channel names a source can carry (by their prefix: ``imu/`` for the IMU)."""

@@ -968,8 +968,7 @@ class Predictor:
             return mean, None
         std = self._std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast))[0]
         if point.motion is not None:
-            c = self.sim.system.c
-            std = np.sqrt(std ** 2 + np.sum((c @ point.motion.cov) * c, axis=1))
+            std = np.sqrt(std ** 2 + self._motion_variance_now(point.motion))
         return mean, std
 
     def correct(self, motion: MotionCorrection | None) -> None:
@@ -1000,10 +999,14 @@ class Predictor:
         std = np.array([self._std(p.ar, np.array([self.n_lead]),
                                   0 if forecasts is None or forecasts[i] is None else len(forecasts[i]))[0]
                         for i, p in enumerate(points)]).reshape(len(points), -1)
-        c = self.sim.system.c
         for i in corrected:
-            std[i] = np.sqrt(std[i] ** 2 + np.sum((c @ points[i].motion.cov) * c, axis=1))
+            std[i] = np.sqrt(std[i] ** 2 + self._motion_variance_now(points[i].motion))
         return mean, std
+
+    def _motion_variance_now(self, motion: MotionCorrection) -> np.ndarray:
+        """Variance (ny,) the motion filter adds to the nowcast: ``c P c'``, calibrated (:mod:`.motion_filter`)."""
+        c = self.sim.system.c
+        return np.sum((c @ motion.cov) * c, axis=1) * motion.variance_scale
 
     def _std(self, ar: ArProducts | None, m: np.ndarray, n_forecast: int) -> np.ndarray:
         ny = len(self.sim.system.y0)
@@ -1102,14 +1105,14 @@ class Predictor:
         Variance (n_points, ny) the motion filter adds at the published points.
 
         The covariance of the state now carried by the free response, ``c phi^o P phi^o' c'``, and the
-        model's force error from now to each point, ``sum_m s_m sum_{l < o} (c phi^l gamma_m)^2``
-        (:mod:`.motion_filter`).
+        model's force error from now to each point, ``sum_m s_m sum_{l < o} (c phi^l gamma_m)^2``, times
+        the calibration of the filter's account from its measured residuals (:mod:`.motion_filter`).
         """
         fp = self._free_points                                       # (n_pts, n_b, nx)
         cov = (fp @ motion.cov) @ fp.transpose(0, 2, 1)              # (n_pts, n_b, n_b)
         w = self._w_out.T                                            # (n_b, ny)
         var = np.einsum("pbc,bk,ck->pk", cov, w, w)
-        return np.maximum(var, 0.0) + self._force_noise() @ motion.force_var
+        return (np.maximum(var, 0.0) + self._force_noise() @ motion.force_var) * motion.variance_scale
 
     def _force_noise(self) -> np.ndarray:
         """``sum_{l < o} (c phi^l gamma_m)^2`` at each published point's offset ``o`` (n_points, ny, N), once."""

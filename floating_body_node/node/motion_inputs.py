@@ -304,6 +304,8 @@ class MotionInputs:
         values: dict[str, Any] = {"filter": "on" if filt.active else "idle",
                                   "model_error_level": f"{math.sqrt(filt.eps2):.3g}",
                                   "normalized_innovation": f"{filt.nis_mean:.3g}",
+                                  "band_calibration": ", ".join(f"{name} {factor:.3g}" for name, factor
+                                                                in filt.band_calibration().items()) or "none yet",
                                   "too_late": self.too_late, "unknown_names": self.unknown_names,
                                   "before_elevation": self.before_elevation}
         ident = self.identification
