@@ -31,7 +31,8 @@ sys.path.insert(0, str(ROOT))
 from floating_body_node.core.database import load_database  # noqa: E402
 from floating_body_node.core.frequency_domain import natural_modes, rao  # noqa: E402
 from floating_body_node.core.model import load_raos  # noqa: E402
-from floating_body_node.core.predictor import Predictor, prediction_errors  # noqa: E402
+from floating_body_node.analysis.prediction_skill import prediction_errors  # noqa: E402
+from floating_body_node.core.predictor import Predictor  # noqa: E402
 from floating_body_node.core.radiation import fit_database  # noqa: E402
 from floating_body_node.core.simulator import Simulator, steady_sea_run  # noqa: E402
 from floating_body_node.core.waves import jonswap_components, jonswap_spectrum, regular_wave, sample  # noqa: E402

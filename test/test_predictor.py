@@ -10,7 +10,8 @@ import pytest
 from scipy.special import ndtr
 
 from floating_body_node.core.errors import FloatingBodyError
-from floating_body_node.core.predictor import LiftThresholds, Predictor, prediction_errors
+from floating_body_node.analysis.prediction_skill import prediction_errors
+from floating_body_node.core.predictor import LiftThresholds, Predictor
 from floating_body_node.core.simulator import Simulator
 from floating_body_node.core.waves import jonswap_components, sample
 

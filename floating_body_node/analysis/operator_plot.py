@@ -4,17 +4,17 @@ The operator's figure of a replay: one prediction's lift outlook against what fo
 ROS-free (numpy, matplotlib); :mod:`..tools.plot` reads the bag.  A prediction
 issued at ``t_p`` gives, over its horizon (``time_from_start`` 0 to 20 s), the
 mean and standard deviation of the three outputs the lift limits apply to, in
-the order of :func:`..core.predictor.lift_probability`: ``wire_angle_x`` and
+the order of :func:`..core.lift.lift_probability`: ``wire_angle_x`` and
 ``wire_angle_y`` [rad] (the wire's angle from the vertical about each earth
 axis) and ``wire_tension`` [N] (the total tension; the limit applies to its
 dynamic part ``T - m g``).  From them:
 
 - the probability that every limit holds, at each point of the horizon
-  (:func:`..core.predictor.lift_probability`, the node's own);
+  (:func:`..core.lift.lift_probability`, the node's own);
 - the intervals where it reaches the required confidence, and the lift window:
   the node's, as recorded on ``/lift_window`` for that prediction, else the
   first of those intervals that lasts ``min_duration`` (the node's rule,
-  :func:`..core.predictor.lift_windows`);
+  :func:`..core.lift.lift_windows`);
 - what followed: the exact response (``/payload/confirmed``, ``/loads/confirmed``)
   at the stamps the bag keeps inside the horizon (every 0.5 s by default), and
   whether the limits held at each of them.  Between those stamps the response is
@@ -34,7 +34,7 @@ from typing import Mapping
 
 import numpy as np
 
-from ..core.predictor import LiftThresholds, lift_probability, lift_windows
+from ..core.lift import LIFT_OUTPUTS, LiftThresholds, lift_probability, lift_windows
 from .prediction_skill import PredictionSet, Series
 
 __all__ = ["LIFT_OUTPUTS", "LiftWindowRecord", "LiftOutlook", "lift_outlook", "holding_intervals",
@@ -42,8 +42,6 @@ __all__ = ["LIFT_OUTPUTS", "LiftWindowRecord", "LiftOutlook", "lift_outlook", "h
 
 NS = 1_000_000_000
 DEG = math.degrees(1.0)
-#: The outputs the lift limits apply to, in the order of :func:`..core.predictor.lift_probability`.
-LIFT_OUTPUTS = ("wire_angle_x", "wire_angle_y", "wire_tension")
 
 
 @dataclass(frozen=True)
@@ -119,7 +117,7 @@ def holding_intervals(offsets_s: np.ndarray, holds: np.ndarray) -> tuple[tuple[f
 
 
 def first_lift_window(offsets_s: np.ndarray, probability: np.ndarray, lift: LiftThresholds) -> LiftWindowRecord:
-    """Return the node's lift window (:func:`..core.predictor.lift_windows`) of one prediction's ``probability``."""
+    """Return the node's lift window (:func:`..core.lift.lift_windows`) of one prediction's ``probability``."""
     w = lift_windows(np.asarray(offsets_s), np.asarray(probability)[None, :], lift)[0]
     return LiftWindowRecord(True, w.start, w.end, w.confidence, w.open_ended) if w.found else LiftWindowRecord(False)
 

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Series", "PredictionSet", "HorizonSkill", "truth_at", "skill_by_horizon", "at_horizon"]
+__all__ = ["Series", "PredictionSet", "HorizonSkill", "truth_at", "skill_by_horizon", "at_horizon",
+           "prediction_errors"]
 
 NS = 1_000_000_000
 
@@ -156,3 +157,31 @@ def skill_by_horizon(pred: PredictionSet, truth: Series, t_min_ns: int | None = 
         if banded.any():
             coverage[k] = float(np.mean(np.abs(err[banded]) <= 2.0 * band[banded]))
     return HorizonSkill(np.asarray(pred.offsets_s, float), skill, coverage, rmse, tstd, count)
+
+
+def prediction_errors(predictor, eta: np.ndarray, truth: np.ndarray, names, horizons, *,
+                      start: int, every: int = 20) -> tuple[dict, dict]:
+    """
+    Feed ``eta`` to ``predictor`` and compare its predictions with ``truth`` (the hindcast, (n_t, ny)).
+
+    From sample ``start`` on, every ``every`` samples (while the horizon stays
+    inside the record), each output in ``names`` at each horizon [s] in
+    ``horizons``: returns the errors ``truth - mean`` and whether each lay in
+    the +-2 sigma band, as dicts keyed ``(name, horizon)`` of lists.
+    """
+    sim = predictor.sim
+    err = {(n, h): [] for n in names for h in horizons}
+    hit = {(n, h): [] for n in names for h in horizons}
+    rows = {n: sim.output_names.index(n) for n in names}
+    for n in range(len(eta)):
+        predictor.push(eta[n])
+        if n >= start and n % every == 0 and n + predictor.m_total < len(eta):
+            p = predictor.predict()
+            for h in horizons:
+                j = int(np.argmin(np.abs(p.time_offsets - h)))
+                k = n + int(round(p.time_offsets[j] / sim.dt))
+                for name, i in rows.items():
+                    e = truth[k, i] - p.mean[j, i]
+                    err[(name, h)].append(e)
+                    hit[(name, h)].append(abs(e) <= 2 * p.std[j, i])
+    return err, hit

@@ -26,15 +26,17 @@ Arrays are (time,); elevations in metres.
 from __future__ import annotations
 
 import copy
+import threading
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.signal import lfilter
 
 from .errors import FloatingBodyError
 
-__all__ = ["ArFit", "ArForecaster", "DirectFit", "DirectForecaster", "CUTOFFS", "SCORE_SPAN_S", "LIMIT_STD",
-           "AUX_MIN_SHARE"]
+__all__ = ["ArFit", "ArForecaster", "DirectFit", "DirectForecaster", "FitJob", "same_fit", "CUTOFFS",
+           "SCORE_SPAN_S", "LIMIT_STD", "AUX_MIN_SHARE"]
 
 #: Coarse samples before and after each coarse interval that interpolate the fine grid: a 6-point
 #: Lagrange stencil (quintic).  Linear interpolation over 1 s loses about (omega h)^2 / 12 of the
@@ -670,3 +672,53 @@ def _square_root(cov: np.ndarray, kept: float = 1e-9) -> np.ndarray:
     w = np.clip(w, 0.0, None)
     tail = np.cumsum(w) <= kept * w.sum()          # eigh's values ascend: the smallest first
     return v[:, ~tail] * np.sqrt(w[~tail])[None, :]
+
+
+def same_fit(a, b) -> bool:
+    """Return whether two fits (:class:`ArFit` or :class:`DirectFit`) are the same model."""
+    if type(a) is not type(b) or a.mean != b.mean or a.n_samples != b.n_samples:
+        return False
+    if isinstance(a, ArFit):
+        return a.sigma == b.sigma and np.array_equal(a.coef, b.coef)
+    return np.array_equal(a.weights, b.weights) and np.array_equal(a.factor, b.factor)
+
+
+class FitJob:
+    """
+    A forecast fit on a window of the history with a copy of the forecaster, in a thread or at once.
+
+    ``products(fit, forecaster)`` makes what the fit gives its user (the predictor's tables);
+    :meth:`result` gives them and the forecaster that made it (products None if the fit failed),
+    waiting for the thread if it still runs.
+    """
+
+    def __init__(self, forecaster, window: np.ndarray, count: int, take_at: int, aux: np.ndarray | None,
+                 products: Callable, background: bool) -> None:
+        self.take_at = int(take_at)
+        self.stale = False
+        self._forecaster = forecaster.clone()
+        self._products = None
+        self._error: BaseException | None = None
+
+        def run() -> None:
+            try:
+                fit = (self._forecaster.fit(window, count) if aux is None
+                       else self._forecaster.fit(window, count, aux))
+                if fit is not None:
+                    self._products = products(fit, self._forecaster)
+            except BaseException as exc:          # raised again where the fit is taken
+                self._error = exc
+
+        self._thread = None
+        if background:
+            self._thread = threading.Thread(target=run, name="forecast-fit", daemon=True)
+            self._thread.start()
+        else:
+            run()
+
+    def result(self):
+        if self._thread is not None:
+            self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._products, self._forecaster

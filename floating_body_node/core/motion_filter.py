@@ -68,7 +68,7 @@ from .errors import FloatingBodyError
 from .simulator import Simulator
 
 __all__ = ["Channel", "MotionMeasurement", "MotionCorrection", "MotionFilter", "imu_channels",
-           "output_channel", "REACQUIRE_REFUSALS"]
+           "output_channel", "force_noise_table", "REACQUIRE_REFUSALS"]
 
 #: Refusals in a row on one channel after which the next measurement re-acquires it.
 REACQUIRE_REFUSALS = 10
@@ -589,3 +589,25 @@ class MotionFilter:
         if source == "imu":
             return tuple(n for n in self.channels if n.startswith("imu/"))
         return tuple(n for n in self.channels if not n.startswith("imu/"))
+
+
+def force_noise_table(system, n_dof: int, offsets: np.ndarray) -> np.ndarray:
+    """
+    Return ``sum_{l < o} (c phi^l gamma_m)^2`` at each of ``offsets`` ``o`` [steps from now] (n_offsets, ny, N).
+
+    The variance each output gathers from now to ``o`` steps ahead from a white force of unit
+    variance per step on mode ``m`` (the filter's process noise, :attr:`MotionFilter.force_var`);
+    ``offsets`` ascending.  ``system``: the discrete system (``phi``, ``gamma``, ``c``).
+    """
+    offsets = np.asarray(offsets)
+    cols = system.gamma[:, :n_dof].copy()                              # phi^l gamma
+    acc = np.zeros((len(system.y0), n_dof))
+    table = np.empty((len(offsets), len(system.y0), n_dof))
+    k = 0
+    for o in range(int(offsets.max()) + 1):
+        while k < len(offsets) and offsets[k] == o:
+            table[k] = acc
+            k += 1
+        acc = acc + (system.c @ cols) ** 2
+        cols = system.phi @ cols
+    return table

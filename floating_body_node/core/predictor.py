@@ -22,325 +22,24 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import threading
-from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.fft as sfft
-from scipy.fft import next_fast_len
 from scipy.signal import oaconvolve
-from scipy.special import ndtr
 
 from .errors import FloatingBodyError
-from .forecast import ArFit, ArForecaster, DirectForecaster
-from .model import payload_maps
-from .motion_filter import MotionCorrection
+from .forecast import ArFit, ArForecaster, DirectForecaster, FitJob, same_fit
+from .lift import LiftThresholds, LiftWindow, lift_probability, lift_windows
+from .motion_filter import MotionCorrection, force_noise_table
+from .prediction_operators import LIFT_MAP_MIN_BATCH, apply_response, build_operators, lift_route_map
+from .prediction_state import ArProducts, Prediction, PredictionInput, StatePoint
+from .sample_history import SampleHistory
 from .simulator import Simulator
 
+# the state and lift types are defined in .prediction_state and .lift; they are imported here for
+# the predictor's users, which take them with it
 __all__ = ["Predictor", "Prediction", "PredictionInput", "StatePoint", "ArProducts", "LiftThresholds",
-           "LiftWindow", "lift_probability", "lift_windows", "prediction_errors"]
-
-
-@dataclass(frozen=True)
-class LiftThresholds:
-    """Limits of a safe lift: wire angle [rad] from the vertical (each axis) and dynamic tension [N]."""
-
-    wire_angle: float = np.radians(1.0)
-    dynamic_tension: float = 0.05 * 9.81 * 400000.0
-    min_duration: float = 5.0
-    confidence: float = 0.9
-
-
-@dataclass(frozen=True)
-class LiftWindow:
-    """The next interval in which every limit holds with at least the required confidence."""
-
-    found: bool
-    start: float          # [s] from now (nan if not found)
-    end: float            # [s] from now; the horizon end if the window is still open there
-    confidence: float     # the least probability over the window that all limits hold
-    open_ended: bool      # the window reaches the end of the horizon
-
-
-def lift_probability(mean: np.ndarray, std: np.ndarray, lift: LiftThresholds, static_tension: float) -> np.ndarray:
-    """
-    Return the probability that every lift limit holds, from the predicted wire angles and tension.
-
-    ``mean`` and ``std`` are (..., 3): ``wire_angle_x``, ``wire_angle_y`` [rad] and ``wire_tension`` [N],
-    each taken as Gaussian and independent; ``static_tension`` is ``m g`` [N].  Gives (...): the
-    product over the three of the probability of lying within its limit (a NaN std gives NaN).
-    """
-    centre = np.array([0.0, 0.0, static_tension])
-    limit = np.array([lift.wire_angle, lift.wire_angle, lift.dynamic_tension])
-    mu, sd = mean - centre, np.maximum(std, 1e-12 * np.maximum(limit, 1e-300))
-    each = np.clip(ndtr((limit - mu) / sd) - ndtr((-limit - mu) / sd), 0.0, 1.0)
-    return each[..., 0] * each[..., 1] * each[..., 2]
-
-
-@dataclass(frozen=True)
-class Prediction:
-    """
-    Predicted outputs: ``mean`` and ``std`` (n_points, n_outputs) at ``time_offsets`` [s] from now.
-
-    A prediction asked for its lift window only (``trajectories=False`` in
-    :meth:`Predictor.predictions`) has ``mean`` and ``std`` None.
-    """
-
-    time_offsets: np.ndarray
-    mean: np.ndarray | None
-    std: np.ndarray | None
-    output_names: tuple[str, ...]
-    lift_window: LiftWindow | None
-
-
-@dataclass(frozen=True)
-class ArProducts:
-    """What one AR fit gives the predictor; replaced, never changed, at each refit (snapshots share it)."""
-
-    fit: ArFit
-    weights: np.ndarray          # (m_total, p): the coarse state -> the fine samples ahead
-    g_ar: np.ndarray             # (ny, p): the coarse state -> the nowcast
-    g_mean: np.ndarray           # (ny,): the fitted mean -> the nowcast
-    std_table: np.ndarray        # (m_total, ny): std of each output m steps after the confirmed state
-    std_cache: dict = field(default_factory=dict, compare=False, repr=False)
-    fallback_fit: object = None    # the fit's most cautious candidate, for a state not trusted
-    fallback_cache: dict = field(default_factory=dict, compare=False, repr=False)   # its products, once made
-
-
-@dataclass(frozen=True)
-class StatePoint:
-    """
-    The predictor at one step: samples so far, confirmed state ``xi_c`` and the AR model then.
-
-    :meth:`Predictor.advance` returns them at the steps asked for; a nowcast or a
-    prediction of a point is that of the predictor when it stood there (the
-    history it needs is kept until the next :meth:`Predictor.advance`).
-    """
-
-    count: int
-    xi: np.ndarray
-    ar: ArProducts | None
-    refits: int = 0              # AR refits so far
-    motion: MotionCorrection | None = None   # the measured motions' correction then (:mod:`.motion_filter`)
-
-
-@dataclass(frozen=True)
-class PredictionInput:
-    """
-    What a prediction from one point needs besides the predictor's matrices: a few arrays, 15-72 kB.
-
-    :meth:`Predictor.prediction_input` takes it; :meth:`Predictor.standing_at`
-    of a predictor with the same matrices (in another process, say) predicts
-    from it as the predictor it was taken from would.  ``window`` holds the
-    last samples (oldest first) that the excitation and the AR state reach
-    back to; ``fit`` is the AR model then.  ``products`` are that fit's
-    products where they are at hand; a pickled input leaves them out (they
-    are MB, and a few ms to remake from the fit).
-    """
-
-    count: int                   # samples so far
-    xi: np.ndarray               # (nx,) the confirmed state xi_c
-    window: np.ndarray           # (n_window,) the latest samples [m], oldest first
-    fit: ArFit | None
-    refits: int = 0
-    products: ArProducts | None = field(default=None, compare=False, repr=False)
-    aux_window: np.ndarray | None = None    # (n_sensors, n_window) the other sensors' at the same steps [m]
-    motion: MotionCorrection | None = None  # the measured motions' correction (:mod:`.motion_filter`)
-
-    def __reduce__(self):
-        return PredictionInput, (self.count, self.xi, self.window, self.fit, self.refits, None, self.aux_window,
-                                 self.motion)
-
-
-class _History:
-    """
-    A window of the latest samples, contiguous in memory.
-
-    Sample ``s`` (0-based) of ``count`` is at ``_buf[_pos - count + s]``.  After
-    :meth:`extend` by ``k`` samples, the ``length`` samples before them are
-    still there, so windows ending anywhere in the block can be read
-    (:meth:`end_positions`).  Before the first sample the buffer holds zeros.
-    """
-
-    def __init__(self, length: int, fill: float = 0.0) -> None:
-        self.length = length
-        self.fill = float(fill)
-        self._buf = np.full(2 * length, self.fill)
-        self._pos = length
-        self.count = 0
-
-    @classmethod
-    def of_window(cls, window: np.ndarray, count: int) -> "_History":
-        """Return a history holding only ``window``, the latest samples when there were ``count``."""
-        hist = cls.__new__(cls)
-        hist.length = len(window)
-        hist._buf = np.array(window, dtype=float)
-        hist._pos = hist.length
-        hist.count = int(count)
-        hist.fill = 0.0
-        return hist
-
-    def copy(self) -> "_History":
-        """Return an independent copy, with its own buffer."""
-        twin = copy.copy(self)
-        twin._buf = self._buf.copy()
-        return twin
-
-    def push(self, value: float) -> None:
-        if self._pos == len(self._buf):
-            self._make_room(1)
-        self._buf[self._pos] = value
-        self._pos += 1
-        self.count += 1
-
-    def extend(self, values: np.ndarray) -> None:
-        k = len(values)
-        if self._pos + k > len(self._buf):
-            self._make_room(k)
-        self._buf[self._pos:self._pos + k] = values
-        self._pos += k
-        self.count += k
-
-    def _make_room(self, k: int) -> None:
-        keep = self._buf[self._pos - self.length:self._pos]
-        if self.length + k > len(self._buf):
-            self._buf = np.full(2 * (self.length + k), self.fill)
-        self._buf[:self.length] = keep
-        self._pos = self.length
-
-    def segment(self, count: int, n: int) -> np.ndarray:
-        """Return a copy of the ``n`` samples up to the one that made ``count``, oldest first."""
-        end = int(self.end_positions([count])[0])
-        return self._buf[end - n:end].copy()
-
-    def last(self, n: int) -> np.ndarray:
-        """Return the last ``n`` samples, oldest first (zeros before the first sample)."""
-        return self._buf[self._pos - n:self._pos]
-
-    def end_positions(self, counts: np.ndarray) -> np.ndarray:
-        """Buffer index just after the last sample when there were ``counts`` samples."""
-        return self._pos - (self.count - np.asarray(counts, dtype=np.int64))
-
-    def windows(self, n: int, counts: np.ndarray) -> np.ndarray:
-        """Return the last ``n`` samples at each of ``counts`` (len(counts), n), oldest first (a view if contiguous)."""
-        ends = self.end_positions(counts)
-        step = np.diff(ends)
-        if len(ends) and (len(ends) == 1 or (step[0] > 0 and np.all(step == step[0]))):
-            # evenly spaced windows: a strided view of the buffer, no copy
-            item = self._buf.strides[0]
-            return np.lib.stride_tricks.as_strided(self._buf[ends[0] - n:], (len(ends), n),
-                                                   (item * int(step[0] if len(step) else 1), item), writeable=False)
-        return self._buf[(ends - n)[:, None] + np.arange(n)[None, :]]
-
-    def coarse(self, counts: np.ndarray, order: int, k: int) -> np.ndarray:
-        """Every ``k``-th sample back from the latest at each of ``counts`` (len(counts), order), newest first."""
-        ends = self.end_positions(counts)
-        return self._buf[ends[:, None] - 1 - k * np.arange(order)[None, :]]
-
-
-class _FitJob:
-    """
-    A forecast fit on a copy of the history and of the forecaster, in a thread or at once.
-
-    :meth:`result` gives the fit's products and the forecaster that made it
-    (products None if the fit failed), waiting for the thread if it still runs.
-    """
-
-    def __init__(self, predictor: "Predictor", window: np.ndarray, count: int, take_at: int,
-                 aux: np.ndarray | None = None) -> None:
-        self.take_at = int(take_at)
-        self.stale = False
-        self._forecaster = predictor.forecaster.clone()
-        self._products = None
-        self._error: BaseException | None = None
-
-        def run() -> None:
-            try:
-                fit = (self._forecaster.fit(window, count) if aux is None
-                       else self._forecaster.fit(window, count, aux))
-                if fit is not None:
-                    self._products = predictor._products(fit, self._forecaster)
-            except BaseException as exc:          # raised again where the fit is taken
-                self._error = exc
-
-        self._thread = None
-        if predictor.background_fits:
-            self._thread = threading.Thread(target=run, name="forecast-fit", daemon=True)
-            self._thread.start()
-        else:
-            run()
-
-    def result(self):
-        if self._thread is not None:
-            self._thread.join()
-        if self._error is not None:
-            raise self._error
-        return self._products, self._forecaster
-
-
-def _same_fit(a, b) -> bool:
-    if type(a) is not type(b) or a.mean != b.mean or a.n_samples != b.n_samples:
-        return False
-    if isinstance(a, ArFit):
-        return a.sigma == b.sigma and np.array_equal(a.coef, b.coef)
-    return np.array_equal(a.weights, b.weights) and np.array_equal(a.factor, b.factor)
-
-
-def _output_basis(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
-    """
-    Rows ``base`` of the outputs and ``w`` (n_outputs, n_base) with ``[c d] = w [c d][base]``.
-
-    The payload outputs are ``on_q q + on_acc q''`` (:func:`.model.payload_maps`): combinations of
-    the modes' positions and accelerations, taken with those exact coefficients (a least-squares
-    fit of them loses digits to the near-dependence of the mode rows).  Without a crane, or if the
-    relation does not hold, every output is its own base row.
-    """
-    sysd = sim.system
-    ny = sysd.c.shape[0]
-    n = sim.db.n_dof
-    names = sim.output_names
-    identity = (np.arange(ny), np.eye(ny))
-    if sim.crane is None or ny <= 3 * n:
-        return identity
-    maps = payload_maps(sim.db, sim.crane)
-    if tuple(names[3 * n:]) != tuple(maps.names):
-        return identity
-    w = np.zeros((ny, 3 * n))
-    w[:3 * n] = np.eye(3 * n)
-    w[3 * n:, :n] = maps.on_q
-    w[3 * n:, 2 * n:] = maps.on_acc
-    cd = np.hstack([sysd.c, sysd.d])
-    misfit = np.abs(w[3 * n:] @ cd[:3 * n] - cd[3 * n:]).max(axis=1)
-    if np.any(misfit > 1e-9 * np.maximum(np.abs(cd[3 * n:]).max(axis=1), 1e-300)):
-        return identity
-    return np.arange(3 * n), w
-
-
-def _apply(h_spec: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
-    """
-    ``sum_a h_spec[a, f, y] u_spec[..., f, a]``: the frequency response on the excited force columns.
-
-    For one force spectrum (f, a) or many (n, f, a).
-    """
-    out = h_spec[0] * u_spec[..., 0, None]
-    for a in range(1, len(h_spec)):
-        out += h_spec[a] * u_spec[..., a, None]
-    return out
-
-
-def _lift_rows(sim: Simulator) -> np.ndarray | None:
-    """Rows of the wire angles and the tension among the outputs, in that order (None without a crane)."""
-    names = sim.output_names
-    wanted = ("wire_angle_x", "wire_angle_y", "wire_tension")
-    if sim.crane is None or not all(n in names for n in wanted):
-        return None
-    return np.array([names.index(n) for n in wanted])
-
-
-#: Batches of predictions this large or larger take the lift window's rows through :meth:`Predictor._lift_map`.
-LIFT_MAP_MIN_BATCH = 8
-#: ... if that matrix and the unit responses it is built from take no more than this [bytes].
-LIFT_MAP_MAX_BYTES = 128 * 2 ** 20
+           "LiftWindow", "lift_probability", "lift_windows"]
 
 
 class Predictor:
@@ -402,8 +101,7 @@ class Predictor:
     # -- precomputation -------------------------------------------------------------------------
     def _build(self) -> None:
         """Matrices that depend on the discrete system and the excitation filter (not on the AR model)."""
-        sim = self.sim
-        exc = sim.excitation
+        exc = self.sim.excitation
         self.n_lead = exc.n_lead
         self.n_taps = exc.n_taps
         self.m_total = self.n_lead + self.horizon_steps + 1    # steps c = n - n_lead .. n + horizon
@@ -412,84 +110,8 @@ class Predictor:
             # a new heading that needs the elevation further ahead: a forecaster that reaches there
             # (its fits start again from the history kept)
             self.forecaster = fc.reaching(self.m_total)
-        sysd = sim.system
-        nx = sysd.c.shape[1]
-        # F[c] = last(n_taps) @ taps_rev, on the modes this heading excites only
-        self._active = np.nonzero(np.any(exc.taps != 0.0, axis=0))[0]
-        self._taps_rev = exc.taps[::-1][:, self._active].copy()
-        self._n_inputs = exc.taps.shape[1]
-        m = self.m_total
-        act = self._active
-        # Some outputs are fixed combinations of others (the payload, wire angles, tension and
-        # tip force of the modes' positions and accelerations): [c d] = w_out [c d][base].
-        # The horizon is computed on the base rows only, then mapped to all outputs.
-        base, w_out = _output_basis(sim)
-        self._w_out_t = w_out.T.copy()                                # (n_base, ny)
-        c_b = sysd.c[base]
-        gamma_a = sysd.gamma[:, act]
-        n_b, n_a = len(base), len(act)
-        # Markov parameters h[0] = d, h[i] = c phi^(i-1) gamma, and free responses c phi^i (base
-        # rows, excited columns); lead_map takes the forces U[c .. n - 1] to the state at now:
-        # xi_n = phi^n_lead xi_c + sum_j phi^(n_lead - 1 - j) gamma U[c + j].
-        # The row sequence c phi^i and the column sequence phi^i gamma are stepped on their own
-        # (n_b or n_a columns per product, not the n_x of phi^i itself), and only the free
-        # responses at the published points are kept.
-        self._points = np.unique(np.concatenate([
-            np.arange(self.n_lead, m, self.stride), [self.n_lead, m - 1]]))
-        keep = {int(p) - self.n_lead: k for k, p in enumerate(self._points)}
-        h = np.empty((m, n_b, n_a))
-        free_points = np.empty((len(self._points), n_b, nx))
-        lead_map = np.empty((nx, self.n_lead, n_a))
-        h[0] = sysd.d[np.ix_(base, act)]
-        rows = c_b.copy()                     # c phi^i
-        for i in range(m):
-            if i in keep:
-                free_points[keep[i]] = rows
-            if i + 1 < m:
-                h[i + 1] = rows @ gamma_a
-                rows = rows @ sysd.phi
-        cols = gamma_a.copy()                 # phi^i gamma
-        for i in range(self.n_lead):
-            lead_map[:, self.n_lead - 1 - i] = cols
-            cols = sysd.phi @ cols
-        self._phi_lead_t = np.linalg.matrix_power(sysd.phi, self.n_lead).T.copy()
-        self._lead_map_t = lead_map.reshape(nx, -1).T.copy()
-        self._free_points_t = free_points.reshape(-1, nx).T.copy()    # from the state at now
-        self._free_points = free_points                               # (n_points, n_b, nx)
-        self._w_out = w_out                                           # (ny, n_b)
+        self.ops = build_operators(self.sim, self.m_total, self.stride)
         self._force_noise_table: np.ndarray | None = None             # _motion_variance's
-        # FFT lengths: a circular convolution equals the linear one on the samples kept
-        n_ahead = m - self.n_lead                                     # steps now .. now + horizon
-        self._n_fft_u = next_fast_len(self.n_taps + m - 1, real=True)    # eta_ext (n_taps + m - 1) * taps
-        self._n_fft_h = next_fast_len(2 * n_ahead - 1, real=True)       # the horizon from now
-        self._n_fft_e = next_fast_len(2 * m - 1, real=True)             # error response from c (refit)
-        self._taps_spec = np.fft.rfft(exc.taps[:, act], self._n_fft_u, axis=0)    # (nf, n_a)
-        self._h_spec_ahead = np.ascontiguousarray(
-            np.fft.rfft(h[:n_ahead], self._n_fft_h, axis=0).transpose(2, 0, 1))   # (n_a, nf, n_b)
-        self._h_spec_err = np.ascontiguousarray(
-            np.fft.rfft(h, self._n_fft_e, axis=0).transpose(2, 0, 1))
-        # The lift window needs three outputs only (the wire angles and tension): their rows of
-        # the horizon, kept apart, give it without the rest (a replay keeps the lift window of
-        # every prediction but the trajectories of few), the same way whatever else is asked.
-        self._lift_rows = _lift_rows(sim)
-        if self._lift_rows is not None:
-            w_lift = self._w_out_t[:, self._lift_rows]                # (n_b, 3)
-            self._h_spec_lift = np.ascontiguousarray(self._h_spec_ahead @ w_lift)
-            self._h_lift = np.einsum("mba,bl->mal", h[:n_ahead], w_lift)    # (n_ahead, n_a, 3)
-            self._free_lift_t = np.einsum("pbx,bl->xpl", free_points, w_lift).reshape(nx, -1).copy()
-        # nowcast y[n] = y[c + n_lead] = c phi^n_lead xi_c + sum_j h[n_lead - j] U[c + j], where
-        # U[c + j] = sum_k taps[k] eta[n + j - k]: linear in the last n_taps samples and the next n_lead.
-        n_known = self.n_taps
-        self._n_known = n_known
-        g_now = np.zeros((n_b, n_known + self.n_lead))
-        taps_t = exc.taps[:, act].T
-        for j in range(self.n_lead + 1):
-            idx = n_known - 1 + j - np.arange(self.n_taps)            # into [known..., future...]
-            g_now[:, idx] += h[self.n_lead - j] @ taps_t
-        g_now = w_out @ g_now
-        self._free_now_t = (sysd.c @ self._phi_lead_t.T).T.copy()      # (nx, ny)
-        self._g_now_known_t = g_now[:, :n_known].T.copy()              # (n_known, ny)
-        self._g_now_future = g_now[:, n_known:]
         self._nowcast_columns: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}   # next_nowcast's, per outputs
         self._lift_map_cache = None
         self._white: np.ndarray | None = None             # _white_table's
@@ -498,11 +120,11 @@ class Predictor:
     def _start(self) -> None:
         """Set the state before the first sample: no history, no AR model, the simulator's state as it is."""
         fc = self.forecaster
-        self.history = _History(max(fc.n_history, self._n_known + 1, fc.order * fc.k + 1))
-        self._aux = [_History(self.history.length, np.nan) for _ in self.aux_names]
+        self.history = SampleHistory(max(fc.n_history, self.ops.n_known + 1, fc.order * fc.k + 1))
+        self._aux = [SampleHistory(self.history.length, np.nan) for _ in self.aux_names]
         self.forecaster.forget()
         self._since_refit = 0
-        self._job: _FitJob | None = None
+        self._job: FitJob | None = None
         self._point = StatePoint(0, self.sim.xi.copy(), None)
         self._ar: ArProducts | None = None
 
@@ -525,7 +147,7 @@ class Predictor:
         if name in self.aux_names:
             return self.aux_names.index(name)
         self.aux_names.append(name)
-        hist = _History(self.history.length, np.nan)
+        hist = SampleHistory(self.history.length, np.nan)
         hist.count = self.history.count
         self._aux.append(hist)
         return len(self.aux_names) - 1
@@ -579,7 +201,7 @@ class Predictor:
     def prediction_input(self) -> PredictionInput:
         """Return what a prediction from the latest sample needs (:class:`PredictionInput`), copied out."""
         point, fc = self._point, self.forecaster
-        n_window = max(self._n_known, fc.order * fc.k)
+        n_window = max(self.ops.n_known, fc.order * fc.k)
         fit = None if point.ar is None else point.ar.fit
         if getattr(fit, "fallback", None) is not None:
             fit = dataclasses.replace(fit, fallback=None)     # the point's choice is made: not needed there
@@ -596,9 +218,9 @@ class Predictor:
         of its fit are remade if it does not carry them, once per fit.
         """
         snap = copy.copy(self)
-        snap.history = _History.of_window(state.window, state.count)
+        snap.history = SampleHistory.of_window(state.window, state.count)
         aux = () if state.aux_window is None else state.aux_window
-        snap._aux = [_History.of_window(w, state.count) for w in aux]
+        snap._aux = [SampleHistory.of_window(w, state.count) for w in aux]
         snap.forecaster = copy.copy(self.forecaster)
         snap.forecaster.fit_result = state.fit
         products = state.products
@@ -613,7 +235,7 @@ class Predictor:
     def _products_of(self, fit: ArFit) -> ArProducts:
         """Return the products of a fit taken elsewhere: kept for the next predictions of the same fit."""
         kept = self._products_kept
-        if kept is not None and _same_fit(kept.fit, fit):
+        if kept is not None and same_fit(kept.fit, fit):
             return kept
         self._products_kept = self._products_for(fit)
         return self._products_kept
@@ -664,7 +286,8 @@ class Predictor:
             self._since_refit = 0
             n = min(count, self.forecaster.n_history)
             aux = np.array([h.segment(count, n) for h in self._aux]) if self._aux else None
-            self._job = _FitJob(self, self.history.segment(count, n), count, count + self.fit_delay_steps, aux)
+            self._job = FitJob(self.forecaster, self.history.segment(count, n), count,
+                               count + self.fit_delay_steps, aux, self._products, self.background_fits)
 
     def _steps_to_fit_event(self, count: int) -> int:
         """
@@ -695,19 +318,19 @@ class Predictor:
         patterns = fc.error_patterns(n_f - 1)                         # (n_f - 1, n_pat)
         error = np.zeros((patterns.shape[1], n_f))
         error[:, 1:] = patterns.T                                     # e[0] = 0: eta[n] is known
-        n1, n2 = self._n_fft_u, self._n_fft_e
+        n1, n2 = self.ops.n_fft_u, self.ops.n_fft_e
         # (scipy's transforms: they let the sample callbacks run while a background fit makes them)
-        du = sfft.irfft(sfft.rfft(error, n1, axis=1)[:, :, None] * self._taps_spec[None], n1, axis=1)[:, :n_f]
-        dy = sfft.irfft(_apply(self._h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
-        variance = np.sum((dy @ self._w_out_t) ** 2, axis=0)             # (n_f, ny)
+        du = sfft.irfft(sfft.rfft(error, n1, axis=1)[:, :, None] * self.ops.taps_spec[None], n1, axis=1)[:, :n_f]
+        dy = sfft.irfft(apply_response(self.ops.h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
+        variance = np.sum((dy @ self.ops.w_out_t) ** 2, axis=0)             # (n_f, ny)
         interpolation = float(getattr(fit, "interpolation_var", 0.0))
         if interpolation > 0:
             # the fine samples' interpolation errors, independent, of that variance at every step ahead
             variance += interpolation * self._white_table()
         std_table = np.sqrt(variance)
         std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
-        return ArProducts(fit, weights, self._g_now_future @ weights[:self.n_lead],
-                          self._g_now_future.sum(axis=1), std_table, fallback_fit=getattr(fit, "fallback", None))
+        return ArProducts(fit, weights, self.ops.g_now_future @ weights[:self.n_lead],
+                          self.ops.g_now_future.sum(axis=1), std_table, fallback_fit=getattr(fit, "fallback", None))
 
     def _white_table(self) -> np.ndarray:
         """
@@ -721,10 +344,10 @@ class Predictor:
             n_f = self.m_total
             unit = np.zeros((1, n_f))
             unit[0, 1] = 1.0
-            n1, n2 = self._n_fft_u, self._n_fft_e
-            du = sfft.irfft(sfft.rfft(unit, n1, axis=1)[:, :, None] * self._taps_spec[None], n1, axis=1)[:, :n_f]
-            dy = sfft.irfft(_apply(self._h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
-            table = self._white = np.cumsum((dy[0] @ self._w_out_t) ** 2, axis=0)
+            n1, n2 = self.ops.n_fft_u, self.ops.n_fft_e
+            du = sfft.irfft(sfft.rfft(unit, n1, axis=1)[:, :, None] * self.ops.taps_spec[None], n1, axis=1)[:, :n_f]
+            dy = sfft.irfft(apply_response(self.ops.h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
+            table = self._white = np.cumsum((dy[0] @ self.ops.w_out_t) ** 2, axis=0)
         return table
 
     def _fallback(self, ar: ArProducts) -> ArProducts:
@@ -778,8 +401,8 @@ class Predictor:
             # at rest there, as in a whole-record run that starts with this sample
             self._point = StatePoint(hist.count, self._point.xi, self._ar, self.refit_count)
             return np.full(len(self.sim.system.y0), np.nan)
-        force = np.zeros(self._n_inputs)
-        force[self._active] = hist.last(self.n_taps) @ self._taps_rev
+        force = np.zeros(self.ops.n_inputs)
+        force[self.ops.active] = hist.last(self.n_taps) @ self.ops.taps_rev
         self.sim.align(force)
         xi_c = self.sim.xi.copy()                     # xi_c, before the force at c is applied
         y = self.sim.step(force)
@@ -811,7 +434,7 @@ class Predictor:
         if self._aux:
             return None               # the other sensors' next samples enter the state too: summed then
         free, g, y0 = self._nowcast_terms(outputs)                      # (nx, n_o), (n_known, n_o), (n_o,)
-        a = self.sim.xi @ free + hist.last(self._n_known - 1) @ g[:-1] + y0
+        a = self.sim.xi @ free + hist.last(self.ops.n_known - 1) @ g[:-1] + y0
         b = g[-1].copy()
         ar = self._trusted(self._ar, [count])[0]
         if ar is not None:
@@ -826,12 +449,12 @@ class Predictor:
     def _nowcast_terms(self, outputs: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return the nowcast's matrices from the state and the known samples, and y0, for ``outputs`` (None: all)."""
         if outputs is None:
-            return self._free_now_t, self._g_now_known_t, self.sim.system.y0
+            return self.ops.free_now_t, self.ops.g_now_known_t, self.sim.system.y0
         key = np.asarray(outputs, dtype=np.intp).tobytes()
         terms = self._nowcast_columns.get(key)
         if terms is None:           # made with the matrices (_build), so never older than they are
-            terms = (np.ascontiguousarray(self._free_now_t[:, outputs]),
-                     np.ascontiguousarray(self._g_now_known_t[:, outputs]))
+            terms = (np.ascontiguousarray(self.ops.free_now_t[:, outputs]),
+                     np.ascontiguousarray(self.ops.g_now_known_t[:, outputs]))
             self._nowcast_columns[key] = terms
         return (*terms, self.sim.system.y0[outputs])
 
@@ -866,13 +489,13 @@ class Predictor:
         xi_before = np.empty((k_all, len(self.sim.xi)))
         xi_before[:first] = self._point.xi
         if first < k_all:
-            forces = np.zeros((k_all - first, self._n_inputs))
+            forces = np.zeros((k_all - first, self.ops.n_inputs))
             if k_all - first < 64:
                 windows = hist.windows(self.n_taps, counts[first:])      # (K, n_taps), a strided view
-                forces[:, self._active] = windows @ self._taps_rev
+                forces[:, self.ops.active] = windows @ self.ops.taps_rev
             else:                                                      # a replay's block: by FFT
                 segment = hist.last(k_all - first + self.n_taps - 1)      # counts[-1] is the latest
-                forces[:, self._active] = oaconvolve(segment[:, None], self._taps_rev[::-1], mode="valid", axes=0)
+                forces[:, self.ops.active] = oaconvolve(segment[:, None], self.ops.taps_rev[::-1], mode="valid", axes=0)
             xi_before[first:], out[first:] = self.sim.advance(forces)
         # the fits started and taken where the one-sample route would have, and the model at each step
         ar_at = [self._ar] * k_all
@@ -955,11 +578,11 @@ class Predictor:
         The one-point route of :meth:`nowcasts` (the live node's, at every sample).
         """
         point = self._point
-        mean = (point.xi @ self._free_now_t + self.history.last(self._n_known) @ self._g_now_known_t
+        mean = (point.xi @ self.ops.free_now_t + self.history.last(self.ops.n_known) @ self.ops.g_now_known_t
                 + self.sim.system.y0)
         ar = point.ar
         if forecast is not None:
-            mean += self._futures([point], self.n_lead, [forecast])[0] @ self._g_now_future.T
+            mean += self._futures([point], self.n_lead, [forecast])[0] @ self.ops.g_now_future.T
         elif ar is not None:
             mean += self._states([point.count], ar.fit)[0] @ ar.g_ar.T + ar.g_mean * ar.fit.mean
         if point.motion is not None:
@@ -979,9 +602,9 @@ class Predictor:
         """Return the outputs at each point's sample time: mean (len(points), ny), and std (or None)."""
         counts = np.array([p.count for p in points], dtype=np.int64)
         xi = np.array([p.xi for p in points])
-        mean = xi @ self._free_now_t + self.sim.system.y0
+        mean = xi @ self.ops.free_now_t + self.sim.system.y0
         for lo in range(0, len(points), 256):                            # bounded copies of the windows
-            mean[lo:lo + 256] += self.history.windows(self._n_known, counts[lo:lo + 256]) @ self._g_now_known_t
+            mean[lo:lo + 256] += self.history.windows(self.ops.n_known, counts[lo:lo + 256]) @ self.ops.g_now_known_t
         plain = [forecasts is None or forecasts[i] is None for i in range(len(points))]
         for ar in {id(p.ar): p.ar for p in points if p.ar is not None}.values():
             rows = [i for i, p in enumerate(points) if p.ar is ar and plain[i]]
@@ -990,7 +613,7 @@ class Predictor:
         other = [i for i in range(len(points)) if not plain[i]]
         if other:
             future = self._futures([points[i] for i in other], self.n_lead, [forecasts[i] for i in other])
-            mean[other] += future @ self._g_now_future.T
+            mean[other] += future @ self.ops.g_now_future.T
         corrected = [i for i, p in enumerate(points) if p.motion is not None]
         if corrected:
             mean[corrected] += np.array([points[i].motion.delta for i in corrected]) @ self.sim.system.c.T
@@ -1022,10 +645,10 @@ class Predictor:
     def _std_points(self, ar: ArProducts | None, n_forecast: int) -> np.ndarray:
         """Return the bands at the published points (the same for every prediction of one AR fit)."""
         if ar is None:
-            return self._std(None, self._points, n_forecast)
+            return self._std(None, self.ops.points, n_forecast)
         table = ar.std_cache.get(n_forecast)
         if table is None:
-            table = ar.std_cache[n_forecast] = self._std(ar, self._points, n_forecast)
+            table = ar.std_cache[n_forecast] = self._std(ar, self.ops.points, n_forecast)
         return table
 
     # -- ahead ------------------------------------------------------------------------------------
@@ -1039,23 +662,23 @@ class Predictor:
 
         ``trajectories`` (one flag, or one per point) False: the lift window
         only, from the three rows it needs (``mean``, ``std`` None).  A batch
-        of :data:`LIFT_MAP_MIN_BATCH` or more (a replay's) takes the state
+        of :data:`.prediction_operators.LIFT_MAP_MIN_BATCH` or more (a replay's) takes the state
         now and the lift rows through one matrix, :meth:`_lift_map`.
         """
         n_p = len(points)
         if n_p == 0:
             return []
         full = np.broadcast_to(np.asarray(trajectories, dtype=bool), (n_p,))
-        n_f, n_known, n_lead = self.m_total, self._n_known, self.n_lead
+        n_f, n_known, n_lead = self.m_total, self.ops.n_known, self.n_lead
         counts = np.array([p.count for p in points], dtype=np.int64)
         eta_ext = np.empty((n_p, n_known + n_f - 1))
         eta_ext[:, :n_known] = self.history.windows(n_known, counts)
         eta_ext[:, n_known:] = self._futures(points, n_f - 1, forecasts)
         xi = np.array([p.xi for p in points])
-        pts = self._points
+        pts = self.ops.points
         offsets = (pts - n_lead) * self.dt
         y0 = self.sim.system.y0
-        lift = self.lift is not None and self._lift_rows is not None
+        lift = self.lift is not None and self.ops.lift_rows is not None
         lift_map = self._lift_map() if lift and n_p >= LIFT_MAP_MIN_BATCH else None
         u_spec = None
         corrected = [i for i, p in enumerate(points) if p.motion is not None]
@@ -1067,7 +690,7 @@ class Predictor:
                 # the correction of the state now moves the lift rows by its free response
                 delta = np.array([points[i].motion.delta for i in corrected])
                 xi_now[corrected] += delta
-                lift_mean[corrected] += (delta @ self._free_lift_t).reshape(len(corrected), len(pts), -1)
+                lift_mean[corrected] += (delta @ self.ops.free_lift_t).reshape(len(corrected), len(pts), -1)
         else:
             xi_now, u_spec = self._state_now(eta_ext, xi)
             if corrected:
@@ -1077,19 +700,19 @@ class Predictor:
         stds = [self._band_points(p, n_forecast[i]) for i, p in enumerate(points)]
         windows = [None] * n_p
         if lift:
-            rows = self._lift_rows
+            rows = self.ops.lift_rows
             lift_std = np.array([std[:, rows] for std in stds])
             windows = self._lift_windows(offsets, lift_mean + y0[rows], lift_std)
         out = [Prediction(offsets, None, None, self.sim.output_names, windows[i]) for i in range(n_p)]
-        n2 = self._n_fft_h
+        n2 = self.ops.n_fft_h
         for i in np.flatnonzero(full):
             # one at a time: a prediction's trajectories do not depend on which others of the batch have
             # theirs (a matrix product's rounding can depend on its number of rows), so a replay that
             # keeps a few gives them byte for byte as one that keeps all
             spec = u_spec[i] if u_spec is not None else self._state_now(eta_ext[i:i + 1], xi[i:i + 1])[1][0]
-            y_forced = np.fft.irfft(_apply(self._h_spec_ahead, spec), n2, axis=0)[pts - n_lead]
-            base = (self._free_points_t.T @ xi_now[i]).reshape(len(pts), -1) + y_forced
-            out[i] = Prediction(offsets, base @ self._w_out_t + y0, stds[i].copy(), self.sim.output_names,
+            y_forced = np.fft.irfft(apply_response(self.ops.h_spec_ahead, spec), n2, axis=0)[pts - n_lead]
+            base = (self.ops.free_points_t.T @ xi_now[i]).reshape(len(pts), -1) + y_forced
+            out[i] = Prediction(offsets, base @ self.ops.w_out_t + y0, stds[i].copy(), self.sim.output_names,
                                 windows[i])
         return out
 
@@ -1108,31 +731,18 @@ class Predictor:
         model's force error from now to each point, ``sum_m s_m sum_{l < o} (c phi^l gamma_m)^2``, times
         the calibration of the filter's account from its measured residuals (:mod:`.motion_filter`).
         """
-        fp = self._free_points                                       # (n_pts, n_b, nx)
+        fp = self.ops.free_points                                       # (n_pts, n_b, nx)
         cov = (fp @ motion.cov) @ fp.transpose(0, 2, 1)              # (n_pts, n_b, n_b)
-        w = self._w_out.T                                            # (n_b, ny)
+        w = self.ops.w_out.T                                            # (n_b, ny)
         var = np.einsum("pbc,bk,ck->pk", cov, w, w)
         return (np.maximum(var, 0.0) + self._force_noise() @ motion.force_var) * motion.variance_scale
 
     def _force_noise(self) -> np.ndarray:
-        """``sum_{l < o} (c phi^l gamma_m)^2`` at each published point's offset ``o`` (n_points, ny, N), once."""
-        table = self._force_noise_table
-        if table is None:
-            sysd = self.sim.system
-            n = self.sim.db.n_dof
-            offsets = self._points - self.n_lead
-            cols = sysd.gamma[:, :n].copy()                              # phi^l gamma
-            acc = np.zeros((len(sysd.y0), n))
-            table = np.empty((len(offsets), len(sysd.y0), n))
-            k = 0
-            for o in range(int(offsets.max()) + 1):
-                while k < len(offsets) and offsets[k] == o:
-                    table[k] = acc
-                    k += 1
-                acc = acc + (sysd.c @ cols) ** 2
-                cols = sysd.phi @ cols
-            self._force_noise_table = table
-        return table
+        """Return the motion filter's force noise carried to each point (:func:`.motion_filter.force_noise_table`)."""
+        if self._force_noise_table is None:
+            self._force_noise_table = force_noise_table(self.sim.system, self.sim.db.n_dof,
+                                                        self.ops.points - self.n_lead)
+        return self._force_noise_table
 
     def _state_now(self, eta_ext: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
@@ -1142,13 +752,13 @@ class Predictor:
         (n, nx) and the spectra of the forces from now on (n, nf, n_active).
         """
         n_p = len(eta_ext)
-        n_f, n_known, n_lead = self.m_total, self._n_known, self.n_lead
-        n1, n2 = self._n_fft_u, self._n_fft_h
+        n_f, n_known, n_lead = self.m_total, self.ops.n_known, self.n_lead
+        n1, n2 = self.ops.n_fft_u, self.ops.n_fft_h
         workers = 2 if n_p >= 16 else 1          # many at once: both cores (each transform whole)
         spec = sfft.rfft(eta_ext, n1, axis=1, workers=workers)
-        u = sfft.irfft(spec[:, :, None] * self._taps_spec[None], n1, axis=1, workers=workers)
+        u = sfft.irfft(spec[:, :, None] * self.ops.taps_spec[None], n1, axis=1, workers=workers)
         u = u[:, n_known - 1:n_known - 1 + n_f]                      # U[c + j], j = 0..n_f-1 (excited)
-        xi_now = xi @ self._phi_lead_t + u[:, :n_lead].reshape(n_p, -1) @ self._lead_map_t
+        xi_now = xi @ self.ops.phi_lead_t + u[:, :n_lead].reshape(n_p, -1) @ self.ops.lead_map_t
         return xi_now, sfft.rfft(u[:, n_lead:], n2, axis=1, workers=workers)
 
     def _lift_forced(self, xi_now: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
@@ -1157,50 +767,18 @@ class Predictor:
 
         They are computed from the states now and the force spectra.
         """
-        pts, n2 = self._points, self._n_fft_h
+        pts, n2 = self.ops.points, self.ops.n_fft_h
         workers = 2 if len(xi_now) >= 16 else 1
-        y_lift = sfft.irfft(_apply(self._h_spec_lift, u_spec), n2, axis=1, workers=workers)
-        return (xi_now @ self._free_lift_t).reshape(len(xi_now), len(pts), -1) + y_lift[:, pts - self.n_lead]
+        y_lift = sfft.irfft(apply_response(self.ops.h_spec_lift, u_spec), n2, axis=1, workers=workers)
+        return (xi_now @ self.ops.free_lift_t).reshape(len(xi_now), len(pts), -1) + y_lift[:, pts - self.n_lead]
 
     def _lift_map(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """
-        ``[xi_now, lift rows] = eta_ext @ m_eta + xi_c @ m_xi``: the lift-window route as one matrix.
-
-        The FFT route costs a few hundred microseconds per prediction on this
-        2-core machine, most of it in transforms; the map (built once per
-        system and filter from the taps and the Markov parameters, whose
-        Toeplitz products it is) makes a batch one matrix product.
-        None if it would take more than :data:`LIFT_MAP_MAX_BYTES` (a fine time step).
-        """
-        if self._lift_map_cache is not None:
-            return self._lift_map_cache or None
-        n_known, n_f, n_lead = self._n_known, self.m_total, self.n_lead
-        n_eta = n_known + n_f - 1
-        nx = self._phi_lead_t.shape[0]
-        n_a = len(self._active)
-        width = nx + 3 * len(self._points)
-        if 8 * (width * (n_eta + nx) + n_eta * n_f * n_a) > LIFT_MAP_MAX_BYTES:
-            self._lift_map_cache = ()
-            return None
-        # A unit elevation at eta_ext[i] gives the forces U[c + j] = taps[n_known - 1 + j - i]: row i of
-        # the Toeplitz matrix u_unit (n_eta, n_f, n_a), from a zero-padded copy of the taps.
-        taps = self.sim.excitation.taps[:, self._active]
-        padded = np.zeros((n_known + 2 * n_f - 2, n_a))
-        padded[n_f - 1:n_f - 1 + self.n_taps] = taps
-        u_unit = np.lib.stride_tricks.sliding_window_view(padded, n_f, axis=0)[::-1]   # (n_eta, n_a, n_f)
-        u_unit = u_unit.transpose(0, 2, 1)
-        xi_now = u_unit[:, :n_lead].reshape(n_eta, -1) @ self._lead_map_t
-        # the forced lift rows: y[p] = sum_{j <= p'} h_lift[p' - j] U[now + j], p' = the point's offset
-        offsets = self._points - n_lead
-        lag = offsets[None, :] - np.arange(n_f - n_lead)[:, None]              # (j, point)
-        h_at = np.where((lag >= 0)[:, :, None, None], self._h_lift[np.maximum(lag, 0)], 0.0)   # (j, pt, a, r)
-        h_mat = h_at.transpose(0, 2, 1, 3).reshape((n_f - n_lead) * n_a, -1)
-        m_eta = np.empty((n_eta, width))
-        m_eta[:, :nx] = xi_now
-        m_eta[:, nx:] = xi_now @ self._free_lift_t + u_unit[:, n_lead:].reshape(n_eta, -1) @ h_mat
-        m_xi = np.hstack([self._phi_lead_t, self._phi_lead_t @ self._free_lift_t])
-        self._lift_map_cache = (m_eta, m_xi)
-        return self._lift_map_cache
+        """Return the lift-window route as one matrix (:func:`.prediction_operators.lift_route_map`), once."""
+        if self._lift_map_cache is None:
+            self._lift_map_cache = lift_route_map(self.sim.excitation.taps[:, self.ops.active], self.ops.n_known,
+                                                  self.m_total, self.n_lead, self.ops.points, self.ops.lead_map_t,
+                                                  self.ops.h_lift, self.ops.free_lift_t, self.ops.phi_lead_t) or ()
+        return self._lift_map_cache or None
 
     # -- lift windows ---------------------------------------------------------------------------
     def _lift_windows(self, offsets: np.ndarray, mean: np.ndarray, std: np.ndarray) -> list[LiftWindow]:
@@ -1211,60 +789,3 @@ class Predictor:
         """
         prob = lift_probability(mean, std, self.lift, self.sim.crane.payload_mass * self.sim.db.g)
         return lift_windows(offsets, prob, self.lift, self.dt)
-
-
-def lift_windows(offsets: np.ndarray, probability: np.ndarray, lift: LiftThresholds,
-                 dt: float | None = None) -> list[LiftWindow]:
-    """
-    Return the lift window of each prediction from the probability that every limit holds at its points.
-
-    ``probability`` (n_predictions, n_points) at ``offsets`` [s] (:func:`lift_probability`).  A window
-    is the first run of ``lift.min_duration`` in which all limits hold with ``lift.confidence``, as long
-    as it lasts.  ``dt``: the points' spacing when there is one point only.
-    """
-    good = np.asarray(probability) >= lift.confidence
-    n = good.shape[1]
-    step = offsets[1] - offsets[0] if len(offsets) > 1 else (dt or np.inf)
-    need = max(1, int(np.ceil(lift.min_duration / step)))
-    # the first run of `need` good points: where the run length (points since the last bad one) reaches it
-    idx = np.arange(n)
-    run = idx - np.maximum.accumulate(np.where(good, -1, idx), axis=1)
-    reached = run >= need
-    found = reached.any(axis=1)
-    start = np.argmax(reached, axis=1) - need + 1
-    bad_after = ~good & (idx >= start[:, None])
-    end = np.where(bad_after.any(axis=1), np.argmax(bad_after, axis=1) - 1, n - 1)
-    inside = (idx >= start[:, None]) & (idx <= end[:, None])
-    confidence = np.where(inside, probability, np.inf).min(axis=1)
-    return [LiftWindow(True, float(offsets[start[i]]), float(offsets[end[i]]), float(confidence[i]),
-                       bool(end[i] == n - 1)) if found[i] else LiftWindow(False, float("nan"), float("nan"),
-                                                                          0.0, False)
-            for i in range(len(good))]
-
-
-def prediction_errors(predictor: Predictor, eta: np.ndarray, truth: np.ndarray, names, horizons, *,
-                      start: int, every: int = 20) -> tuple[dict, dict]:
-    """
-    Feed ``eta`` to ``predictor`` and compare its predictions with ``truth`` (the hindcast, (n_t, ny)).
-
-    From sample ``start`` on, every ``every`` samples (while the horizon stays
-    inside the record), each output in ``names`` at each horizon [s] in
-    ``horizons``: returns the errors ``truth - mean`` and whether each lay in
-    the +-2 sigma band, as dicts keyed ``(name, horizon)`` of lists.
-    """
-    sim = predictor.sim
-    err = {(n, h): [] for n in names for h in horizons}
-    hit = {(n, h): [] for n in names for h in horizons}
-    rows = {n: sim.output_names.index(n) for n in names}
-    for n in range(len(eta)):
-        predictor.push(eta[n])
-        if n >= start and n % every == 0 and n + predictor.m_total < len(eta):
-            p = predictor.predict()
-            for h in horizons:
-                j = int(np.argmin(np.abs(p.time_offsets - h)))
-                k = n + int(round(p.time_offsets[j] / sim.dt))
-                for name, i in rows.items():
-                    e = truth[k, i] - p.mean[j, i]
-                    err[(name, h)].append(e)
-                    hit[(name, h)].append(abs(e) <= 2 * p.std[j, i])
-    return err, hit

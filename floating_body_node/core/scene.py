@@ -108,7 +108,7 @@ class PayloadPath:
     A prediction's payload path: its stamp [ns], offsets from it [s] (n,), positions and std (n, 3) [m].
 
     ``holds`` (n,): whether every lift limit holds there with the lift confidence
-    (:func:`..core.predictor.lift_probability`).
+    (:func:`.lift.lift_probability`).
     """
 
     stamp_ns: int

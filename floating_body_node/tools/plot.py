@@ -36,7 +36,7 @@ from ..analysis.replay_plot import QUANTITIES, Quantity, section_quantity
 from ..bag.cdr_read import read_diagnostic_array, read_joint_state, read_joint_trajectory, read_point_stamped
 from ..bag.errors import BagError
 from ..bag.reader import BagReader
-from ..core.predictor import LiftThresholds
+from ..core.lift import LiftThresholds
 
 __all__ = ["ReplayData", "PlotResult", "load_replay_bag", "make_plots", "parse_window", "default_window",
            "default_at", "operator_outlook"]

@@ -1,0 +1,95 @@
+"""
+What the predictor hands out and takes back: a prediction, the AR fit's products, the state at a step.
+
+:class:`StatePoint` is the predictor standing at one step (:meth:`.predictor.Predictor.advance`);
+:class:`PredictionInput` the few arrays a prediction from it needs elsewhere (the prediction
+process); :class:`Prediction` the outputs over the horizon.  Arrays are (horizon point, output);
+outputs as :mod:`.model`; times in seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .forecast import ArFit
+from .lift import LiftWindow
+from .motion_filter import MotionCorrection
+
+__all__ = ["Prediction", "ArProducts", "StatePoint", "PredictionInput"]
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """
+    Predicted outputs: ``mean`` and ``std`` (n_points, n_outputs) at ``time_offsets`` [s] from now.
+
+    A prediction asked for its lift window only (``trajectories=False`` in
+    :meth:`Predictor.predictions`) has ``mean`` and ``std`` None.
+    """
+
+    time_offsets: np.ndarray
+    mean: np.ndarray | None
+    std: np.ndarray | None
+    output_names: tuple[str, ...]
+    lift_window: LiftWindow | None
+
+
+@dataclass(frozen=True)
+class ArProducts:
+    """What one AR fit gives the predictor; replaced, never changed, at each refit (snapshots share it)."""
+
+    fit: ArFit
+    weights: np.ndarray          # (m_total, p): the coarse state -> the fine samples ahead
+    g_ar: np.ndarray             # (ny, p): the coarse state -> the nowcast
+    g_mean: np.ndarray           # (ny,): the fitted mean -> the nowcast
+    std_table: np.ndarray        # (m_total, ny): std of each output m steps after the confirmed state
+    std_cache: dict = field(default_factory=dict, compare=False, repr=False)
+    fallback_fit: object = None    # the fit's most cautious candidate, for a state not trusted
+    fallback_cache: dict = field(default_factory=dict, compare=False, repr=False)   # its products, once made
+
+
+@dataclass(frozen=True)
+class StatePoint:
+    """
+    The predictor at one step: samples so far, confirmed state ``xi_c`` and the AR model then.
+
+    :meth:`Predictor.advance` returns them at the steps asked for; a nowcast or a
+    prediction of a point is that of the predictor when it stood there (the
+    history it needs is kept until the next :meth:`Predictor.advance`).
+    """
+
+    count: int
+    xi: np.ndarray
+    ar: ArProducts | None
+    refits: int = 0              # AR refits so far
+    motion: MotionCorrection | None = None   # the measured motions' correction then (:mod:`.motion_filter`)
+
+
+@dataclass(frozen=True)
+class PredictionInput:
+    """
+    What a prediction from one point needs besides the predictor's matrices: a few arrays, 15-72 kB.
+
+    :meth:`Predictor.prediction_input` takes it; :meth:`Predictor.standing_at`
+    of a predictor with the same matrices (in another process, say) predicts
+    from it as the predictor it was taken from would.  ``window`` holds the
+    last samples (oldest first) that the excitation and the AR state reach
+    back to; ``fit`` is the AR model then.  ``products`` are that fit's
+    products where they are at hand; a pickled input leaves them out (they
+    are MB, and a few ms to remake from the fit).
+    """
+
+    count: int                   # samples so far
+    xi: np.ndarray               # (nx,) the confirmed state xi_c
+    window: np.ndarray           # (n_window,) the latest samples [m], oldest first
+    fit: ArFit | None
+    refits: int = 0
+    products: ArProducts | None = field(default=None, compare=False, repr=False)
+    aux_window: np.ndarray | None = None    # (n_sensors, n_window) the other sensors' at the same steps [m]
+    motion: MotionCorrection | None = None  # the measured motions' correction (:mod:`.motion_filter`)
+
+    def __reduce__(self):
+        return PredictionInput, (self.count, self.xi, self.window, self.fit, self.refits, None, self.aux_window,
+                                 self.motion)
