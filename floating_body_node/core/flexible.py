@@ -45,7 +45,6 @@ from dataclasses import dataclass
 from typing import ClassVar, Sequence
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .case import BeamStructure
 from .mode_base import HULL, MassElement, Mode
@@ -61,6 +60,8 @@ def free_free_beta_l(n: int) -> float:
     """``beta_n L`` of the n-th free-free bending mode (n = 1: 2 nodes): root of ``cos b cosh b = 1``."""
     f = lambda b: np.cos(b) * np.cosh(b) - 1.0  # noqa: E731
     guess = (n + 0.5) * np.pi
+    from scipy.optimize import brentq      # 0.5 s to import: not at the node's start-up
+
     return float(brentq(f, guess - 0.3, guess + 0.3, xtol=1e-14))
 
 

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.signal import lfilter
 
 from .errors import FloatingBodyError
 
@@ -196,6 +195,8 @@ class ArForecaster(_CoarseState):
         impulse = np.zeros(n_coarse)
         impulse[:1] = 1.0
         # psi[i] = sum_j coef[j] psi[i - 1 - j]: the recursion as a filter
+        from scipy.signal import lfilter       # 0.5 s to import: at the first fit, not at start-up
+
         return lfilter([1.0], np.concatenate([[1.0], -self.fit_result.coef]), impulse)
 
     def _stencil(self, n_fine: int) -> tuple[np.ndarray, np.ndarray, int]:

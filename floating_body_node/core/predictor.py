@@ -25,7 +25,6 @@ import dataclasses
 
 import numpy as np
 import scipy.fft as sfft
-from scipy.signal import oaconvolve
 
 from .errors import FloatingBodyError
 from .forecast import ArFit, ArForecaster, DirectForecaster, FitJob, same_fit
@@ -495,6 +494,8 @@ class Predictor:
                 forces[:, self.ops.active] = windows @ self.ops.taps_rev
             else:                                                      # a replay's block: by FFT
                 segment = hist.last(k_all - first + self.n_taps - 1)      # counts[-1] is the latest
+                from scipy.signal import oaconvolve    # the block route only (a replay): not at start-up
+
                 forces[:, self.ops.active] = oaconvolve(segment[:, None], self.ops.taps_rev[::-1], mode="valid", axes=0)
             xi_before[first:], out[first:] = self.sim.advance(forces)
         # the fits started and taken where the one-sample route would have, and the model at each step

@@ -94,9 +94,9 @@ Modules
 * :mod:`.fit`: :func:`fit_radiation` and :func:`fit_database`, which put them together.
 """
 
+import importlib
+
 from ..errors import RadiationFitError
-from .checks import check_passivity, r2_score
-from .fit import fit_database, fit_radiation
 from .grids import kernel_time_grid
 from .kernel import retardation_kernel
 from .kramers_kronig import kramers_kronig_added_mass_inf
@@ -119,3 +119,16 @@ __all__ = [
     "r2_score",
     "kramers_kronig_added_mass_inf",
 ]
+
+# the fit and its checks need scipy.optimize (about 0.5 s to import): loaded when first asked for, so
+# that a node whose fit comes from the cache (:mod:`.cache`) starts without it
+_LAZY = {"fit_radiation": ".fit", "fit_database": ".fit", "check_passivity": ".checks", "r2_score": ".checks"}
+
+
+def __getattr__(name: str):
+    """Return the fit's functions on first use (:data:`_LAZY`)."""
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -66,7 +66,6 @@ from pathlib import Path
 import numpy as np
 import scipy
 
-from .fit import fit_database
 from .options import DEFAULT_OPTIONS, RadiationFitOptions
 from .state_space import CouplingFit, RadiationStateSpace
 
@@ -273,6 +272,13 @@ def _model_of(arrays: dict[str, np.ndarray], key: str) -> RadiationStateSpace:
         for k in range(n_c))
     return RadiationStateSpace(a=a, b=b, c=c, couplings=couplings,
                                added_mass_inf=None if inf is None else np.asarray(inf, dtype=float))
+
+
+def fit_database(db, **options):
+    """Call :func:`.fit.fit_database`, imported on a miss only (it needs scipy.optimize: 0.5 s at start-up)."""
+    from .fit import fit_database as fit
+
+    return fit(db, **options)
 
 
 def fitted_radiation(db, path_hint: str | os.PathLike | None = None, *, order: int = 8,
