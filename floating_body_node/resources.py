@@ -1,10 +1,16 @@
-"""Where the bundled files are: the package share after ``colcon build``, else the source tree."""
+"""
+Where the bundled files are: the package share after ``colcon build``, else the source tree.
+
+Among them the databases: :func:`resolve_database` says which file a ``database`` parameter names.
+"""
 
 from __future__ import annotations
 
 import os
 import sys
 from pathlib import Path
+
+__all__ = ["PACKAGE", "bundled_database", "ensure_ament_prefix", "resolve_database", "share_directory"]
 
 PACKAGE = "floating_body_node"
 
@@ -46,3 +52,22 @@ def share_directory() -> Path:
 def bundled_database() -> Path:
     """Return the bundled crane-barge database."""
     return share_directory() / "config" / "crane_barge.npz"
+
+
+def resolve_database(path: str) -> str:
+    """
+    Return the database file of the ``database`` parameter.
+
+    The parameter is empty, the bundled crane barge; a path to a file; or the name of a file in the
+    package's ``config/`` directory (``elastic_barge.npz``).
+    """
+    if not path:
+        return str(bundled_database())
+    if not Path(path).exists() and Path(path).name == path:
+        try:
+            shared = share_directory() / "config" / path
+        except FileNotFoundError:
+            return path
+        if shared.is_file():
+            return str(shared)
+    return path

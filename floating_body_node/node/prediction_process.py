@@ -9,7 +9,7 @@ round trip's p99 at twice the echo node's (README, "Latency").  Here a child
 process (``python -m floating_body_node.node.prediction_process``) holds a
 pipeline of its own, built from the node's database, fitted radiation model
 and parameters, and the node sends it per prediction only what changes:
-:class:`.pipeline.PredictionRequest` (the confirmed state, the latest
+:class:`.topics.PredictionRequest` (the confirmed state, the latest
 samples, the AR fit: 15 kB at a 0.05 s step, 72 kB at 0.01 s).  The child makes the messages with
 :meth:`.pipeline.VesselPipeline.predict_request`, the same code and
 arithmetic as in the node (tested byte for byte), and sends their CDR bytes
@@ -151,7 +151,7 @@ class PredictionProcess:
                 return False
 
     def submit(self, request, now_ns: int) -> bool:
-        """Send a :class:`.pipeline.PredictionRequest`; False if the child is not running."""
+        """Send a :class:`.topics.PredictionRequest`; False if the child is not running."""
         return self._send(("predict", request, int(now_ns)))
 
     def set_parameters(self, changes: dict[str, Any]) -> bool:

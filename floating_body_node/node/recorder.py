@@ -127,10 +127,10 @@ def record_periods(params: dict[str, Any], topics=None) -> dict[str, float]:
     loads, their ``/confirmed``, crane_tip_wrench, vessel_pose) every
     ``record_output_period``.  The inputs, the lift windows and /diagnostics are
     kept whole: with the inputs whole, a replay of the bag gives every output back.
-    ``topics``: the vessel's output topics (default: a rigid vessel's, :data:`.pipeline.OUTPUT_TOPICS`).
+    ``topics``: the vessel's output topics (default: a rigid vessel's, :data:`.topics.OUTPUT_TOPICS`).
     """
     # here, not at the top: the writer process imports this module and needs no simulator
-    from .pipeline import OUTPUT_TOPICS, PREDICTION_TOPICS
+    from .topics import OUTPUT_TOPICS, PREDICTION_TOPICS
 
     topics = OUTPUT_TOPICS if topics is None else topics
     periods = {t: params["record_prediction_period"] for t in PREDICTION_TOPICS if t in topics}

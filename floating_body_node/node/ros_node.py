@@ -37,11 +37,13 @@ from ..core.errors import FloatingBodyError
 from . import conversions as cv
 from .motion_inputs import MOTION_TOPICS
 from .parameters import NODE_NAME, SPECS, ParameterSpec, check_value
-from .pipeline import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_TOPIC,
-                       PredictionRequest, Timing, VesselPipeline, parameter_event)
+from .pipeline import VesselPipeline
+from .pipeline_status import Timing
 from .recorder import Recorder, default_bag_path, record_periods
 from .prediction_process import PredictionProcess, one_blas_thread
 from .recorder_process import RecorderProcess
+from .topics import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_TOPIC, PredictionRequest,
+                     parameter_event)
 
 INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)

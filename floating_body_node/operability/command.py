@@ -51,8 +51,7 @@ def run_command(args: argparse.Namespace, overrides: dict[str, Any]) -> int:
     from ..core.database import load_database
     from ..core.model import crane_of
     from ..node.parameters import load_parameter_file, merge
-    from ..node.pipeline import resolve_database
-    from ..resources import share_directory
+    from ..resources import resolve_database, share_directory
     from .study import Model, Study, operability_by_heading, run_study
     from .table import read_table
 

@@ -1,7 +1,7 @@
 """
 ``floating-body plot``: read a replay (or recorded node) bag into arrays, draw the figures, print the table.
 
-The bag holds the node's topics (:data:`..node.pipeline.OUTPUT_TOPICS`, prefixed
+The bag holds the node's topics (:data:`..node.topics.OUTPUT_TOPICS`, prefixed
 with ``/``) and the input ``/wave_elevation``.  What is read, per quantity of
 :data:`..analysis.replay_plot.QUANTITIES`:
 

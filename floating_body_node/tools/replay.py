@@ -30,10 +30,10 @@ from ..bag.reader import BagReader
 from ..core.errors import FloatingBodyError
 from ..node import conversions as cv
 from ..node.parameters import NODE_NAME, ParameterError
-from ..node.pipeline import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PREDICTION_TOPICS,
-                             VesselPipeline, parameter_changes)
+from ..node.pipeline import VesselPipeline
 from ..node.motion_inputs import MOTION_TOPICS
 from ..node.recorder import Recorder, best_effort_profiles, record_periods
+from ..node.topics import DIAGNOSTICS_TOPIC, INPUT_TOPICS, PARAMETER_EVENT_TYPE, PREDICTION_TOPICS, parameter_changes
 
 ELEVATION_TYPE = INPUT_TOPICS["wave_elevation"]
 #: Samples whose numerics the live replay does together (2 minutes at 10 Hz: arrays of a few MB).

@@ -183,7 +183,7 @@ def truth_motions(record: WaveRecord, params: dict, error, *, channels=TRUTH_MEA
     from ..core.simulator import steady_sea_run
     from ..core.waves import sample
     from ..node.motion_inputs import channels_of
-    from ..node.pipeline import resolve_database
+    from ..resources import resolve_database
 
     comps = record.components
     if comps is None:

@@ -1,0 +1,193 @@
+"""
+The vessel as the node's parameters configure it, and the check of a run-time change before it is applied.
+
+Pure functions of a database and checked parameters (:mod:`.parameters`): the
+crane payload, the per-mode vectors (``extra_damping``,
+``station_keeping_stiffness``), the lift limits, the predictor and the input
+streams they make, and how long a restart from rest stays a transient.
+
+A run-time change is checked whole first (:func:`check_changes`, as ros2's
+on-set callback validates) and then applied (:func:`apply_change` to the model,
+its predictor and its motion filter; the rest by
+:meth:`.pipeline.VesselPipeline.set_parameters`, the post-set step): a change
+refused leaves everything as it was.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..core.database import HydroDatabase
+from ..core.elevation_stream import ElevationStream
+from ..core.errors import FloatingBodyError
+from ..core.model import Crane, crane_matrices, crane_of
+from ..core.lift import LiftThresholds
+from ..core.predictor import Predictor
+from ..core.simulator import Simulator
+from .motion_inputs import MotionInputs
+from .parameters import SPEC_BY_NAME, ParameterError, check_value
+
+__all__ = ["ParameterChange", "apply_change", "check_changes", "crane_from", "lift_thresholds", "new_predictor",
+           "per_mode", "sensor_stream", "settling_time"]
+
+#: The parameters of the crane payload.
+CRANE_KEYS = frozenset({"payload_mass", "wire_length", "crane_tip"})
+#: The parameters of the lift limits.
+LIFT_KEYS = frozenset({"lift_max_wire_angle_deg", "lift_max_dynamic_tension", "lift_min_duration", "lift_confidence"})
+
+
+def sensor_stream(params: dict[str, Any], expected_frame: str) -> ElevationStream:
+    """Return a new elevation stream with the input rules of the parameters (one per wave sensor)."""
+    p = params
+    return ElevationStream(p["time_step"], gap_bridge_s=p["input_gap_bridge"], max_elevation_m=p["max_elevation"],
+                           expected_frame=expected_frame, stamp_tolerance_s=p["stamp_tolerance"],
+                           reacquire_samples=p["reacquire_samples"])
+
+
+def crane_from(db: HydroDatabase, params: dict[str, Any]) -> Crane | None:
+    """
+    Return the crane payload of the database with the parameters' values where they are set (None: no crane).
+
+    Raises :class:`..core.errors.FloatingBodyError` with the reason if this crane cannot be.
+    """
+    base = crane_of(db)
+    if base is None:
+        return None
+    crane = Crane(base.payload_mass if params["payload_mass"] is None else params["payload_mass"],
+                  base.wire_length if params["wire_length"] is None else params["wire_length"],
+                  tuple(base.crane_tip if params["crane_tip"] is None else params["crane_tip"]))
+    crane_matrices(db, crane)           # raises with the reason if this crane cannot be
+    return crane
+
+
+def per_mode(dof_names: Sequence[str], params: dict[str, Any], name: str) -> np.ndarray:
+    """Return a per-mode list parameter (``extra_damping``, ``station_keeping_stiffness``) as a vector."""
+    values = params[name]
+    if values is None:
+        return np.zeros(len(dof_names))
+    if len(values) != len(dof_names):
+        raise ParameterError(f"parameter {name!r} has {len(values)} values; the database has "
+                             f"{len(dof_names)} modes ({', '.join(dof_names)}): give one per mode")
+    return np.asarray(values, dtype=float)
+
+
+def lift_thresholds(db: HydroDatabase, params: dict[str, Any]) -> LiftThresholds | None:
+    """Return the lift limits of the parameters (None: the vessel has no crane payload)."""
+    p = params
+    if crane_of(db) is None:
+        return None
+    return LiftThresholds(np.radians(p["lift_max_wire_angle_deg"]), p["lift_max_dynamic_tension"],
+                          p["lift_min_duration"], p["lift_confidence"])
+
+
+def new_predictor(sim: Simulator, params: dict[str, Any], lift: LiftThresholds | None) -> Predictor:
+    """Return the predictor of the parameters on the simulator ``sim``, with the lift limits ``lift``."""
+    p = params
+    return Predictor(sim, horizon_s=p["horizon"], ar_order=p["ar_order"], ar_step_s=p["ar_step"],
+                     ar_window_s=p["ar_window"], refit_interval_s=p["ar_refit_interval"],
+                     stride=p["prediction_stride"], lift=lift,
+                     forecast_method=p["wave_forecast_method"], aux_order=p["wave_sensor_order"])
+
+
+def settling_time(sim: Simulator) -> float:
+    """
+    Time [s] for the slowest decaying free motion of the discrete system to fall to 1 %.
+
+    That is how long the motions after a restart from rest are a transient.
+
+    Modes without restoring (surge, sway, yaw of a free vessel: poles at 1,
+    decay rates under 1e-6 1/s) drift rather than decay: an offset, not a
+    transient, and not counted.
+    """
+    radii = np.abs(np.linalg.eigvals(sim.system.phi))
+    rates = -np.log(np.clip(radii, 1e-300, None)) / sim.dt     # decay rates [1/s]
+    decaying = rates[rates > 1e-6]
+    return float(np.log(100.0) / decaying.min()) if len(decaying) else 0.0
+
+
+@dataclass(frozen=True)
+class ParameterChange:
+    """
+    A run-time change, checked: the parameters after it, the values changed, what the simulator takes anew.
+
+    ``crane``, ``extra_damping``, ``station_keeping``: None where the change leaves them as they are.
+    """
+
+    params: dict[str, Any]
+    checked: dict[str, Any]
+    crane: Crane | None
+    extra_damping: np.ndarray | None
+    station_keeping: np.ndarray | None
+
+    @property
+    def remodels(self) -> bool:
+        """Whether the simulator's system changes (a crane, damping or station keeping)."""
+        return self.crane is not None or self.extra_damping is not None or self.station_keeping is not None
+
+
+def check_changes(db: HydroDatabase, dof_names: Sequence[str], params: dict[str, Any],
+                  changes: dict[str, Any]) -> ParameterChange | None:
+    """
+    Check run-time changes of ``params``, all or none: the change to apply, None if nothing changes.
+
+    Raises :class:`.parameters.ParameterError` saying why one is refused (a read-only parameter with
+    another value, a crane value on a vessel without one, a crane that cannot be, a wrong length).
+    """
+    checked = {}
+    for name, value in changes.items():
+        spec = SPEC_BY_NAME.get(name)
+        if spec is not None and spec.read_only:
+            if check_value(name, value) == params.get(name):
+                continue
+            raise ParameterError(f"parameter {name!r} is read-only while the node runs (it sizes the "
+                                 "simulator or the recording): set it in the parameter file and restart")
+        checked[name] = check_value(name, value)
+    if not checked:
+        return None
+    new = dict(params, **checked)
+    crane_keys = CRANE_KEYS & checked.keys()
+    if crane_keys and crane_of(db) is None:
+        raise ParameterError(f"this vessel ({db.source}) has no crane payload: "
+                             f"{', '.join(sorted(crane_keys))} cannot be set")
+    try:
+        crane = crane_from(db, new) if crane_keys else None
+    except FloatingBodyError as exc:
+        raise ParameterError(str(exc)) from None
+    extra = per_mode(dof_names, new, "extra_damping") if "extra_damping" in checked else None
+    keeping = per_mode(dof_names, new, "station_keeping_stiffness") if "station_keeping_stiffness" in checked else None
+    return ParameterChange(new, checked, crane, extra, keeping)
+
+
+def apply_change(change: ParameterChange, db: HydroDatabase, sim: Simulator, predictor: Predictor,
+                 motions: MotionInputs) -> None:
+    """
+    Apply a checked change to the model (``sim``), its predictor and the motion inputs (their filter, estimates).
+
+    A new damping drops an estimate the model ran with (its roll damping was relative to the damping
+    given); a new model (crane, damping, station keeping, heading) starts the estimates anew.
+    """
+    checked, new = change.checked, change.params
+    crane, extra, keeping = change.crane, change.extra_damping, change.station_keeping
+    if crane is not None:
+        sim.set_crane(crane)
+    if extra is not None:
+        sim.set_extra_damping(extra)
+    if keeping is not None:
+        sim.set_station_keeping(keeping)
+    if extra is not None and motions.applied is not None:
+        # the estimate's roll damping was relative to the damping given: the model is the database's again
+        sim.set_corrections(1.0, 1.0)
+        motions.applied = None
+        motions.model_version += 1
+    if "heading_deg" in checked:
+        sim.set_heading(new["heading_deg"])
+    if change.remodels or "heading_deg" in checked:
+        predictor.rebuild()
+    motions.configure(new)             # the filter takes the new system there too
+    if change.remodels or "heading_deg" in checked:
+        motions.renew_identification(new)
+    if LIFT_KEYS & checked.keys():
+        predictor.lift = lift_thresholds(db, new)

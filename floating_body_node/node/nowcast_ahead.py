@@ -1,0 +1,88 @@
+"""
+The next sample's nowcast summed ahead, so that the node sends a sample's motions before the step is taken.
+
+After a sample's messages are out, the node sums what the next step's nowcast
+needs of the past (:meth:`..core.predictor.Predictor.next_nowcast`): the
+nowcast is then ``a + b z`` in that step's elevation ``z``, one product when
+the sample comes.  Only the outputs of the topics wanted then are summed (most
+samples: the motions, :attr:`.output_messages.OutputMessages.topic_outputs`);
+the sum is used if nothing changed meanwhile (a parameter, a forecast, a gap, a
+measured motion that woke the filter: the pipeline then clears it), else the
+step is taken first, as in the replay's route.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..core.predictor import Predictor
+from .output_messages import OutputMessages
+
+__all__ = ["Ahead", "NowcastAhead"]
+
+
+@dataclass
+class Ahead:
+    """
+    The next sample's nowcast summed ahead (prepare_next): ``a + b z`` at ``t_ns``.
+
+    It is for the topics ``topics`` (None: all), whose outputs are ``outputs`` (None: all), if the
+    predictor is then still ``predictor`` after ``count`` samples.
+    """
+
+    predictor: Predictor
+    count: int
+    t_ns: int
+    topics: tuple[str, ...] | None
+    outputs: np.ndarray | None
+    a: np.ndarray
+    b: np.ndarray
+
+
+class NowcastAhead:
+    """The sum made for the next sample, if any (:class:`Ahead`), for the topics of ``messages``."""
+
+    def __init__(self, messages: OutputMessages) -> None:
+        self._messages = messages
+        self.pending: Ahead | None = None
+
+    def clear(self) -> None:
+        """Drop the sum (the model, the state or the outputs it needs changed)."""
+        self.pending = None
+
+    def prepare(self, predictor: Predictor, t_next: int, wanted: Callable[[str, int], bool] | None,
+                every_output: bool, scene_due: bool) -> None:
+        """
+        Sum ahead the nowcast of the next step, at ``t_next``.
+
+        ``wanted(topic, stamp_ns)`` (None: every topic): the sum is of the outputs of the topics wanted
+        then (and of the scene's, if ``scene_due`` and wanted); ``every_output``: of all outputs (the motion
+        filter reads them all).
+        """
+        self.pending = None
+        topics = outputs = None
+        if wanted is not None and not every_output:
+            topics = tuple(t for t in self._messages.now_topics if wanted(t, t_next))
+            if scene_due and wanted("scene", t_next):
+                topics += ("scene",)
+            outputs = np.unique(np.concatenate([self._messages.topic_outputs[t] for t in topics]
+                                               + [np.zeros(0, int)]))
+        ahead = predictor.next_nowcast(outputs)
+        if ahead is not None:
+            self.pending = Ahead(predictor, predictor.history.count, t_next, topics, outputs, *ahead)
+
+    def take(self, predictor: Predictor, t_ns: int, elevations: Sequence[float], forecast: bool) -> Ahead | None:
+        """
+        Return the sum for a sample that closes the steps of ``elevations`` up to ``t_ns``, if it holds; clear it.
+
+        It holds if made by ``predictor`` at its count now, for that one step, with no forecast
+        (``forecast``: one is kept).
+        """
+        ahead, self.pending = self.pending, None
+        if (ahead is not None and ahead.predictor is predictor and ahead.count == predictor.history.count
+                and ahead.t_ns == t_ns and len(elevations) == 1 and not forecast):
+            return ahead
+        return None
