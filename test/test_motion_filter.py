@@ -153,6 +153,22 @@ def test_a_late_measurement_is_taken_at_its_stamp_and_one_too_late_is_counted(bu
     assert pipe.motions.too_late == 1
 
 
+def test_a_late_measurement_at_a_step_the_filter_jumped_over_is_refused_not_raised(bundled_db, radiation):
+    pipe = VesselPipeline(_params(), database=bundled_db, radiation=radiation)
+    filt = pipe.motions.filter
+    names = pipe.sim.output_names
+    y = np.zeros(len(names))
+    roll = MotionMeasurement(0, "measured_motions", ("roll",), np.array([1e-3]), np.array([np.nan]))
+    filt.step_to(100, y)
+    assert filt.measure(roll, 100, y) == "taken"
+    for count in (102, 104, 106):                          # an input that closes two steps a sample
+        filt.step_to(count, y)
+    accepted = filt.stats["roll"].accepted
+    assert filt.measure(roll, 104, y) == "taken"           # a kept step: taken late
+    assert filt.measure(roll, 103, y) == "too_late"        # jumped over: its open-loop outputs were never kept
+    assert filt.stats["roll"].accepted == accepted + 1
+
+
 def test_a_silent_sensor_is_reported_and_the_node_goes_on(bundled_db, radiation, sea):
     eta, truth, names = sea
     n = 1600

@@ -423,7 +423,7 @@ class MotionFilter:
 
         ``"pending"``: after the latest step, kept until :meth:`step_to` reaches it;
         ``"taken"``: at the latest step or within the buffer (late);
-        ``"too_late"``: before the steps kept (refused).  ``y_open_now``: the latest
+        ``"too_late"``: before the steps kept, or at a step not kept (refused).  ``y_open_now``: the latest
         step's open-loop outputs (default those kept for it).
         """
         unknown = [c for c in measurement.channels if c not in self.channels]
@@ -438,6 +438,9 @@ class MotionFilter:
             return "pending"
         oldest = self._steps[0].count if self._steps else self.count
         if count < oldest:
+            return "too_late"
+        if count < self.count and not any(s.count == count for s in self._steps):
+            # a step the filter was not brought to (the input jumped over it): no open-loop outputs kept
             return "too_late"
         y_now = self._steps[-1].y_open if y_open_now is None and self._steps else y_open_now
         self._update(measurement, count, y_now)
