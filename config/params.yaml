@@ -9,8 +9,8 @@ floating_body:
     prediction_rate: 2.0         # predictions published per second [Hz]
     prediction_process: true     # predictions in a process of their own, at low CPU priority (false: a thread)
     prediction_stride: 4         # simulator steps between published prediction points (0.2 s)
-    scene_rate: 0.0              # 3D scenes on the topic scene per second of input time [Hz]; 0: none (5.0 for
-                                 # a viewer; a replay then makes every prediction's trajectories: slower)
+    scene_rate: 5.0              # 3D scenes on the topic scene per second of input time [Hz]; 0: none (each
+                                 # built only when it has a taker: a viewer, the bag)
     # linear damping added per mode, in the database's mode order
     # (surge, sway, heave, roll, pitch, yaw, pendulum_alpha, pendulum_gamma) [N s/m, N m s/rad]:
     # surge, sway and yaw 0.15 of critical with the station keeping below (the DP controller's damping,

@@ -61,7 +61,7 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("horizon", 20.0, "prediction horizon after now [s]", 1.0, 120.0, read_only=True),
     ParameterSpec("prediction_rate", 2.0, "predictions published per second of input time [Hz]; 0: none",
                   0.0, 20.0),
-    ParameterSpec("scene_rate", 0.0, "3D scenes (topic scene: hull, crane, wire, payload now and its predicted "
+    ParameterSpec("scene_rate", 5.0, "3D scenes (topic scene: hull, crane, wire, payload now and its predicted "
                   "path with its band) published per second of input time [Hz], each built only when the scene has "
                   "a taker; 0: none", 0.0, 50.0),
     ParameterSpec("prediction_process", True, "make the predictions in a process of their own at low CPU "

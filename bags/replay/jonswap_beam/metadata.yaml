@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 1199900000000
   starting_time:
     nanoseconds_since_epoch: 1767225600000000000
-  message_count: 34709
+  message_count: 37109
   topics_with_message_count:
   - topic_metadata:
       name: /wave_elevation
@@ -336,7 +336,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
-    message_count: 0
+    message_count: 2400
   - topic_metadata:
       name: /diagnostics
       type: diagnostic_msgs/msg/DiagnosticArray
@@ -369,7 +369,7 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 1767225600000000000
     duration:
       nanoseconds: 1199900000000
-    message_count: 34709
+    message_count: 37109
   custom_data:
     created_by: floating-body waves
     wave_heading_deg: '90.0'
