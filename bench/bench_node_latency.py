@@ -4,7 +4,7 @@ Latency of the floating_body node over real DDS, beside a trivial echo node meas
     .venv/bin/python bench/bench_node_latency.py [--duration 60] [--segment 5] [--rates 20 100]
                                                  [--dropouts 1,5,60 [--after 5] [--before 5]]
                                                  [--jitter 0.2 [--seed 0]]
-                                                 [--set executor:=single_threaded]
+                                                 [--set executor:=single_threaded] [--no-scene]
 
 For each input rate, the echo node (subscribes to ``wave_elevation`` with
 the node's QoS, publishes each sample as a JointState: the floor that rclpy
@@ -13,12 +13,14 @@ in its own process on its own DDS domain; this process publishes
 ``wave_elevation`` to one and then the other, ``--segment`` seconds at a time
 (so that what else the machine does falls on both alike), and subscribes to
 their ``motions``; a third process subscribes to the node's ``prediction``
-(so that taking them does not load the process that times the motions).
+and ``scene`` (an operator's viewer; ``--no-scene``: prediction only), so that
+taking them does not load the process that times the motions.
 Printed per run: round trip from publishing a sample to receiving its
 motions (p50, p99, max), samples without motions (dropped), the node's own
 callback time (from its /diagnostics: the whole sample callback, receive to
 return, p50/p99/max), the rate of ``prediction`` messages received, and the
-node's prediction times (made, in its prediction process; published).  At 100 Hz the node runs with a 0.01 s time step
+node's prediction times (made, in its prediction process; published), and
+the rate of ``scene`` messages received.  At 100 Hz the node runs with a 0.01 s time step
 so that every sample closes a simulator step (at 0.05 s, 4 samples in 5 only
 refine the interpolation and have no motions of their own).  At the end of
 each rate: the counters of the node's input (the "floating_body: input" status
@@ -108,17 +110,29 @@ ECHO = textwrap.dedent("""
 
 
 COUNTER = textwrap.dedent("""
-    import json, sys, time
+    import json, os, sys, time
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from trajectory_msgs.msg import JointTrajectory
+    from visualization_msgs.msg import MarkerArray
     rclpy.init()
     node = rclpy.create_node("prediction_counter")
-    arrivals = []
-    node.create_subscription(JointTrajectory, "prediction", lambda m: arrivals.append(time.perf_counter()),
+    arrivals = {"prediction": [], "scene": []}
+    node.create_subscription(JointTrajectory, "prediction",
+                             lambda m: arrivals["prediction"].append(time.perf_counter()),
                              QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+    if "--scene" in sys.argv:          # an operator's viewer: the node builds its scenes for it
+        node.create_subscription(MarkerArray, "scene", lambda m: arrivals["scene"].append(time.perf_counter()),
+                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+    out = sys.argv[1]
+
+    def dump():                      # what it took so far, for the bench to read even if rclpy hangs at exit
+        with open(out + ".tmp", "w") as f:
+            json.dump(arrivals, f)
+        os.replace(out + ".tmp", out)
+    node.create_timer(0.5, dump)
     print("counter ready", flush=True)
-""") + SPIN_UNTIL_SIGINT + "print(json.dumps(arrivals), flush=True)\n"   # what it took, once it is down
+""") + SPIN_UNTIL_SIGINT + "dump()\n"
 
 
 # the node's input counters printed at the end of each rate (and every rejected_<reason>)
@@ -227,6 +241,7 @@ class _Target:
         self.stamps: list[int] = []                # the stamp of each sample, in order
         self.paused_s = 0.0                        # this target's dropouts so far (its stamps ran on)
         self.predictions: list[float] = []
+        self.scenes: list[float] = []
         self.diagnostics: list = []
         self.active_s = 0.0
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -284,8 +299,10 @@ class _Target:
                                     "dropped": len(after) - len(lat_after), **quantiles_ms(lat_after)})
         if expect_predictions:
             # per second of input (the node's stamps run on only while it is sent samples)
-            inside = sum(1 for t in self.predictions if any(lo <= t <= hi for lo, hi in windows))
-            out["prediction_hz"] = inside / (len(self.sent) / p.rate_hz)
+            for key, arrivals in (("prediction_hz", self.predictions), ("scene_hz", self.scenes)):
+                inside = (math.nan if arrivals is None
+                          else sum(1 for t in arrivals if any(lo <= t <= hi for lo, hi in windows)))
+                out[key] = inside / (len(self.sent) / p.rate_hz)
             for msg in reversed(self.diagnostics):
                 values = {kv.key: kv.value for st in msg.status for kv in st.values}
                 if "callback_p99_us" in values:
@@ -369,14 +386,18 @@ def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen)
     time.sleep(TAIL_S)
     counter.send_signal(signal.SIGINT)
     try:
-        lines = counter.communicate(timeout=30)[0].strip().splitlines()
-        targets["floating_body"].predictions = json.loads(lines[-1])
-    except (subprocess.TimeoutExpired, IndexError, json.JSONDecodeError) as exc:
-        # the counter did not shut down cleanly (rclpy at exit): the latency figures stand without its count
+        counter.communicate(timeout=10)
+    except subprocess.TimeoutExpired:                 # rclpy may hang at exit: what it wrote stands
         counter.kill()
         counter.communicate()
-        print(f"prediction counter gave no count ({type(exc).__name__}): prediction rate not measured", flush=True)
-        targets["floating_body"].predictions = []
+    try:
+        taken = json.loads(Path(counter.args[3]).read_text())
+        targets["floating_body"].predictions = taken["prediction"]
+        targets["floating_body"].scenes = taken["scene"]
+    except (OSError, KeyError, json.JSONDecodeError) as exc:
+        print(f"prediction counter gave no count ({type(exc).__name__}): prediction and scene rates not measured",
+              flush=True)
+        targets["floating_body"].predictions = targets["floating_body"].scenes = None
     out = {name: t.result(name == "floating_body", windows[name], p, clock) for name, t in targets.items()}
     for t in targets.values():
         t.close()
@@ -423,6 +444,8 @@ def main() -> None:
                         help="stamp jitter, a fraction of the interval (uniform within +-; below 0.5)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the jitter")
     parser.add_argument("--no-record", action="store_true", help="run the node without recording")
+    parser.add_argument("--no-scene", action="store_true",
+                        help="no subscriber to the node's scene (the node then builds none)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME:=VALUE",
                         help="another parameter of the node (e.g. executor:=single_threaded)")
     args = parser.parse_args()
@@ -459,8 +482,9 @@ def main() -> None:
         node.wait_for("floating_body: 8 modes")
         # the predictions are counted by a process of their own: in this one, taking ~300 kB trajectories
         # at 2 Hz (at dt 0.01) would load the interpreter that times the motions, in the node's turns only
-        counter = subprocess.Popen([sys.executable, "-c", COUNTER], env=envs["floating_body"],
-                                   stdout=subprocess.PIPE, text=True)
+        counts = f"/tmp/latency_counts_{os.getpid()}_{k}.json"
+        counter = subprocess.Popen([sys.executable, "-c", COUNTER, counts, *([] if args.no_scene else ["--scene"])],
+                                   env=envs["floating_body"], stdout=subprocess.PIPE, text=True)
         assert "counter ready" in counter.stdout.readline()
         t_start = time.monotonic()
         results = measure(envs, p, counter)
@@ -487,13 +511,13 @@ def main() -> None:
             for target in ("echo", "floating_body"):
                 print(answered_line(rate, dict(results[target], target=target)), flush=True)
     print("\nrate  target         sent  dropped  rt_p50  rt_p99  rt_max [ms]   callback p50/p99/max [ms]  "
-          "prediction [Hz]")
+          "prediction [Hz]  scene [Hz]")
     for r in rows:
         cb = (f"{r['callback_p50_us']:.3f}/{r['callback_p99_us']:.3f}/{r['callback_max_us']:.3f}"
               if "callback_p99_us" in r else "-")
         print(f"{r['rate_hz']:4.0f}  {r['target']:13s} {r['sent']:5d}  {r['dropped']:7d}  {r['rt_p50_ms']:6.2f}  "
               f"{r['rt_p99_ms']:6.2f}  {r['rt_max_ms']:6.2f}        {cb:24s}  "
-              f"{r.get('prediction_hz', float('nan')):.2f}")
+              f"{r.get('prediction_hz', float('nan')):15.2f}  {r.get('scene_hz', float('nan')):10.2f}")
     for rate in args.rates:
         e, n = (next(r for r in rows if r["rate_hz"] == rate and r["target"] == t) for t in ("echo", "floating_body"))
         print(f"{rate:4.0f} Hz: round trip p99 node / echo = {n['rt_p99_ms'] / e['rt_p99_ms']:.2f}, "

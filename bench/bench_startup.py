@@ -23,10 +23,10 @@ for the trivial echo node of ``bench_node_latency.py`` and for the
 floating_body node (its parameters from ``--params``, recording off), in turn,
 echo, node, echo, node (cache hit), ``--runs`` times:
 
-* ``node (no cache)``: the node as it is (fits at every start);
-* ``node (cache hit)``: the node with :func:`..core.radiation.cache.fitted_radiation`
-  in place of ``fit_database`` in the pipeline (monkeypatched in the node's process,
-  the cache filled beforehand in a temporary directory).
+* ``node (no cache)``: the node with an empty radiation cache (a new temporary
+  ``FLOATING_BODY_CACHE`` each run: it fits, as at its first start on a new database);
+* ``node (cache hit)``: the node with the cache filled beforehand in a temporary directory
+  (:func:`..core.radiation.cache.fitted_radiation`: every later start).
 
 Printed: each figure's median and its min-max over the runs, and the median
 over the echo's (the target of issue 17: the node ready within 3 times the
@@ -52,13 +52,9 @@ from ros_processes import ros_env  # noqa: E402
 
 from bench_node_latency import ECHO  # noqa: E402
 
-# the node's own entry point, with the pipeline's fit replaced by the cache's when asked
+# the node's own entry point (its radiation fit from the cache in FLOATING_BODY_CACHE)
 NODE = textwrap.dedent("""
-    import os, sys
-    if os.environ.get("BENCH_STARTUP_CACHE") == "1":
-        import floating_body_node.node.pipeline as pipeline
-        from floating_body_node.core.radiation.cache import fitted_radiation
-        pipeline.fit_database = fitted_radiation
+    import sys
     from floating_body_node.node.ros_node import main
     sys.exit(main(sys.argv))
 """)
@@ -155,7 +151,7 @@ def whole(params_path: Path, runs: int) -> dict[str, list[float]]:
     env = ros_env(211)
     times: dict[str, list[float]] = {"echo": [], "node (no cache)": [], "node (cache hit)": []}
     with tempfile.TemporaryDirectory() as where:
-        cached = dict(env, FLOATING_BODY_CACHE=where, BENCH_STARTUP_CACHE="1")
+        cached = dict(env, FLOATING_BODY_CACHE=where)
         os.environ[cache.CACHE_ENV] = where
         cache.fitted_radiation(load_database(resolve_database(load_parameter_file(params_path)["database"])))
         del os.environ[cache.CACHE_ENV]
@@ -166,9 +162,11 @@ def whole(params_path: Path, runs: int) -> dict[str, list[float]]:
         executor.add_node(node)
         try:
             for _ in range(runs):
-                for label, run_env, kind in (("echo", env, "echo"), ("node (no cache)", env, "node"),
-                                             ("echo", env, "echo"), ("node (cache hit)", cached, "node")):
-                    times[label].append(time_to_subscription(kind, run_env, params_path, (node, executor)))
+                with tempfile.TemporaryDirectory() as empty:
+                    missing = dict(env, FLOATING_BODY_CACHE=empty)
+                    for label, run_env, kind in (("echo", env, "echo"), ("node (no cache)", missing, "node"),
+                                                 ("echo", env, "echo"), ("node (cache hit)", cached, "node")):
+                        times[label].append(time_to_subscription(kind, run_env, params_path, (node, executor)))
         finally:
             executor.shutdown()
             node.destroy_node()

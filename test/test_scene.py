@@ -33,7 +33,7 @@ RVIZ = ROOT / "config" / "floating_body.rviz"
 
 @pytest.fixture(scope="module")
 def params():
-    # the scene is off by default (parameters.py): on at a viewer's 5 Hz here
+    # the default rate (parameters.py), said here so that the tests do not depend on the file
     return dict(load_parameter_file(PARAMS), scene_rate=5.0)
 
 
@@ -349,3 +349,28 @@ def test_the_configurations_are_installed_with_the_package():
     text = (ROOT / "setup.py").read_text()
     assert 'glob("config/*.json")' in text and 'glob("config/*.rviz")' in text
     assert math.isfinite(load_parameter_file(PARAMS)["scene_rate"])
+
+
+def test_a_deferred_scene_builds_the_same_bytes_after_the_callback(params, bundled_db, radiation):
+    """The node builds the scene after the sample's callback (defer_scene): the same scene as built in it."""
+    t, z = sea(600)
+    built, deferred = pipeline(params, bundled_db, radiation), pipeline(params, bundled_db, radiation)
+    n_scenes = 0
+    for tk, zk in zip(t, z):
+        a = built.on_sample(int(tk), float(zk))
+        b = deferred.on_sample(int(tk), float(zk), defer_scene=True)
+        assert [topic for topic, _ in a] == [topic for topic, _ in b]
+        for (topic, msg_a), (_, msg_b) in zip(a, b):
+            if topic == "scene":
+                assert callable(msg_b) and not callable(msg_a)
+                # what it shows was taken at the sample: a newer path meanwhile does not change it
+                path, deferred.last_payload_path = deferred.last_payload_path, None
+                assert msg_b() == msg_a
+                deferred.last_payload_path = path
+                n_scenes += 1
+            else:
+                assert not callable(msg_b)
+        for pipe in (built, deferred):
+            pipe.take_prediction()
+            pipe.prepare_next()
+    assert n_scenes >= 100

@@ -31,6 +31,7 @@ among the samples of :meth:`VesselPipeline.on_samples`, the same in both routes.
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any, Callable, Iterator
 
@@ -238,7 +239,7 @@ class VesselPipeline:
     def on_sample(self, t_ns: int, z: float, frame: str = "", arrival_ns: int | None = None,
                   early: Callable[[str, Any], None] | None = None,
                   wanted: Callable[[str, int], bool] | None = None,
-                  position: tuple[float, float] = (0.0, 0.0)) -> list[Outgoing]:
+                  position: tuple[float, float] = (0.0, 0.0), defer_scene: bool = False) -> list[Outgoing]:
         """
         One elevation sample: stamp [ns], elevation [m], frame id; the messages to publish.
 
@@ -254,6 +255,9 @@ class VesselPipeline:
         it is in the list returned too.  ``wanted(topic, stamp_ns)`` False: a
         message of that topic and stamp has no taker, so it is not built (the
         node asks its subscribers and its bag; default: all are built).
+        ``defer_scene``: a due scene comes as a callable that builds its CDR
+        from what it shows now (the node builds it after the sample's callback,
+        in its worker thread), not as the bytes.
         """
         t_start = time.perf_counter()
         self._estimate_due()
@@ -322,7 +326,9 @@ class VesselPipeline:
         self.correction.start_estimate(background=True)
         out += self._confirmed_messages(t_now, confirmed, wanted)
         if scene_due:
-            out.append(("scene", self.scene_cdr(t_now, scene_row)))
+            out.append(("scene", functools.partial(self.messages.scene_cdr, t_now, np.array(scene_row), self.sim.crane,
+                                                   self.last_payload_path) if defer_scene
+                        else self.scene_cdr(t_now, scene_row)))
         if self.prediction_cadence.take(t_now, self.params["prediction_rate"]):
             self._prediction_due = t_now
         self.step_timing.add(time.perf_counter() - t0)

@@ -213,7 +213,11 @@ class FloatingBodyNode(Node):
             early.append(topic)
 
         outgoing = self.pipeline.on_sample(t_ns, z, frame, arrival_ns=now, early=publish_now, wanted=self._wanted,
-                                           position=(x, y))
+                                           position=(x, y), defer_scene=True)
+        # a scene (about 0.5 ms) is built after the callback, in the worker: not in the sample's time
+        deferred = [(topic, build) for topic, build in outgoing if callable(build)]
+        if deferred:
+            outgoing = [(topic, msg) for topic, msg in outgoing if not callable(msg)]
         self._publish(outgoing, now, published=len(early))
         if rejected.total() != before:
             st = self.pipeline.stream.stats
@@ -229,8 +233,8 @@ class FloatingBodyNode(Node):
                 job = (self.pipeline.prediction_request() if self.predictions is not None
                        and self.predictions.running else self.pipeline.prediction_job())
         send = isinstance(self.recorder, RecorderProcess) and self.recorder.send_due
-        if job is not None or send:
-            self._prediction_worker.submit(self._after_sample, job, send, now)
+        if job is not None or send or deferred:
+            self._prediction_worker.submit(self._after_sample, job, send, now, deferred)
         self.pipeline.prepare_next(self._wanted)       # the next sample's nowcast, summed ahead
 
     def _wanted(self, topic: str, stamp_ns: int) -> bool:
@@ -244,16 +248,22 @@ class FloatingBodyNode(Node):
         return (self._output_publishers[topic].get_subscription_count() > 0
                 or (self.recorder is not None and self.recorder.would_keep(self._resolved[topic], stamp_ns)))
 
-    def _after_sample(self, job, send: bool, now_ns: int) -> None:
+    def _after_sample(self, job, send: bool, now_ns: int, deferred=()) -> None:
         """
         Do a sample's background work, once its outputs had time to reach their subscribers.
 
         On two cores, a prediction (milliseconds) or the writer process woken
         by a batch, started at once, would compete with the subscribers taking
         the motions just published; :data:`QUIET_DELAY_S` later they are done.
-        ``job``: a request for the prediction process, or a prediction to make here.
+        ``job``: a request for the prediction process, or a prediction to make here;
+        ``deferred``: messages to build (topic, builder), the scene.
         """
         time.sleep(QUIET_DELAY_S)
+        if deferred:
+            try:
+                self._publish([(topic, build()) for topic, build in deferred], now_ns)
+            except Exception as exc:  # noqa: BLE001 - a scene that fails is logged; the node goes on
+                self.get_logger().error(f"scene failed: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0)
         if send:
             self.recorder.flush_pending()
         if isinstance(job, PredictionRequest):
