@@ -57,6 +57,7 @@ floating_body:
     record_prediction_period: 60.0  # keep one prediction per this many seconds in the bag (0: all)
     record_output_period: 0.5    # ... and the per-sample outputs once per this many seconds (0: all;
                                  # the input is kept whole: a replay of the bag gives them back)
+    record_scene_period: 2.0     # ... and one 3D scene per this many seconds (0: all)
     record_flush_interval: 1.0   # the bag reaches the disk at least this often [s]
     diagnostics_period: 1.0      # /diagnostics period [s]
     executor: events             # events: rclpy's C++ EventsExecutor; single_threaded: the Python one

@@ -163,7 +163,7 @@ def test_the_bag_holds_the_full_rate_messages_at_its_record_periods(tmp_path, bu
 
     write_wave_bag(tmp_path / "waves", jonswap_record(2.0, 9.0, 3.3, 5, 90.0, 10.0, 150.0), rate_hz=10.0)
     params = load_parameter_file(PARAMS)
-    full = merge(params, {"record_output_period": 0.0, "record_prediction_period": 0.0})
+    full = merge(params, {"record_output_period": 0.0, "record_prediction_period": 0.0, "record_scene_period": 0.0})
     bags = {}
     for name, p in (("default", params), ("full", full)):
         bags[name] = tmp_path / name
@@ -174,8 +174,9 @@ def test_the_bag_holds_the_full_rate_messages_at_its_record_periods(tmp_path, bu
     periods = {t: params["record_output_period"] for t in PER_SAMPLE}
     periods.update({t: params["record_prediction_period"] for t in PREDICTIONS})
     if not hindcast:
-        periods["/scene"] = params["record_output_period"]          # stamped by its first marker
+        periods["/scene"] = params["record_scene_period"]           # stamped by its first marker
     assert params["record_output_period"] > 0 and params["record_prediction_period"] > 0
+    assert params["record_scene_period"] > 0
     assert len(got["/wave_elevation"]) == 1500
     for topic, messages in every.items():
         period_ns = int(round(periods.get(topic, 0.0) * 1e9))

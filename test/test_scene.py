@@ -244,8 +244,9 @@ def test_the_scene_is_recorded_by_the_replay(tmp_path, params, bundled_db, radia
         connections = [c for c in reader.connections if c.topic == "/scene"]
         assert [c.msgtype for c in connections] == ["visualization_msgs/msg/MarkerArray"]
         msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=connections)]
-    # one per record_output_period (0.5 s) of stamp, of the scenes made at 5 Hz
-    assert len(msgs) == pytest.approx(120.0 / params["record_output_period"], abs=2)
+    # one per record_scene_period (2 s) of stamp, of the scenes made at 5 Hz
+    assert params["record_scene_period"] * params["scene_rate"] > 1
+    assert len(msgs) == pytest.approx(120.0 / params["record_scene_period"], abs=2)
     assert any(len(m.markers) == 5 + BAND_POINTS for m in msgs)
 
 

@@ -181,6 +181,9 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "payload, their /confirmed, crane_tip_wrench, vessel_pose) once per this many seconds of "
                   "their stamp in the bag; 0: every sample's. The inputs are kept whole, so a replay of the "
                   "bag gives them all back", 0.0, 3600.0, read_only=True),
+    ParameterSpec("record_scene_period", 2.0, "keep one 3D scene (topic scene) per this many seconds of its "
+                  "stamp in the bag; 0: every one published. A scene is about 8 kB, the largest per-sample "
+                  "message, so at the 5 Hz scene_rate it would double the bag", 0.0, 3600.0, read_only=True),
     ParameterSpec("record_flush_interval", 1.0, "longest time between flushes of the bag to disk [s]",
                   0.05, 10.0, read_only=True),
     ParameterSpec("diagnostics_period", 1.0, "period of the /diagnostics messages [s]", 0.1, 60.0,

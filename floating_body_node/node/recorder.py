@@ -125,8 +125,9 @@ def record_periods(params: dict[str, Any], topics=None) -> dict[str, float]:
     The predictions (their trajectories) every ``record_prediction_period``;
     the outputs published with every sample (motions, loads, payload, sectional
     loads, their ``/confirmed``, crane_tip_wrench, vessel_pose) every
-    ``record_output_period``.  The inputs, the lift windows and /diagnostics are
-    kept whole: with the inputs whole, a replay of the bag gives every output back.
+    ``record_output_period``; the 3D scene every ``record_scene_period``.  The
+    inputs, the lift windows and /diagnostics are kept whole: with the inputs
+    whole, a replay of the bag gives every output back.
     ``topics``: the vessel's output topics (default: a rigid vessel's, :data:`.topics.OUTPUT_TOPICS`).
     """
     # here, not at the top: the writer process imports this module and needs no simulator
@@ -135,7 +136,9 @@ def record_periods(params: dict[str, Any], topics=None) -> dict[str, float]:
     topics = OUTPUT_TOPICS if topics is None else topics
     periods = {t: params["record_prediction_period"] for t in PREDICTION_TOPICS if t in topics}
     periods.update({t: params["record_output_period"] for t in topics
-                    if t not in PREDICTION_TOPICS and t != "lift_window"})
+                    if t not in PREDICTION_TOPICS and t not in ("lift_window", "scene")})
+    if "scene" in topics:
+        periods["scene"] = params["record_scene_period"]
     return periods
 
 

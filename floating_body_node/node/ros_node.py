@@ -243,7 +243,8 @@ class FloatingBodyNode(Node):
 
         A subscriber matched now (the output QoS is volatile: one that matches
         later would not be sent it anyway), or the bag, which keeps one per
-        ``record_output_period`` of stamp.  Messages without a taker are not built.
+        ``record_output_period`` (the scene: ``record_scene_period``) of stamp.
+        Messages without a taker are not built.
         """
         return (self._output_publishers[topic].get_subscription_count() > 0
                 or (self.recorder is not None and self.recorder.would_keep(self._resolved[topic], stamp_ns)))

@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 1199900000000
   starting_time:
     nanoseconds_since_epoch: 1767225600000000000
-  message_count: 37091
+  message_count: 35291
   topics_with_message_count:
   - topic_metadata:
       name: /wave_elevation
@@ -336,7 +336,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
-    message_count: 2400
+    message_count: 600
   - topic_metadata:
       name: /diagnostics
       type: diagnostic_msgs/msg/DiagnosticArray
@@ -369,7 +369,7 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 1767225600000000000
     duration:
       nanoseconds: 1199900000000
-    message_count: 37091
+    message_count: 35291
   custom_data:
     created_by: floating-body waves
     wave_heading_deg: '135.0'
@@ -392,6 +392,7 @@ rosbag2_bagfile_information:
     heading_deg: '135'
     database: crane_barge.npz
     decimation: 'one per 0.5 s of stamp: /crane_tip_wrench /loads /loads/confirmed
-      /motions /motions/confirmed /payload /payload/confirmed /scene /vessel_pose;
-      one per 60 s of stamp: /prediction /prediction/loads /prediction/loads_std /prediction/std'
+      /motions /motions/confirmed /payload /payload/confirmed /vessel_pose; one per
+      2 s of stamp: /scene; one per 60 s of stamp: /prediction /prediction/loads /prediction/loads_std
+      /prediction/std'
   ros_distro: jazzy
