@@ -26,12 +26,12 @@ Arrays are (time,); elevations in metres.
 from __future__ import annotations
 
 import copy
-import threading
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
+from .background import Background
 from .errors import FloatingBodyError
 
 __all__ = ["ArFit", "ArForecaster", "DirectFit", "DirectForecaster", "FitJob", "same_fit", "CUTOFFS",
@@ -696,30 +696,32 @@ class FitJob:
     def __init__(self, forecaster, window: np.ndarray, count: int, take_at: int, aux: np.ndarray | None,
                  products: Callable, background: bool) -> None:
         self.take_at = int(take_at)
-        self.stale = False
-        self._forecaster = forecaster.clone()
-        self._products = None
-        self._error: BaseException | None = None
+        self._background = background
+        holder = forecaster.clone()
 
-        def run() -> None:
-            try:
-                fit = (self._forecaster.fit(window, count) if aux is None
-                       else self._forecaster.fit(window, count, aux))
-                if fit is not None:
-                    self._products = products(fit, self._forecaster)
-            except BaseException as exc:          # raised again where the fit is taken
-                self._error = exc
+        def fit():
+            result = holder.fit(window, count) if aux is None else holder.fit(window, count, aux)
+            return (None if result is None else products(result, holder)), holder
 
-        self._thread = None
-        if background:
-            self._thread = threading.Thread(target=run, name="forecast-fit", daemon=True)
-            self._thread.start()
-        else:
-            run()
+        self._job = Background(fit, background, "forecast-fit")
+
+    def remade(self, products: Callable) -> "FitJob":
+        """
+        Return this job with its products remade by ``products(fit, forecaster)`` (new matrices), in a thread after it.
+
+        The fit is not run again; the new job is taken at the same step (not in the background:
+        remade there, when taken).
+        """
+        job = copy.copy(self)
+        old = self._job
+
+        def remake():
+            made, holder = old.result()
+            return (None if made is None else products(made.fit, holder)), holder
+
+        job._job = Background(remake, self._background, "forecast-products", deferred=True)
+        return job
 
     def result(self):
-        if self._thread is not None:
-            self._thread.join()
-        if self._error is not None:
-            raise self._error
-        return self._products, self._forecaster
+        """Return (the products, or None if the fit failed; the forecaster that made it), waiting for the thread."""
+        return self._job.result()

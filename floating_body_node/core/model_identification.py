@@ -45,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .background import Background
 from .database import HydroDatabase
 from .errors import FloatingBodyError
 from .frequency_domain import extra_damping_vector, rao, roll_radiation_damping_at_resonance
@@ -336,30 +337,25 @@ class FitJob:
     """One fit of :class:`ModelIdentification`, in a thread or run at once; :meth:`result` waits for it."""
 
     def __init__(self, ident: ModelIdentification, count: int, samples, background: bool) -> None:
-        import threading
-
         self.count = count
-        self._out: tuple[VesselEstimate | None, str] = (None, "not run")
         start = None if ident.estimate is None else ident.estimate.factors
 
-        def run() -> None:
+        def fit() -> tuple[VesselEstimate | None, str]:
             try:
-                self._out = (ident._fit(count, samples, start), "")
+                return ident._fit(count, samples, start), ""
             except FloatingBodyError as exc:
-                self._out = (None, str(exc))
+                return None, str(exc)
 
-        self._thread = None
-        if background:
-            self._thread = threading.Thread(target=run, name="model-estimate", daemon=True)
-            self._thread.start()
-        else:
-            run()
+        self._job = Background(fit, background, "model-estimate")
+
+    @property
+    def done(self) -> bool:
+        """Whether the fit has ended."""
+        return self._job.done
 
     def result(self) -> tuple[VesselEstimate | None, str]:
         """Return (estimate or None, why not) once the fit is done."""
-        if self._thread is not None:
-            self._thread.join()
-        return self._out
+        return self._job.result()
 
 
 def _filled(values: np.ndarray) -> np.ndarray | None:

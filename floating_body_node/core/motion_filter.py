@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import collections
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -252,6 +253,17 @@ class _Step:
     delta: np.ndarray
 
 
+def _jump_of(phi: np.ndarray, gamma_modes: np.ndarray, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """``phi^j`` and ``sum_{i < j} phi^i g_m g_m' phi^i'`` per mode (N, nx, nx), for ``j = steps``."""
+    power = np.eye(len(phi))
+    acc = np.zeros((gamma_modes.shape[1], len(phi), len(phi)))
+    for _ in range(steps):
+        col = power @ gamma_modes                                      # phi^i g (nx, N)
+        acc += col.T[:, :, None] * col.T[:, None, :]
+        power = phi @ power
+    return power, acc
+
+
 @dataclass
 class _Pending:
     count: int
@@ -291,39 +303,53 @@ class MotionFilter:
         self.reset()
 
     # -- matrices -------------------------------------------------------------------------------
-    def rebuild(self) -> None:
-        """Take the simulator's current system (damping, crane, station keeping changed); the estimate is kept."""
-        sim = self._sim
+    def prepare(self, simulator: Simulator, channels: dict[str, Channel] | None = None) -> dict[str, Any]:
+        """
+        Return the filter's matrices for a system (a changed simulator) and channels (default: ours).
+
+        For :meth:`rebuild`.
+
+        A pure function of its arguments: it may run in a worker thread (about 10 ms) while the filter runs on.
+        """
+        sim = simulator
+        channels = self.channels if channels is None else channels
         sysd = sim.system
-        self._phi = sysd.phi
-        self._c = sysd.c
-        self._dt = sim.dt
         n = sim.db.n_dof
-        self._n_dof = n
-        self._gamma = sysd.gamma[:, :n]
-        model = sim.model
+        made: dict[str, Any] = {"channels": channels, "_phi": sysd.phi, "_c": sysd.c, "_dt": sim.dt, "_n_dof": n,
+                                "_gamma": sysd.gamma[:, :n]}
         # (M + A_inf)_mm from the model: q'' = a[n:2n] x + b[n:2n] u, b[n:2n] = (M + A_inf)^-1
-        self._inertia = 1.0 / np.diag(model.b[n:2 * n, :n])
+        made["_inertia"] = 1.0 / np.diag(sim.model.b[n:2 * n, :n])
         names = sim.output_names
-        self._acc_rows = np.array([names.index(f"{m}_acceleration") for m in sim.db.dof_names])
-        self._h = {name: ch.row @ self._c for name, ch in self.channels.items()}
+        made["_acc_rows"] = np.array([names.index(f"{m}_acceleration") for m in sim.db.dof_names])
+        h_rows = made["_h"] = {name: ch.row @ sysd.c for name, ch in channels.items()}
         # the modes each channel sees: its row over the states reads their position or velocity
-        self._sees = {}
-        for name, h in self._h.items():
+        made["_sees"] = {}
+        for name, h in h_rows.items():
             scale = np.abs(h).max()
-            self._sees[name] = (np.abs(h[:n]) > 1e-9 * scale) | (np.abs(h[n:2 * n]) > 1e-9 * scale)
-        self._jumps: dict[int, tuple[np.ndarray, np.ndarray]] = {}     # _jump's
+            made["_sees"][name] = (np.abs(h[:n]) > 1e-9 * scale) | (np.abs(h[n:2 * n]) > 1e-9 * scale)
         # the lagged predictions of the band calibration: h phi^L and h Q_L,m h' per channel
-        self._lag_steps = max(1, int(round(CALIBRATION_LAG_S / self._dt)))
-        power, acc = self._jump(self._lag_steps)
-        self._h_lag = {name: h @ power for name, h in self._h.items()}
-        self._q_lag = {name: np.einsum("i,mij,j->m", h, acc, h) for name, h in self._h.items()}
+        lag = made["_lag_steps"] = max(1, int(round(CALIBRATION_LAG_S / sim.dt)))
+        power, acc = _jump_of(sysd.phi, made["_gamma"], lag)
+        made["_jumps"] = {lag: (power, acc)}                      # _jump's
+        made["_h_lag"] = {name: h @ power for name, h in h_rows.items()}
+        made["_q_lag"] = {name: np.einsum("i,mij,j->m", h, acc, h) for name, h in h_rows.items()}
         # the output each channel measures alone (its calibration is that output's)
-        self._direct = {}
-        for name, ch in self.channels.items():
+        made["_direct"] = {}
+        for name, ch in channels.items():
             nonzero = np.flatnonzero(ch.row)
             if len(nonzero) == 1 and ch.offset == 0.0:
-                self._direct[name] = int(nonzero[0])
+                made["_direct"][name] = int(nonzero[0])
+        return made
+
+    def rebuild(self, prepared: dict[str, Any] | None = None) -> None:
+        """
+        Take the simulator's current system (damping, crane, station keeping changed); the estimate is kept.
+
+        ``prepared``: its matrices from :meth:`prepare` (default: made here).
+        """
+        made = self.prepare(self._sim) if prepared is None else prepared
+        for name, value in made.items():
+            setattr(self, name, value)
 
     def reset(self) -> None:
         """Forget the estimate (a restart of the vessel): no correction, the filter idle until a measurement."""
@@ -353,14 +379,7 @@ class MotionFilter:
         """``phi^j`` and ``sum_{i < j} phi^i g_m g_m' phi^i'`` per mode (N, nx, nx), for ``j = steps`` (cached)."""
         made = self._jumps.get(steps)
         if made is None:
-            phi, g = self._phi, self._gamma
-            power = np.eye(len(phi))
-            acc = np.zeros((g.shape[1], len(phi), len(phi)))
-            for _ in range(steps):
-                col = power @ g                                           # phi^i g (nx, N)
-                acc += col.T[:, :, None] * col.T[:, None, :]
-                power = phi @ power
-            made = self._jumps[steps] = (power, acc)
+            made = self._jumps[steps] = _jump_of(self._phi, self._gamma, steps)
         return made
 
     def _carried_cov(self) -> np.ndarray:

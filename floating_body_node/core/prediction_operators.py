@@ -15,14 +15,16 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.fft as sfft
 from scipy.fft import next_fast_len
 
 from .lift import lift_rows
 from .model import payload_maps
+from .prediction_state import ArProducts
 from .simulator import Simulator
 
-__all__ = ["PredictorOperators", "build_operators", "output_basis", "apply_response", "lift_route_map",
-           "LIFT_MAP_MIN_BATCH", "LIFT_MAP_MAX_BYTES"]
+__all__ = ["PredictorOperators", "build_operators", "ar_products", "output_basis", "apply_response",
+           "lift_route_map", "LIFT_MAP_MIN_BATCH", "LIFT_MAP_MAX_BYTES"]
 
 #: Batches of predictions this large or larger take the lift window's rows through :func:`lift_route_map`.
 LIFT_MAP_MIN_BATCH = 8
@@ -126,10 +128,14 @@ class PredictorOperators:
     the points; ``phi_lead_t``, ``lead_map_t`` the state now from the confirmed state and the
     forces over the lead time; the ``h_spec_*`` spectra of the Markov parameters ``h[i] = c
     phi^(i-1) gamma`` for the horizon (``ahead``), the forecast errors (``err``) and the lift rows;
-    ``g_now_*`` the nowcast from the known and the forecast samples.  Transposed copies (``_t``)
-    are laid out for the products that use them.
+    ``g_now_*`` the nowcast from the known and the forecast samples; ``white_table`` (m_total, ny)
+    the variance of each output ``m`` steps after the confirmed state from independent unit
+    elevation errors at every step after now.  ``m_total`` steps from the confirmed state,
+    ``n_lead`` of them to now.  Transposed copies (``_t``) are laid out for the products that use them.
     """
 
+    m_total: Any
+    n_lead: Any
     active: Any
     taps_rev: Any
     n_inputs: Any
@@ -154,13 +160,57 @@ class PredictorOperators:
     free_now_t: Any
     g_now_known_t: Any
     g_now_future: Any
+    white_table: Any
+
+
+def _error_responses(ops: dict[str, Any] | PredictorOperators, error: np.ndarray) -> np.ndarray:
+    """
+    Return the base rows' responses (n_pattern, m_total, n_base) to elevation error patterns (n_pattern, m_total).
+
+    An elevation error at ``n + s`` enters the forces ``U[c + j]`` through ``taps[j - s]``, and they
+    the outputs through the Markov parameters (scipy's transforms: they let the sample callbacks run
+    while a background thread makes them).
+    """
+    get = ops.get if isinstance(ops, dict) else lambda name: getattr(ops, name)
+    n_f, n1, n2 = error.shape[1], get("n_fft_u"), get("n_fft_e")
+    du = sfft.irfft(sfft.rfft(error, n1, axis=1)[:, :, None] * get("taps_spec")[None], n1, axis=1)[:, :n_f]
+    return sfft.irfft(apply_response(get("h_spec_err"), sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
+
+
+def ar_products(ops: PredictorOperators, fit, forecaster) -> ArProducts:
+    """
+    Return a forecast fit's weights, nowcast terms and band table under the operators ``ops``.
+
+    ``forecaster`` holds the fit.  The variance of an output is the sum of the squared responses
+    to the fit's independent unit innovations (their error patterns), plus, for a fit on
+    interpolated fine samples, their interpolation error at every step ahead.
+    """
+    n_f = ops.m_total
+    weights = forecaster.forecast_weights(n_f)                    # (n_f, p)
+    patterns = forecaster.error_patterns(n_f - 1)                 # (n_f - 1, n_pat)
+    error = np.zeros((patterns.shape[1], n_f))
+    error[:, 1:] = patterns.T                                     # e[0] = 0: eta[n] is known
+    variance = np.sum((_error_responses(ops, error) @ ops.w_out_t) ** 2, axis=0)     # (n_f, ny)
+    interpolation = float(getattr(fit, "interpolation_var", 0.0))
+    if interpolation > 0:
+        variance += interpolation * ops.white_table
+    std_table = np.sqrt(variance)
+    std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
+    return ArProducts(fit, weights, ops.g_now_future @ weights[:ops.n_lead],
+                      ops.g_now_future.sum(axis=1), std_table, fallback_fit=getattr(fit, "fallback", None))
 
 
 def build_operators(sim: Simulator, m_total: int, stride: int) -> PredictorOperators:
-    """Build the predictor's matrices for ``m_total`` steps from the confirmed state, points every ``stride``."""
-    ops: dict[str, Any] = {}
+    """
+    Build the predictor's matrices for ``m_total`` steps from the confirmed state, points every ``stride``.
+
+    A pure function of the simulator's system and excitation filter: it may run in any thread while
+    the simulator steps on (:meth:`.simulator.Simulator.prepared` gives one to build from).
+    """
+    ops: dict[str, Any] = {"m_total": int(m_total)}
     exc = sim.excitation
     n_lead, n_taps = exc.n_lead, exc.n_taps
+    ops["n_lead"] = n_lead
     sysd = sim.system
     nx = sysd.c.shape[1]
     # F[c] = last(n_taps) @ taps_rev, on the modes this heading excites only
@@ -238,6 +288,9 @@ def build_operators(sim: Simulator, m_total: int, stride: int) -> PredictorOpera
     ops["free_now_t"] = (sysd.c @ ops["phi_lead_t"].T).T.copy()      # (nx, ny)
     ops["g_now_known_t"] = g_now[:, :n_known].T.copy()              # (n_known, ny)
     ops["g_now_future"] = g_now[:, n_known:]
+    unit = np.zeros((1, m))
+    unit[0, 1] = 1.0
+    ops["white_table"] = np.cumsum((_error_responses(ops, unit)[0] @ ops["w_out_t"]) ** 2, axis=0)
     ops.setdefault("h_spec_lift", None)
     ops.setdefault("h_lift", None)
     ops.setdefault("free_lift_t", None)

@@ -10,6 +10,7 @@ outputs as :mod:`.model`; times in seconds.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -17,7 +18,7 @@ from .forecast import ArFit
 from .lift import LiftWindow
 from .motion_filter import MotionCorrection
 
-__all__ = ["Prediction", "ArProducts", "StatePoint", "PredictionInput"]
+__all__ = ["Prediction", "ArProducts", "StatePoint", "PredictionInput", "PreparedMatrices"]
 
 
 @dataclass(frozen=True)
@@ -93,3 +94,17 @@ class PredictionInput:
     def __reduce__(self):
         return PredictionInput, (self.count, self.xi, self.window, self.fit, self.refits, None, self.aux_window,
                                  self.motion)
+
+
+@dataclass(frozen=True)
+class PreparedMatrices:
+    """
+    A changed system's predictor matrices and the fit's products under them, made off the sample thread.
+
+    Made by :meth:`.predictor.Predictor.prepare`, taken by :meth:`.predictor.Predictor.rebuild`;
+    ``products`` are of ``fit`` (None: there was none to make them of).
+    """
+
+    ops: Any                     # .prediction_operators.PredictorOperators
+    fit: Any
+    products: ArProducts | None

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 
 import numpy as np
 import scipy.fft as sfft
@@ -30,8 +31,9 @@ from .errors import FloatingBodyError
 from .forecast import ArFit, ArForecaster, DirectForecaster, FitJob, same_fit
 from .lift import LiftThresholds, LiftWindow, lift_probability, lift_windows
 from .motion_filter import MotionCorrection, force_noise_table
-from .prediction_operators import LIFT_MAP_MIN_BATCH, apply_response, build_operators, lift_route_map
-from .prediction_state import ArProducts, Prediction, PredictionInput, StatePoint
+from .prediction_operators import (LIFT_MAP_MIN_BATCH, PredictorOperators, apply_response, ar_products,
+                                   build_operators, lift_route_map)
+from .prediction_state import ArProducts, Prediction, PredictionInput, PreparedMatrices, StatePoint
 from .sample_history import SampleHistory
 from .simulator import Simulator
 
@@ -98,8 +100,12 @@ class Predictor:
         self._start()
 
     # -- precomputation -------------------------------------------------------------------------
-    def _build(self) -> None:
-        """Matrices that depend on the discrete system and the excitation filter (not on the AR model)."""
+    def _build(self, ops: PredictorOperators | None = None) -> None:
+        """
+        Matrices that depend on the discrete system and the excitation filter (not on the AR model).
+
+        ``ops``: those already built for the simulator's system as it now is (:meth:`prepare`).
+        """
         exc = self.sim.excitation
         self.n_lead = exc.n_lead
         self.n_taps = exc.n_taps
@@ -109,11 +115,13 @@ class Predictor:
             # a new heading that needs the elevation further ahead: a forecaster that reaches there
             # (its fits start again from the history kept)
             self.forecaster = fc.reaching(self.m_total)
-        self.ops = build_operators(self.sim, self.m_total, self.stride)
+        if ops is not None and (ops.m_total, ops.n_lead) != (self.m_total, self.n_lead):
+            raise FloatingBodyError(f"prepared matrices of {ops.m_total} steps, {ops.n_lead} of lead, for a system "
+                                    f"of {self.m_total} and {self.n_lead}: prepare them for this simulator")
+        self.ops = build_operators(self.sim, self.m_total, self.stride) if ops is None else ops
         self._force_noise_table: np.ndarray | None = None             # _motion_variance's
         self._nowcast_columns: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}   # next_nowcast's, per outputs
         self._lift_map_cache = None
-        self._white: np.ndarray | None = None             # _white_table's
         self._products_kept: ArProducts | None = None     # standing_at: of the last fit taken elsewhere
 
     def _start(self) -> None:
@@ -245,18 +253,46 @@ class Predictor:
         holder.fit_result = fit
         return self._products(fit, holder)
 
-    def rebuild(self) -> None:
-        """Recompute after the simulator changed (damping, crane, heading); the history is kept."""
+    def prepare(self, sim: Simulator) -> PreparedMatrices:
+        """
+        Build the matrices of a changed simulator and the current fit's products under them, for :meth:`rebuild`.
+
+        ``sim``: the change, made on a copy (:meth:`.simulator.Simulator.prepared`).  This reads
+        the predictor but changes nothing, so it may run in a worker thread while the samples go
+        on; it takes a few hundred milliseconds.
+        """
+        m_total = sim.excitation.n_lead + self.horizon_steps + 1
+        ops = build_operators(sim, m_total, self.stride)
+        fc = self.forecaster
+        fit = fc.fit_result if fc.ready else None
+        products = None
+        if fit is not None and not (isinstance(fc, DirectForecaster) and fc.n_fine_max < m_total):
+            holder = fc.clone()
+            holder.fit_result = fit
+            products = ar_products(ops, fit, holder)
+        return PreparedMatrices(ops, fit, products)
+
+    def rebuild(self, prepared: PreparedMatrices | None = None) -> None:
+        """
+        Take the simulator's new system (damping, crane, heading); the history and the state are kept.
+
+        ``prepared``: its matrices from :meth:`prepare` (then this costs microseconds, unless a fit
+        was taken since: its products are made here); default: built here.  A fit still running is
+        given the new matrices: its products are remade after it, in its thread.
+        """
         point = self._point
-        if self._job is not None:
-            self._job.result()          # its products are of the old matrices: remade when taken
-            self._job.stale = True
         forecaster = self.forecaster
-        self._build()
+        self._build(None if prepared is None else prepared.ops)
         if self.forecaster is not forecaster:
             self._ar, self._job = None, None
+        elif self._job is not None:
+            self._job = self._job.remade(functools.partial(ar_products, self.ops))
         if self.forecaster.ready:
-            self._ar = self._products(self.forecaster.fit_result)
+            fit = self.forecaster.fit_result
+            if prepared is not None and prepared.products is not None and prepared.fit is fit:
+                self._ar = prepared.products
+            else:
+                self._ar = self._products(fit)
         self._point = StatePoint(point.count, point.xi, self._ar, point.refits)
 
     # -- AR model -------------------------------------------------------------------------------
@@ -275,8 +311,6 @@ class Predictor:
             self._job = None
             products, forecaster = job.result()
             if products is not None:
-                if job.stale:           # the matrices changed while it ran (rebuild)
-                    products = self._products(products.fit, forecaster)
                 self.forecaster = forecaster
                 self.refit_count += 1
                 self._ar = products
@@ -286,7 +320,8 @@ class Predictor:
             n = min(count, self.forecaster.n_history)
             aux = np.array([h.segment(count, n) for h in self._aux]) if self._aux else None
             self._job = FitJob(self.forecaster, self.history.segment(count, n), count,
-                               count + self.fit_delay_steps, aux, self._products, self.background_fits)
+                               count + self.fit_delay_steps, aux, functools.partial(ar_products, self.ops),
+                               self.background_fits)
 
     def _steps_to_fit_event(self, count: int) -> int:
         """
@@ -304,50 +339,8 @@ class Predictor:
         return self._job is not None and self.history.count + 1 >= self._job.take_at
 
     def _products(self, fit, forecaster=None) -> ArProducts:
-        """
-        Return the fit's forecast weights, nowcast terms and band table.
-
-        ``forecaster`` holds the fit (default this predictor's).
-        """
-        fc = self.forecaster if forecaster is None else forecaster
-        n_f = self.m_total
-        weights = fc.forecast_weights(n_f)                            # (n_f, p)
-        # the elevation errors e[s] at n + s (s >= 1) of independent unit innovations enter U[c + j]
-        # through taps[j - s]; the variance of an output is the sum of their responses' squares
-        patterns = fc.error_patterns(n_f - 1)                         # (n_f - 1, n_pat)
-        error = np.zeros((patterns.shape[1], n_f))
-        error[:, 1:] = patterns.T                                     # e[0] = 0: eta[n] is known
-        n1, n2 = self.ops.n_fft_u, self.ops.n_fft_e
-        # (scipy's transforms: they let the sample callbacks run while a background fit makes them)
-        du = sfft.irfft(sfft.rfft(error, n1, axis=1)[:, :, None] * self.ops.taps_spec[None], n1, axis=1)[:, :n_f]
-        dy = sfft.irfft(apply_response(self.ops.h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
-        variance = np.sum((dy @ self.ops.w_out_t) ** 2, axis=0)             # (n_f, ny)
-        interpolation = float(getattr(fit, "interpolation_var", 0.0))
-        if interpolation > 0:
-            # the fine samples' interpolation errors, independent, of that variance at every step ahead
-            variance += interpolation * self._white_table()
-        std_table = np.sqrt(variance)
-        std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
-        return ArProducts(fit, weights, self.ops.g_now_future @ weights[:self.n_lead],
-                          self.ops.g_now_future.sum(axis=1), std_table, fallback_fit=getattr(fit, "fallback", None))
-
-    def _white_table(self) -> np.ndarray:
-        """
-        Variance (n_f, ny) of each output m steps after the confirmed state from independent unit elevation errors.
-
-        The errors are at every step after now; the variance is the cumulative sum of the squared response
-        to one (their responses are shifted copies of it).  Made once per set of matrices.
-        """
-        table = self._white
-        if table is None:
-            n_f = self.m_total
-            unit = np.zeros((1, n_f))
-            unit[0, 1] = 1.0
-            n1, n2 = self.ops.n_fft_u, self.ops.n_fft_e
-            du = sfft.irfft(sfft.rfft(unit, n1, axis=1)[:, :, None] * self.ops.taps_spec[None], n1, axis=1)[:, :n_f]
-            dy = sfft.irfft(apply_response(self.ops.h_spec_err, sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
-            table = self._white = np.cumsum((dy[0] @ self.ops.w_out_t) ** 2, axis=0)
-        return table
+        """Return the fit's forecast weights, nowcast terms and band table; ``forecaster`` holds it (default ours)."""
+        return ar_products(self.ops, fit, self.forecaster if forecaster is None else forecaster)
 
     def _fallback(self, ar: ArProducts) -> ArProducts:
         """

@@ -18,6 +18,7 @@ Arrays are indexed (time, signal); times in seconds, the time step ``dt``.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 from dataclasses import dataclass
@@ -126,6 +127,12 @@ def _modal_scan(lam: np.ndarray, n_real: int, s0: np.ndarray, g: np.ndarray
     return out[:n_b], out[n_b]
 
 
+#: What :meth:`Simulator.prepared` makes anew and :meth:`Simulator.adopt` takes: the model, not the state.
+_MODEL_FIELDS = ("heading_deg", "sensor_xy_m", "extra_damping", "station_keeping", "roll_restoring_factor",
+                 "wave_load_factor", "crane", "_mass", "_stiffness", "model", "system", "_fused", "_nx",
+                 "excitation", "rebuild_time_s", "config_token")
+
+
 class Simulator:
     """
     The vessel in the time domain: model, discrete system, excitation filter, state.
@@ -178,6 +185,9 @@ class Simulator:
         self.excitation: ExcitationFilter = self._excitation_filter(self.heading_deg)
         self.xi = np.zeros(self.model.n_states)
         self._pending_g2: np.ndarray | None = None
+        #: replaced at every change of the model: a change prepared on another one is refused (:meth:`adopt`)
+        self.config_token = object()
+        self._base_token = None
 
     # -- construction ---------------------------------------------------------------------------
     def _build(self) -> None:
@@ -195,12 +205,80 @@ class Simulator:
         self._nx = self.model.n_states
         self.rebuild_time_s = time.perf_counter() - t0
 
-    def _rebuild_keeping_state(self) -> None:
+    # -- changes of the model: prepared on a copy (any thread), adopted at a step --------------------
+    def prepared(self, *, crane: Crane | None = None, extra_damping=None, station_keeping=None,
+                 heading_deg: float | None = None, corrections: tuple[float, float] | None = None,
+                 sensor_xy_m: tuple[float, float] | None = None) -> "Simulator":
+        """
+        Return a copy of this simulator's model with the changes given (None: as it is), built anew.
+
+        The copy has the new system and excitation filter; this simulator is not touched, so the
+        copy may be made in a worker thread (0.1-0.5 s) while this one steps on, and taken at a
+        step by :meth:`adopt`.  ``corrections``: (roll restoring factor, wave load factor), as
+        :meth:`set_corrections`.
+        """
+        new = self.snapshot()
+        new._base_token, new.config_token = new.config_token, object()
+        rebuild = False
+        if crane is not None:
+            new._mass, new._stiffness = crane_matrices(self.db, crane)
+            new.crane = crane
+            rebuild = True
+        if extra_damping is not None:
+            new.extra_damping = extra_damping_vector(self.db, extra_damping)
+            rebuild = True
+        if station_keeping is not None:
+            new.station_keeping = station_keeping_vector(self.db, station_keeping)
+            rebuild = True
+        refilter = heading_deg is not None or sensor_xy_m is not None
+        if heading_deg is not None:
+            new.heading_deg = float(heading_deg)
+        if sensor_xy_m is not None:
+            new.sensor_xy_m = (float(sensor_xy_m[0]), float(sensor_xy_m[1]))
+        if corrections is not None:
+            for name, value in zip(("roll_restoring_factor", "wave_load_factor"), corrections):
+                if not (np.isfinite(value) and value > 0):
+                    raise FloatingBodyError(f"{name} must be a positive number, found {value}")
+            restoring, loads = float(corrections[0]), float(corrections[1])
+            rebuild |= restoring != self.roll_restoring_factor
+            refilter |= loads != self.wave_load_factor
+            new.roll_restoring_factor, new.wave_load_factor = restoring, loads
+        if rebuild:
+            new._build()
+        if refilter:
+            new.excitation = new._excitation_filter(new.heading_deg)
+        return new
+
+    def snapshot(self) -> "Simulator":
+        """
+        Return a shallow copy of this simulator as it is: one consistent model to prepare changes on in another thread.
+
+        The copy is taken at once (its fields are replaced, never changed in place, by :meth:`adopt`);
+        a copy taken while :meth:`adopt` ran carries the old token and is refused later.
+        """
+        return copy.copy(self)
+
+    def adopt(self, prepared: "Simulator") -> None:
+        """
+        Run from now on with a model made by :meth:`prepared`; the motion state is kept.
+
+        The physical state is continuous across the change (the discrete state is carried into the
+        new system at the next step: :meth:`align`).  Raises :class:`.errors.FloatingBodyError` if
+        the model changed since the copy was made (prepare it again from this one).
+        """
+        if prepared._base_token is not self.config_token:
+            raise FloatingBodyError("this change was prepared on a model that has changed since: prepare it again")
         old_g2 = self.system.g2
-        self._build()
-        # xi = x - g2 u: the physical state x is continuous across the change; the
-        # correction needs the next force, so it is applied at the next step.
-        self._pending_g2 = old_g2 if self._pending_g2 is None else self._pending_g2
+        for name in _MODEL_FIELDS:
+            setattr(self, name, getattr(prepared, name))
+        if self.system.g2 is not old_g2:
+            # xi = x - g2 u: the physical state x is continuous across the change; the
+            # correction needs the next force, so it is applied at the next step.
+            self._pending_g2 = old_g2 if self._pending_g2 is None else self._pending_g2
+
+    def is_current(self, prepared: "Simulator") -> bool:
+        """Whether a model made by :meth:`prepared` can still be adopted (this one has not changed since)."""
+        return prepared._base_token is self.config_token
 
     @property
     def change_pending(self) -> bool:
@@ -209,19 +287,15 @@ class Simulator:
 
     def set_extra_damping(self, extra_damping) -> None:
         """Set a new per-mode linear damping; the motion state is kept."""
-        self.extra_damping = extra_damping_vector(self.db, extra_damping)
-        self._rebuild_keeping_state()
+        self.adopt(self.prepared(extra_damping=extra_damping))
 
     def set_station_keeping(self, station_keeping) -> None:
         """Set a new per-mode station-keeping stiffness [N/m, N m/rad]; the motion state is kept."""
-        self.station_keeping = station_keeping_vector(self.db, station_keeping)
-        self._rebuild_keeping_state()
+        self.adopt(self.prepared(station_keeping=station_keeping))
 
     def set_crane(self, crane: Crane) -> None:
         """Set a new payload mass, wire length or crane tip (hoisting, lift-off); the motion state is kept."""
-        self._mass, self._stiffness = crane_matrices(self.db, crane)
-        self.crane = crane
-        self._rebuild_keeping_state()
+        self.adopt(self.prepared(crane=crane))
 
     def _excitation_filter(self, heading_deg: float) -> ExcitationFilter:
         sec = self.sections
@@ -242,27 +316,15 @@ class Simulator:
         The roll restoring ``C[roll, roll]`` (``rho g V GM``) is taken times ``roll_restoring_factor``
         and every wave load times ``wave_load_factor`` (1, 1: the database's).
         """
-        for name, value in (("roll_restoring_factor", roll_restoring_factor), ("wave_load_factor", wave_load_factor)):
-            if not (np.isfinite(value) and value > 0):
-                raise FloatingBodyError(f"{name} must be a positive number, found {value}")
-        restoring = float(roll_restoring_factor) != self.roll_restoring_factor
-        loads = float(wave_load_factor) != self.wave_load_factor
-        self.roll_restoring_factor = float(roll_restoring_factor)
-        self.wave_load_factor = float(wave_load_factor)
-        if restoring:
-            self._rebuild_keeping_state()
-        if loads:
-            self.excitation = self._excitation_filter(self.heading_deg)
+        self.adopt(self.prepared(corrections=(roll_restoring_factor, wave_load_factor)))
 
     def set_sensor_position(self, x_m: float, y_m: float) -> None:
         """Take the elevation as measured at ``(x_m, y_m)`` from now on: a new excitation filter (state untouched)."""
-        self.sensor_xy_m = (float(x_m), float(y_m))
-        self.excitation = self._excitation_filter(self.heading_deg)
+        self.adopt(self.prepared(sensor_xy_m=(x_m, y_m)))
 
     def set_heading(self, heading_deg: float) -> None:
         """Set a new wave heading: a new excitation filter (the motion state is untouched)."""
-        self.excitation = self._excitation_filter(heading_deg)
-        self.heading_deg = float(heading_deg)
+        self.adopt(self.prepared(heading_deg=heading_deg))
 
     # -- state ----------------------------------------------------------------------------------
     @property

@@ -7,14 +7,16 @@ crane payload, the per-mode vectors (``extra_damping``,
 streams they make, and how long a restart from rest stays a transient.
 
 A run-time change is checked whole first (:func:`check_changes`, as ros2's
-on-set callback validates) and then applied (:func:`apply_change` to the model,
-its predictor and its motion filter; the rest by
-:meth:`.pipeline.VesselPipeline.set_parameters`, the post-set step): a change
-refused leaves everything as it was.
+on-set callback validates), its matrices made (:func:`prepare_change`, in a
+worker thread in the live node) and then taken at a sample (:func:`adopt_change`
+to the model, its predictor and its motion filter; the rest by
+:meth:`.pipeline.VesselPipeline.adopt_change`): a change refused leaves
+everything as it was.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -25,13 +27,14 @@ from ..core.elevation_stream import ElevationStream
 from ..core.errors import FloatingBodyError
 from ..core.model import Crane, crane_matrices, crane_of
 from ..core.lift import LiftThresholds
+from ..core.prediction_state import PreparedMatrices
 from ..core.predictor import Predictor
 from ..core.simulator import Simulator
 from .motion_inputs import MotionInputs
 from .parameters import SPEC_BY_NAME, ParameterError, check_value
 
-__all__ = ["ParameterChange", "apply_change", "check_changes", "crane_from", "lift_thresholds", "new_predictor",
-           "per_mode", "sensor_stream", "settling_time"]
+__all__ = ["ParameterChange", "PreparedChange", "adopt_change", "prepare_change", "check_changes",
+           "crane_from", "lift_thresholds", "new_predictor", "per_mode", "sensor_stream", "settling_time"]
 
 #: The parameters of the crane payload.
 CRANE_KEYS = frozenset({"payload_mass", "wire_length", "crane_tip"})
@@ -161,32 +164,76 @@ def check_changes(db: HydroDatabase, dof_names: Sequence[str], params: dict[str,
     return ParameterChange(new, checked, crane, extra, keeping)
 
 
-def apply_change(change: ParameterChange, db: HydroDatabase, sim: Simulator, predictor: Predictor,
-                 motions: MotionInputs) -> None:
+@dataclass(frozen=True)
+class PreparedChange:
     """
-    Apply a checked change to the model (``sim``), its predictor and the motion inputs (their filter, estimates).
+    A checked change with the matrices it needs made: what :func:`adopt_change` takes at a sample.
 
-    A new damping drops an estimate the model ran with (its roll damping was relative to the damping
-    given); a new model (crane, damping, station keeping, heading) starts the estimates anew.
+    ``sim`` the model with the change (None: the model stays), ``matrices`` the predictor's of it
+    (None: they stay), ``filter`` the motion filter's for it and the new parameters;
+    ``base_token`` the model it was made on (:attr:`..core.simulator.Simulator.config_token`),
+    ``model`` the model after it (a change made after this one is made on it); ``prepare_s`` the
+    time it took to make [s].
+    """
+
+    change: ParameterChange
+    base_token: object
+    sim: Simulator | None
+    matrices: PreparedMatrices | None
+    filter: dict[str, Any]
+    model: Simulator
+    prepare_s: float
+
+
+def prepare_change(change: ParameterChange, base: Simulator, predictor: Predictor,
+                   motions: MotionInputs) -> PreparedChange:
+    """
+    Make the matrices of a checked change on the model ``base`` (the live simulator or a copy of it).
+
+    Changes nothing: it may run in a worker thread while the samples go on (0.3-0.6 s for a new
+    heading, crane, damping or station keeping; about 10 ms for the rest, the motion filter's
+    matrices).  A new damping drops an estimate the model runs with (its roll damping was relative
+    to the damping given), so the corrections go back to the database's.
     """
     checked, new = change.checked, change.params
-    crane, extra, keeping = change.crane, change.extra_damping, change.station_keeping
-    if crane is not None:
-        sim.set_crane(crane)
-    if extra is not None:
-        sim.set_extra_damping(extra)
-    if keeping is not None:
-        sim.set_station_keeping(keeping)
-    if extra is not None and motions.applied is not None:
-        # the estimate's roll damping was relative to the damping given: the model is the database's again
-        sim.set_corrections(1.0, 1.0)
-        motions.applied = None
-        motions.model_version += 1
+    changes: dict[str, Any] = {}
+    if change.crane is not None:
+        changes["crane"] = change.crane
+    if change.extra_damping is not None:
+        changes["extra_damping"] = change.extra_damping
+        changes["corrections"] = (1.0, 1.0)
+    if change.station_keeping is not None:
+        changes["station_keeping"] = change.station_keeping
     if "heading_deg" in checked:
-        sim.set_heading(new["heading_deg"])
-    if change.remodels or "heading_deg" in checked:
-        predictor.rebuild()
-    motions.configure(new)             # the filter takes the new system there too
+        changes["heading_deg"] = new["heading_deg"]
+    t0 = time.perf_counter()
+    snap = base.snapshot()              # one consistent model, whatever the sample thread does meanwhile
+    sim = snap.prepared(**changes) if changes else None
+    matrices = predictor.prepare(sim) if sim is not None else None
+    model = snap if sim is None else sim
+    return PreparedChange(change, snap.config_token, sim, matrices, motions.prepare(model, new), model,
+                          time.perf_counter() - t0)
+
+
+def adopt_change(prepared: PreparedChange, db: HydroDatabase, sim: Simulator, predictor: Predictor,
+                 motions: MotionInputs) -> None:
+    """
+    Run the model (``sim``), its predictor and the motion inputs with a prepared change: microseconds.
+
+    A change made on a model that has changed since (an estimate taken meanwhile) is made again
+    here first.  A new model (crane, damping, station keeping, heading) starts the estimates anew.
+    """
+    if prepared.base_token is not sim.config_token:
+        prepared = prepare_change(prepared.change, sim, predictor, motions)
+    change = prepared.change
+    checked, new = change.checked, change.params
+    if prepared.sim is not None:
+        sim.adopt(prepared.sim)
+    if change.extra_damping is not None and motions.applied is not None:
+        motions.run_with(None)          # the model is the database's again
+    if prepared.matrices is not None:
+        predictor.rebuild(prepared.matrices)
+    motions.configure(new, prepared.filter)            # the filter takes the new system there too
     if change.remodels or "heading_deg" in checked:
         motions.renew_identification(new)
     if LIFT_KEYS & checked.keys():

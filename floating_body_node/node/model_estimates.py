@@ -12,8 +12,9 @@ steps say when, not the clock: the node (the fit in a thread) and the replay
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Callable, Sequence
 
+from ..core.background import Background
 from ..core.model_identification import VesselEstimate
 from .motion_inputs import MotionInputs
 
@@ -34,12 +35,22 @@ class EstimateSchedule:
         renewed when the model given changes: a fit of the one before is then dropped).
     time_step
         The simulator's time step [s].
+    prepare
+        ``prepare(estimate, base)`` makes the matrices of the model with an estimate on ``base`` (a
+        snapshot of the model when the fit started): run after a fit in the background, in a thread,
+        so that taking the estimate costs the sample callback microseconds.
+    snapshot
+        Returns that snapshot (called when the fit starts).
 
     """
 
-    def __init__(self, motions: MotionInputs, time_step: float) -> None:
+    def __init__(self, motions: MotionInputs, time_step: float,
+                 prepare: Callable[[VesselEstimate, Any], Any] | None = None,
+                 snapshot: Callable[[], Any] | None = None) -> None:
         self._motions = motions
-        self._job = None        # a fit of the model running: (job, the step it is taken after, its owner)
+        self._prepare = prepare
+        self._snapshot = snapshot
+        self._job = None    # a fit running: (its job, the step it is taken after, its owner, the model's matrices)
         self.take_steps = max(1, int(round(ESTIMATE_TAKE_S / time_step)))
 
     def start(self, count: int | None, background: bool) -> None:
@@ -55,7 +66,18 @@ class EstimateSchedule:
         if not motions.estimating or self._job is not None or count is None:
             return
         if ident.due(count):
-            self._job = (ident.start_fit(count, background), count + self.take_steps, ident)
+            fit = ident.start_fit(count, background)
+            matrices = None
+            if self._prepare is not None and background:
+                # (at once, the taker makes them: where it does, within the block route's one-thread section)
+                base, prepare = self._snapshot(), self._prepare
+
+                def after_fit():
+                    estimate, _ = fit.result()
+                    return None if estimate is None else prepare(estimate, base)
+
+                matrices = Background(after_fit, True, "model-estimate-matrices")
+            self._job = (fit, count + self.take_steps, ident, matrices)
 
     def change_step(self) -> int | None:
         """Return the step after which the model may next change (an estimate taken), None if none is coming."""
@@ -71,23 +93,29 @@ class EstimateSchedule:
             for i, z in enumerate(etas):
                 add(count0 + 1 + i, z)
 
-    def take(self, count: int) -> VesselEstimate | None:
+    def take(self, count: int) -> tuple[VesselEstimate, Any] | None:
         """
-        Take the fit if it is due after the step ``count``: its estimate if worth applying, else None.
+        Take the fit if it is due after the step ``count``: (its estimate, the matrices made or None).
 
-        A fit of an identification renewed meanwhile (a new heading, damping, crane) is dropped.
+        None if it is not due or not worth applying; a fit of an identification renewed meanwhile (a
+        new heading, damping, crane) is dropped.  Matrices whose making failed are None (made again
+        by the taker).
         """
         job = self._job
         if job is None or count < job[1]:
             return None
         self._job = None
-        fit_job, _, ident = job
+        fit_job, _, ident, matrices = job
         if ident is not self._motions.identification:
             return None                          # started anew meanwhile (a new heading, damping, crane)
         estimate = ident.take(fit_job)
         if estimate is None or not self._motions.worth_applying(estimate):
             return None
-        return estimate
+        try:
+            prepared = None if matrices is None else matrices.result()
+        except Exception:  # noqa: BLE001 - made again, where a failure says why, by the taker
+            prepared = None
+        return estimate, prepared
 
     def clear(self) -> None:
         """Drop the fit running, if any (the vessel restarted from rest)."""

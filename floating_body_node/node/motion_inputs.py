@@ -123,11 +123,22 @@ class MotionInputs:
                                    sim.output_names, window_s=params["model_estimate_window"],
                                    refit_s=params["model_estimate_interval"])
 
-    def configure(self, params: dict[str, Any]) -> None:
-        """Apply changed noise levels, innovation limit, timeout and stamp rules; the estimate is kept."""
-        self.filter.channels = {c.name: c for c in channels_of(self._sim, self._case, params)}
+    def prepare(self, sim: Simulator, params: dict[str, Any]) -> dict[str, Any]:
+        """
+        Return the filter's matrices for a model (``sim``, maybe a changed copy) and parameters, for :meth:`configure`.
+
+        Reads nothing that changes: it may run in a worker thread.
+        """
+        return self.filter.prepare(sim, {c.name: c for c in channels_of(sim, self._case, params)})
+
+    def configure(self, params: dict[str, Any], prepared: dict[str, Any] | None = None) -> None:
+        """
+        Apply changed noise levels, innovation limit, timeout and stamp rules; the estimate is kept.
+
+        ``prepared``: the filter's matrices from :meth:`prepare` for the model as it now is (default: made here).
+        """
         self.filter.innovation_limit = float(params["motion_innovation_limit"])
-        self.filter.rebuild()
+        self.filter.rebuild(self.prepare(self._sim, params) if prepared is None else prepared)
         self.timeout_s = float(params["motion_sensor_timeout"])
         self.estimating = bool(params["model_estimate"])
         for rules in self.rules.values():
@@ -138,9 +149,18 @@ class MotionInputs:
         """Start the estimates anew on the model as it now is (a new heading, crane, damping, station keeping)."""
         self.identification = self._identification(params)
 
-    def rebuild(self) -> None:
-        """Follow the simulator's new system (damping, crane, heading)."""
-        self.filter.rebuild()
+    def run_with(self, estimate: VesselEstimate | None, version: int | None = None) -> None:
+        """
+        Say that the model now runs with ``estimate`` (None: the database's again): a new model version.
+
+        ``version``: the version the model has elsewhere (a prediction request's), default the next.
+        """
+        self.applied = estimate
+        self.model_version = self.model_version + 1 if version is None else int(version)
+
+    def rebuild(self, prepared: dict[str, Any] | None = None) -> None:
+        """Follow the simulator's new system (an estimate taken); ``prepared``: as :meth:`configure`."""
+        self.filter.rebuild(prepared)
 
     def reset(self) -> None:
         """Start the correction again at the next measurement (the vessel restarted from rest)."""

@@ -51,8 +51,8 @@ from ..core.wave_sensors import SensorPosition, WaveSensorSet
 from ..resources import resolve_database
 from . import conversions as cv
 from .block_plan import Between, BlockPlan, Measured, Planned
-from .configuration import (apply_change, check_changes, crane_from, lift_thresholds, new_predictor, per_mode,
-                            sensor_stream, settling_time)
+from .configuration import (ParameterChange, PreparedChange, adopt_change, check_changes, crane_from,
+                            lift_thresholds, new_predictor, per_mode, prepare_change, sensor_stream, settling_time)
 from .model_estimates import ESTIMATE_TAKE_S, EstimateSchedule
 from .motion_correction import MotionCorrector
 from .motion_inputs import MotionInputs
@@ -120,7 +120,8 @@ class VesselPipeline:
         self.forecasts = ForecastInput(self.params)
         self.predictor = new_predictor(self.sim, self.params, lift_thresholds(self.db, self.params))
         self.motions = MotionInputs(self.sim, self.case, self.params)
-        self.estimates = EstimateSchedule(self.motions, params["time_step"])
+        self.estimates = EstimateSchedule(self.motions, params["time_step"], prepare=self._prepare_estimate,
+                                          snapshot=self.sim.snapshot)
         self.correction = MotionCorrector(self.motions, self.estimates)
         self.names = self.sim.output_names
         self.section_names = () if self.sections is None else self.sections.names
@@ -135,7 +136,8 @@ class VesselPipeline:
         self.step_timing = Timing.new("step")
         self.sample_timing = Timing.new("sample")
         self.prediction_timing = Timing.new("prediction")
-        self.rebuild_timing = Timing.new("rebuild", 100)
+        self.rebuild_timing = Timing.new("rebuild", 100)      # a change's matrices made
+        self.adopt_timing = Timing.new("adopt", 100)          # ... and taken at a sample
         self._last_now: tuple[int, np.ndarray] | None = None    # the latest step's nowcast (time [ns], outputs)
         self.reinitialisations = 0
         self.settling_time_s = settling_time(self.sim)
@@ -166,15 +168,49 @@ class VesselPipeline:
 
     # -- configuration ---------------------------------------------------------------------------
     def set_parameters(self, changes: dict[str, Any]) -> None:
-        """Apply run-time changes, all or none; raises :class:`ParameterError` saying why one is refused."""
-        change = check_changes(self.db, self.dof_names, self.params, changes)      # raises if refused
-        if change is None:
-            return
+        """
+        Apply run-time changes now, all or none; raises :class:`ParameterError` saying why one is refused.
+
+        :meth:`check_parameters`, :meth:`prepare_parameters` and :meth:`adopt_parameters` in one (the
+        replay, the prediction process); the live node prepares in a worker thread and adopts at a sample.
+        """
+        change = self.check_parameters(changes)
+        if change is not None:
+            self.adopt_parameters(self.prepare_parameters(change))
+
+    def check_parameters(self, changes: dict[str, Any], after: ParameterChange | None = None
+                         ) -> ParameterChange | None:
+        """
+        Check run-time changes, all or none: the change to prepare, None if nothing changes.
+
+        ``after``: a change accepted but not yet adopted, which this one follows.  Raises
+        :class:`ParameterError` saying why one is refused; nothing is changed.
+        """
+        params = self.params if after is None else after.params
+        return check_changes(self.db, self.dof_names, params, changes)
+
+    def prepare_parameters(self, change: ParameterChange, after: PreparedChange | None = None) -> PreparedChange:
+        """
+        Make the matrices of a checked change (:func:`.configuration.prepare_change`): changes nothing.
+
+        The live node calls this in a worker thread (a new heading or crane takes 0.3-0.6 s) while
+        the samples go on; ``after``: the prepared change this one follows, not yet adopted.
+        """
+        return prepare_change(change, self.sim if after is None else after.model, self.predictor, self.motions)
+
+    def adopt_parameters(self, prepared: PreparedChange) -> None:
+        """
+        Run with a prepared change from the next sample on; the motions are continuous across it.
+
+        Microseconds when the model has not changed since the change was prepared; else it is made
+        again here (:func:`.configuration.adopt_change`).  Between samples, on the samples' thread.
+        """
+        change = prepared.change
         new = change.params
         t0 = time.perf_counter()
         self.params = new
         self.ahead.clear()
-        apply_change(change, self.db, self.sim, self.predictor, self.motions)
+        adopt_change(prepared, self.db, self.sim, self.predictor, self.motions)
         rules = dict(gap_bridge_s=new["input_gap_bridge"], stamp_tolerance_s=new["stamp_tolerance"],
                      reacquire_samples=new["reacquire_samples"])
         for stream in [self.stream] + [aux.stream for aux in self.sensors.aux.values()]:
@@ -182,7 +218,8 @@ class VesselPipeline:
         self.forecast_rules.configure(**rules)
         if change.remodels:
             self.settling_time_s = settling_time(self.sim)
-        self.rebuild_timing.add(time.perf_counter() - t0)
+        self.rebuild_timing.add(prepared.prepare_s)
+        self.adopt_timing.add(time.perf_counter() - t0)
         self.last_event = f"parameters set: {', '.join(sorted(change.checked))}"
 
     # -- input -----------------------------------------------------------------------------------
@@ -466,25 +503,42 @@ class VesselPipeline:
         to ``n``) is taken after step ``n + ESTIMATE_TAKE_S / dt`` and changes the model from the next on,
         the same in both routes whatever the thread's speed.
         """
-        estimate = self.estimates.take(self.predictor.history.count)
-        if estimate is None:
+        taken = self.estimates.take(self.predictor.history.count)
+        if taken is None:
             return
-        self._apply_estimate(estimate, self.motions.model_version + 1)
+        estimate, prepared = taken
+        self._apply_estimate(estimate, self.motions.model_version + 1, prepared)
         self.last_event = (f"model estimated from the measured motions: roll damping "
                            f"x{estimate.roll_damping_factor:.3g}, roll restoring "
                            f"x{estimate.roll_restoring_factor:.3g}, wave loads x{estimate.wave_load_factor:.3g}")
         self.log("info", self.last_event)
 
-    def _apply_estimate(self, estimate, version: int) -> None:
-        """Run the model with an estimate (:meth:`..core.simulator.Simulator.set_corrections`); the state is kept."""
+    def _prepare_estimate(self, estimate, base: Simulator) -> tuple:
+        """
+        Make the matrices of the model ``base`` with an estimate: (the model, the predictor's, the filter's).
+
+        Changes nothing: run after the fit in its thread (:class:`.model_estimates.EstimateSchedule`).
+        """
         extra = per_mode(self.dof_names, self.params, "extra_damping").copy()
         extra[self.db.index("roll")] = estimate.extra_roll_damping
-        self.sim.set_extra_damping(extra)
-        self.sim.set_corrections(estimate.roll_restoring_factor, estimate.wave_load_factor)
-        self.predictor.rebuild()
-        self.motions.applied = estimate
-        self.motions.model_version = version
-        self.motions.rebuild()
+        sim = base.prepared(extra_damping=extra,
+                            corrections=(estimate.roll_restoring_factor, estimate.wave_load_factor))
+        return sim, self.predictor.prepare(sim), self.motions.filter.prepare(sim)
+
+    def _apply_estimate(self, estimate, version: int, prepared: tuple | None = None) -> None:
+        """
+        Run the model with an estimate (its roll damping, roll restoring and wave loads); the state is kept.
+
+        ``prepared``: its matrices from :meth:`_prepare_estimate`, made again here if missing or made
+        on a model that has changed since.
+        """
+        if prepared is None or not self.sim.is_current(prepared[0]):
+            prepared = self._prepare_estimate(estimate, self.sim.snapshot())
+        sim, matrices, filter_matrices = prepared
+        self.sim.adopt(sim)
+        self.predictor.rebuild(matrices)
+        self.motions.run_with(estimate, version)
+        self.motions.rebuild(filter_matrices)
         self.motions.filter.reset()           # its correction was of the previous model's open loop
         self.ahead.clear()
         self.settling_time_s = settling_time(self.sim)
@@ -755,7 +809,7 @@ class VesselPipeline:
     def _simulator_status(self, timings: bool, point=None) -> tuple[str, int, str, dict]:
         """Return the simulator's status; ``point``: as it stood at that :class:`..core.predictor.StatePoint`."""
         timed = ((self.sample_timing, 1e6, "us"), (self.step_timing, 1e6, "us"),
-                 (self.prediction_timing, 1e3, "ms"), (self.rebuild_timing, 1e3, "ms"))
+                 (self.prediction_timing, 1e3, "ms"), (self.rebuild_timing, 1e3, "ms"), (self.adopt_timing, 1e6, "us"))
         return simulator_status(self.sim, self.predictor, self.predictor.point if point is None else point,
                                 params=self.params, dof_names=self.dof_names, sections=self.sections,
                                 sensor_slots=self.routing.slots, reinitialisations=self.reinitialisations,

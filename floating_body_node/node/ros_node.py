@@ -36,6 +36,7 @@ from rclpy.serialization import deserialize_message
 from ..core.errors import FloatingBodyError
 from . import conversions as cv
 from .motion_inputs import MOTION_TOPICS
+from .parameter_changes import PendingChanges
 from .parameters import NODE_NAME, SPECS, ParameterSpec, check_value
 from .pipeline import VesselPipeline
 from .pipeline_status import Timing
@@ -88,6 +89,7 @@ class FloatingBodyNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         values = self._declare_parameters()
         self.pipeline = VesselPipeline(values, log=self._log)
+        self._changes = PendingChanges(self.pipeline, log=self._log)     # run-time parameter changes
         output_topics = self.pipeline.output_topics
         self._output_publishers = {topic: self.create_publisher(_message_class(type_name), topic, OUTPUT_QOS)
                                    for topic, type_name in output_topics.items()}
@@ -156,21 +158,28 @@ class FloatingBodyNode(Node):
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         changes = {p.name: p.value for p in parameters if p.name != "use_sim_time"}
         try:
-            self.pipeline.set_parameters(changes)
+            accepted = self._changes.accept(changes)        # checked now; made in a worker thread
         except FloatingBodyError as exc:
             self.get_logger().warning(f"parameter change refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
-        if changes:
+        if accepted:
+            self.get_logger().info(f"parameter change accepted: {', '.join(sorted(changes))} (taken between two "
+                                   "samples once its matrices are made)")
+        return SetParametersResult(successful=True)
+
+    def _take_changes(self, now_ns: int) -> None:
+        """Take the parameter changes made ready by the worker (between samples), and pass them on."""
+        for changes in self._changes.adopt_ready():
             self.get_logger().info(self.pipeline.last_event)
             if self.predictions is not None:
                 # after the requests of the samples before it, on the same thread
                 self._prediction_worker.submit(self.predictions.set_parameters, changes)
             if self.recorder is not None:
-                # in the bag where it happened among the samples, so that a replay applies it there
-                now = self._now_ns()
+                # in the bag where it was taken among the samples (before the sample of ``now_ns``), so
+                # that a replay takes it there
+                stamp = now_ns - 1
                 self.recorder.write(PARAMETER_EVENTS_TOPIC,
-                                    parameter_event(changes, now, self.get_fully_qualified_name()), now)
-        return SetParametersResult(successful=True)
+                                    parameter_event(changes, stamp, self.get_fully_qualified_name()), stamp)
 
     # -- callbacks -------------------------------------------------------------------------------
     def _log(self, level: str, message: str) -> None:
@@ -198,6 +207,8 @@ class FloatingBodyNode(Node):
                 self.recorder.write_raw(self._resolved["wave_elevation"], data, now)
 
     def _process_elevation(self, data: bytes, now: int) -> None:
+        if self._changes.pending:
+            self._take_changes(now)
         rejected = self.pipeline.stream.stats.rejected
         before = rejected.total()
         sample = self.pipeline.decode_elevation(data, now)        # the replay decodes with the same code
@@ -336,10 +347,13 @@ class FloatingBodyNode(Node):
 
     def _publish_diagnostics(self) -> None:
         now = self._now_ns()
+        if self._changes.pending:
+            self._take_changes(now)                    # (when no samples come)
         if isinstance(self.recorder, RecorderProcess):
             self.recorder.flush_pending()
         statuses = self.pipeline.statuses(now)
-        extra = {"predictions_skipped": self.predictions_skipped, **self.callback_timing.summary(1e6, "us")}
+        extra = {"predictions_skipped": self.predictions_skipped, "parameter_changes_pending": self._changes.pending,
+                 **self.callback_timing.summary(1e6, "us")}
         if self.predictions is not None:
             extra.update(self.predictions.values())
             extra.update(self.publish_timing.summary(1e3, "ms"))
@@ -353,6 +367,7 @@ class FloatingBodyNode(Node):
 
     def close(self) -> None:
         """Finish the running prediction, then finalize the recording."""
+        self._changes.close()
         self._prediction_worker.shutdown(wait=True)
         if self.predictions is not None:
             self.predictions.close()
