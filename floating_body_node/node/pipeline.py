@@ -168,43 +168,23 @@ class VesselPipeline:
 
     # -- configuration ---------------------------------------------------------------------------
     def set_parameters(self, changes: dict[str, Any]) -> None:
-        """
-        Apply run-time changes now, all or none; raises :class:`ParameterError` saying why one is refused.
-
-        :meth:`check_parameters`, :meth:`prepare_parameters` and :meth:`adopt_parameters` in one (the
-        replay, the prediction process); the live node prepares in a worker thread and adopts at a sample.
-        """
+        """Apply run-time changes now, all or none (check, prepare, adopt); raises :class:`ParameterError`."""
         change = self.check_parameters(changes)
         if change is not None:
             self.adopt_parameters(self.prepare_parameters(change))
 
     def check_parameters(self, changes: dict[str, Any], after: ParameterChange | None = None
                          ) -> ParameterChange | None:
-        """
-        Check run-time changes, all or none: the change to prepare, None if nothing changes.
-
-        ``after``: a change accepted but not yet adopted, which this one follows.  Raises
-        :class:`ParameterError` saying why one is refused; nothing is changed.
-        """
+        """Check changes, all or none, after ``after`` (accepted, not adopted): the change, None if none; raises."""
         params = self.params if after is None else after.params
         return check_changes(self.db, self.dof_names, params, changes)
 
     def prepare_parameters(self, change: ParameterChange, after: PreparedChange | None = None) -> PreparedChange:
-        """
-        Make the matrices of a checked change (:func:`.configuration.prepare_change`): changes nothing.
-
-        The live node calls this in a worker thread (a new heading or crane takes 0.3-0.6 s) while
-        the samples go on; ``after``: the prepared change this one follows, not yet adopted.
-        """
+        """Make a checked change's matrices after ``after`` (:func:`.configuration.prepare_change`; any thread)."""
         return prepare_change(change, self.sim if after is None else after.model, self.predictor, self.motions)
 
     def adopt_parameters(self, prepared: PreparedChange) -> None:
-        """
-        Run with a prepared change from the next sample on; the motions are continuous across it.
-
-        Microseconds when the model has not changed since the change was prepared; else it is made
-        again here (:func:`.configuration.adopt_change`).  Between samples, on the samples' thread.
-        """
+        """Run with a prepared change from the next sample on, continuously (:func:`.configuration.adopt_change`)."""
         change = prepared.change
         new = change.params
         t0 = time.perf_counter()
@@ -514,11 +494,7 @@ class VesselPipeline:
         self.log("info", self.last_event)
 
     def _prepare_estimate(self, estimate, base: Simulator) -> tuple:
-        """
-        Make the matrices of the model ``base`` with an estimate: (the model, the predictor's, the filter's).
-
-        Changes nothing: run after the fit in its thread (:class:`.model_estimates.EstimateSchedule`).
-        """
+        """Make the model ``base`` with an estimate, and its predictor's and filter's matrices (any thread)."""
         extra = per_mode(self.dof_names, self.params, "extra_damping").copy()
         extra[self.db.index("roll")] = estimate.extra_roll_damping
         sim = base.prepared(extra_damping=extra,
@@ -526,12 +502,7 @@ class VesselPipeline:
         return sim, self.predictor.prepare(sim), self.motions.filter.prepare(sim)
 
     def _apply_estimate(self, estimate, version: int, prepared: tuple | None = None) -> None:
-        """
-        Run the model with an estimate (its roll damping, roll restoring and wave loads); the state is kept.
-
-        ``prepared``: its matrices from :meth:`_prepare_estimate`, made again here if missing or made
-        on a model that has changed since.
-        """
+        """Run the model with an estimate, its matrices ``prepared`` (made here if None or stale); the state is kept."""
         if prepared is None or not self.sim.is_current(prepared[0]):
             prepared = self._prepare_estimate(estimate, self.sim.snapshot())
         sim, matrices, filter_matrices = prepared
@@ -612,6 +583,13 @@ class VesselPipeline:
         if request.model is not None and request.model[0] != self.motions.model_version:
             self._apply_estimate(request.model[1], request.model[0])    # the model the request was made on
         return self._predict(self.predictor.standing_at(request.state), request.t_ns, request.forecast)
+
+    def answer_request(self, request: PredictionRequest) -> tuple[list[Outgoing], Any, PayloadPath | None]:
+        """Make a request's prediction for the node that sent it: (messages, lift window, payload path)."""
+        self.last_lift_window = None
+        self.last_payload_path = None
+        messages = self.predict_request(request)
+        return messages, self.last_lift_window, self.last_payload_path
 
     def take_prediction(self) -> list[Outgoing]:
         """

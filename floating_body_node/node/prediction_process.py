@@ -262,15 +262,13 @@ def _child() -> int:
 
 def _predict(pipeline, request, now_ns: int) -> tuple:
     """Make a ``result`` frame: one request's messages (CDR bytes), time, lift window or error, payload path."""
-    pipeline.last_lift_window = None
-    pipeline.last_payload_path = None
     t1 = time.perf_counter()
     try:
-        messages = [(topic, bytes(msg)) for topic, msg in pipeline.predict_request(request)]
+        messages, lift_window, payload_path = pipeline.answer_request(request)
+        messages = [(topic, bytes(msg)) for topic, msg in messages]
     except Exception as exc:  # noqa: BLE001 - one failed prediction is reported; the next may go
         return ("result", now_ns, [], time.perf_counter() - t1, None, f"{type(exc).__name__}: {exc}", None)
-    return ("result", now_ns, messages, time.perf_counter() - t1, pipeline.last_lift_window, None,
-            pipeline.last_payload_path)
+    return ("result", now_ns, messages, time.perf_counter() - t1, lift_window, None, payload_path)
 
 
 if __name__ == "__main__":
