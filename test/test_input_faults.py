@@ -21,6 +21,7 @@ from floating_body_node.core.simulator import Simulator
 from floating_body_node.node import conversions as cv
 from floating_body_node.node.parameters import load_parameter_file
 from floating_body_node.node.pipeline import VesselPipeline
+from pipeline_feed import feed as feed_message
 
 from conftest import ROOT
 
@@ -253,11 +254,11 @@ def test_malformed_messages_are_refused_by_reason_and_leave_the_state_untouched(
     accepted_garbage = 0
     for i, (ti, zi) in enumerate(zip(t, z)):
         data = serialize(cv.elevation_message(int(ti), float(zi), "world"))
-        out_dirty.append(dirty.on_elevation(data, int(ti) + 1000))
-        out_clean.append(clean.on_elevation(data, int(ti) + 1000))
+        out_dirty.append(feed_message(dirty, data, int(ti) + 1000, predictions=False))
+        out_clean.append(feed_message(clean, data, int(ti) + 1000, predictions=False))
         if 100 <= i < 100 + len(garbage):
             before = dirty.stream.stats.accepted
-            dirty.on_elevation(garbage[i - 100], int(ti) + 2000)
+            feed_message(dirty, garbage[i - 100], int(ti) + 2000, predictions=False)
             accepted_garbage += dirty.stream.stats.accepted - before
     st = dirty.stream.stats
     # the template is stamped at the first sample: a flip that leaves it decodable is still refused (its

@@ -12,6 +12,7 @@ from floating_body_node.node import conversions as cv
 from floating_body_node.node.parameters import (ParameterError, check_value, defaults,
                                                 load_parameter_file)
 from floating_body_node.node.pipeline import OUTPUT_TOPICS, VesselPipeline
+from pipeline_feed import feed
 
 NS = 1_000_000_000
 ROOT_PARAMS = "config/params.yaml"
@@ -50,7 +51,7 @@ def as_message(topic, msg):
 def run(pipe, t, z, frames=None):
     by_topic: dict[str, list] = {}
     for i, (ti, zi) in enumerate(zip(t, z)):
-        for topic, msg in pipe.process(cv.elevation_message(int(ti), float(zi), "" if frames is None else frames[i])):
+        for topic, msg in feed(pipe, cv.elevation_message(int(ti), float(zi), "" if frames is None else frames[i])):
             by_topic.setdefault(topic, []).append(as_message(topic, msg))
     return by_topic
 
@@ -95,7 +96,7 @@ def test_perfect_forecast_makes_the_motions_now_exact(params, bundled_db, radiat
         # the forecast at each sample: the true elevation over the next 40 s
         pipe.on_forecast(cv.forecast_message(int(t_full[i]), (t_full[i + 1:i + 1 + ahead] - t_full[i]).tolist(),
                                              z_full[i + 1:i + 1 + ahead]))
-        out = pipe.process(cv.elevation_message(int(t[i]), float(z[i])))
+        out = feed(pipe, cv.elevation_message(int(t[i]), float(z[i])))
         motions.extend(as_message(topic, m) for topic, m in out if topic == "motions")
     grid = np.arange(2 * len(t) + 2 * ahead - 1) * (NS // 20)
     eta = np.interp(grid, t_full, z_full)
@@ -117,8 +118,8 @@ def test_bad_samples_change_nothing(params, bundled_db, radiation):
     for i, (ti, zi) in enumerate(zip(t, z)):
         if i % 37 == 5:
             value, shift = bad[(i // 37) % len(bad)]
-            assert pipe.process(cv.elevation_message(int(ti) + shift - (NS // 10 if shift == 0 else 0), value)) == []
-        for topic, msg in pipe.process(cv.elevation_message(int(ti), float(zi))):
+            assert feed(pipe, cv.elevation_message(int(ti) + shift - (NS // 10 if shift == 0 else 0), value)) == []
+        for topic, msg in feed(pipe, cv.elevation_message(int(ti), float(zi))):
             out.setdefault(topic, []).append(as_message(topic, msg))
     assert pipe.stream.stats.rejected.total() >= 10
     assert np.array_equal(positions(clean["motions"]), positions(out["motions"]))
@@ -126,8 +127,8 @@ def test_bad_samples_change_nothing(params, bundled_db, radiation):
 
 def test_wrong_frame_is_refused_when_a_frame_is_set(params, bundled_db, radiation):
     pipe = make(params, bundled_db, radiation, elevation_frame="world")
-    assert pipe.process(cv.elevation_message(0, 0.1, "world"))
-    assert pipe.process(cv.elevation_message(NS // 10, 0.1, "base_link")) == []
+    assert feed(pipe, cv.elevation_message(0, 0.1, "world"))
+    assert feed(pipe, cv.elevation_message(NS // 10, 0.1, "base_link")) == []
     assert pipe.stream.stats.rejected["wrong_frame"] == 1
 
 
@@ -272,14 +273,14 @@ def test_vessel_pose_moves_the_body_origin_about_g():
 def test_raw_samples_decode_as_the_messages_and_garbage_is_refused(params, bundled_db, radiation):
     from floating_body_node.bag.cdr import serialize
     t, z = wave(50)
-    a = make(params, bundled_db, radiation)
     b = make(params, bundled_db, radiation)
     for ti, zi in zip(t, z):
         msg = cv.elevation_message(int(ti), float(zi), "world")
-        assert a.process(msg) == b.process(serialize(msg))
+        msg.point.x, msg.point.y = 0.5, -2.0
+        assert b.decode_elevation(serialize(msg)) == (int(ti), float(zi), "world", 0.5, -2.0)
     # bytes that are not a PointStamped are refused and counted, the state untouched
     before = b.stream.stats.accepted
-    assert b.on_elevation(b"\x00\x01\x00\x00\x07") == []
+    assert feed(b, b"\x00\x01\x00\x00\x07", predictions=False) == []
     assert b.stream.stats.rejected["undecodable"] == 1 and b.stream.stats.accepted == before
     assert "PointStamped" in b.stream.stats.last_detail
     # the decode reads rclpy's bytes for every frame_id length (the point's alignment after it), and

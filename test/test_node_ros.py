@@ -21,6 +21,7 @@ import pytest
 import yaml
 
 from ros_processes import NS, PARAMS, ROOT, NodeProcess, new_domain_id, publish_record, ros_env
+from pipeline_feed import feed
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -201,7 +202,7 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     for i, (t, z) in enumerate(zip(t_in, z_in)):
         if i == n_phase1:
             pipe.set_parameters({"wire_length": 30.0})
-        for topic, m in pipe.process(cv.elevation_message(int(t), float(z), "world")):
+        for topic, m in feed(pipe, cv.elevation_message(int(t), float(z), "world")):
             if topic == "motions":
                 offline.append(deserialize_message(m, JointState))
             elif topic == "prediction":
@@ -254,7 +255,7 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     # and the change mattered: the pendulum after it differs from a run without it
     pipe_same = VesselPipeline(dict(params, ar_window=120.0), database=bundled_db, radiation=radiation)
     same = [deserialize_message(m, JointState) for t, z in zip(t_in, z_in)
-            for topic, m in pipe_same.process(cv.elevation_message(int(t), float(z), "world")) if topic == "motions"]
+            for topic, m in feed(pipe_same, cv.elevation_message(int(t), float(z), "world")) if topic == "motions"]
     c = np.array([list(m.position) for m in same])
     assert np.max(np.abs(a[n_phase1 + 50:, 6:] - c[n_phase1 + 50:, 6:])) > 1e-3 * np.max(np.abs(c[:, 6:]))
 
@@ -396,8 +397,8 @@ def test_the_elastic_barge_runs_from_its_database_and_publishes_sectional_loads(
     params = dict(load_parameter_file(params_file), sections=[0.0])
     pipe = VesselPipeline(params, database=elastic_db, radiation=elastic_radiation)
     offline = [deserialize_message(m, JointState) for msg in received
-               for topic, m in pipe.process(cv.elevation_message(int(cv.from_time(msg.header.stamp)),
-                                                                 float(msg.point.z), "world"))
+               for topic, m in feed(pipe, cv.elevation_message(int(cv.from_time(msg.header.stamp)),
+                                                               float(msg.point.z), "world"))
                if topic == "sectional_loads"]
     live = listener.messages["sectional_loads"]
     assert len(live) == len(offline) and list(live[0].name) == list(offline[0].name)

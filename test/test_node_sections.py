@@ -15,6 +15,7 @@ from floating_body_node.core.simulator import Simulator
 from floating_body_node.node import conversions as cv
 from floating_body_node.node.parameters import ParameterError, defaults
 from floating_body_node.node.pipeline import OUTPUT_TOPICS, SECTIONAL_TOPICS, VesselPipeline
+from pipeline_feed import feed
 
 from conftest import ELASTIC_DB
 
@@ -49,7 +50,7 @@ def pipe_and_output(elastic_db, elastic_radiation, midship_sections):
     t, z = oblique_sea(1800)                                            # 3 min at 10 Hz
     out: dict[str, list] = {}
     for ti, zi in zip(t, z):
-        for topic, msg in pipe.process(cv.elevation_message(int(ti), float(zi))):
+        for topic, msg in feed(pipe, cv.elevation_message(int(ti), float(zi))):
             out.setdefault(topic, []).append(as_message(topic, msg))
     return pipe, t, z, out
 

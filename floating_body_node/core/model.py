@@ -206,7 +206,8 @@ class ContinuousModel:
 def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarray,
                            mass: np.ndarray | None = None, stiffness: np.ndarray | None = None,
                            crane: Crane | None = None, sections=None,
-                           station_keeping: np.ndarray | None = None) -> ContinuousModel:
+                           station_keeping: np.ndarray | None = None,
+                           payload: PayloadMaps | None = None) -> ContinuousModel:
     """
     Assemble the continuous model from the database, the radiation fit and the tuning.
 
@@ -232,6 +233,8 @@ def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarr
         diagonal of ``C`` (None: none).  The sectional loads leave its forces out
         (where the lines or thrusters act is not modelled); they enter only
         through the motions.
+    payload
+        The crane's payload maps, already made (:class:`.vessel.Vessel`; default: made here).
 
     """
     n = db.n_dof
@@ -272,7 +275,7 @@ def build_continuous_model(db: HydroDatabase, radiation, extra_damping: np.ndarr
     y0 = [np.zeros(3 * n)]
     crane = crane_of(db) if crane is None else crane
     if crane is not None:
-        maps = payload_maps(db, crane)
+        maps = payload_maps(db, crane) if payload is None else payload
         # each payload output is on_q q + on_acc q'' + static, and q'' = a[n:2n] x + inv u
         on_state = np.zeros((len(maps.names), nx))
         on_state[:, :n] = maps.on_q

@@ -111,6 +111,8 @@ class ModelIdentification:
                  segment_s: float = 512.0, block_s: float = 0.5, refit_s: float = 300.0) -> None:
         self.db = db
         self.crane = crane
+        # M and C with that payload, once (every evaluation of the model during a fit uses them)
+        self._mass, self._stiffness = (db.mass, db.stiffness) if crane is None else crane_matrices(db, crane)
         self.heading_deg = float(heading_deg)
         self.extra = extra_damping_vector(db, extra_damping)
         self.station_keeping = station_keeping
@@ -273,8 +275,7 @@ class ModelIdentification:
         """Return the model's transfer (n_channels, n_omega) of each channel with the factors (k_B, k_C, k_F)."""
         k_b, k_c, k_f = factors
         db = self.db
-        mass, stiffness = (db.mass, db.stiffness) if self.crane is None else crane_matrices(db, self.crane)
-        stiffness = stiffness.copy()
+        mass, stiffness = self._mass, self._stiffness.copy()
         stiffness[self._roll, self._roll] *= k_c
         vessel = dataclasses.replace(db, mass=mass, stiffness=stiffness)
         extra = self.extra.copy()

@@ -19,7 +19,6 @@ import scipy.fft as sfft
 from scipy.fft import next_fast_len
 
 from .lift import lift_rows
-from .model import payload_maps
 from .prediction_state import ArProducts
 from .simulator import Simulator
 
@@ -36,7 +35,8 @@ def output_basis(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
     """
     Rows ``base`` of the outputs and ``w`` (n_outputs, n_base) with ``[c d] = w [c d][base]``.
 
-    The payload outputs are ``on_q q + on_acc q''`` (:func:`.model.payload_maps`): combinations of
+    The payload outputs are ``on_q q + on_acc q''`` (:func:`.model.payload_maps`, made once per
+    payload: :attr:`.simulator.Simulator.vessel`): combinations of
     the modes' positions and accelerations, taken with those exact coefficients (a least-squares
     fit of them loses digits to the near-dependence of the mode rows).  Without a crane, or if the
     relation does not hold, every output is its own base row.
@@ -46,9 +46,9 @@ def output_basis(sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
     n = sim.db.n_dof
     names = sim.output_names
     identity = (np.arange(ny), np.eye(ny))
-    if sim.crane is None or ny <= 3 * n:
+    maps = sim.vessel.payload
+    if maps is None or ny <= 3 * n:
         return identity
-    maps = payload_maps(sim.db, sim.crane)
     if tuple(names[3 * n:]) != tuple(maps.names):
         return identity
     w = np.zeros((ny, 3 * n))

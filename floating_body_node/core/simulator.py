@@ -30,7 +30,8 @@ from .database import HydroDatabase
 from .errors import FloatingBodyError
 from .excitation import ExcitationFilter, excitation_filter
 from .frequency_domain import extra_damping_vector, station_keeping_vector
-from .model import ContinuousModel, Crane, build_continuous_model, crane_matrices, crane_of
+from .model import ContinuousModel, Crane, build_continuous_model
+from .vessel import Vessel
 
 __all__ = ["DiscreteSystem", "discretize", "Simulator", "steady_sea_run"]
 
@@ -129,7 +130,7 @@ def _modal_scan(lam: np.ndarray, n_real: int, s0: np.ndarray, g: np.ndarray
 
 #: What :meth:`Simulator.prepared` makes anew and :meth:`Simulator.adopt` takes: the model, not the state.
 _MODEL_FIELDS = ("heading_deg", "sensor_xy_m", "extra_damping", "station_keeping", "roll_restoring_factor",
-                 "wave_load_factor", "crane", "_mass", "_stiffness", "model", "system", "_fused", "_nx",
+                 "wave_load_factor", "vessel", "model", "system", "_fused", "_nx",
                  "excitation", "rebuild_time_s", "config_token")
 
 
@@ -156,6 +157,8 @@ class Simulator:
         restoring; None or zero: the mode is free (:attr:`station_keeping`).
     crane
         Payload mass, wire length and crane tip (default: the database's).
+    vessel
+        The vessel with its crane already derived (:class:`.vessel.Vessel`; instead of ``crane``).
     sections
         Sectional loads to output (:func:`.sectional_model.sectional_outputs`), or None.
     sensor_xy_m
@@ -166,7 +169,8 @@ class Simulator:
 
     def __init__(self, db: HydroDatabase, radiation, *, dt: float = 0.05, heading_deg: float = 90.0,
                  extra_damping=None, crane: Crane | None = None, sections=None,
-                 sensor_xy_m: tuple[float, float] = (0.0, 0.0), station_keeping=None) -> None:
+                 sensor_xy_m: tuple[float, float] = (0.0, 0.0), station_keeping=None,
+                 vessel: Vessel | None = None) -> None:
         self.db = db
         self.radiation = radiation
         self.dt = float(dt)
@@ -177,8 +181,8 @@ class Simulator:
         self.station_keeping = station_keeping_vector(db, station_keeping)
         self.roll_restoring_factor = 1.0       # estimated corrections of the model (:meth:`set_corrections`)
         self.wave_load_factor = 1.0
-        self.crane = crane_of(db) if crane is None else crane
-        self._mass, self._stiffness = (db.mass, db.stiffness) if crane is None else crane_matrices(db, crane)
+        #: the vessel with its crane payload as set (:mod:`.vessel`)
+        self.vessel = Vessel.of(db, crane) if vessel is None else vessel
         self.sections = sections
         self.rebuild_time_s = 0.0
         self._build()
@@ -192,22 +196,29 @@ class Simulator:
     # -- construction ---------------------------------------------------------------------------
     def _build(self) -> None:
         t0 = time.perf_counter()
-        stiffness = self._stiffness
+        vessel = self.vessel
+        stiffness = vessel.stiffness
         if self.roll_restoring_factor != 1.0 and "roll" in self.db.dof_names:
             stiffness = stiffness.copy()
             roll = self.db.index("roll")
             stiffness[roll, roll] *= self.roll_restoring_factor
-        self.model = build_continuous_model(self.db, self.radiation, self.extra_damping, self._mass,
-                                            stiffness, self.crane, self.sections,
-                                            station_keeping=self.station_keeping)
+        self.model = build_continuous_model(self.db, self.radiation, self.extra_damping, vessel.mass,
+                                            stiffness, vessel.crane, self.sections,
+                                            station_keeping=self.station_keeping, payload=vessel.payload)
         self.system = discretize(self.model, self.dt)
         self._fused = self.system.fused
         self._nx = self.model.n_states
         self.rebuild_time_s = time.perf_counter() - t0
 
     # -- changes of the model: prepared on a copy (any thread), adopted at a step --------------------
-    def prepared(self, *, crane: Crane | None = None, extra_damping=None, station_keeping=None,
-                 heading_deg: float | None = None, corrections: tuple[float, float] | None = None,
+    @property
+    def crane(self) -> Crane | None:
+        """The crane payload as set (None: the vessel has none)."""
+        return self.vessel.crane
+
+    def prepared(self, *, crane: Crane | None = None, vessel: Vessel | None = None, extra_damping=None,
+                 station_keeping=None, heading_deg: float | None = None,
+                 corrections: tuple[float, float] | None = None,
                  sensor_xy_m: tuple[float, float] | None = None) -> "Simulator":
         """
         Return a copy of this simulator's model with the changes given (None: as it is), built anew.
@@ -215,14 +226,13 @@ class Simulator:
         The copy has the new system and excitation filter; this simulator is not touched, so the
         copy may be made in a worker thread (0.1-0.5 s) while this one steps on, and taken at a
         step by :meth:`adopt`.  ``corrections``: (roll restoring factor, wave load factor), as
-        :meth:`set_corrections`.
+        :meth:`set_corrections`; ``vessel``: a new crane already derived (instead of ``crane``).
         """
         new = self.snapshot()
         new._base_token, new.config_token = new.config_token, object()
         rebuild = False
-        if crane is not None:
-            new._mass, new._stiffness = crane_matrices(self.db, crane)
-            new.crane = crane
+        if crane is not None or vessel is not None:
+            new.vessel = self.vessel.with_crane(crane) if vessel is None else vessel
             rebuild = True
         if extra_damping is not None:
             new.extra_damping = extra_damping_vector(self.db, extra_damping)

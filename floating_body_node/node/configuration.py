@@ -25,16 +25,17 @@ import numpy as np
 from ..core.database import HydroDatabase
 from ..core.elevation_stream import ElevationStream
 from ..core.errors import FloatingBodyError
-from ..core.model import Crane, crane_matrices, crane_of
+from ..core.model import Crane, crane_of
 from ..core.lift import LiftThresholds
 from ..core.prediction_state import PreparedMatrices
 from ..core.predictor import Predictor
 from ..core.simulator import Simulator
+from ..core.vessel import Vessel
 from .motion_inputs import MotionInputs
 from .parameters import SPEC_BY_NAME, ParameterError, check_value
 
 __all__ = ["ParameterChange", "PreparedChange", "adopt_change", "prepare_change", "check_changes",
-           "crane_from", "lift_thresholds", "new_predictor", "per_mode", "sensor_stream", "settling_time"]
+           "vessel_from", "lift_thresholds", "new_predictor", "per_mode", "sensor_stream", "settling_time"]
 
 #: The parameters of the crane payload.
 CRANE_KEYS = frozenset({"payload_mass", "wire_length", "crane_tip"})
@@ -50,20 +51,21 @@ def sensor_stream(params: dict[str, Any], expected_frame: str) -> ElevationStrea
                            reacquire_samples=p["reacquire_samples"])
 
 
-def crane_from(db: HydroDatabase, params: dict[str, Any]) -> Crane | None:
+def vessel_from(db: HydroDatabase, params: dict[str, Any]) -> Vessel:
     """
-    Return the crane payload of the database with the parameters' values where they are set (None: no crane).
+    Return the database's vessel with the crane payload of the parameters where they are set.
 
-    Raises :class:`..core.errors.FloatingBodyError` with the reason if this crane cannot be.
+    Built once (its case, M and C with that payload, the payload maps: :class:`..core.vessel.Vessel`)
+    and handed down to the simulator.  Raises :class:`..core.errors.FloatingBodyError` with the
+    reason if this crane cannot be.
     """
     base = crane_of(db)
     if base is None:
-        return None
+        return Vessel.of(db)
     crane = Crane(base.payload_mass if params["payload_mass"] is None else params["payload_mass"],
                   base.wire_length if params["wire_length"] is None else params["wire_length"],
                   tuple(base.crane_tip if params["crane_tip"] is None else params["crane_tip"]))
-    crane_matrices(db, crane)           # raises with the reason if this crane cannot be
-    return crane
+    return Vessel.of(db, crane)         # raises with the reason if this crane cannot be
 
 
 def per_mode(dof_names: Sequence[str], params: dict[str, Any], name: str) -> np.ndarray:
@@ -77,10 +79,10 @@ def per_mode(dof_names: Sequence[str], params: dict[str, Any], name: str) -> np.
     return np.asarray(values, dtype=float)
 
 
-def lift_thresholds(db: HydroDatabase, params: dict[str, Any]) -> LiftThresholds | None:
+def lift_thresholds(vessel: Vessel, params: dict[str, Any]) -> LiftThresholds | None:
     """Return the lift limits of the parameters (None: the vessel has no crane payload)."""
     p = params
-    if crane_of(db) is None:
+    if vessel.crane is None:
         return None
     return LiftThresholds(np.radians(p["lift_max_wire_angle_deg"]), p["lift_max_dynamic_tension"],
                           p["lift_min_duration"], p["lift_confidence"])
@@ -116,19 +118,20 @@ class ParameterChange:
     """
     A run-time change, checked: the parameters after it, the values changed, what the simulator takes anew.
 
-    ``crane``, ``extra_damping``, ``station_keeping``: None where the change leaves them as they are.
+    ``vessel`` (a new crane payload), ``extra_damping``, ``station_keeping``: None where the change
+    leaves them as they are.
     """
 
     params: dict[str, Any]
     checked: dict[str, Any]
-    crane: Crane | None
+    vessel: Vessel | None
     extra_damping: np.ndarray | None
     station_keeping: np.ndarray | None
 
     @property
     def remodels(self) -> bool:
         """Whether the simulator's system changes (a crane, damping or station keeping)."""
-        return self.crane is not None or self.extra_damping is not None or self.station_keeping is not None
+        return self.vessel is not None or self.extra_damping is not None or self.station_keeping is not None
 
 
 def check_changes(db: HydroDatabase, dof_names: Sequence[str], params: dict[str, Any],
@@ -156,12 +159,12 @@ def check_changes(db: HydroDatabase, dof_names: Sequence[str], params: dict[str,
         raise ParameterError(f"this vessel ({db.source}) has no crane payload: "
                              f"{', '.join(sorted(crane_keys))} cannot be set")
     try:
-        crane = crane_from(db, new) if crane_keys else None
+        vessel = vessel_from(db, new) if crane_keys else None
     except FloatingBodyError as exc:
         raise ParameterError(str(exc)) from None
     extra = per_mode(dof_names, new, "extra_damping") if "extra_damping" in checked else None
     keeping = per_mode(dof_names, new, "station_keeping_stiffness") if "station_keeping_stiffness" in checked else None
-    return ParameterChange(new, checked, crane, extra, keeping)
+    return ParameterChange(new, checked, vessel, extra, keeping)
 
 
 @dataclass(frozen=True)
@@ -197,8 +200,8 @@ def prepare_change(change: ParameterChange, base: Simulator, predictor: Predicto
     """
     checked, new = change.checked, change.params
     changes: dict[str, Any] = {}
-    if change.crane is not None:
-        changes["crane"] = change.crane
+    if change.vessel is not None:
+        changes["vessel"] = change.vessel
     if change.extra_damping is not None:
         changes["extra_damping"] = change.extra_damping
         changes["corrections"] = (1.0, 1.0)
@@ -237,4 +240,4 @@ def adopt_change(prepared: PreparedChange, db: HydroDatabase, sim: Simulator, pr
     if change.remodels or "heading_deg" in checked:
         motions.renew_identification(new)
     if LIFT_KEYS & checked.keys():
-        predictor.lift = lift_thresholds(db, new)
+        predictor.lift = lift_thresholds(sim.vessel, new)

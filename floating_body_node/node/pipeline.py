@@ -9,7 +9,10 @@ input (not the wall clock): the same input gives the same output.
 :class:`VesselPipeline` steps the simulator and the predictor on the reference
 sensor's samples, one at a time (:meth:`VesselPipeline.on_sample`, the node) or
 a block at once (:meth:`VesselPipeline.on_samples`, the replay: the same
-messages to round-off), and says when a prediction or a scene is due.  What
+messages to round-off), and says when a prediction or a scene is due; those
+are the two ways samples come in (the node decodes its bytes with
+:meth:`VesselPipeline.decode_elevation` first), and
+:meth:`VesselPipeline.hindcast_sample` the replay's ``--hindcast``.  What
 each topic carries, and when, is in :mod:`.topics`; the topics a vessel has
 are :attr:`VesselPipeline.output_topics`.  The pipeline owns and calls:
 
@@ -40,7 +43,6 @@ import numpy as np
 from ..core.database import HydroDatabase, load_database
 from ..core.elevation_stream import StreamUpdate
 from ..core.errors import FloatingBodyError
-from ..core.model import case_from_database
 from ..core.motion_filter import MotionMeasurement
 from ..core.predictor import Predictor
 from ..core.radiation.cache import fitted_radiation
@@ -51,7 +53,7 @@ from ..core.wave_sensors import SensorPosition, WaveSensorSet
 from ..resources import resolve_database
 from . import conversions as cv
 from .block_plan import Between, BlockPlan, Measured, Planned
-from .configuration import (ParameterChange, PreparedChange, adopt_change, check_changes, crane_from,
+from .configuration import (ParameterChange, PreparedChange, adopt_change, check_changes, vessel_from,
                             lift_thresholds, new_predictor, per_mode, prepare_change, sensor_stream, settling_time)
 from .model_estimates import ESTIMATE_TAKE_S, EstimateSchedule
 from .motion_correction import MotionCorrector
@@ -64,7 +66,7 @@ from .sensor_routing import SensorRouting
 from .topics import (DIAGNOSTICS_TOPIC, INPUT_TOPICS, OUTPUT_TOPICS, PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_TOPIC,
                      PREDICTION_TOPICS, SECTIONAL_TOPICS, Cadence, Outgoing, PredictionRequest, SampleOutput,
                      parameter_changes, parameter_event)
-from .wave_inputs import ForecastInput, decode_elevation, elevation_sample, restart_cause, restarts
+from .wave_inputs import ForecastInput, decode_elevation, restart_cause, restarts
 
 __all__ = ["VesselPipeline",
            # re-exported from where they are made, for the node, the replay, the tools and the tests
@@ -98,8 +100,9 @@ class VesselPipeline:
         self.db = database if database is not None else load_database(resolve_database(params["database"]))
         self.radiation = radiation if radiation is not None else fitted_radiation(self.db)
         self.dof_names = tuple(self.db.dof_names)
-        self.case = case_from_database(self.db)
-        crane = crane_from(self.db, self.params)
+        # the vessel with the crane payload of the parameters, derived once and handed down
+        vessel = vessel_from(self.db, self.params)       # raises with the reason if this crane cannot be
+        self.case = vessel.case
         extra = per_mode(self.dof_names, self.params, "extra_damping")
         keeping = per_mode(self.dof_names, self.params, "station_keeping_stiffness")
         try:
@@ -107,7 +110,7 @@ class VesselPipeline:
         except FloatingBodyError as exc:
             raise ParameterError(f"parameter 'sections': {exc}") from None
         self.sim = Simulator(self.db, self.radiation, dt=params["time_step"], heading_deg=params["heading_deg"],
-                             extra_damping=extra, crane=crane, sections=self.sections, station_keeping=keeping)
+                             extra_damping=extra, vessel=vessel, sections=self.sections, station_keeping=keeping)
         self.stream = sensor_stream(self.params, params["elevation_frame"])
         # the wave sensors: the reference drives the vessel (self.stream checks its samples), the others'
         # pasts feed the forecast
@@ -118,7 +121,7 @@ class VesselPipeline:
                                      confirm=params["reacquire_samples"], gap_bridge_s=params["input_gap_bridge"])
         self.routing = SensorRouting(self.sensors, self.params)     # its slots: the predictor's sensor slots
         self.forecasts = ForecastInput(self.params)
-        self.predictor = new_predictor(self.sim, self.params, lift_thresholds(self.db, self.params))
+        self.predictor = new_predictor(self.sim, self.params, lift_thresholds(vessel, self.params))
         self.motions = MotionInputs(self.sim, self.case, self.params)
         self.estimates = EstimateSchedule(self.motions, params["time_step"], prepare=self._prepare_estimate,
                                           snapshot=self.sim.snapshot)
@@ -241,17 +244,6 @@ class VesselPipeline:
         with this, so both count alike.
         """
         return decode_elevation(data, self.stream, arrival_ns)
-
-    def on_elevation(self, msg, arrival_ns: int | None = None) -> list[Outgoing]:
-        """One ``wave_elevation`` sample (a message, or its CDR bytes): the messages to publish (none if refused)."""
-        if isinstance(msg, (bytes, bytearray, memoryview)):
-            sample = self.decode_elevation(bytes(msg), arrival_ns)
-        else:
-            sample = elevation_sample(msg, self.stream, arrival_ns)
-        if sample is None:
-            return []
-        t_ns, z, frame, x, y = sample
-        return self.on_sample(t_ns, z, frame, arrival_ns, position=(x, y))
 
     def on_sample(self, t_ns: int, z: float, frame: str = "", arrival_ns: int | None = None,
                   early: Callable[[str, Any], None] | None = None,
@@ -595,15 +587,11 @@ class VesselPipeline:
         """
         Return the prediction messages due after the last sample (none if none is due), computed now.
 
-        Kept apart from :meth:`on_elevation` so that the node publishes the
+        Kept apart from :meth:`on_sample` so that the node publishes the
         motions of a sample before it spends milliseconds on the horizon.
         """
         job = self.prediction_job()
         return [] if job is None else job()
-
-    def process(self, msg, arrival_ns: int | None = None) -> list[Outgoing]:
-        """:meth:`on_elevation` then :meth:`take_prediction`: every message one sample gives, in order."""
-        return self.on_elevation(msg, arrival_ns) + self.take_prediction()
 
     def _predict(self, predictor: Predictor, t_ns: int, forecast: np.ndarray | None) -> list[Outgoing]:
         t0 = time.perf_counter()

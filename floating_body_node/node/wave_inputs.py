@@ -30,7 +30,7 @@ from ..core.elevation_stream import ElevationStream, StreamUpdate
 from ..core.input_checks import Rejection, StampRules, valid_stamp
 from . import conversions as cv
 
-__all__ = ["ForecastInput", "decode_elevation", "elevation_sample", "restart_cause", "restarts"]
+__all__ = ["ForecastInput", "decode_elevation", "restart_cause", "restarts"]
 
 #: A decoded sample: (stamp [ns], elevation [m], frame id, x [m], y [m]).
 Sample = tuple[int, float, str, float, float]
@@ -54,21 +54,6 @@ def decode_elevation(data: bytes, stream: ElevationStream, arrival_ns: int | Non
     if not (math.isfinite(x) and math.isfinite(y)):
         stream.refuse(Rejection.NOT_FINITE, f"wave_elevation point x = {x}, y = {y}", arrival_ns)
         return None
-    return t_ns, z, frame, x, y
-
-
-def elevation_sample(msg, stream: ElevationStream, arrival_ns: int | None = None) -> Sample | None:
-    """Return the sample of a ``wave_elevation`` message object, as :func:`decode_elevation` (None: refused)."""
-    stamp = msg.header.stamp
-    if not valid_stamp(stamp.sec, stamp.nanosec):
-        stream.refuse(Rejection.INVALID_STAMP, f"wave_elevation header.stamp sec = {stamp.sec}, "
-                      f"nanosec = {stamp.nanosec}", arrival_ns)
-        return None
-    x, y = float(msg.point.x), float(msg.point.y)
-    if not (math.isfinite(x) and math.isfinite(y)):
-        stream.refuse(Rejection.NOT_FINITE, f"wave_elevation point x = {x}, y = {y}", arrival_ns)
-        return None
-    t_ns, z, frame = cv.elevation_of(msg)
     return t_ns, z, frame, x, y
 
 
