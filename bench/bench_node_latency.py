@@ -5,6 +5,7 @@ Latency of the floating_body node over real DDS, beside a trivial echo node meas
                                                  [--dropouts 1,5,60 [--after 5] [--before 5]]
                                                  [--jitter 0.2 [--seed 0]]
                                                  [--set executor:=single_threaded] [--no-scene]
+                                                 [--heading-changes 6]
 
 For each input rate, the echo node (subscribes to ``wave_elevation`` with
 the node's QoS, publishes each sample as a JointState: the floor that rclpy
@@ -35,6 +36,12 @@ behind the wall clock by the time spent on the other target (printed: the
 largest lag), up to the whole run; the node is started with a
 ``stamp_tolerance`` above the run's length so that it refuses none of them for
 that (``--set stamp_tolerance:=...`` to choose another).
+
+``--heading-changes 6``: during the node's input, the bench asks the node for
+that many new wave headings (60 and 90 deg in turn, evenly spread; each a new
+excitation filter and predictor, 0.3-0.6 s of work that the node makes off
+its sample callback); printed: the changes accepted, and the figures as above
+with them in the run.
 
 ``--dropouts 1,5,60``: the input pauses for each of these durations [s] in
 turn, at evenly spaced moments of each target's input, the same for the echo
@@ -243,6 +250,7 @@ class _Target:
         self.predictions: list[float] = []
         self.scenes: list[float] = []
         self.diagnostics: list = []
+        self.heading_futures: list = []            # --heading-changes: the answers of the node
         self.active_s = 0.0
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.node.create_subscription(JointState, "motions", self._on_motions, reliable)
@@ -264,6 +272,18 @@ class _Target:
 
     def matched(self) -> bool:
         return self.pub.get_subscription_count() > 0 and self.node.count_publishers("motions") > 0
+
+    def set_heading(self, heading_deg: float) -> None:
+        """Ask the node for a new wave heading (its set_parameters service), without waiting for the answer."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        if not hasattr(self, "_parameters"):
+            self._parameters = self.node.create_client(SetParameters, "/floating_body/set_parameters")
+            self._parameters.wait_for_service(timeout_sec=10.0)
+        request = SetParameters.Request(parameters=[Parameter("heading_deg", value=float(heading_deg))
+                                                    .to_parameter_msg()])
+        self.heading_futures.append(self._parameters.call_async(request))
 
     def close(self) -> None:
         import rclpy
@@ -326,9 +346,12 @@ class _Target:
         return out
 
 
-def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen) -> dict:
+def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen, heading_changes: int = 0) -> dict:
     """
     Publish ``p`` to the echo node and to the floating_body node in turn.
+
+    ``heading_changes``: ask the floating_body node for that many heading changes (60 and 90 deg in
+    turn), evenly spread over its samples, while it is being sent them.
 
     Publish ``p`` to the echo node and to the floating_body node in turn, ``p.per_segment`` samples at a
     time, ``p.n_samples`` each: whatever else the machine does then falls on both alike.  Each target
@@ -347,6 +370,7 @@ def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen)
     count = {name: 0 for name in targets}
     windows: dict[str, list] = {name: [] for name in targets}
     order = list(targets)
+    change_at = {int(j) for j in np.linspace(0, p.n_samples, heading_changes + 2)[1:-1]} if heading_changes else set()
     k = 0
     while any(count[name] < p.n_samples for name in order):
         target = targets[order[k % len(order)]]
@@ -380,6 +404,8 @@ def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen)
             target.stamps.append(stamp)
             target.sent[stamp] = time.perf_counter()
             target.pub.publish(msg)
+            if target.name == "floating_body" and j in change_at:
+                target.set_heading(60.0 if len(target.heading_futures) % 2 == 0 else 90.0)
         count[target.name] += n
         time.sleep(REPLY_WAIT_S)                          # the segment's last replies
         windows[target.name].append((lo, time.perf_counter()))
@@ -399,6 +425,9 @@ def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen)
               flush=True)
         targets["floating_body"].predictions = targets["floating_body"].scenes = None
     out = {name: t.result(name == "floating_body", windows[name], p, clock) for name, t in targets.items()}
+    if heading_changes:
+        answers = [f.result() for f in targets["floating_body"].heading_futures if f.done()]
+        out["floating_body"]["heading_changes"] = sum(1 for a in answers if a.results[0].successful)
     for t in targets.values():
         t.close()
     return out
@@ -446,6 +475,8 @@ def main() -> None:
     parser.add_argument("--no-record", action="store_true", help="run the node without recording")
     parser.add_argument("--no-scene", action="store_true",
                         help="no subscriber to the node's scene (the node then builds none)")
+    parser.add_argument("--heading-changes", type=int, default=0, metavar="N",
+                        help="ask the node for N heading changes (60 and 90 deg in turn) spread over its input")
     parser.add_argument("--set", action="append", default=[], metavar="NAME:=VALUE",
                         help="another parameter of the node (e.g. executor:=single_threaded)")
     args = parser.parse_args()
@@ -487,7 +518,7 @@ def main() -> None:
                                    env=envs["floating_body"], stdout=subprocess.PIPE, text=True)
         assert "counter ready" in counter.stdout.readline()
         t_start = time.monotonic()
-        results = measure(envs, p, counter)
+        results = measure(envs, p, counter, args.heading_changes)
         elapsed_s = time.monotonic() - t_start
         node.stop()
         echo.send_signal(signal.SIGINT)
@@ -540,5 +571,6 @@ if __name__ == "__main__":
     with tee_stdout() as printed:
         main()
     faults = any(a.startswith(("--dropouts", "--jitter")) for a in sys.argv[1:])
-    record_results("Node latency over DDS" + (", dropouts and jitter" if faults else ""), printed.getvalue(),
-                   command_line())
+    changes = any(a.startswith("--heading-changes") for a in sys.argv[1:])
+    record_results("Node latency over DDS" + (", dropouts and jitter" if faults else "")
+                   + (", heading changes" if changes else ""), printed.getvalue(), command_line())
