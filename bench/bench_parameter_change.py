@@ -4,10 +4,11 @@ What a run-time parameter change costs the sample callback: made at the sample, 
     .venv/bin/python bench/bench_parameter_change.py [--params config/params.yaml] [--rate 20]
                                                      [--changes 6] [--every 4] [--rounds 2]
 
-A pipeline (:class:`..node.pipeline.VesselPipeline`, BLAS on one thread as in the
-node) is fed a wave record at ``--rate`` Hz of wall time, as the node's callback
-is; every ``--every`` seconds the heading changes (alternately 60 and 90 deg: a
-new excitation filter and predictor matrices, the costliest change there is).
+A pipeline (:class:`..node.pipeline.VesselPipeline`, BLAS on one thread and the
+interpreter's switch interval 0.5 ms, as in the node) is fed a wave record at
+``--rate`` Hz of wall time, as the node's callback is; every ``--every``
+seconds the heading changes (alternately 60 and 90 deg: a new excitation
+filter and predictor matrices, the costliest change there is).
 Two ways, in turn (``--rounds`` times each, interleaved):
 
 * ``at the sample``: :meth:`~..node.pipeline.VesselPipeline.set_parameters` in the
@@ -101,6 +102,7 @@ def main() -> None:
     from floating_body_node.node.parameters import load_parameter_file
     from floating_body_node.resources import resolve_database
 
+    sys.setswitchinterval(0.0005)                  # as the node (ros_node.main)
     params = dict(load_parameter_file(args.params), prediction_process=False)
     db = load_database(resolve_database(params["database"]))
     radiation = fitted_radiation(db)

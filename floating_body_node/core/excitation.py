@@ -100,6 +100,10 @@ def _taper(omega: np.ndarray, omega_start: float, omega_end: float) -> np.ndarra
     return 0.5 * (1.0 + np.cos(np.pi * x))
 
 
+#: Rows of the Fourier kernel made per numpy call in :func:`impulse_response`.
+KERNEL_BLOCK_ROWS = 128
+
+
 def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, taper_start: float = 0.7,
                      phase_factor=None) -> np.ndarray:
     """
@@ -135,7 +139,12 @@ def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, tape
         fine *= phase_factor(grid)[:, None]
     weights = np.full(len(grid), d_omega)
     weights[0] = weights[-1] = 0.5 * d_omega
-    kernel = np.exp(-1j * np.outer(tau, grid)) * weights
+    # the kernel made in blocks of rows (the same numbers): each numpy call stays short, so that a
+    # worker thread making a filter (a run-time change) leaves the interpreter to the sample callbacks
+    kernel = np.empty((len(tau), len(grid)), dtype=complex)
+    for start in range(0, len(tau), KERNEL_BLOCK_ROWS):
+        rows = slice(start, start + KERNEL_BLOCK_ROWS)
+        np.multiply(np.exp(-1j * np.outer(tau[rows], grid)), weights, out=kernel[rows])
     return (kernel @ fine).real / np.pi
 
 

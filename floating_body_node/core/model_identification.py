@@ -111,8 +111,7 @@ class ModelIdentification:
                  segment_s: float = 512.0, block_s: float = 0.5, refit_s: float = 300.0) -> None:
         self.db = db
         self.crane = crane
-        # M and C with that payload, once (every evaluation of the model during a fit uses them)
-        self._mass, self._stiffness = (db.mass, db.stiffness) if crane is None else crane_matrices(db, crane)
+        self._matrices: tuple[np.ndarray, np.ndarray] | None = None      # _mass_and_stiffness's
         self.heading_deg = float(heading_deg)
         self.extra = extra_damping_vector(db, extra_damping)
         self.station_keeping = station_keeping
@@ -271,11 +270,19 @@ class ModelIdentification:
         fine, weights = smoothing
         return self._model(fine, factors, names) @ weights.T
 
+    def _mass_and_stiffness(self) -> tuple[np.ndarray, np.ndarray]:
+        """M and C with the payload, made at the first fit (in its thread) and kept for every evaluation."""
+        if self._matrices is None:
+            db, crane = self.db, self.crane
+            self._matrices = (db.mass, db.stiffness) if crane is None else crane_matrices(db, crane)
+        return self._matrices
+
     def _model(self, omega: np.ndarray, factors: np.ndarray, names) -> np.ndarray:
         """Return the model's transfer (n_channels, n_omega) of each channel with the factors (k_B, k_C, k_F)."""
         k_b, k_c, k_f = factors
         db = self.db
-        mass, stiffness = self._mass, self._stiffness.copy()
+        mass, stiffness = self._mass_and_stiffness()
+        stiffness = stiffness.copy()
         stiffness[self._roll, self._roll] *= k_c
         vessel = dataclasses.replace(db, mass=mass, stiffness=stiffness)
         extra = self.extra.copy()
