@@ -114,3 +114,16 @@ def test_preparing_changes_nothing(params, bundled_db, radiation):
     prepared = result["prepared"]
     assert prepared.sim.heading_deg == 45.0 and prepared.sim.crane.wire_length == 25.0
     assert prepared.matrices.ops.m_total == prepared.sim.excitation.n_lead + pipe.predictor.horizon_steps + 1
+
+
+def test_the_prediction_process_takes_the_change_the_node_took(params, bundled_db, radiation):
+    # its pipeline makes a change when the node accepts it and takes it where the node did
+    child = VesselPipeline(params, database=bundled_db, radiation=radiation)
+    pending = PendingChanges(child)
+    assert pending.accept({"heading_deg": 70.0}) and pending.accept({"wire_length": 28.0})
+    assert not pending.adopt_next({"wire_length": 28.0})           # not the oldest: nothing taken
+    assert child.params["heading_deg"] == params["heading_deg"]
+    assert pending.adopt_next({"heading_deg": 70.0}) and child.sim.heading_deg == 70.0
+    assert pending.adopt_next({"wire_length": 28.0}) and child.sim.crane.wire_length == 28.0
+    assert pending.pending == 0 and not pending.adopt_next({"heading_deg": 70.0})
+    pending.close()

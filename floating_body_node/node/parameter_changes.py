@@ -86,6 +86,19 @@ class PendingChanges:
             taken.append(changes)
         return taken
 
+    def adopt_next(self, changes: dict[str, Any]) -> bool:
+        """
+        Take the oldest change pending, waiting for its matrices, if it is ``changes``: whether it was.
+
+        The prediction process's route: it makes a change when the node accepts it and takes it
+        where the node took it, among the requests.
+        """
+        if not self._queue or self._queue[0][0] != dict(changes):
+            return False
+        _, _, future = self._queue.popleft()
+        self._pipeline.adopt_parameters(future.result())
+        return True
+
     def wait(self, timeout_s: float | None = None) -> None:
         """Wait until every change accepted so far is made (tests, shutdown); they are taken by :meth:`adopt_ready`."""
         for _, _, future in list(self._queue):

@@ -158,6 +158,10 @@ class PredictionProcess:
         """Pass on parameter changes the node took (after the requests sent before them)."""
         return self._send(("set", dict(changes)))
 
+    def prepare_parameters(self, changes: dict[str, Any]) -> bool:
+        """Pass on parameter changes the node accepted: the child makes their matrices until they are taken."""
+        return self._send(("prepare", dict(changes)))
+
     def _stop(self, reason: str) -> None:
         if self.running:
             self.state = f"stopped: {reason}"
@@ -242,6 +246,9 @@ def _child() -> int:
     except OSError:
         pass
     one_blas_thread()
+    from .parameter_changes import PendingChanges
+
+    pending = PendingChanges(pipeline)            # changes accepted by the node, made here meanwhile
     _write_frame(results, ("ready", time.perf_counter() - t0))
     while True:
         frame = _read_frame(requests)
@@ -250,9 +257,16 @@ def _child() -> int:
         try:
             if frame[0] == "predict":
                 _write_frame(results, _predict(pipeline, *frame[1:]))
+            elif frame[0] == "prepare":
+                try:
+                    pending.accept(frame[1])
+                except Exception as exc:  # noqa: BLE001 - said to the node; made at "set" instead
+                    _write_frame(results, ("error", f"parameter change {frame[1]} not made ahead here: "
+                                                    f"{type(exc).__name__}: {exc}"))
             elif frame[0] == "set":
                 try:
-                    pipeline.set_parameters(frame[1])
+                    if not pending.adopt_next(frame[1]):
+                        pipeline.set_parameters(frame[1])
                 except Exception as exc:  # noqa: BLE001 - said to the node; the next requests still go
                     _write_frame(results, ("error", f"parameter change {frame[1]} failed here: "
                                                     f"{type(exc).__name__}: {exc}"))

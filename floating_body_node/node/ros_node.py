@@ -162,6 +162,8 @@ class FloatingBodyNode(Node):
         except FloatingBodyError as exc:
             self.get_logger().warning(f"parameter change refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
+        if accepted and self.predictions is not None:
+            self.predictions.prepare_parameters(changes)   # its process makes them meanwhile too
         if accepted:
             self.get_logger().info(f"parameter change accepted: {', '.join(sorted(changes))} (taken between two "
                                    "samples once its matrices are made)")
