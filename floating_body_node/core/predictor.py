@@ -43,6 +43,11 @@ __all__ = ["Predictor", "Prediction", "PredictionInput", "StatePoint", "ArProduc
            "LiftWindow", "lift_probability", "lift_windows"]
 
 
+def _falls_short(forecaster, m_total: int) -> bool:
+    """Whether a direct forecaster cannot reach ``m_total`` steps (a new heading needs the elevation further ahead)."""
+    return isinstance(forecaster, DirectForecaster) and forecaster.n_fine_max < m_total
+
+
 class Predictor:
     """
     Live predictor over one :class:`.simulator.Simulator` (whose state it advances).
@@ -111,7 +116,7 @@ class Predictor:
         self.n_taps = exc.n_taps
         self.m_total = self.n_lead + self.horizon_steps + 1    # steps c = n - n_lead .. n + horizon
         fc = self.forecaster
-        if isinstance(fc, DirectForecaster) and fc.n_fine_max < self.m_total:
+        if _falls_short(fc, self.m_total):
             # a new heading that needs the elevation further ahead: a forecaster that reaches there
             # (its fits start again from the history kept)
             self.forecaster = fc.reaching(self.m_total)
@@ -247,11 +252,15 @@ class Predictor:
         self._products_kept = self._products_for(fit)
         return self._products_kept
 
-    def _products_for(self, fit) -> ArProducts:
-        """Return the products of a fit this predictor's forecaster does not hold (taken elsewhere, a fallback)."""
+    def _products_for(self, fit, ops: PredictorOperators | None = None) -> ArProducts:
+        """
+        Return the products of a fit this predictor's forecaster does not hold (taken elsewhere, a fallback).
+
+        ``ops``: under those operators (default ours).
+        """
         holder = self.forecaster.clone()
         holder.fit_result = fit
-        return self._products(fit, holder)
+        return ar_products(self.ops if ops is None else ops, fit, holder)
 
     def prepare(self, sim: Simulator) -> PreparedMatrices:
         """
@@ -266,10 +275,8 @@ class Predictor:
         fc = self.forecaster
         fit = fc.fit_result if fc.ready else None
         products = None
-        if fit is not None and not (isinstance(fc, DirectForecaster) and fc.n_fine_max < m_total):
-            holder = fc.clone()
-            holder.fit_result = fit
-            products = ar_products(ops, fit, holder)
+        if fit is not None and not _falls_short(fc, m_total):    # (else rebuild takes a new forecaster)
+            products = self._products_for(fit, ops)
         return PreparedMatrices(ops, fit, products)
 
     def rebuild(self, prepared: PreparedMatrices | None = None) -> None:

@@ -276,7 +276,7 @@ class Simulator:
         new system at the next step: :meth:`align`).  Raises :class:`.errors.FloatingBodyError` if
         the model changed since the copy was made (prepare it again from this one).
         """
-        if prepared._base_token is not self.config_token:
+        if not self.is_current(prepared):
             raise FloatingBodyError("this change was prepared on a model that has changed since: prepare it again")
         old_g2 = self.system.g2
         for name in _MODEL_FIELDS:
