@@ -29,6 +29,8 @@ then the FIR from every sensor jointly (120 s each, refitted on 30 minutes).
 ``--spreading S``: a short-crested sea (cos-2s about the heading), whose truth
 sums the database's excitation at the components' own directions.
 ``--compare-origin``: also the node fed with the origin's elevation alone.
+``--node-spreading S``: the node's ``wave_spreading`` (default: the sea's, as
+an operator who knows the sea sets it; 0 runs the long-crested model).
 """
 
 from __future__ import annotations
@@ -178,8 +180,9 @@ def fed(pipe, probes, etas):
 
 
 def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change, probes=None, spreading=0.0,
-             compare_origin=False):
-    p = dict(params, heading_deg=float(heading))
+             compare_origin=False, node_spreading=None):
+    p = dict(params, heading_deg=float(heading),
+             wave_spreading=float(spreading if node_spreading is None else node_spreading))
     pipe = VesselPipeline(p, database=db, radiation=radiation)
     sim, dt = pipe.sim, pipe.sim.dt
     duration = hours * 3600.0
@@ -209,7 +212,7 @@ def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change, p
     steps = np.round(offsets / dt).astype(int)
     result = {"names": names, "offsets": offsets, "node_s": node_s, "duration": duration,
               "sensors": " + ".join(f"{n} ({x:g}, {y:g}) m" for n, x, y in probes),
-              "spreading": spreading}
+              "spreading": spreading, "node_spreading": p["wave_spreading"]}
     # the exact response the best linear predictor trains on: as far behind as the node's confirmed state
     # is when it reads the elevation at the origin
     lead_steps = excitation_filter(db, float(heading), dt).n_lead
@@ -244,6 +247,7 @@ def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change, p
 def report(case, res):
     hs, tp, heading, seed = case
     sea = f", spreading s = {res['spreading']:g}" if res["spreading"] else ", long-crested"
+    sea += f" (the node's wave_spreading {res['node_spreading']:g})"
     print(f"\nHs {hs:g} m, Tp {tp:g} s, heading {heading:g} deg, seed {seed}{sea}: {res['duration'] / 3600:g} h, "
           f"sensors {res['sensors']}, node predictions {res['node_s']:.0f} s")
     alone = res.get("origin alone")
@@ -305,6 +309,7 @@ def main(argv=None) -> int:
                     help="a wave sensor the node sees (repeatable; default: the origin alone)")
     ap.add_argument("--spreading", type=float, default=0.0, help="cos-2s spreading exponent (0: long-crested)")
     ap.add_argument("--compare-origin", action="store_true", help="also the node from the origin's elevation alone")
+    ap.add_argument("--node-spreading", type=float, help="the node's wave_spreading (default: the sea's)")
     args = ap.parse_args(argv)
     probes = []
     for text in args.probe:
@@ -321,7 +326,7 @@ def main(argv=None) -> int:
     results = []
     for case in cases:
         res = run_case(params, first.db, first.radiation, *case, args.hours, step, probes, args.spreading,
-                       args.compare_origin)
+                       args.compare_origin, args.node_spreading)
         report(case, res)
         results.append(res)
     if args.figure:

@@ -46,6 +46,7 @@ from scipy.interpolate import CubicSpline
 from .database import HydroDatabase
 from .errors import FloatingBodyError
 from .wave_sensors import along_waves_m, wavenumber
+from .waves import cos_2s_directions
 
 __all__ = ["ExcitationFilter", "excitation_filter", "impulse_response"]
 
@@ -59,6 +60,7 @@ class ExcitationFilter:
     n_lead: int
     heading_deg: float
     shift_m: float = 0.0      # where the elevation is measured, along the waves from the origin [m]
+    spreading_s: float = 0.0  # cos-2s spreading of the sea the filter is made for (0: long-crested)
 
     @property
     def lead_time(self) -> float:
@@ -124,7 +126,10 @@ def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, tape
     ``phase_factor(omega)`` (optional) multiplies ``F`` on the fine grid, after
     the interpolation: a propagation factor ``exp(-i k s)`` turns by
     ``2 omega s / g`` per rad/s (1.8 rad per database step at 3 rad/s, 150 m
-    away), far too fast to interpolate, while ``F`` itself is smooth.
+    away), far too fast to interpolate, while ``F`` itself is smooth.  With
+    ``force`` of shape (n_omega, n_dir, N) (one force per direction of a
+    short-crested sea), ``phase_factor`` gives (n_grid, n_dir) and the
+    response is that of the sum over the directions.
     """
     omega = np.asarray(omega, dtype=float)
     d_omega = min(0.25 * np.min(np.diff(omega)), 0.005)
@@ -134,8 +139,11 @@ def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, tape
     ext_omega = np.concatenate([[0.0], omega])
     ext_force = np.concatenate([f0[None], force])
     fine = CubicSpline(ext_omega, ext_force, axis=0)(grid)
-    fine *= _taper(grid, taper_start * omega[-1], omega[-1])[:, None]
-    if phase_factor is not None:
+    taper = _taper(grid, taper_start * omega[-1], omega[-1])
+    fine *= taper.reshape(-1, *([1] * (fine.ndim - 1)))
+    if fine.ndim == 3:
+        fine = np.einsum("gd,gdn->gn", phase_factor(grid), fine)
+    elif phase_factor is not None:
         fine *= phase_factor(grid)[:, None]
     weights = np.full(len(grid), d_omega)
     weights[0] = weights[-1] = 0.5 * d_omega
@@ -160,7 +168,7 @@ def _window(n_lead: int, n_lag: int) -> np.ndarray:
 def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, tolerance: float = 2e-3,
                       max_time: float = 60.0, extra: np.ndarray | None = None,
                       extra_scale: np.ndarray | None = None, sensor_x_m: float = 0.0,
-                      sensor_y_m: float = 0.0) -> ExcitationFilter:
+                      sensor_y_m: float = 0.0, spreading_s: float = 0.0, extra_at=None) -> ExcitationFilter:
     """
     Design the FIR excitation filter of ``db`` at ``heading_deg`` for the time step ``dt`` [s].
 
@@ -177,6 +185,15 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, toler
     the ``N`` forces with the same support (the sections' wave loads of
     :mod:`.sectional_model`); ``extra_scale`` (n_extra,) is their largest value over
     all headings (default: at this one), below which a column counts as not excited.
+
+    ``spreading_s`` > 0: the sea is short-crested, cos-2s about ``heading_deg``
+    (:func:`.waves.cos_2s_directions`), and the filter gives the expected force
+    given the sensor's elevation: with ``D(theta)`` the spreading and
+    ``s(theta)`` the sensor's distance along each direction, the transfer is
+    ``integral D(theta) F(omega, theta) exp(-i k s(theta)) d theta`` (the cross
+    spectrum of force and elevation over the elevation's spectrum, the Wiener
+    filter of one sensor).  ``extra_at(heading_deg)`` then gives the extra
+    columns at each direction (instead of ``extra``, which is at the mean heading).
     """
     if not (np.isfinite(dt) and dt > 0):
         raise FloatingBodyError(f"time step must be positive, found {dt}")
@@ -184,34 +201,58 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, toler
         raise FloatingBodyError(f"time step {dt} s is too coarse for the database (Nyquist {np.pi / dt:.3g} "
                                 f"rad/s below omega_max {db.omega[-1]:.3g} rad/s): use dt <= "
                                 f"{np.pi / db.omega[-1]:.3g} s")
-    force = db.excitation_at_heading(heading_deg)
+    spreading = float(spreading_s)
+    if not (np.isfinite(spreading) and spreading >= 0):
+        raise FloatingBodyError(f"spreading exponent must be >= 0 (0: long-crested), found {spreading_s}")
+    if spreading > 0 and extra is not None and extra_at is None:
+        raise FloatingBodyError("a short-crested filter needs its extra columns at every direction: give extra_at")
+    directions, weights = (np.array([float(heading_deg)]), np.ones(1)) if spreading == 0 else \
+        cos_2s_directions(heading_deg, spreading)
+    if spreading > 0 and extra_at is not None:
+        extra = np.stack([extra_at(d) for d in directions], axis=1)        # (n_omega, n_dir, n_extra)
+    per_direction = np.stack([db.excitation_at_heading(d) for d in directions], axis=1) * weights[:, None]
     scale = np.max(np.abs(db.excitation), axis=(0, 1))
     if extra is not None:
         extra = np.asarray(extra, dtype=complex)
         if extra.shape[0] != len(db.omega):
             raise FloatingBodyError(f"extra excitation columns: {extra.shape[0]} frequencies, the database has "
                                     f"{len(db.omega)}")
-        force = np.concatenate([force, extra], axis=1)
-        scale = np.concatenate([scale, np.max(np.abs(extra), axis=0) if extra_scale is None
+        extra_scale_of = np.max(np.abs(extra), axis=tuple(range(extra.ndim - 1)))
+        if extra.ndim == 2:
+            extra = extra[:, None, :]
+        per_direction = np.concatenate([per_direction, extra * weights[:, None]], axis=2)
+        scale = np.concatenate([scale, extra_scale_of if extra_scale is None
                                 else np.asarray(extra_scale, dtype=float)])
-    # A mode this heading does not excite (surge of a symmetric hull in beam
-    # seas) carries only BEM round-off; it must not set the support.
-    active = np.max(np.abs(force), axis=0) > 1e-6 * np.where(scale > 0, scale, 1.0)
-    force = np.where(active, force, 0.0)
-    shift = along_waves_m(sensor_x_m, sensor_y_m, heading_deg)
+    shifts = np.array([along_waves_m(sensor_x_m, sensor_y_m, d) for d in directions])
 
     def shifted(w: np.ndarray) -> np.ndarray:
-        return np.exp(-1j * wavenumber(w, db.water_depth, db.g) * shift)
+        return np.exp(-1j * np.outer(wavenumber(w, db.water_depth, db.g), shifts))      # (n_w, n_dir)
 
-    phase_factor = None if shift == 0.0 else shifted
-    if shift != 0.0:
+    if np.all(shifts == 0.0):
+        # at the origin every direction's elevation is the same: the forces are summed before the spline
+        force, phase_factor, mean_force = per_direction.sum(axis=1), None, per_direction.sum(axis=1)
+    elif len(directions) == 1:
+        force, phase_factor, mean_force = per_direction[:, 0], lambda w: shifted(w)[:, 0], per_direction[:, 0]
+    else:
+        force, phase_factor, mean_force = per_direction, shifted, per_direction.sum(axis=1)
+    # A mode this heading does not excite (surge of a symmetric hull in beam
+    # seas) carries only BEM round-off; it must not set the support.
+    active = np.max(np.abs(mean_force), axis=0) > 1e-6 * np.where(scale > 0, scale, 1.0)
+    force = np.where(active, force, 0.0)
+    shift = along_waves_m(sensor_x_m, sensor_y_m, heading_deg)
+    if np.any(shifts != 0.0):
         # the group delay |s| / c_g is at most 2 omega |s| / g (deep water; shallower water is faster)
-        max_time += 2.0 * db.omega[-1] * abs(shift) / db.g
+        max_time += 2.0 * db.omega[-1] * float(np.max(np.abs(shifts))) / db.g
     n_max = int(np.ceil(max_time / dt))
     tau = np.arange(-n_max, n_max + 1) * dt
     h = impulse_response(db.omega, force, tau, phase_factor=phase_factor)
     band = db.omega <= 0.7 * db.omega[-1]
-    target = force[band] if phase_factor is None else force[band] * phase_factor(db.omega[band])[:, None]
+    if phase_factor is None:
+        target = force[band]
+    elif force.ndim == 3:
+        target = np.einsum("wd,wdn->wn", phase_factor(db.omega[band]), force[band])
+    else:
+        target = force[band] * phase_factor(db.omega[band])[:, None]
     # the tolerance is on each force's scale over all headings: a force this heading barely
     # excites (the horizontal bending of a free-free hull in beam seas, a residual of its end
     # walls) would otherwise set the support by its own relative error, for no effect on the motions
@@ -236,4 +277,4 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, toler
     n_lag = shortest(lambda n: error(n_lead, n))
     taps = h[n_max - n_lead:n_max + n_lag + 1] * _window(n_lead, n_lag)[:, None] * dt
     return ExcitationFilter(dt=float(dt), taps=taps, n_lead=int(n_lead), heading_deg=float(heading_deg),
-                            shift_m=shift)
+                            shift_m=shift, spreading_s=spreading)

@@ -129,7 +129,7 @@ def _modal_scan(lam: np.ndarray, n_real: int, s0: np.ndarray, g: np.ndarray
 
 
 #: What :meth:`Simulator.prepared` makes anew and :meth:`Simulator.adopt` takes: the model, not the state.
-_MODEL_FIELDS = ("heading_deg", "sensor_xy_m", "extra_damping", "station_keeping", "roll_restoring_factor",
+_MODEL_FIELDS = ("heading_deg", "spreading_s", "sensor_xy_m", "extra_damping", "station_keeping", "roll_restoring_factor",
                  "wave_load_factor", "vessel", "model", "system", "_fused", "_nx",
                  "excitation", "rebuild_time_s", "config_token")
 
@@ -164,17 +164,22 @@ class Simulator:
     sensor_xy_m
         Where the elevation that drives the vessel is measured, (x, y) in the
         earth frame [m] (default the origin; :mod:`.wave_sensors`).
+    spreading_s
+        Cos-2s spreading exponent of the sea about ``heading_deg`` (0, default:
+        long-crested); the excitation filter is then the expected force given
+        the measured elevation (:func:`.excitation.excitation_filter`).
 
     """
 
     def __init__(self, db: HydroDatabase, radiation, *, dt: float = 0.05, heading_deg: float = 90.0,
                  extra_damping=None, crane: Crane | None = None, sections=None,
                  sensor_xy_m: tuple[float, float] = (0.0, 0.0), station_keeping=None,
-                 vessel: Vessel | None = None) -> None:
+                 vessel: Vessel | None = None, spreading_s: float = 0.0) -> None:
         self.db = db
         self.radiation = radiation
         self.dt = float(dt)
         self.heading_deg = float(heading_deg)
+        self.spreading_s = float(spreading_s)
         self.sensor_xy_m = (float(sensor_xy_m[0]), float(sensor_xy_m[1]))
         self.extra_damping = extra_damping_vector(db, extra_damping)
         #: station-keeping stiffness per mode (N,) [N/m or N m/rad]
@@ -219,7 +224,8 @@ class Simulator:
     def prepared(self, *, crane: Crane | None = None, vessel: Vessel | None = None, extra_damping=None,
                  station_keeping=None, heading_deg: float | None = None,
                  corrections: tuple[float, float] | None = None,
-                 sensor_xy_m: tuple[float, float] | None = None) -> "Simulator":
+                 sensor_xy_m: tuple[float, float] | None = None, spreading_s: float | None = None
+                 ) -> "Simulator":
         """
         Return a copy of this simulator's model with the changes given (None: as it is), built anew.
 
@@ -240,9 +246,11 @@ class Simulator:
         if station_keeping is not None:
             new.station_keeping = station_keeping_vector(self.db, station_keeping)
             rebuild = True
-        refilter = heading_deg is not None or sensor_xy_m is not None
+        refilter = heading_deg is not None or sensor_xy_m is not None or spreading_s is not None
         if heading_deg is not None:
             new.heading_deg = float(heading_deg)
+        if spreading_s is not None:
+            new.spreading_s = float(spreading_s)
         if sensor_xy_m is not None:
             new.sensor_xy_m = (float(sensor_xy_m[0]), float(sensor_xy_m[1]))
         if corrections is not None:
@@ -310,11 +318,13 @@ class Simulator:
     def _excitation_filter(self, heading_deg: float) -> ExcitationFilter:
         sec = self.sections
         x, y = self.sensor_xy_m
+        spread = self.spreading_s
         if sec is None:
-            filt = excitation_filter(self.db, heading_deg, self.dt, sensor_x_m=x, sensor_y_m=y)
+            filt = excitation_filter(self.db, heading_deg, self.dt, sensor_x_m=x, sensor_y_m=y, spreading_s=spread)
         else:
             filt = excitation_filter(self.db, heading_deg, self.dt, extra=sec.excitation(heading_deg),
-                                     extra_scale=sec.wave_scale, sensor_x_m=x, sensor_y_m=y)
+                                     extra_scale=sec.wave_scale, sensor_x_m=x, sensor_y_m=y, spreading_s=spread,
+                                     extra_at=sec.excitation if spread > 0 else None)
         if self.wave_load_factor != 1.0:
             filt = dataclasses.replace(filt, taps=filt.taps * self.wave_load_factor)
         return filt

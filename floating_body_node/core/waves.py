@@ -39,6 +39,7 @@ __all__ = [
     "WaveError",
     "WaveWarning",
     "WaveComponents",
+    "cos_2s_directions",
     "SpectralMoments",
     "jonswap_spectrum",
     "pierson_moskowitz",
@@ -564,6 +565,29 @@ def jonswap_components(hs: float, tp: float, gamma: float, heading_deg: float, s
     return components
 
 
+def _cos_2s_density(theta: np.ndarray, s: float) -> np.ndarray:
+    """The cos-2s spreading ``cos(theta / 2)^(2 s)`` (not normalized) at ``theta`` in [-pi, pi] [rad] from the mean."""
+    return np.cos(0.5 * np.asarray(theta, dtype=float)) ** (2.0 * s)
+
+
+def cos_2s_directions(heading_deg: float, s: float, step_deg: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Directions [deg] and weights (summing to 1) of a quadrature of the cos-2s spreading about ``heading_deg``.
+
+    ``D(theta) ~ cos(theta / 2)^(2 s)`` (:func:`jonswap_components`), on ``(-180, 180]`` deg about
+    the heading every ``step_deg``, directions whose weight is below 1e-9 of the largest left out.
+    ``s`` must be > 0 (0 is the long-crested sea: one direction).
+    """
+    spreading = _positive("s", s, "")
+    step = _positive("step_deg", step_deg, "deg")
+    n = max(1, int(round(180.0 / step)))
+    offsets = np.arange(-n + 1, n + 1) * (180.0 / n)
+    weights = _cos_2s_density(np.radians(offsets), spreading)
+    kept = weights > 1e-9 * weights.max()
+    weights = weights[kept] / weights[kept].sum()
+    return float(heading_deg) + offsets[kept], weights
+
+
 def _cos_2s_draws(s: float, u: np.ndarray) -> np.ndarray:
     """
     Angles [rad] from the cos-2s density ``~ cos(theta / 2)^(2 s)`` on (-pi, pi).
@@ -571,7 +595,7 @@ def _cos_2s_draws(s: float, u: np.ndarray) -> np.ndarray:
     They are drawn by its inverse distribution at the uniform draws ``u`` (tabulated on 20,001 points).
     """
     theta = np.linspace(-math.pi, math.pi, 20001)
-    density = np.cos(0.5 * theta) ** (2.0 * s)
+    density = _cos_2s_density(theta, s)
     cdf = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]))])
     return np.interp(u, cdf / cdf[-1], theta)
 

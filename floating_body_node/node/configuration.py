@@ -209,6 +209,8 @@ def prepare_change(change: ParameterChange, base: Simulator, predictor: Predicto
         changes["station_keeping"] = change.station_keeping
     if "heading_deg" in checked:
         changes["heading_deg"] = new["heading_deg"]
+    if "wave_spreading" in checked:
+        changes["spreading_s"] = new["wave_spreading"]
     t0 = time.perf_counter()
     snap = base.snapshot()              # one consistent model, whatever the sample thread does meanwhile
     sim = snap.prepared(**changes) if changes else None
@@ -237,7 +239,7 @@ def adopt_change(prepared: PreparedChange, db: HydroDatabase, sim: Simulator, pr
     if prepared.matrices is not None:
         predictor.rebuild(prepared.matrices)
     motions.configure(new, prepared.filter)            # the filter takes the new system there too
-    if change.remodels or "heading_deg" in checked:
+    if change.remodels or {"heading_deg", "wave_spreading"} & checked.keys():
         motions.renew_identification(new)
     if LIFT_KEYS & checked.keys():
         predictor.lift = lift_thresholds(sim.vessel, new)

@@ -56,6 +56,9 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "bundled crane barge from the package share", read_only=True),
     ParameterSpec("heading_deg", 90.0, "wave heading [deg], Capytaine convention: 0 toward +x (head seas "
                   "from astern), 90 toward +y (beam seas)", -360.0, 360.0),
+    ParameterSpec("wave_spreading", 0.0, "directional spreading of the sea about heading_deg: the exponent s of "
+                  "cos(theta / 2)^(2 s) (about 1 for a wind sea, 10-25 a swelling sea, 75 a swell); 0: long-crested. "
+                  "The wave loads are then those expected from the elevations measured", 0.0, 1000.0),
     ParameterSpec("time_step", 0.05, "simulator time step [s]; the input is resampled to it", 0.005, 0.5,
                   read_only=True),
     ParameterSpec("horizon", 20.0, "prediction horizon after now [s]", 1.0, 120.0, read_only=True),

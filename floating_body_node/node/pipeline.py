@@ -110,7 +110,7 @@ class VesselPipeline:
         except FloatingBodyError as exc:
             raise ParameterError(f"parameter 'sections': {exc}") from None
         self.sim = Simulator(self.db, self.radiation, dt=params["time_step"], heading_deg=params["heading_deg"],
-                             extra_damping=extra, vessel=vessel, sections=self.sections, station_keeping=keeping)
+                             spreading_s=params["wave_spreading"], extra_damping=extra, vessel=vessel, sections=self.sections, station_keeping=keeping)
         self.stream = sensor_stream(self.params, params["elevation_frame"])
         # the wave sensors: the reference drives the vessel (self.stream checks its samples), the others'
         # pasts feed the forecast
