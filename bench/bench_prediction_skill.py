@@ -176,6 +176,10 @@ def fed(pipe, probes, etas):
     for j, i in enumerate(others):
         pipe.predictor.add_sensor(probes[i][0])
         aux[delay:, j] = etas[i, :etas.shape[1] - delay]
+    if pipe.sim.spreading_s > 0:
+        # a short-crested sea: the loads from every sensor jointly, as the node makes them once it hears them
+        pipe.sim.set_load_sensors([probes[i] for i in others])
+        pipe.predictor.rebuild()
     return etas[ref], aux
 
 

@@ -48,7 +48,8 @@ from .errors import FloatingBodyError
 from .wave_sensors import along_waves_m, wavenumber
 from .waves import cos_2s_directions
 
-__all__ = ["ExcitationFilter", "excitation_filter", "impulse_response"]
+__all__ = ["ExcitationFilter", "excitation_filter", "impulse_response", "directional_forces", "fitted_support",
+           "fine_frequency_grid", "splined_force", "transfer_impulse_response"]
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,45 @@ def _taper(omega: np.ndarray, omega_start: float, omega_end: float) -> np.ndarra
 KERNEL_BLOCK_ROWS = 128
 
 
+def fine_frequency_grid(omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The uniform grid from 0 to ``omega[-1]`` the impulse responses are integrated on, and its trapezoid weights."""
+    omega = np.asarray(omega, dtype=float)
+    d_omega = min(0.25 * np.min(np.diff(omega)), 0.005)
+    grid = np.arange(0.0, omega[-1] + 0.5 * d_omega, d_omega)
+    weights = np.full(len(grid), d_omega)
+    weights[0] = weights[-1] = 0.5 * d_omega
+    return grid, weights
+
+
+def splined_force(omega: np.ndarray, force: np.ndarray, grid: np.ndarray, taper_start: float = 0.7) -> np.ndarray:
+    """
+    ``force`` (n_omega, ...) on ``grid``: extended linearly to 0, a cubic spline, tapered from ``taper_start omega_max``.
+
+    The taper is a raised cosine to zero at the top of the database (a sharp cut would make the
+    impulse response ring).
+    """
+    slope = (force[1] - force[0]) / (omega[1] - omega[0])
+    f0 = force[0] - slope * omega[0]
+    ext_omega = np.concatenate([[0.0], omega])
+    ext_force = np.concatenate([f0[None], force])
+    fine = CubicSpline(ext_omega, ext_force, axis=0)(grid)
+    taper = _taper(grid, taper_start * omega[-1], omega[-1])
+    fine *= taper.reshape(-1, *([1] * (fine.ndim - 1)))
+    return fine
+
+
+def transfer_impulse_response(grid: np.ndarray, weights: np.ndarray, fine: np.ndarray, tau: np.ndarray
+                              ) -> np.ndarray:
+    """``(1/pi) Re sum_g weights[g] fine[g] exp(-i grid[g] tau)`` (n_tau, N): a transfer on the fine grid in time."""
+    # the kernel made in blocks of rows (the same numbers): each numpy call stays short, so that a
+    # worker thread making a filter (a run-time change) leaves the interpreter to the sample callbacks
+    kernel = np.empty((len(tau), len(grid)), dtype=complex)
+    for start in range(0, len(tau), KERNEL_BLOCK_ROWS):
+        rows = slice(start, start + KERNEL_BLOCK_ROWS)
+        np.multiply(np.exp(-1j * np.outer(tau[rows], grid)), weights, out=kernel[rows])
+    return (kernel @ fine).real / np.pi
+
+
 def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, taper_start: float = 0.7,
                      phase_factor=None) -> np.ndarray:
     """
@@ -132,28 +172,13 @@ def impulse_response(omega: np.ndarray, force: np.ndarray, tau: np.ndarray, tape
     response is that of the sum over the directions.
     """
     omega = np.asarray(omega, dtype=float)
-    d_omega = min(0.25 * np.min(np.diff(omega)), 0.005)
-    grid = np.arange(0.0, omega[-1] + 0.5 * d_omega, d_omega)
-    slope = (force[1] - force[0]) / (omega[1] - omega[0])
-    f0 = force[0] - slope * omega[0]
-    ext_omega = np.concatenate([[0.0], omega])
-    ext_force = np.concatenate([f0[None], force])
-    fine = CubicSpline(ext_omega, ext_force, axis=0)(grid)
-    taper = _taper(grid, taper_start * omega[-1], omega[-1])
-    fine *= taper.reshape(-1, *([1] * (fine.ndim - 1)))
+    grid, weights = fine_frequency_grid(omega)
+    fine = splined_force(omega, force, grid, taper_start)
     if fine.ndim == 3:
         fine = np.einsum("gd,gdn->gn", phase_factor(grid), fine)
     elif phase_factor is not None:
         fine *= phase_factor(grid)[:, None]
-    weights = np.full(len(grid), d_omega)
-    weights[0] = weights[-1] = 0.5 * d_omega
-    # the kernel made in blocks of rows (the same numbers): each numpy call stays short, so that a
-    # worker thread making a filter (a run-time change) leaves the interpreter to the sample callbacks
-    kernel = np.empty((len(tau), len(grid)), dtype=complex)
-    for start in range(0, len(tau), KERNEL_BLOCK_ROWS):
-        rows = slice(start, start + KERNEL_BLOCK_ROWS)
-        np.multiply(np.exp(-1j * np.outer(tau[rows], grid)), weights, out=kernel[rows])
-    return (kernel @ fine).real / np.pi
+    return transfer_impulse_response(grid, weights, fine, tau)
 
 
 def _window(n_lead: int, n_lag: int) -> np.ndarray:
@@ -163,6 +188,42 @@ def _window(n_lead: int, n_lag: int) -> np.ndarray:
         n_w = max(1, int(0.05 * n_side))
         window[sl][:n_w] = 0.5 * (1 - np.cos(np.pi * (np.arange(n_w) + 0.5) / n_w))
     return window
+
+
+def directional_forces(db: HydroDatabase, heading_deg: float, spreading_s: float = 0.0, extra=None,
+                       extra_scale=None, extra_at=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return the directions [deg], the forces per direction times its weight (n_omega, n_dir, N), their scales (N,).
+
+    One direction (the heading, weight 1) for a long-crested sea (``spreading_s`` 0), else the
+    quadrature of the cos-2s spreading (:func:`.waves.cos_2s_directions`); the force of a direction
+    is the database's, linear in the complex amplitude between its headings, then the ``extra``
+    columns (``extra_at(direction)`` in a short-crested sea).  The scale of a force is its largest
+    value over all headings (``extra_scale`` for the extra columns; default: over the directions).
+    """
+    spreading = float(spreading_s)
+    if not (np.isfinite(spreading) and spreading >= 0):
+        raise FloatingBodyError(f"spreading exponent must be >= 0 (0: long-crested), found {spreading_s}")
+    if spreading > 0 and extra is not None and extra_at is None:
+        raise FloatingBodyError("a short-crested filter needs its extra columns at every direction: give extra_at")
+    directions, weights = (np.array([float(heading_deg)]), np.ones(1)) if spreading == 0 else \
+        cos_2s_directions(heading_deg, spreading)
+    if spreading > 0 and extra_at is not None:
+        extra = np.stack([extra_at(d) for d in directions], axis=1)        # (n_omega, n_dir, n_extra)
+    per_direction = np.stack([db.excitation_at_heading(d) for d in directions], axis=1) * weights[:, None]
+    scale = np.max(np.abs(db.excitation), axis=(0, 1))
+    if extra is not None:
+        extra = np.asarray(extra, dtype=complex)
+        if extra.shape[0] != len(db.omega):
+            raise FloatingBodyError(f"extra excitation columns: {extra.shape[0]} frequencies, the database has "
+                                    f"{len(db.omega)}")
+        extra_scale_of = np.max(np.abs(extra), axis=tuple(range(extra.ndim - 1)))
+        if extra.ndim == 2:
+            extra = extra[:, None, :]
+        per_direction = np.concatenate([per_direction, extra * weights[:, None]], axis=2)
+        scale = np.concatenate([scale, extra_scale_of if extra_scale is None
+                                else np.asarray(extra_scale, dtype=float)])
+    return directions, per_direction, scale
 
 
 def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, tolerance: float = 2e-3,
@@ -201,28 +262,9 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, toler
         raise FloatingBodyError(f"time step {dt} s is too coarse for the database (Nyquist {np.pi / dt:.3g} "
                                 f"rad/s below omega_max {db.omega[-1]:.3g} rad/s): use dt <= "
                                 f"{np.pi / db.omega[-1]:.3g} s")
+    directions, per_direction, scale = directional_forces(db, heading_deg, spreading_s, extra, extra_scale,
+                                                          extra_at)
     spreading = float(spreading_s)
-    if not (np.isfinite(spreading) and spreading >= 0):
-        raise FloatingBodyError(f"spreading exponent must be >= 0 (0: long-crested), found {spreading_s}")
-    if spreading > 0 and extra is not None and extra_at is None:
-        raise FloatingBodyError("a short-crested filter needs its extra columns at every direction: give extra_at")
-    directions, weights = (np.array([float(heading_deg)]), np.ones(1)) if spreading == 0 else \
-        cos_2s_directions(heading_deg, spreading)
-    if spreading > 0 and extra_at is not None:
-        extra = np.stack([extra_at(d) for d in directions], axis=1)        # (n_omega, n_dir, n_extra)
-    per_direction = np.stack([db.excitation_at_heading(d) for d in directions], axis=1) * weights[:, None]
-    scale = np.max(np.abs(db.excitation), axis=(0, 1))
-    if extra is not None:
-        extra = np.asarray(extra, dtype=complex)
-        if extra.shape[0] != len(db.omega):
-            raise FloatingBodyError(f"extra excitation columns: {extra.shape[0]} frequencies, the database has "
-                                    f"{len(db.omega)}")
-        extra_scale_of = np.max(np.abs(extra), axis=tuple(range(extra.ndim - 1)))
-        if extra.ndim == 2:
-            extra = extra[:, None, :]
-        per_direction = np.concatenate([per_direction, extra * weights[:, None]], axis=2)
-        scale = np.concatenate([scale, extra_scale_of if extra_scale is None
-                                else np.asarray(extra_scale, dtype=float)])
     shifts = np.array([along_waves_m(sensor_x_m, sensor_y_m, d) for d in directions])
 
     def shifted(w: np.ndarray) -> np.ndarray:
@@ -257,15 +299,34 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, toler
     # excites (the horizontal bending of a free-free hull in beam seas, a residual of its end
     # walls) would otherwise set the support by its own relative error, for no effect on the motions
     allowed = tolerance * np.maximum(scale, 1e-300)
+    taps, n_lead = fitted_support(h, n_max, dt, db.omega[band], target, active, allowed)
+    return ExcitationFilter(dt=float(dt), taps=taps, n_lead=int(n_lead), heading_deg=float(heading_deg),
+                            shift_m=shift, spreading_s=spreading)
+
+
+def fitted_support(h: np.ndarray, n_max: int, dt: float, omega: np.ndarray, target: np.ndarray,
+                   active: np.ndarray, allowed: np.ndarray, lead_min: int = 0,
+                   lead_max: int | None = None) -> tuple[np.ndarray, int]:
+    """
+    Return the taps and ``n_lead`` of the shortest support of ``h`` (on ``tau = -n_max .. n_max`` steps) that fits.
+
+    The support ``[-lead, lag]`` is the shortest (lead first, then lag; the lead above
+    ``lead_min``, the lag above ``max(0, -lead)``) whose windowed taps have a frequency response within
+    ``allowed`` (N,) of ``target`` (n_omega, N) at ``omega`` on the ``active`` columns.
+    ``lead_max`` (default ``n_max``) caps the lead (the samples ahead that are known): a
+    capped filter is the best that the samples allow, not within ``allowed``.
+    """
+    lead_max = n_max if lead_max is None else max(lead_min, min(int(lead_max), n_max))
+
+    def taps_of(n_lead: int, n_lag: int) -> np.ndarray:
+        return h[n_max - n_lead:n_max + n_lag + 1] * _window(n_lead, n_lag)[:, None] * dt
 
     def error(n_lead: int, n_lag: int) -> bool:
-        taps = h[n_max - n_lead:n_max + n_lag + 1] * _window(n_lead, n_lag)[:, None] * dt
-        filt = ExcitationFilter(dt, taps, n_lead, heading_deg)
-        err = np.max(np.abs(filt.frequency_response(db.omega[band]) - target), axis=0)
+        filt = ExcitationFilter(dt, taps_of(n_lead, n_lag), n_lead, 0.0)
+        err = np.max(np.abs(filt.frequency_response(omega) - target), axis=0)
         return bool(np.all(err[active] <= allowed[active]))
 
-    def shortest(fits) -> int:
-        lo, hi = 0, n_max
+    def shortest(fits, lo: int, hi: int) -> int:
         if not fits(hi):
             return hi
         while hi - lo > 1:
@@ -273,8 +334,6 @@ def excitation_filter(db: HydroDatabase, heading_deg: float, dt: float, *, toler
             lo, hi = (lo, mid) if fits(mid) else (mid, hi)
         return hi
 
-    n_lead = shortest(lambda n: error(n, n_max))
-    n_lag = shortest(lambda n: error(n_lead, n))
-    taps = h[n_max - n_lead:n_max + n_lag + 1] * _window(n_lead, n_lag)[:, None] * dt
-    return ExcitationFilter(dt=float(dt), taps=taps, n_lead=int(n_lead), heading_deg=float(heading_deg),
-                            shift_m=shift, spreading_s=spreading)
+    n_lead = shortest(lambda n: error(n, n_max), lead_min, lead_max)
+    n_lag = shortest(lambda n: error(n_lead, n), max(0, -n_lead), n_max)
+    return taps_of(n_lead, n_lag), int(n_lead)

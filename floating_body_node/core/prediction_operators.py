@@ -130,7 +130,8 @@ class PredictorOperators:
     phi^(i-1) gamma`` for the horizon (``ahead``), the forecast errors (``err``) and the lift rows;
     ``g_now_*`` the nowcast from the known and the forecast samples; ``white_table`` (m_total, ny)
     the variance of each output ``m`` steps after the confirmed state from independent unit
-    elevation errors at every step after now.  ``m_total`` steps from the confirmed state,
+    elevation errors at every step after now; ``load_maps`` the other sensors' share of the nowcast
+    in a short-crested sea (None: none).  ``m_total`` steps from the confirmed state,
     ``n_lead`` of them to now.  Transposed copies (``_t``) are laid out for the products that use them.
     """
 
@@ -161,6 +162,7 @@ class PredictorOperators:
     g_now_known_t: Any
     g_now_future: Any
     white_table: Any
+    load_maps: Any = None
 
 
 def _error_responses(ops: dict[str, Any] | PredictorOperators, error: np.ndarray) -> np.ndarray:
@@ -291,6 +293,8 @@ def build_operators(sim: Simulator, m_total: int, stride: int) -> PredictorOpera
     unit = np.zeros((1, m))
     unit[0, 1] = 1.0
     ops["white_table"] = np.cumsum((_error_responses(ops, unit)[0] @ ops["w_out_t"]) ** 2, axis=0)
+    # the other sensors' loads' share of the nowcast (:meth:`.sensor_loads.SensorLoads.nowcast_maps`)
+    ops["load_maps"] = None if sim.loads is None else sim.loads.nowcast_maps(sim.system)
     ops.setdefault("h_spec_lift", None)
     ops.setdefault("h_lift", None)
     ops.setdefault("free_lift_t", None)

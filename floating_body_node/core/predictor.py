@@ -124,6 +124,9 @@ class Predictor:
             raise FloatingBodyError(f"prepared matrices of {ops.m_total} steps, {ops.n_lead} of lead, for a system "
                                     f"of {self.m_total} and {self.n_lead}: prepare them for this simulator")
         self.ops = build_operators(self.sim, self.m_total, self.stride) if ops is None else ops
+        # the other sensors' share of the loads in a short-crested sea (:mod:`.sensor_loads`)
+        self.loads = self.sim.loads
+        self._load_maps = self.ops.load_maps
         self._force_noise_table: np.ndarray | None = None             # _motion_variance's
         self._nowcast_columns: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}   # next_nowcast's, per outputs
         self._lift_map_cache = None
@@ -132,7 +135,8 @@ class Predictor:
     def _start(self) -> None:
         """Set the state before the first sample: no history, no AR model, the simulator's state as it is."""
         fc = self.forecaster
-        self.history = SampleHistory(max(fc.n_history, self.ops.n_known + 1, fc.order * fc.k + 1))
+        self.history = SampleHistory(max(fc.n_history, self.ops.n_known + 1, fc.order * fc.k + 1,
+                                         0 if self.loads is None else self.loads.max_span + 1))
         self._aux = [SampleHistory(self.history.length, np.nan) for _ in self.aux_names]
         self.forecaster.forget()
         self._since_refit = 0
@@ -213,7 +217,7 @@ class Predictor:
     def prediction_input(self) -> PredictionInput:
         """Return what a prediction from the latest sample needs (:class:`PredictionInput`), copied out."""
         point, fc = self._point, self.forecaster
-        n_window = max(self.ops.n_known, fc.order * fc.k)
+        n_window = max(self.ops.n_known, fc.order * fc.k, 0 if self.loads is None else self.loads.max_span)
         fit = None if point.ar is None else point.ar.fit
         if getattr(fit, "fallback", None) is not None:
             fit = dataclasses.replace(fit, fallback=None)     # the point's choice is made: not needed there
@@ -402,6 +406,8 @@ class Predictor:
             return np.full(len(self.sim.system.y0), np.nan)
         force = np.zeros(self.ops.n_inputs)
         force[self.ops.active] = hist.last(self.n_taps) @ self.ops.taps_rev
+        if self.loads is not None:
+            force += self.loads.confirmed_at(self.aux_names, self._aux, [hist.count])[0]
         self.sim.align(force)
         xi_c = self.sim.xi.copy()                     # xi_c, before the force at c is applied
         y = self.sim.step(force)
@@ -497,6 +503,8 @@ class Predictor:
                 from scipy.signal import oaconvolve    # the block route only (a replay): not at start-up
 
                 forces[:, self.ops.active] = oaconvolve(segment[:, None], self.ops.taps_rev[::-1], mode="valid", axes=0)
+            if self.loads is not None:
+                forces += self.loads.confirmed_at(self.aux_names, self._aux, counts[first:])
             xi_before[first:], out[first:] = self.sim.advance(forces)
         # the fits started and taken where the one-sample route would have, and the model at each step
         ar_at = [self._ar] * k_all
@@ -588,6 +596,8 @@ class Predictor:
             mean += self._states([point.count], ar.fit)[0] @ ar.g_ar.T + ar.g_mean * ar.fit.mean
         if point.motion is not None:
             mean += self.sim.system.c @ point.motion.delta
+        if self.loads is not None:
+            mean += self.loads.nowcast_at(self.aux_names, self._aux, [point.count], self._load_maps)[0]
         if not with_std:
             return mean, None
         std = self._std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast))[0]
@@ -618,6 +628,8 @@ class Predictor:
         corrected = [i for i, p in enumerate(points) if p.motion is not None]
         if corrected:
             mean[corrected] += np.array([points[i].motion.delta for i in corrected]) @ self.sim.system.c.T
+        if self.loads is not None:
+            mean += self.loads.nowcast_at(self.aux_names, self._aux, counts, self._load_maps)
         if not with_std:
             return mean, None
         std = np.array([self._std(p.ar, np.array([self.n_lead]),
@@ -680,7 +692,7 @@ class Predictor:
         offsets = (pts - n_lead) * self.dt
         y0 = self.sim.system.y0
         lift = self.lift is not None and self.ops.lift_rows is not None
-        lift_map = self._lift_map() if lift and n_p >= LIFT_MAP_MIN_BATCH else None
+        lift_map = self._lift_map() if lift and n_p >= LIFT_MAP_MIN_BATCH and self.loads is None else None
         u_spec = None
         corrected = [i for i, p in enumerate(points) if p.motion is not None]
         if lift_map is not None:
@@ -693,7 +705,7 @@ class Predictor:
                 xi_now[corrected] += delta
                 lift_mean[corrected] += (delta @ self.ops.free_lift_t).reshape(len(corrected), len(pts), -1)
         else:
-            xi_now, u_spec = self._state_now(eta_ext, xi)
+            xi_now, u_spec = self._state_now(eta_ext, xi, counts)
             if corrected:
                 xi_now[corrected] += np.array([points[i].motion.delta for i in corrected])
             lift_mean = self._lift_forced(xi_now, u_spec) if lift else None
@@ -710,7 +722,8 @@ class Predictor:
             # one at a time: a prediction's trajectories do not depend on which others of the batch have
             # theirs (a matrix product's rounding can depend on its number of rows), so a replay that
             # keeps a few gives them byte for byte as one that keeps all
-            spec = u_spec[i] if u_spec is not None else self._state_now(eta_ext[i:i + 1], xi[i:i + 1])[1][0]
+            spec = u_spec[i] if u_spec is not None else self._state_now(eta_ext[i:i + 1], xi[i:i + 1],
+                                                                        counts[i:i + 1])[1][0]
             y_forced = np.fft.irfft(apply_response(self.ops.h_spec_ahead, spec), n2, axis=0)[pts - n_lead]
             base = (self.ops.free_points_t.T @ xi_now[i]).reshape(len(pts), -1) + y_forced
             out[i] = Prediction(offsets, base @ self.ops.w_out_t + y0, stds[i].copy(), self.sim.output_names,
@@ -745,11 +758,12 @@ class Predictor:
                                                         self.ops.points - self.n_lead)
         return self._force_noise_table
 
-    def _state_now(self, eta_ext: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _state_now(self, eta_ext: np.ndarray, xi: np.ndarray, counts) -> tuple[np.ndarray, np.ndarray]:
         """
         Compute the states now and the spectra of the forces from now on, by FFT convolutions.
 
-        From the elevation (n, n_known + m_total - 1) and the confirmed states (n, nx): the states now
+        From the elevation (n, n_known + m_total - 1), the confirmed states (n, nx) and the samples counted
+        at each (``counts``, for the other sensors' loads): the states now
         (n, nx) and the spectra of the forces from now on (n, nf, n_active).
         """
         n_p = len(eta_ext)
@@ -759,6 +773,8 @@ class Predictor:
         spec = sfft.rfft(eta_ext, n1, axis=1, workers=workers)
         u = sfft.irfft(spec[:, :, None] * self.ops.taps_spec[None], n1, axis=1, workers=workers)
         u = u[:, n_known - 1:n_known - 1 + n_f]                      # U[c + j], j = 0..n_f-1 (excited)
+        if self.loads is not None:                                   # the other sensors' share, at ``counts``
+            u = u + self.loads.horizon_at(self.aux_names, self._aux, counts, n_f)[:, :, self.ops.active]
         xi_now = xi @ self.ops.phi_lead_t + u[:, :n_lead].reshape(n_p, -1) @ self.ops.lead_map_t
         return xi_now, sfft.rfft(u[:, n_lead:], n2, axis=1, workers=workers)
 

@@ -31,6 +31,7 @@ from .errors import FloatingBodyError
 from .excitation import ExcitationFilter, excitation_filter
 from .frequency_domain import extra_damping_vector, station_keeping_vector
 from .model import ContinuousModel, Crane, build_continuous_model
+from .sensor_loads import SensorLoads, joint_filters
 from .vessel import Vessel
 
 __all__ = ["DiscreteSystem", "discretize", "Simulator", "steady_sea_run"]
@@ -131,7 +132,18 @@ def _modal_scan(lam: np.ndarray, n_real: int, s0: np.ndarray, g: np.ndarray
 #: What :meth:`Simulator.prepared` makes anew and :meth:`Simulator.adopt` takes: the model, not the state.
 _MODEL_FIELDS = ("heading_deg", "spreading_s", "sensor_xy_m", "extra_damping", "station_keeping", "roll_restoring_factor",
                  "wave_load_factor", "vessel", "model", "system", "_fused", "_nx",
-                 "excitation", "rebuild_time_s", "config_token")
+                 "excitation", "load_sensors", "loads", "rebuild_time_s", "config_token")
+
+
+def _load_sensors(sensors) -> tuple[tuple[str, float, float], ...]:
+    """The other sensors as ``((name, x_m, y_m), ...)``, checked."""
+    out = []
+    for item in sensors:
+        name, x, y = item
+        if not (np.isfinite(x) and np.isfinite(y)):
+            raise FloatingBodyError(f"wave sensor {name!r}: position must be finite [m], found ({x}, {y})")
+        out.append((str(name), float(x), float(y)))
+    return tuple(out)
 
 
 class Simulator:
@@ -168,18 +180,28 @@ class Simulator:
         Cos-2s spreading exponent of the sea about ``heading_deg`` (0, default:
         long-crested); the excitation filter is then the expected force given
         the measured elevation (:func:`.excitation.excitation_filter`).
+    load_sensors
+        The other wave sensors, ``(name, x_m, y_m)`` each, whose elevations
+        the loads are estimated from jointly with the one that drives the
+        vessel in a short-crested sea (:mod:`.sensor_loads`: :attr:`loads`;
+        ignored when long-crested).  Their samples come ``sensor_delay_steps``
+        behind; ``sensor_noise`` is their noise variance over the elevation's.
 
     """
 
     def __init__(self, db: HydroDatabase, radiation, *, dt: float = 0.05, heading_deg: float = 90.0,
                  extra_damping=None, crane: Crane | None = None, sections=None,
                  sensor_xy_m: tuple[float, float] = (0.0, 0.0), station_keeping=None,
-                 vessel: Vessel | None = None, spreading_s: float = 0.0) -> None:
+                 vessel: Vessel | None = None, spreading_s: float = 0.0, load_sensors=(),
+                 sensor_delay_steps: int = 0, sensor_noise: float = 0.01) -> None:
         self.db = db
         self.radiation = radiation
         self.dt = float(dt)
         self.heading_deg = float(heading_deg)
         self.spreading_s = float(spreading_s)
+        self.load_sensors = _load_sensors(load_sensors)
+        self.sensor_delay_steps = int(sensor_delay_steps)
+        self.sensor_noise = float(sensor_noise)
         self.sensor_xy_m = (float(sensor_xy_m[0]), float(sensor_xy_m[1]))
         self.extra_damping = extra_damping_vector(db, extra_damping)
         #: station-keeping stiffness per mode (N,) [N/m or N m/rad]
@@ -191,7 +213,9 @@ class Simulator:
         self.sections = sections
         self.rebuild_time_s = 0.0
         self._build()
-        self.excitation: ExcitationFilter = self._excitation_filter(self.heading_deg)
+        self.excitation: ExcitationFilter
+        self.loads: SensorLoads | None          # the other sensors' share of the loads (None: the reference's alone)
+        self.excitation, self.loads = self._excitation_filters(self.heading_deg)
         self.xi = np.zeros(self.model.n_states)
         self._pending_g2: np.ndarray | None = None
         #: replaced at every change of the model: a change prepared on another one is refused (:meth:`adopt`)
@@ -224,15 +248,16 @@ class Simulator:
     def prepared(self, *, crane: Crane | None = None, vessel: Vessel | None = None, extra_damping=None,
                  station_keeping=None, heading_deg: float | None = None,
                  corrections: tuple[float, float] | None = None,
-                 sensor_xy_m: tuple[float, float] | None = None, spreading_s: float | None = None
-                 ) -> "Simulator":
+                 sensor_xy_m: tuple[float, float] | None = None, spreading_s: float | None = None,
+                 load_sensors=None) -> "Simulator":
         """
         Return a copy of this simulator's model with the changes given (None: as it is), built anew.
 
         The copy has the new system and excitation filter; this simulator is not touched, so the
         copy may be made in a worker thread (0.1-0.5 s) while this one steps on, and taken at a
         step by :meth:`adopt`.  ``corrections``: (roll restoring factor, wave load factor), as
-        :meth:`set_corrections`; ``vessel``: a new crane already derived (instead of ``crane``).
+        :meth:`set_corrections`; ``vessel``: a new crane already derived (instead of ``crane``);
+        ``load_sensors``: the other sensors the loads are estimated from (as the constructor's).
         """
         new = self.snapshot()
         new._base_token, new.config_token = new.config_token, object()
@@ -247,6 +272,9 @@ class Simulator:
             new.station_keeping = station_keeping_vector(self.db, station_keeping)
             rebuild = True
         refilter = heading_deg is not None or sensor_xy_m is not None or spreading_s is not None
+        if load_sensors is not None:
+            new.load_sensors = _load_sensors(load_sensors)
+            refilter |= new.spreading_s > 0 or spreading_s is not None
         if heading_deg is not None:
             new.heading_deg = float(heading_deg)
         if spreading_s is not None:
@@ -264,7 +292,7 @@ class Simulator:
         if rebuild:
             new._build()
         if refilter:
-            new.excitation = new._excitation_filter(new.heading_deg)
+            new.excitation, new.loads = new._excitation_filters(new.heading_deg)
         return new
 
     def snapshot(self) -> "Simulator":
@@ -315,18 +343,35 @@ class Simulator:
         """Set a new payload mass, wire length or crane tip (hoisting, lift-off); the motion state is kept."""
         self.adopt(self.prepared(crane=crane))
 
-    def _excitation_filter(self, heading_deg: float) -> ExcitationFilter:
+    def _excitation_filters(self, heading_deg: float) -> tuple[ExcitationFilter, SensorLoads | None]:
+        """The filter of the elevation that drives the vessel, and the other sensors' loads (None: none)."""
         sec = self.sections
         x, y = self.sensor_xy_m
         spread = self.spreading_s
+        extra_at = None if sec is None or spread == 0 else sec.excitation
+        loads = None
+        if spread > 0 and self.load_sensors:
+            filters = joint_filters(self.db, heading_deg, spread,
+                                    [(x, y)] + [(sx, sy) for _, sx, sy in self.load_sensors], self.dt,
+                                    noise=self.sensor_noise, delay_steps=self.sensor_delay_steps, extra_at=extra_at,
+                                    extra_scale=None if sec is None else sec.wave_scale)
+            filters = [self._scaled(f) for f in filters]
+            loads = SensorLoads(tuple(n for n, _, _ in self.load_sensors),
+                                tuple((sx, sy) for _, sx, sy in self.load_sensors), tuple(filters[1:]),
+                                self.sensor_delay_steps, filters[0].n_lead)
+            return filters[0], loads
         if sec is None:
             filt = excitation_filter(self.db, heading_deg, self.dt, sensor_x_m=x, sensor_y_m=y, spreading_s=spread)
         else:
             filt = excitation_filter(self.db, heading_deg, self.dt, extra=sec.excitation(heading_deg),
                                      extra_scale=sec.wave_scale, sensor_x_m=x, sensor_y_m=y, spreading_s=spread,
-                                     extra_at=sec.excitation if spread > 0 else None)
+                                     extra_at=extra_at)
+        return self._scaled(filt), loads
+
+    def _scaled(self, filt: ExcitationFilter) -> ExcitationFilter:
+        """The filter times the estimated wave load factor (:meth:`set_corrections`)."""
         if self.wave_load_factor != 1.0:
-            filt = dataclasses.replace(filt, taps=filt.taps * self.wave_load_factor)
+            return dataclasses.replace(filt, taps=filt.taps * self.wave_load_factor)
         return filt
 
     def set_corrections(self, roll_restoring_factor: float = 1.0, wave_load_factor: float = 1.0) -> None:
@@ -341,6 +386,10 @@ class Simulator:
     def set_sensor_position(self, x_m: float, y_m: float) -> None:
         """Take the elevation as measured at ``(x_m, y_m)`` from now on: a new excitation filter (state untouched)."""
         self.adopt(self.prepared(sensor_xy_m=(x_m, y_m)))
+
+    def set_load_sensors(self, load_sensors) -> None:
+        """Estimate the loads jointly from these other sensors too, ``(name, x_m, y_m)`` each (state untouched)."""
+        self.adopt(self.prepared(load_sensors=load_sensors))
 
     def set_heading(self, heading_deg: float) -> None:
         """Set a new wave heading: a new excitation filter (the motion state is untouched)."""

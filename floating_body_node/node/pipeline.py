@@ -55,6 +55,7 @@ from . import conversions as cv
 from .block_plan import Between, BlockPlan, Measured, Planned
 from .configuration import (ParameterChange, PreparedChange, adopt_change, check_changes, vessel_from,
                             lift_thresholds, new_predictor, per_mode, prepare_change, sensor_stream, settling_time)
+from .load_sensors import LoadSensorSchedule
 from .model_estimates import ESTIMATE_TAKE_S, EstimateSchedule
 from .motion_correction import MotionCorrector
 from .motion_inputs import MotionInputs
@@ -110,7 +111,8 @@ class VesselPipeline:
         except FloatingBodyError as exc:
             raise ParameterError(f"parameter 'sections': {exc}") from None
         self.sim = Simulator(self.db, self.radiation, dt=params["time_step"], heading_deg=params["heading_deg"],
-                             spreading_s=params["wave_spreading"], extra_damping=extra, vessel=vessel, sections=self.sections, station_keeping=keeping)
+                             spreading_s=params["wave_spreading"], extra_damping=extra,
+                             sensor_delay_steps=int(round(params["wave_sensor_delay"] / params["time_step"])), vessel=vessel, sections=self.sections, station_keeping=keeping)
         self.stream = sensor_stream(self.params, params["elevation_frame"])
         # the wave sensors: the reference drives the vessel (self.stream checks its samples), the others'
         # pasts feed the forecast
@@ -120,6 +122,7 @@ class VesselPipeline:
                                      position_tolerance_m=params["wave_sensor_position_tolerance"],
                                      confirm=params["reacquire_samples"], gap_bridge_s=params["input_gap_bridge"])
         self.routing = SensorRouting(self.sensors, self.params)     # its slots: the predictor's sensor slots
+        self.load_schedule = LoadSensorSchedule(params["time_step"])  # the sensors the loads are estimated from
         self.forecasts = ForecastInput(self.params)
         self.predictor = new_predictor(self.sim, self.params, lift_thresholds(vessel, self.params))
         self.motions = MotionInputs(self.sim, self.case, self.params)
@@ -270,7 +273,8 @@ class VesselPipeline:
         """
         t_start = time.perf_counter()
         self._estimate_due()
-        if not self._reference_sample(t_ns, z, frame, arrival_ns, position):
+        self._loads_due()
+        if not self._reference_sample(t_ns, z, frame, arrival_ns, position, background=True):
             return []
         update = self.stream.add(t_ns, z, frame, arrival_ns)
         if update.rejected is not None:
@@ -395,6 +399,12 @@ class VesselPipeline:
                 if self.motions.estimating and steps > 0:
                     self.motions.identification.start(steps)     # as the filter will when it takes it
                 continue
+            loads_at = self.load_schedule.change_step()
+            if loads_at is not None and self.predictor.history.count + block.steps >= loads_at:
+                # the filters of a new set of sensors are taken before this sample: the block ends here
+                yield from self._run(block, keep, trajectories)
+                block = BlockPlan()
+                self._loads_due()
             change = self.estimates.change_step()
             if change is not None and block.steps and self.predictor.history.count + block.steps >= change:
                 # the model may change before this sample's steps (an estimate from the measured motions,
@@ -602,12 +612,13 @@ class VesselPipeline:
 
     # -- wave sensors ---------------------------------------------------------------------------
     def _reference_sample(self, t_ns: int, z: float, frame: str, arrival_ns: int | None,
-                          position: tuple[float, float], route=None) -> bool:
+                          position: tuple[float, float], route=None, background: bool = False) -> bool:
         """
         Route a sample: True if it is the reference's (the vessel steps on it).
 
         An auxiliary sensor's is kept for the forecast, a new reference (a switch, a move) re-made first;
-        a refused one counted on its sensor's input (:meth:`.sensor_routing.SensorRouting.take`).
+        a refused one counted on its sensor's input (:meth:`.sensor_routing.SensorRouting.take`).  In a
+        short-crested sea a new set of sensors has its load filters made (``background``: in a thread).
         """
         if route is None:
             route = self.routing.route(frame, position, t_ns, self.stream)
@@ -618,7 +629,13 @@ class VesselPipeline:
             self.predictor.add_sensor(name)
         if routed.drive is not None:
             self._drive_from(*routed.drive, t_ns)
+        self.load_schedule.check(self.sim, self.predictor, self.sensors, self.routing.slots, background)
         return routed.reference
+
+    def _loads_due(self) -> None:
+        """Take the load filters of a new set of sensors once their step is reached (:mod:`.load_sensors`)."""
+        if self.load_schedule.take_due(self.sim, self.predictor, self.predictor.history.count):
+            self.ahead.clear()
 
     def _drive_from(self, where: SensorPosition, cause: str, t_ns: int) -> None:
         """

@@ -1,0 +1,241 @@
+"""
+The wave loads from several sensors jointly in a short-crested sea: one filter per sensor (a Wiener estimate).
+
+In a sea of directional spectrum ``S(omega) D(theta)`` (cos-2s spreading
+about the heading, :func:`.waves.cos_2s_directions`) the elevation at a sensor
+``j`` at ``(x_j, y_j)`` is the sum over the directions of the waves shifted
+by ``s_j(theta) = x_j cos(theta) + y_j sin(theta)`` along each, and the force
+the sum of each direction's ``F(omega, theta)`` (:mod:`.excitation`).  The
+linear estimate of the force from all the sensors' records with the least
+error variance is, frequency by frequency,
+
+``F^(omega) = W(omega) eta(omega)``, ``W = C G^-1``, with
+``G_jl = integral D(theta) exp(i k (s_j - s_l)) d theta + noise delta_jl`` (the
+elevations' coherence) and ``C_mj = integral D(theta) F_m(omega, theta)
+exp(-i k s_j) d theta`` (the forces' cross spectrum with each elevation), both
+over ``S(omega)``, which cancels; ``noise`` is the sensors' noise variance
+over the elevation's.  For one sensor at the origin without noise ``W`` is
+the force averaged over the directions (:func:`.excitation.excitation_filter`
+with ``spreading_s``): the buoys add what the spread of directions hides from
+one point, the force's own directional content (the yaw moment a buoy to
+either side sees, the part of the roll moment that is not coherent with the
+elevation at the origin).
+
+Each column of ``W`` is made a FIR filter as the excitation filter is: the
+reference's drives the vessel (:attr:`.simulator.Simulator.excitation`), the
+other sensors' (:class:`SensorLoads`) add their loads, from their samples
+``delay`` steps behind the reference's (:mod:`.wave_sensors`): their lead is
+capped so that the confirmed step has every sample it needs.  Over the
+horizon a sensor's samples not yet known count as zero: the loads keep what
+its past tells.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .database import HydroDatabase
+from .errors import FloatingBodyError
+from .excitation import (ExcitationFilter, directional_forces, fine_frequency_grid, fitted_support, splined_force,
+                         transfer_impulse_response)
+from .wave_sensors import along_waves_m, wavenumber
+from .waves import cos_2s_directions
+
+__all__ = ["joint_filters", "SensorLoads"]
+
+
+def _coherence(k: np.ndarray, shifts: np.ndarray, weights: np.ndarray, noise: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``exp(i k s_j(theta))`` (n_w, n_s, n_dir) and the coherence ``G`` (n_w, n_s, n_s) with the noise."""
+    phase = np.exp(1j * k[:, None, None] * shifts[None])
+    coherence = np.einsum("d,wjd,wld->wjl", weights, phase, phase.conj())
+    coherence += noise * np.eye(shifts.shape[0])
+    return phase, coherence
+
+
+def _weights(forces: np.ndarray, phase: np.ndarray, coherence: np.ndarray) -> np.ndarray:
+    """``W = C G^-1`` (n_w, N, n_s) from the weighted forces per direction (n_w, n_dir, N)."""
+    cross = np.einsum("wdm,wjd->wmj", forces, phase.conj())
+    return np.linalg.solve(coherence.transpose(0, 2, 1), cross.transpose(0, 2, 1)).transpose(0, 2, 1)
+
+
+def joint_filters(db: HydroDatabase, heading_deg: float, spreading_s: float, positions, dt: float, *,
+                  noise: float = 0.01, delay_steps: int = 0, tolerance: float = 2e-3, max_time: float = 60.0,
+                  extra_at=None, extra_scale=None) -> list[ExcitationFilter]:
+    """
+    Return the FIR filters (one per sensor at ``positions``, ``(x, y)`` [m]) of the joint estimate of the loads.
+
+    ``positions[0]`` is the reference: its filter is searched as :func:`.excitation.excitation_filter`'s
+    (the shortest support within ``tolerance``); the others' leads are capped at the reference's
+    minus ``delay_steps`` (their samples come that many steps behind).  ``spreading_s`` > 0 (a
+    long-crested sea has one sensor tell everything: use :func:`.excitation.excitation_filter`).
+    """
+    if not spreading_s > 0:
+        raise FloatingBodyError("a joint estimate of the loads needs a short-crested sea: wave_spreading > 0")
+    if not (np.isfinite(noise) and noise > 0):
+        raise FloatingBodyError(f"the sensors' relative noise variance must be positive, found {noise}")
+    if np.pi / dt < db.omega[-1]:
+        raise FloatingBodyError(f"time step {dt} s is too coarse for the database: use dt <= {np.pi / db.omega[-1]:.3g} s")
+    positions = [(float(x), float(y)) for x, y in positions]
+    directions, forces, scale = directional_forces(db, heading_deg, spreading_s, None, extra_scale, extra_at)
+    _, weights = cos_2s_directions(heading_deg, spreading_s)
+    shifts = np.array([[along_waves_m(x, y, d) for d in directions] for x, y in positions])     # (n_s, n_dir)
+    mean_force = forces.sum(axis=1)
+    active = np.max(np.abs(mean_force), axis=0) > 1e-6 * np.where(scale > 0, scale, 1.0)
+    forces = np.where(active, forces, 0.0)
+    # on the fine grid of the transform, and on the database's frequencies (the fit of the support)
+    grid, grid_weights = fine_frequency_grid(db.omega)
+    phase, coherence = _coherence(wavenumber(grid, db.water_depth, db.g), shifts, weights, noise)
+    fine = _weights(splined_force(db.omega, forces, grid), phase, coherence)          # (n_grid, N, n_s)
+    band = db.omega <= 0.7 * db.omega[-1]
+    phase_b, coherence_b = _coherence(wavenumber(db.omega[band], db.water_depth, db.g), shifts, weights, noise)
+    target = _weights(forces[band], phase_b, coherence_b)
+    max_time += 2.0 * db.omega[-1] * float(np.max(np.abs(shifts))) / db.g
+    n_max = int(np.ceil(max_time / dt))
+    tau = np.arange(-n_max, n_max + 1) * dt
+    n_s, n_f = len(positions), fine.shape[1]
+    h = transfer_impulse_response(grid, grid_weights, fine.reshape(len(grid), -1), tau).reshape(len(tau), n_f, n_s)
+    allowed = tolerance * np.maximum(scale, 1e-300)
+    filters = []
+    for j, (x, y) in enumerate(positions):
+        cap = None if j == 0 else filters[0].n_lead - int(delay_steps)
+        taps, n_lead = fitted_support(h[:, :, j], n_max, dt, db.omega[band], target[:, :, j], active, allowed,
+                                      lead_min=0 if j == 0 else -n_max, lead_max=cap)
+        filters.append(ExcitationFilter(float(dt), taps, n_lead, float(heading_deg),
+                                        shift_m=along_waves_m(x, y, heading_deg), spreading_s=float(spreading_s)))
+    return filters
+
+
+@dataclass(frozen=True)
+class SensorLoads:
+    """
+    The loads from the other sensors of a joint estimate (:func:`joint_filters`), applied to their samples.
+
+    ``names`` the sensors, ``positions`` where they were when the filters were made, ``filters``
+    theirs; their samples are ``delay_steps`` behind the reference's, whose filter has ``n_lead``.
+    The load at the confirmed step ``c = n - n_lead`` (``n`` samples) from sensor ``j`` is
+    ``sum_k taps[k] eta_j(c + lead_j - k)``, ``eta_j(t)`` the sample counted ``t + delay_steps``:
+    its last :meth:`span` samples hold every one it needs, now and over the horizon (the later ones
+    are not known yet and count as zero).
+    """
+
+    names: tuple[str, ...]
+    positions: tuple[tuple[float, float], ...]
+    filters: tuple[ExcitationFilter, ...]
+    delay_steps: int
+    n_lead: int
+
+    def offset(self, j: int) -> int:
+        """Steps from the newest sample of sensor ``j`` to the newest its load at the confirmed step needs (<= 0)."""
+        return self.filters[j].n_lead + self.delay_steps - self.n_lead
+
+    def span(self, j: int) -> int:
+        """The samples of sensor ``j`` the loads read, the newest last."""
+        return self.filters[j].n_taps - self.offset(j)
+
+    @property
+    def max_span(self) -> int:
+        """The longest :meth:`span`."""
+        return max(self.span(j) for j in range(len(self.filters)))
+
+    def confirmed(self, windows) -> np.ndarray:
+        """
+        Return the loads (len, N) at confirmed steps from each sensor's last :meth:`span` samples there.
+
+        ``windows[j]`` (len, span_j), oldest first; a sample not known (NaN) counts as zero.
+        """
+        out = 0.0
+        for j, w in enumerate(windows):
+            taps = self.filters[j].taps
+            out = out + np.nan_to_num(np.asarray(w)[:, :taps.shape[0]]) @ taps[::-1]
+        return out
+
+    def over_horizon(self, windows, n_steps: int) -> np.ndarray:
+        """
+        Return the loads (len, n_steps, N) from the confirmed step on, each sensor's later samples as zero.
+
+        ``windows`` as :meth:`confirmed`.
+        """
+        from scipy.signal import fftconvolve
+
+        out = 0.0
+        for j, w in enumerate(windows):
+            taps = self.filters[j].taps
+            k = taps.shape[0]
+            w = np.nan_to_num(np.asarray(w, dtype=float))
+            full = fftconvolve(w[:, :, None], taps[None], axes=1)        # (len, span + k - 1, N)
+            part = np.zeros((len(w), n_steps, taps.shape[1]))
+            m = min(n_steps, full.shape[1] - (k - 1))
+            part[:, :m] = full[:, k - 1:k - 1 + m]
+            out = out + part
+        return out
+
+    def nowcast_map(self, j: int, markov: np.ndarray, n_lead: int) -> np.ndarray:
+        """
+        Return (span_j, n_rows): ``y[c + n_lead] = sum_i markov[n_lead - i] F_j(c + i)`` from sensor ``j``'s samples.
+
+        ``markov`` (>= n_lead + 1, n_rows, N) are the Markov parameters (``d``, then ``c phi^(i-1) gamma``).
+        Sample ``l`` of the window enters ``F_j(c + i)`` through ``taps[k - 1 + i - l]``, so its row is
+        ``sum_u markov[u] taps[n_lead + k - 1 - l - u]``: a convolution of the two.
+        """
+        from scipy.signal import fftconvolve
+
+        taps = self.filters[j].taps                                       # (k, N)
+        k, span = taps.shape[0], self.span(j)
+        full = fftconvolve(taps[:, None, :], markov[:n_lead + 1], axes=0).sum(axis=-1)   # (k + n_lead, n_rows)
+        t = n_lead + k - 1 - np.arange(span)
+        rows = np.zeros((span, markov.shape[1]))
+        ok = (t >= 0) & (t < full.shape[0])
+        rows[ok] = full[t[ok]]
+        return rows
+
+    # -- the loads at the predictor's steps, from its histories of the other sensors -----------------
+    def _windows(self, j: int, aux_names, histories, counts) -> np.ndarray:
+        """Sensor ``j``'s last :meth:`span` samples at each of ``counts`` (zeros while it has no slot)."""
+        name = self.names[j]
+        if name not in aux_names:
+            return np.zeros((len(counts), self.span(j)))
+        return histories[list(aux_names).index(name)].windows(self.span(j), counts)
+
+    def confirmed_at(self, aux_names, histories, counts, chunk: int = 256) -> np.ndarray:
+        """Return the loads (len(counts), N) at the confirmed step of each of ``counts`` (the predictor's)."""
+        counts = np.asarray(counts, dtype=np.int64)
+        out = np.zeros((len(counts), self.filters[0].taps.shape[1]))
+        for lo in range(0, len(counts), chunk):
+            part = counts[lo:lo + chunk]
+            out[lo:lo + chunk] = self.confirmed([self._windows(j, aux_names, histories, part)
+                                                 for j in range(len(self.names))])
+        return out
+
+    def nowcast_maps(self, system) -> list[np.ndarray]:
+        """Return per sensor (span_j, ny): its samples' share of the outputs now (``n_lead`` after the confirmed step)."""
+        markov = markov_parameters(system, self.n_lead + 1)
+        return [self.nowcast_map(j, markov, self.n_lead) for j in range(len(self.names))]
+
+    def nowcast_at(self, aux_names, histories, counts, maps, chunk: int = 256) -> np.ndarray:
+        """Return the loads' share of the outputs now (len(counts), ny), ``maps`` from :meth:`nowcast_maps`."""
+        counts = np.asarray(counts, dtype=np.int64)
+        out = np.zeros((len(counts), maps[0].shape[1]))
+        for lo in range(0, len(counts), chunk):
+            part = counts[lo:lo + chunk]
+            for j, rows in enumerate(maps):
+                out[lo:lo + chunk] += np.nan_to_num(self._windows(j, aux_names, histories, part)) @ rows
+        return out
+
+    def horizon_at(self, aux_names, histories, counts, n_steps: int) -> np.ndarray:
+        """Return the loads (len(counts), n_steps, N) from the confirmed step of each of ``counts`` on."""
+        return self.over_horizon([self._windows(j, aux_names, histories, np.asarray(counts, dtype=np.int64))
+                                  for j in range(len(self.names))], n_steps)
+
+
+def markov_parameters(system, n: int) -> np.ndarray:
+    """Return ``h`` (n, ny, N) of a discrete system: ``h[0] = d``, ``h[i] = c phi^(i-1) gamma``."""
+    out = np.empty((n, system.c.shape[0], system.gamma.shape[1]))
+    out[0] = system.d
+    rows = system.c
+    for i in range(1, n):
+        out[i] = rows @ system.gamma
+        rows = rows @ system.phi
+    return out

@@ -1,0 +1,77 @@
+"""
+The other wave sensors the loads are estimated from in a short-crested sea, renewed as sensors come, go or move.
+
+With ``wave_spreading`` > 0 the vessel's loads are estimated from every sensor
+jointly (:mod:`..core.sensor_loads`): the reference's filter and one per other
+sensor, made for their positions.  When the set of other sensors changes (one
+is heard for the first time, moves, or the reference changes) the filters are
+made anew in a worker thread (2-3 s on this machine) from a copy of the
+model, and taken :data:`LOADS_TAKE_S` of input later, at the first sample
+after that step, by the node and by a replay alike (a replay makes them at
+once and splits its block there), so that both give the same numbers.
+"""
+
+from __future__ import annotations
+
+from ..core.background import Background
+from ..core.predictor import Predictor
+from ..core.simulator import Simulator
+from ..core.wave_sensors import WaveSensorSet
+
+__all__ = ["LOADS_TAKE_S", "LoadSensorSchedule"]
+
+#: Input time from a change of the sensors to the loads made for them [s].
+LOADS_TAKE_S = 5.0
+
+
+class LoadSensorSchedule:
+    """The load filters of the sensors heard: made for a new set of sensors, taken at a set step."""
+
+    def __init__(self, dt: float) -> None:
+        self.take_steps = max(1, int(round(LOADS_TAKE_S / dt)))
+        self._job: tuple[int, Background, tuple] | None = None     # (take at count, the making, the sensors)
+        self.renewals = 0
+
+    @staticmethod
+    def wanted(sensors: WaveSensorSet, slots) -> tuple[tuple[str, float, float], ...]:
+        """The other sensors with a slot among the predictor's, where they now are: ``(name, x_m, y_m)`` each."""
+        out = []
+        for name in slots:
+            aux = sensors.aux.get(name)
+            if name != sensors.reference and aux is not None:
+                out.append((name, aux.position.x_m, aux.position.y_m))
+        return tuple(out)
+
+    def check(self, sim: Simulator, predictor: Predictor, sensors: WaveSensorSet, slots, background: bool) -> None:
+        """After a sample routed: start making the filters of the sensors now heard, if they changed."""
+        if sim.spreading_s <= 0:
+            return
+        wanted = self.wanted(sensors, slots)
+        current = self._job[2] if self._job is not None else sim.load_sensors
+        if wanted == current:
+            return
+        base = sim.snapshot()
+
+        def make():
+            new = base.prepared(load_sensors=wanted)
+            return new, predictor.prepare(new)
+
+        self._job = (predictor.history.count + self.take_steps, Background(make, background, "sensor-loads"), wanted)
+
+    def change_step(self) -> int | None:
+        """The sample count from which the filters being made are taken (None: none are)."""
+        return None if self._job is None else self._job[0]
+
+    def take_due(self, sim: Simulator, predictor: Predictor, count: int) -> bool:
+        """Take the filters made if ``count`` samples reach their step (made again here if the model changed)."""
+        if self._job is None or count < self._job[0]:
+            return False
+        _, job, wanted = self._job
+        self._job = None
+        new, matrices = job.result()
+        if not sim.is_current(new):
+            new, matrices = sim.prepared(load_sensors=wanted), None
+        sim.adopt(new)
+        predictor.rebuild(matrices)
+        self.renewals += 1
+        return True
