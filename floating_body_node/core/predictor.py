@@ -774,7 +774,7 @@ class Predictor:
         u = sfft.irfft(spec[:, :, None] * self.ops.taps_spec[None], n1, axis=1, workers=workers)
         u = u[:, n_known - 1:n_known - 1 + n_f]                      # U[c + j], j = 0..n_f-1 (excited)
         if self.loads is not None:                                   # the other sensors' share, at ``counts``
-            u = u + self.loads.horizon_at(self.aux_names, self._aux, counts, n_f)[:, :, self.ops.active]
+            u = u + self.loads.horizon_at(self.aux_names, self._aux, counts, n_f, eta_ext, n_known)[:, :, self.ops.active]
         xi_now = xi @ self.ops.phi_lead_t + u[:, :n_lead].reshape(n_p, -1) @ self.ops.lead_map_t
         return xi_now, sfft.rfft(u[:, n_lead:], n2, axis=1, workers=workers)
 

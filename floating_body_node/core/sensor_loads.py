@@ -63,9 +63,12 @@ def _weights(forces: np.ndarray, phase: np.ndarray, coherence: np.ndarray) -> np
 
 def joint_filters(db: HydroDatabase, heading_deg: float, spreading_s: float, positions, dt: float, *,
                   noise: float = 0.01, delay_steps: int = 0, tolerance: float = 2e-3, max_time: float = 60.0,
-                  extra_at=None, extra_scale=None) -> list[ExcitationFilter]:
+                  extra_at=None, extra_scale=None) -> tuple[list[ExcitationFilter], list[ExcitationFilter]]:
     """
     Return the FIR filters (one per sensor at ``positions``, ``(x, y)`` [m]) of the joint estimate of the loads.
+
+    And, per other sensor, the filter of its elevation expected from the reference's
+    (``G_j0 / G_00``: what stands for its samples not yet known, :attr:`SensorLoads.fills`).
 
     ``positions[0]`` is the reference: its filter is searched as :func:`.excitation.excitation_filter`'s
     (the shortest support within ``tolerance``); the others' leads are capped at the reference's
@@ -82,8 +85,11 @@ def joint_filters(db: HydroDatabase, heading_deg: float, spreading_s: float, pos
     directions, forces, scale = directional_forces(db, heading_deg, spreading_s, None, extra_scale, extra_at)
     _, weights = cos_2s_directions(heading_deg, spreading_s)
     shifts = np.array([[along_waves_m(x, y, d) for d in directions] for x, y in positions])     # (n_s, n_dir)
-    mean_force = forces.sum(axis=1)
-    active = np.max(np.abs(mean_force), axis=0) > 1e-6 * np.where(scale > 0, scale, 1.0)
+    # a force the directions excite, even if their mean cancels (the yaw moment of a beam sea spread to
+    # both sides: the sensors to either side tell it apart)
+    kept = weights >= 1e-3 * weights.max()
+    raw = np.abs(forces[:, kept]) / weights[kept][:, None]
+    active = np.max(raw, axis=(0, 1)) > 1e-6 * np.where(scale > 0, scale, 1.0)
     forces = np.where(active, forces, 0.0)
     # on the fine grid of the transform, and on the database's frequencies (the fit of the support)
     grid, grid_weights = fine_frequency_grid(db.omega)
@@ -105,7 +111,17 @@ def joint_filters(db: HydroDatabase, heading_deg: float, spreading_s: float, pos
                                       lead_min=0 if j == 0 else -n_max, lead_max=cap)
         filters.append(ExcitationFilter(float(dt), taps, n_lead, float(heading_deg),
                                         shift_m=along_waves_m(x, y, heading_deg), spreading_s=float(spreading_s)))
-    return filters
+    # each other sensor's elevation expected from the reference's: G_j0 / G_00 (the samples not yet known)
+    taper = splined_force(db.omega, np.ones((len(db.omega), 1)), grid)[:, 0]
+    expected = coherence[:, 1:, 0] / coherence[:, :1, 0] * taper[:, None]                 # (n_grid, n_s - 1)
+    h_fill = transfer_impulse_response(grid, grid_weights, expected, tau)
+    target_fill = coherence_b[:, 1:, 0] / coherence_b[:, :1, 0]
+    fills = []
+    for j in range(1, n_s):
+        taps, n_lead = fitted_support(h_fill[:, j - 1:j], n_max, dt, db.omega[band], target_fill[:, j - 1:j],
+                                      np.ones(1, bool), np.full(1, tolerance), lead_min=-n_max)
+        fills.append(ExcitationFilter(float(dt), taps, n_lead, float(heading_deg), spreading_s=float(spreading_s)))
+    return filters, fills
 
 
 @dataclass(frozen=True)
@@ -118,7 +134,8 @@ class SensorLoads:
     The load at the confirmed step ``c = n - n_lead`` (``n`` samples) from sensor ``j`` is
     ``sum_k taps[k] eta_j(c + lead_j - k)``, ``eta_j(t)`` the sample counted ``t + delay_steps``:
     its last :meth:`span` samples hold every one it needs, now and over the horizon (the later ones
-    are not known yet and count as zero).
+    are not known yet: they count as zero, or, given the reference's samples and forecast, as
+    the elevation ``fills[j]`` expects from them).
     """
 
     names: tuple[str, ...]
@@ -126,6 +143,7 @@ class SensorLoads:
     filters: tuple[ExcitationFilter, ...]
     delay_steps: int
     n_lead: int
+    fills: tuple[ExcitationFilter, ...] = ()
 
     def offset(self, j: int) -> int:
         """Steps from the newest sample of sensor ``j`` to the newest its load at the confirmed step needs (<= 0)."""
@@ -152,11 +170,13 @@ class SensorLoads:
             out = out + np.nan_to_num(np.asarray(w)[:, :taps.shape[0]]) @ taps[::-1]
         return out
 
-    def over_horizon(self, windows, n_steps: int) -> np.ndarray:
+    def over_horizon(self, windows, n_steps: int, reference=None, n_known: int = 0) -> np.ndarray:
         """
-        Return the loads (len, n_steps, N) from the confirmed step on, each sensor's later samples as zero.
+        Return the loads (len, n_steps, N) from the confirmed step on.
 
-        ``windows`` as :meth:`confirmed`.
+        ``windows`` as :meth:`confirmed`.  Each sensor's later samples count as zero, or, with
+        ``reference`` (len, n_ref) the reference's samples at the same points (its latest known at
+        ``n_known - 1``, then its forecast), as the elevation :attr:`fills` expects from it.
         """
         from scipy.signal import fftconvolve
 
@@ -165,11 +185,35 @@ class SensorLoads:
             taps = self.filters[j].taps
             k = taps.shape[0]
             w = np.nan_to_num(np.asarray(w, dtype=float))
+            span = w.shape[1]
+            if reference is not None and self.fills:
+                w = np.concatenate([w, self._expected(j, reference, n_known, k + n_steps - 1 - span)], axis=1)
             full = fftconvolve(w[:, :, None], taps[None], axes=1)        # (len, span + k - 1, N)
             part = np.zeros((len(w), n_steps, taps.shape[1]))
             m = min(n_steps, full.shape[1] - (k - 1))
             part[:, :m] = full[:, k - 1:k - 1 + m]
             out = out + part
+        return out
+
+    def _expected(self, j: int, reference: np.ndarray, n_known: int, n_after: int) -> np.ndarray:
+        """
+        Sensor ``j``'s ``n_after`` samples after its latest, expected from the reference's (len, n_after).
+
+        Its sample counted ``n + u`` is its elevation at the step ``n + u - delay_steps``, which
+        :attr:`fills` gives from the reference's up to ``lead`` steps after it (zero beyond those given).
+        """
+        from scipy.signal import fftconvolve
+
+        if n_after <= 0:
+            return np.zeros((len(reference), 0))
+        fill = self.fills[j]
+        conv = fftconvolve(reference, fill.taps[None, :, 0], axes=1)        # [p] = sum_k taps[k] ref[p - k]
+        # the step n + u - delay needs ref[n_known - 1 + u - delay + lead]: conv index p = that
+        first = n_known - 1 + 1 - self.delay_steps + fill.n_lead
+        p = first + np.arange(n_after)
+        out = np.zeros((len(reference), n_after))
+        ok = (p >= 0) & (p < conv.shape[1])
+        out[:, ok] = conv[:, p[ok]]
         return out
 
     def nowcast_map(self, j: int, markov: np.ndarray, n_lead: int) -> np.ndarray:
@@ -224,10 +268,10 @@ class SensorLoads:
                 out[lo:lo + chunk] += np.nan_to_num(self._windows(j, aux_names, histories, part)) @ rows
         return out
 
-    def horizon_at(self, aux_names, histories, counts, n_steps: int) -> np.ndarray:
-        """Return the loads (len(counts), n_steps, N) from the confirmed step of each of ``counts`` on."""
+    def horizon_at(self, aux_names, histories, counts, n_steps: int, reference=None, n_known: int = 0) -> np.ndarray:
+        """Return the loads (len(counts), n_steps, N) from the confirmed step of each of ``counts`` on (:meth:`over_horizon`)."""
         return self.over_horizon([self._windows(j, aux_names, histories, np.asarray(counts, dtype=np.int64))
-                                  for j in range(len(self.names))], n_steps)
+                                  for j in range(len(self.names))], n_steps, reference, n_known)
 
 
 def markov_parameters(system, n: int) -> np.ndarray:

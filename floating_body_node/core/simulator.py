@@ -355,10 +355,11 @@ class Simulator:
                                     [(x, y)] + [(sx, sy) for _, sx, sy in self.load_sensors], self.dt,
                                     noise=self.sensor_noise, delay_steps=self.sensor_delay_steps, extra_at=extra_at,
                                     extra_scale=None if sec is None else sec.wave_scale)
+            filters, fills = filters
             filters = [self._scaled(f) for f in filters]
             loads = SensorLoads(tuple(n for n, _, _ in self.load_sensors),
                                 tuple((sx, sy) for _, sx, sy in self.load_sensors), tuple(filters[1:]),
-                                self.sensor_delay_steps, filters[0].n_lead)
+                                self.sensor_delay_steps, filters[0].n_lead, tuple(fills))
             return filters[0], loads
         if sec is None:
             filt = excitation_filter(self.db, heading_deg, self.dt, sensor_x_m=x, sensor_y_m=y, spreading_s=spread)
