@@ -303,6 +303,8 @@ class DirectFit:
     aux_order: int = 0          # coarse samples of each
     aux_means: tuple[float, ...] = ()     # [m]
     interpolation_var: float = 0.0        # [m^2] mean square error of the fine samples between targets
+    #: the other sensors' own elevations ahead (:attr:`DirectForecaster.forecast_aux`), or None
+    sensors: "SensorForecast | None" = None
 
     def trusted(self, states: np.ndarray) -> np.ndarray:
         """
@@ -316,6 +318,23 @@ class DirectFit:
         finite = np.isfinite(states).all(axis=1)
         near = np.all(np.abs(np.where(finite[:, None], states, 0.0) @ self.weights[::8].T) <= self.limit, axis=1)
         return finite & near
+
+
+@dataclass(frozen=True)
+class SensorForecast:
+    """
+    The other sensors' own elevations ahead, from the state of the reference and all of them (as :class:`DirectFit`'s).
+
+    ``weights[i]`` (n_targets, order + len(aux) * aux_order) forecasts sensor ``aux[i]`` at the target
+    offsets after its latest sample, ``aux_means[i]`` removed; the state's reference block has ``mean``
+    removed.  Whichever candidate forecasts the reference, the sensors' come from the joint one.
+    """
+
+    weights: tuple[np.ndarray, ...]
+    mean: float
+    aux: tuple[int, ...]
+    aux_order: int
+    aux_means: tuple[float, ...]
 
 
 class DirectForecaster(_CoarseState):
@@ -359,12 +378,15 @@ class DirectForecaster(_CoarseState):
         Time between target offsets [s].
     aux_order
         Regressors of each other sensor (:mod:`.wave_sensors`): coarse samples back from its latest.
+    forecast_aux
+        Also forecast each other sensor's own elevation from the same state, with the reference's
+        (the loads of a short-crested sea read them ahead: :mod:`.sensor_loads`).
 
     """
 
     def __init__(self, dt: float, order: int = 300, step_s: float = 1.0, window_s: float = 1800.0, *,
                  n_fine_max: int = 1, row_step_s: float = 0.5, target_step_s: float = 0.25,
-                 aux_order: int = 120) -> None:
+                 aux_order: int = 120, forecast_aux: bool = False) -> None:
         if order < 1:
             raise FloatingBodyError(f"forecast order must be >= 1, found {order}")
         self.dt = float(dt)
@@ -375,6 +397,7 @@ class DirectForecaster(_CoarseState):
         self.row_step = max(1, int(round(row_step_s / dt)))
         self.n_fine_max = max(1, int(n_fine_max))
         self.aux_order = max(0, int(aux_order))
+        self.forecast_aux = bool(forecast_aux)
         n_grid = -(-self.n_fine_max // self.q) + _STENCIL_AHEAD                 # target offsets ahead
         self.target_offsets = self.q * np.concatenate([-np.arange(_STENCIL_BACK, 0, -1), np.arange(1, n_grid + 1)])
         self.n_ahead_fine = n_grid * self.q
@@ -405,7 +428,7 @@ class DirectForecaster(_CoarseState):
         """Return a forecaster of the same settings whose forecasts reach ``n_fine_max`` fine samples (no fit yet)."""
         return DirectForecaster(self.dt, self.order, self.k * self.dt, self.window_s, n_fine_max=n_fine_max,
                                 row_step_s=self.row_step * self.dt, target_step_s=self.q * self.dt,
-                                aux_order=self.aux_order)
+                                aux_order=self.aux_order, forecast_aux=self.forecast_aux)
 
     def clone(self) -> "DirectForecaster":
         """Return a copy whose fits leave this one as it is."""
@@ -460,12 +483,18 @@ class DirectForecaster(_CoarseState):
         if slots:
             blocks = [b - m for b, m in zip(blocks, aux_means)]
             known = np.all([np.isfinite(b).all(axis=1) for b in blocks], axis=0)
+            aux_targets = []
+            if self.forecast_aux:
+                # each sensor's own samples at the target offsets after its latest, beside the reference's
+                aux_targets = [a[s_][origins[:, None] + offsets[None, :]] - m for s_, m in zip(slots, aux_means)]
+                known &= np.all([np.isfinite(t).all(axis=1) for t in aux_targets], axis=0)
             joint = (known, np.hstack([regressors[known]] + [b[known] for b in blocks]))
-            solved = self._solve(targets[known], joint[1])
+            solved = self._solve(np.hstack([targets[known]] + [t[known] for t in aux_targets]), joint[1])
             if solved is None:
                 slots, p_aux, aux_means = [], 0, []
             else:
-                families.append(solved)
+                aux_solved = [[c[n_t * (1 + i):n_t * (2 + i)] for i in range(len(aux_targets))] for c in solved]
+                families.append([c[:n_t] for c in solved])
         origins = origins + (count - n)                  # sample indices
         self._score(x, a, origins, count - n)
         best, covs = self._choice(n_t, len(families))
@@ -488,12 +517,20 @@ class DirectForecaster(_CoarseState):
                 cov = resid.T @ resid / use_rows * (n_c / max(n_c - coef.shape[1], 1.0))
             weights = np.zeros((n_t, w))
             weights[:, :order] = coef[:, :order]
+            sensors = None
+            if aux_solved and aux_solved[j]:
+                own = []
+                for c in aux_solved[j]:
+                    w_aux = np.zeros((n_t, width))
+                    w_aux[:, :order], w_aux[:, self.order:] = c[:, :order], c[:, order:]
+                    own.append(w_aux)
+                sensors = SensorForecast(tuple(own), mean, tuple(slots), p_aux, tuple(aux_means))
             if family == 1:
                 weights[:, self.order:] = coef[:, order:]
                 return DirectFit(weights, _square_root(cov), mean, use_rows, order, CUTOFFS[j], limit, fallback,
-                                 tuple(slots), p_aux, tuple(aux_means), interpolation)
+                                 tuple(slots), p_aux, tuple(aux_means), interpolation, sensors)
             return DirectFit(weights, _square_root(cov), mean, use_rows, order, CUTOFFS[j], limit, fallback,
-                             interpolation_var=interpolation)
+                             interpolation_var=interpolation, sensors=sensors)
 
         # a forecast further than this from the mean is not of this sea: the state has entered the
         # directions the chosen candidate amplifies (the sea changed); the most cautious reference-only
@@ -650,6 +687,18 @@ class DirectForecaster(_CoarseState):
         index, weights = self._stencil(n_fine)
         values = self._grid_values(self.fit_result.weights, np.eye(self.fit_result.weights.shape[1])[0])
         return np.einsum("so,sop->sp", weights, values[index])
+
+    def aux_forecast_weights(self, n_fine: int) -> tuple[np.ndarray, ...]:
+        """Per sensor of the fit's :class:`SensorForecast`: the map (n_fine, width) from its state to its next fine samples."""
+        own = getattr(self.fit_result, "sensors", None)
+        if own is None:
+            return ()
+        index, weights = self._stencil(n_fine)
+        out = []
+        for i, w_aux in enumerate(own.weights):
+            latest = np.eye(w_aux.shape[1])[self.order + i * own.aux_order]     # its newest sample, in the state
+            out.append(np.einsum("so,sop->sp", weights, self._grid_values(w_aux, latest)[index]))
+        return tuple(out)
 
     def error_patterns(self, n_fine: int) -> np.ndarray:
         """

@@ -198,8 +198,10 @@ def ar_products(ops: PredictorOperators, fit, forecaster) -> ArProducts:
         variance += interpolation * ops.white_table
     std_table = np.sqrt(variance)
     std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
+    aux_weights = forecaster.aux_forecast_weights(n_f - 1) if getattr(fit, "sensors", None) is not None else ()
     return ArProducts(fit, weights, ops.g_now_future @ weights[:ops.n_lead],
-                      ops.g_now_future.sum(axis=1), std_table, fallback_fit=getattr(fit, "fallback", None))
+                      ops.g_now_future.sum(axis=1), std_table, fallback_fit=getattr(fit, "fallback", None),
+                      aux_weights=aux_weights)
 
 
 def build_operators(sim: Simulator, m_total: int, stride: int) -> PredictorOperators:

@@ -49,6 +49,8 @@ class ArProducts:
     std_cache: dict = field(default_factory=dict, compare=False, repr=False)
     fallback_fit: object = None    # the fit's most cautious candidate, for a state not trusted
     fallback_cache: dict = field(default_factory=dict, compare=False, repr=False)   # its products, once made
+    #: per sensor the fit forecasts (``fit.aux``), (m_total - 1, p): the state -> its fine samples ahead
+    aux_weights: tuple = field(default=(), compare=False, repr=False)
 
 
 @dataclass(frozen=True)

@@ -127,6 +127,8 @@ class Predictor:
         # the other sensors' share of the loads in a short-crested sea (:mod:`.sensor_loads`)
         self.loads = self.sim.loads
         self._load_maps = self.ops.load_maps
+        if isinstance(self.forecaster, DirectForecaster):   # the loads read the sensors' own forecasts
+            self.forecaster.forecast_aux = self.loads is not None
         self._force_noise_table: np.ndarray | None = None             # _motion_variance's
         self._nowcast_columns: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}   # next_nowcast's, per outputs
         self._lift_map_cache = None
@@ -574,6 +576,21 @@ class Predictor:
             out[i, len(known):] = weights @ state + ar.fit.mean
         return out
 
+    def _sensor_futures(self, points: list[StatePoint], counts, n_future: int, forecasts) -> np.ndarray:
+        """The loads' sensors' own forecasts after each point (len(points), n_sensors, n_future); NaN: none."""
+        names = self.loads.names
+        out = np.full((len(points), len(names), n_future), np.nan)
+        for ar in {id(p.ar): p.ar for p in points if p.ar is not None and p.ar.aux_weights}.values():
+            rows = [i for i, p in enumerate(points) if p.ar is ar and (forecasts is None or forecasts[i] is None)]
+            own = ar.fit.sensors
+            states = self._states(counts[rows], own) if rows else None
+            for j, name in enumerate(names):
+                slot = self.aux_names.index(name) if name in self.aux_names else -1
+                if rows and slot in own.aux:
+                    i = own.aux.index(slot)
+                    out[rows, j] = states @ ar.aux_weights[i][:n_future].T + own.aux_means[i]
+        return out
+
     def _future(self, n_future: int, forecast: np.ndarray | None) -> np.ndarray:
         """Return the elevation after the latest sample: forecast samples first, then the AR forecast."""
         return self._futures([self._point], n_future, [forecast])[0]
@@ -687,6 +704,7 @@ class Predictor:
         eta_ext = np.empty((n_p, n_known + n_f - 1))
         eta_ext[:, :n_known] = self.history.windows(n_known, counts)
         eta_ext[:, n_known:] = self._futures(points, n_f - 1, forecasts)
+        aux_future = None if self.loads is None else self._sensor_futures(points, counts, n_f - 1, forecasts)
         xi = np.array([p.xi for p in points])
         pts = self.ops.points
         offsets = (pts - n_lead) * self.dt
@@ -705,7 +723,7 @@ class Predictor:
                 xi_now[corrected] += delta
                 lift_mean[corrected] += (delta @ self.ops.free_lift_t).reshape(len(corrected), len(pts), -1)
         else:
-            xi_now, u_spec = self._state_now(eta_ext, xi, counts)
+            xi_now, u_spec = self._state_now(eta_ext, xi, counts, aux_future)
             if corrected:
                 xi_now[corrected] += np.array([points[i].motion.delta for i in corrected])
             lift_mean = self._lift_forced(xi_now, u_spec) if lift else None
@@ -722,8 +740,8 @@ class Predictor:
             # one at a time: a prediction's trajectories do not depend on which others of the batch have
             # theirs (a matrix product's rounding can depend on its number of rows), so a replay that
             # keeps a few gives them byte for byte as one that keeps all
-            spec = u_spec[i] if u_spec is not None else self._state_now(eta_ext[i:i + 1], xi[i:i + 1],
-                                                                        counts[i:i + 1])[1][0]
+            spec = u_spec[i] if u_spec is not None else self._state_now(
+                eta_ext[i:i + 1], xi[i:i + 1], counts[i:i + 1], None if aux_future is None else aux_future[i:i + 1])[1][0]
             y_forced = np.fft.irfft(apply_response(self.ops.h_spec_ahead, spec), n2, axis=0)[pts - n_lead]
             base = (self.ops.free_points_t.T @ xi_now[i]).reshape(len(pts), -1) + y_forced
             out[i] = Prediction(offsets, base @ self.ops.w_out_t + y0, stds[i].copy(), self.sim.output_names,
@@ -758,12 +776,13 @@ class Predictor:
                                                         self.ops.points - self.n_lead)
         return self._force_noise_table
 
-    def _state_now(self, eta_ext: np.ndarray, xi: np.ndarray, counts) -> tuple[np.ndarray, np.ndarray]:
+    def _state_now(self, eta_ext: np.ndarray, xi: np.ndarray, counts, aux_future=None
+                   ) -> tuple[np.ndarray, np.ndarray]:
         """
         Compute the states now and the spectra of the forces from now on, by FFT convolutions.
 
         From the elevation (n, n_known + m_total - 1), the confirmed states (n, nx) and the samples counted
-        at each (``counts``, for the other sensors' loads): the states now
+        at each (``counts``, and ``aux_future`` their forecasts, for the other sensors' loads): the states now
         (n, nx) and the spectra of the forces from now on (n, nf, n_active).
         """
         n_p = len(eta_ext)
@@ -774,7 +793,8 @@ class Predictor:
         u = sfft.irfft(spec[:, :, None] * self.ops.taps_spec[None], n1, axis=1, workers=workers)
         u = u[:, n_known - 1:n_known - 1 + n_f]                      # U[c + j], j = 0..n_f-1 (excited)
         if self.loads is not None:                                   # the other sensors' share, at ``counts``
-            u = u + self.loads.horizon_at(self.aux_names, self._aux, counts, n_f, eta_ext, n_known)[:, :, self.ops.active]
+            u = u + self.loads.horizon_at(self.aux_names, self._aux, counts, n_f, eta_ext, n_known,
+                                          aux_future)[:, :, self.ops.active]
         xi_now = xi @ self.ops.phi_lead_t + u[:, :n_lead].reshape(n_p, -1) @ self.ops.lead_map_t
         return xi_now, sfft.rfft(u[:, n_lead:], n2, axis=1, workers=workers)
 

@@ -170,13 +170,14 @@ class SensorLoads:
             out = out + np.nan_to_num(np.asarray(w)[:, :taps.shape[0]]) @ taps[::-1]
         return out
 
-    def over_horizon(self, windows, n_steps: int, reference=None, n_known: int = 0) -> np.ndarray:
+    def over_horizon(self, windows, n_steps: int, reference=None, n_known: int = 0, own=None) -> np.ndarray:
         """
         Return the loads (len, n_steps, N) from the confirmed step on.
 
-        ``windows`` as :meth:`confirmed`.  Each sensor's later samples count as zero, or, with
-        ``reference`` (len, n_ref) the reference's samples at the same points (its latest known at
-        ``n_known - 1``, then its forecast), as the elevation :attr:`fills` expects from it.
+        ``windows`` as :meth:`confirmed`.  Each sensor's later samples are its own forecast where
+        ``own`` (len, n_sensors, n_ahead) has one (not NaN), else, with ``reference`` (len, n_ref)
+        the reference's samples at the same points (its latest known at ``n_known - 1``, then its
+        forecast), the elevation :attr:`fills` expects from those; else zero.
         """
         from scipy.signal import fftconvolve
 
@@ -186,8 +187,14 @@ class SensorLoads:
             k = taps.shape[0]
             w = np.nan_to_num(np.asarray(w, dtype=float))
             span = w.shape[1]
-            if reference is not None and self.fills:
-                w = np.concatenate([w, self._expected(j, reference, n_known, k + n_steps - 1 - span)], axis=1)
+            n_after = k + n_steps - 1 - span
+            if reference is not None and self.fills and n_after > 0:
+                after = self._expected(j, reference, n_known, n_after)
+                if own is not None:
+                    forecast = own[:, j, :n_after]
+                    given = np.isfinite(forecast).all(axis=1)
+                    after[given, :forecast.shape[1]] = forecast[given]
+                w = np.concatenate([w, after], axis=1)
             full = fftconvolve(w[:, :, None], taps[None], axes=1)        # (len, span + k - 1, N)
             part = np.zeros((len(w), n_steps, taps.shape[1]))
             m = min(n_steps, full.shape[1] - (k - 1))
@@ -268,10 +275,11 @@ class SensorLoads:
                 out[lo:lo + chunk] += np.nan_to_num(self._windows(j, aux_names, histories, part)) @ rows
         return out
 
-    def horizon_at(self, aux_names, histories, counts, n_steps: int, reference=None, n_known: int = 0) -> np.ndarray:
+    def horizon_at(self, aux_names, histories, counts, n_steps: int, reference=None, n_known: int = 0,
+                   own=None) -> np.ndarray:
         """Return the loads (len(counts), n_steps, N) from the confirmed step of each of ``counts`` on (:meth:`over_horizon`)."""
         return self.over_horizon([self._windows(j, aux_names, histories, np.asarray(counts, dtype=np.int64))
-                                  for j in range(len(self.names))], n_steps, reference, n_known)
+                                  for j in range(len(self.names))], n_steps, reference, n_known, own)
 
 
 def markov_parameters(system, n: int) -> np.ndarray:
