@@ -119,9 +119,9 @@ def fine_frequency_grid(omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def splined_force(omega: np.ndarray, force: np.ndarray, grid: np.ndarray, taper_start: float = 0.7) -> np.ndarray:
     """
-    ``force`` (n_omega, ...) on ``grid``: extended linearly to 0, a cubic spline, tapered from ``taper_start omega_max``.
+    ``force`` (n_omega, ...) on ``grid``: extended linearly to 0, a cubic spline, tapered from ``taper_start``.
 
-    The taper is a raised cosine to zero at the top of the database (a sharp cut would make the
+    The taper is a raised cosine from ``taper_start omega_max`` to zero at the top of the database (a sharp cut would make the
     impulse response ring).
     """
     slope = (force[1] - force[0]) / (omega[1] - omega[0])

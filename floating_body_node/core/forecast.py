@@ -305,6 +305,8 @@ class DirectFit:
     interpolation_var: float = 0.0        # [m^2] mean square error of the fine samples between targets
     #: the other sensors' own elevations ahead (:attr:`DirectForecaster.forecast_aux`), or None
     sensors: "SensorForecast | None" = None
+    #: (omega [rad/s], one-sided spectral density [m^2 s/rad]) of the window's elevation, or None
+    spectrum: tuple | None = None
 
     def trusted(self, states: np.ndarray) -> np.ndarray:
         """
@@ -480,6 +482,7 @@ class DirectForecaster(_CoarseState):
         a = None if aux is None or len(aux) == 0 else np.asarray(aux, dtype=float)[:, -n:]
         slots, p_aux, aux_means, blocks = self._aux_blocks(a, origins, order, n)
         joint = None
+        aux_solved: list = []              # per candidate, the other sensors' own forecasts (forecast_aux)
         if slots:
             blocks = [b - m for b, m in zip(blocks, aux_means)]
             known = np.all([np.isfinite(b).all(axis=1) for b in blocks], axis=0)
@@ -528,15 +531,16 @@ class DirectForecaster(_CoarseState):
             if family == 1:
                 weights[:, self.order:] = coef[:, order:]
                 return DirectFit(weights, _square_root(cov), mean, use_rows, order, CUTOFFS[j], limit, fallback,
-                                 tuple(slots), p_aux, tuple(aux_means), interpolation, sensors)
+                                 tuple(slots), p_aux, tuple(aux_means), interpolation, sensors, spectrum)
             return DirectFit(weights, _square_root(cov), mean, use_rows, order, CUTOFFS[j], limit, fallback,
-                             interpolation_var=interpolation, sensors=sensors)
+                             interpolation_var=interpolation, sensors=sensors, spectrum=spectrum)
 
         # a forecast further than this from the mean is not of this sea: the state has entered the
         # directions the chosen candidate amplifies (the sea changed); the most cautious reference-only
         # candidate is used then, and where another sensor's samples are missing
         limit = LIMIT_STD * float(np.sqrt(np.mean(targets[:, -1] ** 2)))
         interpolation = self._interpolation_var(x)
+        spectrum = _spectrum(x, self.dt)
         last = len(CUTOFFS) - 1
         self._candidates = ([c for fam in families for c in fam], mean, order, int(origins[0]),
                             tuple(slots), p_aux, tuple(aux_means))
@@ -689,7 +693,7 @@ class DirectForecaster(_CoarseState):
         return np.einsum("so,sop->sp", weights, values[index])
 
     def aux_forecast_weights(self, n_fine: int) -> tuple[np.ndarray, ...]:
-        """Per sensor of the fit's :class:`SensorForecast`: the map (n_fine, width) from its state to its next fine samples."""
+        """Per sensor of the fit's :class:`SensorForecast`: the map (n_fine, width) from the state to its samples."""
         own = getattr(self.fit_result, "sensors", None)
         if own is None:
             return ()
@@ -710,6 +714,14 @@ class DirectForecaster(_CoarseState):
         factor = self.fit_result.factor
         values = self._grid_values(factor, np.zeros(factor.shape[1]))    # offset 0 is known
         return np.einsum("so,sop->sp", weights, values[index])
+
+
+def _spectrum(x: np.ndarray, dt: float, segment_s: float = 200.0) -> tuple[np.ndarray, np.ndarray]:
+    """(omega [rad/s], one-sided density [m^2 s/rad]) of the record ``x``: Welch's, segments of ``segment_s``."""
+    from scipy.signal import welch
+
+    f, density = welch(np.asarray(x, dtype=float), fs=1.0 / dt, nperseg=min(len(x), int(round(segment_s / dt))))
+    return 2.0 * np.pi * f, density / (2.0 * np.pi)
 
 
 def _square_root(cov: np.ndarray, kept: float = 1e-9) -> np.ndarray:

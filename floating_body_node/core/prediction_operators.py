@@ -22,7 +22,8 @@ from .lift import lift_rows
 from .prediction_state import ArProducts
 from .simulator import Simulator
 
-__all__ = ["PredictorOperators", "build_operators", "ar_products", "output_basis", "apply_response",
+__all__ = ["PredictorOperators", "build_operators", "ar_products", "model_error_variance", "output_basis",
+           "apply_response",
            "lift_route_map", "LIFT_MAP_MIN_BATCH", "LIFT_MAP_MAX_BYTES"]
 
 #: Batches of predictions this large or larger take the lift window's rows through :func:`lift_route_map`.
@@ -163,6 +164,8 @@ class PredictorOperators:
     g_now_future: Any
     white_table: Any
     load_maps: Any = None
+    model_error: Any = None
+    model_error_omega: Any = None
 
 
 def _error_responses(ops: dict[str, Any] | PredictorOperators, error: np.ndarray) -> np.ndarray:
@@ -177,6 +180,20 @@ def _error_responses(ops: dict[str, Any] | PredictorOperators, error: np.ndarray
     n_f, n1, n2 = error.shape[1], get("n_fft_u"), get("n_fft_e")
     du = sfft.irfft(sfft.rfft(error, n1, axis=1)[:, :, None] * get("taps_spec")[None], n1, axis=1)[:, :n_f]
     return sfft.irfft(apply_response(get("h_spec_err"), sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
+
+
+def model_error_variance(ops: PredictorOperators, fit) -> np.ndarray:
+    """
+    Each output's variance (ny,) from the loads the sensors leave unexplained, in the sea of the fit's window.
+
+    ``ops.model_error`` (per unit elevation spectrum) times the spectrum the fit measured
+    (:attr:`.forecast.DirectFit.spectrum`); zero in a long-crested sea or without a spectrum.
+    """
+    spectrum = getattr(fit, "spectrum", None)
+    if ops.model_error is None or spectrum is None:
+        return np.zeros(ops.w_out_t.shape[1])
+    density = np.interp(ops.model_error_omega, spectrum[0], spectrum[1], left=0.0, right=0.0)
+    return density @ ops.model_error
 
 
 def ar_products(ops: PredictorOperators, fit, forecaster) -> ArProducts:
@@ -196,8 +213,9 @@ def ar_products(ops: PredictorOperators, fit, forecaster) -> ArProducts:
     interpolation = float(getattr(fit, "interpolation_var", 0.0))
     if interpolation > 0:
         variance += interpolation * ops.white_table
-    std_table = np.sqrt(variance)
-    std_table[0] = 0.0        # y[c] sees the elevation up to n only: known
+    model = model_error_variance(ops, fit)
+    variance[0] = 0.0         # y[c] sees the elevation up to n only: known, but for the model's error
+    std_table = np.sqrt(variance + model[None, :])
     aux_weights = forecaster.aux_forecast_weights(n_f - 1) if getattr(fit, "sensors", None) is not None else ()
     return ArProducts(fit, weights, ops.g_now_future @ weights[:ops.n_lead],
                       ops.g_now_future.sum(axis=1), std_table, fallback_fit=getattr(fit, "fallback", None),
@@ -297,6 +315,15 @@ def build_operators(sim: Simulator, m_total: int, stride: int) -> PredictorOpera
     ops["white_table"] = np.cumsum((_error_responses(ops, unit)[0] @ ops["w_out_t"]) ** 2, axis=0)
     # the other sensors' loads' share of the nowcast (:meth:`.sensor_loads.SensorLoads.nowcast_maps`)
     ops["load_maps"] = None if sim.loads is None else sim.loads.nowcast_maps(sim.system)
+    if sim.load_residual is not None:
+        # each output's variance per unit elevation spectrum from the loads the sensors leave unexplained:
+        # diag(H R H^H) d omega on the database's frequencies (trapezoid weights)
+        omega = sim.db.omega
+        response = sysd.frequency_response(omega)                          # (n_omega, ny, N)
+        per_omega = np.einsum("wym,wmn,wyn->wy", response, sim.load_residual, response.conj()).real
+        d_omega = np.gradient(omega)
+        ops["model_error"] = np.maximum(per_omega, 0.0) * d_omega[:, None]
+        ops["model_error_omega"] = omega
     ops.setdefault("h_spec_lift", None)
     ops.setdefault("h_lift", None)
     ops.setdefault("free_lift_t", None)

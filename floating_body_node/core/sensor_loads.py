@@ -43,7 +43,7 @@ from .excitation import (ExcitationFilter, directional_forces, fine_frequency_gr
 from .wave_sensors import along_waves_m, wavenumber
 from .waves import cos_2s_directions
 
-__all__ = ["joint_filters", "SensorLoads"]
+__all__ = ["joint_filters", "SensorLoads", "residual_spectrum", "markov_parameters"]
 
 
 def _coherence(k: np.ndarray, shifts: np.ndarray, weights: np.ndarray, noise: float
@@ -80,7 +80,8 @@ def joint_filters(db: HydroDatabase, heading_deg: float, spreading_s: float, pos
     if not (np.isfinite(noise) and noise > 0):
         raise FloatingBodyError(f"the sensors' relative noise variance must be positive, found {noise}")
     if np.pi / dt < db.omega[-1]:
-        raise FloatingBodyError(f"time step {dt} s is too coarse for the database: use dt <= {np.pi / db.omega[-1]:.3g} s")
+        raise FloatingBodyError(f"time step {dt} s is too coarse for the database: use dt <= "
+                                f"{np.pi / db.omega[-1]:.3g} s")
     positions = [(float(x), float(y)) for x, y in positions]
     directions, forces, scale = directional_forces(db, heading_deg, spreading_s, None, extra_scale, extra_at)
     _, weights = cos_2s_directions(heading_deg, spreading_s)
@@ -261,7 +262,7 @@ class SensorLoads:
         return out
 
     def nowcast_maps(self, system) -> list[np.ndarray]:
-        """Return per sensor (span_j, ny): its samples' share of the outputs now (``n_lead`` after the confirmed step)."""
+        """Return per sensor (span_j, ny): its samples' share of the outputs now (``n_lead`` after the confirmed)."""
         markov = markov_parameters(system, self.n_lead + 1)
         return [self.nowcast_map(j, markov, self.n_lead) for j in range(len(self.names))]
 
@@ -277,7 +278,7 @@ class SensorLoads:
 
     def horizon_at(self, aux_names, histories, counts, n_steps: int, reference=None, n_known: int = 0,
                    own=None) -> np.ndarray:
-        """Return the loads (len(counts), n_steps, N) from the confirmed step of each of ``counts`` on (:meth:`over_horizon`)."""
+        """Return the loads (len(counts), n_steps, N) from the confirmed step at each of ``counts`` on."""
         return self.over_horizon([self._windows(j, aux_names, histories, np.asarray(counts, dtype=np.int64))
                                   for j in range(len(self.names))], n_steps, reference, n_known, own)
 
@@ -291,3 +292,24 @@ def markov_parameters(system, n: int) -> np.ndarray:
         out[i] = rows @ system.gamma
         rows = rows @ system.phi
     return out
+
+
+def residual_spectrum(db: HydroDatabase, heading_deg: float, spreading_s: float, positions, *, noise: float = 0.0,
+                      extra_at=None, extra_scale=None) -> np.ndarray:
+    """
+    Return the cross spectrum (n_omega, N, N) of the loads the sensors at ``positions`` leave unexplained.
+
+    Per unit elevation spectrum, on the database's frequencies: ``E[F F^H] - C G^-1 C^H``, the
+    error of the estimate ``W eta`` (module docstring) whichever way it is made (one sensor's
+    :func:`.excitation.excitation_filter` with ``noise`` 0, or :func:`joint_filters`); zero in
+    a long-crested sea with one sensor, the model error of the bands (:mod:`.prediction_operators`).
+    """
+    directions, forces, scale = directional_forces(db, heading_deg, spreading_s, None, extra_scale, extra_at)
+    _, weights = cos_2s_directions(heading_deg, spreading_s)
+    shifts = np.array([[along_waves_m(x, y, d) for d in directions] for x, y in positions])
+    phase, coherence = _coherence(wavenumber(db.omega, db.water_depth, db.g), shifts, weights, noise)
+    total = np.einsum("wdm,wdn->wmn", forces, forces.conj() / weights[None, :, None])
+    cross = np.einsum("wdm,wjd->wmj", forces, phase.conj())
+    explained = cross @ np.linalg.solve(coherence, cross.conj().transpose(0, 2, 1))
+    residual = total - explained
+    return 0.5 * (residual + residual.conj().transpose(0, 2, 1))

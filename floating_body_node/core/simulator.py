@@ -31,7 +31,7 @@ from .errors import FloatingBodyError
 from .excitation import ExcitationFilter, excitation_filter
 from .frequency_domain import extra_damping_vector, station_keeping_vector
 from .model import ContinuousModel, Crane, build_continuous_model
-from .sensor_loads import SensorLoads, joint_filters
+from .sensor_loads import SensorLoads, joint_filters, residual_spectrum
 from .vessel import Vessel
 
 __all__ = ["DiscreteSystem", "discretize", "Simulator", "steady_sea_run"]
@@ -130,9 +130,10 @@ def _modal_scan(lam: np.ndarray, n_real: int, s0: np.ndarray, g: np.ndarray
 
 
 #: What :meth:`Simulator.prepared` makes anew and :meth:`Simulator.adopt` takes: the model, not the state.
-_MODEL_FIELDS = ("heading_deg", "spreading_s", "sensor_xy_m", "extra_damping", "station_keeping", "roll_restoring_factor",
+_MODEL_FIELDS = ("heading_deg", "spreading_s", "sensor_xy_m", "extra_damping", "station_keeping",
+                 "roll_restoring_factor",
                  "wave_load_factor", "vessel", "model", "system", "_fused", "_nx",
-                 "excitation", "load_sensors", "loads", "rebuild_time_s", "config_token")
+                 "excitation", "load_sensors", "loads", "load_residual", "rebuild_time_s", "config_token")
 
 
 def _load_sensors(sensors) -> tuple[tuple[str, float, float], ...]:
@@ -216,6 +217,8 @@ class Simulator:
         self.excitation: ExcitationFilter
         self.loads: SensorLoads | None          # the other sensors' share of the loads (None: the reference's alone)
         self.excitation, self.loads = self._excitation_filters(self.heading_deg)
+        #: the loads the sensors leave unexplained in a short-crested sea (:func:`.sensor_loads.residual_spectrum`)
+        self.load_residual: np.ndarray | None = self._residual(self.heading_deg)
         self.xi = np.zeros(self.model.n_states)
         self._pending_g2: np.ndarray | None = None
         #: replaced at every change of the model: a change prepared on another one is refused (:meth:`adopt`)
@@ -293,6 +296,7 @@ class Simulator:
             new._build()
         if refilter:
             new.excitation, new.loads = new._excitation_filters(new.heading_deg)
+            new.load_residual = new._residual(new.heading_deg)
         return new
 
     def snapshot(self) -> "Simulator":
@@ -368,6 +372,19 @@ class Simulator:
                                      extra_scale=sec.wave_scale, sensor_x_m=x, sensor_y_m=y, spreading_s=spread,
                                      extra_at=extra_at)
         return self._scaled(filt), loads
+
+    def _residual(self, heading_deg: float) -> np.ndarray | None:
+        """The cross spectrum of the loads the sensors leave unexplained (None: long-crested, none)."""
+        if self.spreading_s <= 0:
+            return None
+        sec = self.sections
+        joint = self.loads is not None
+        positions = [self.sensor_xy_m] + ([(sx, sy) for _, sx, sy in self.load_sensors] if joint else [])
+        residual = residual_spectrum(self.db, heading_deg, self.spreading_s, positions,
+                                     noise=self.sensor_noise if joint else 0.0,
+                                     extra_at=None if sec is None else sec.excitation,
+                                     extra_scale=None if sec is None else sec.wave_scale)
+        return residual * self.wave_load_factor ** 2
 
     def _scaled(self, filt: ExcitationFilter) -> ExcitationFilter:
         """The filter times the estimated wave load factor (:meth:`set_corrections`)."""

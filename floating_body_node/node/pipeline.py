@@ -111,8 +111,9 @@ class VesselPipeline:
         except FloatingBodyError as exc:
             raise ParameterError(f"parameter 'sections': {exc}") from None
         self.sim = Simulator(self.db, self.radiation, dt=params["time_step"], heading_deg=params["heading_deg"],
-                             spreading_s=params["wave_spreading"], extra_damping=extra,
-                             sensor_delay_steps=int(round(params["wave_sensor_delay"] / params["time_step"])), vessel=vessel, sections=self.sections, station_keeping=keeping)
+                             spreading_s=params["wave_spreading"], extra_damping=extra, vessel=vessel,
+                             sensor_delay_steps=int(round(params["wave_sensor_delay"] / params["time_step"])),
+                             sections=self.sections, station_keeping=keeping)
         self.stream = sensor_stream(self.params, params["elevation_frame"])
         # the wave sensors: the reference drives the vessel (self.stream checks its samples), the others'
         # pasts feed the forecast
