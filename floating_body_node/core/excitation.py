@@ -121,8 +121,8 @@ def splined_force(omega: np.ndarray, force: np.ndarray, grid: np.ndarray, taper_
     """
     ``force`` (n_omega, ...) on ``grid``: extended linearly to 0, a cubic spline, tapered from ``taper_start``.
 
-    The taper is a raised cosine from ``taper_start omega_max`` to zero at the top of the database (a sharp cut would make the
-    impulse response ring).
+    The taper is a raised cosine from ``taper_start omega_max`` to zero at the top of the database
+    (a sharp cut would make the impulse response ring).
     """
     slope = (force[1] - force[0]) / (omega[1] - omega[0])
     f0 = force[0] - slope * omega[0]
