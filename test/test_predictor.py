@@ -128,7 +128,7 @@ def _stepped_reference(pred, forecast=None):
     taps = pred.sim.excitation.taps
     forces = np.array([eta_ext[j:j + pred.n_taps][::-1] @ taps for j in range(n_f)])
     sim = copy.copy(pred.sim)
-    return sim.simulate_forces(forces, pred._xi_confirmed)
+    return sim.simulate_forces(forces, pred.point.xi)
 
 
 def _direct_std(pred):

@@ -147,21 +147,12 @@ class Predictor:
         self._ar: ArProducts | None = None
 
     def reset(self) -> None:
-        """
-        Back to before the first sample (after a gap in the input).
-
-        The simulator at rest, no history, no AR model; the matrices are kept (a reset costs what a sample
-        does, not a rebuild).
-        """
+        """Back to before the first sample (a gap): the simulator at rest, no history or AR model, the matrices kept."""
         self.sim.reset()
         self._start()
 
     def add_sensor(self, name: str) -> int:
-        """
-        Add a slot for another wave sensor's elevations (:mod:`.wave_sensors`), NaN until it has samples.
-
-        Return its slot (the one it has if it has one already).
-        """
+        """Add a slot for another wave sensor's elevations (:mod:`.wave_sensors`), NaN until known; return it."""
         if name in self.aux_names:
             return self.aux_names.index(name)
         self.aux_names.append(name)
@@ -193,11 +184,6 @@ class Predictor:
             aux = np.asarray(aux, dtype=float).reshape(n, -1)
             out[:aux.shape[1]] = aux.T
         return out
-
-    @property
-    def _xi_confirmed(self) -> np.ndarray:
-        """The confirmed state ``xi_c`` at the latest step (before the force at ``c``)."""
-        return self._point.xi
 
     def snapshot(self) -> "Predictor":
         """
@@ -576,21 +562,6 @@ class Predictor:
             out[i, len(known):] = weights @ state + ar.fit.mean
         return out
 
-    def _sensor_futures(self, points: list[StatePoint], counts, n_future: int, forecasts) -> np.ndarray:
-        """The loads' sensors' own forecasts after each point (len(points), n_sensors, n_future); NaN: none."""
-        names = self.loads.names
-        out = np.full((len(points), len(names), n_future), np.nan)
-        for ar in {id(p.ar): p.ar for p in points if p.ar is not None and p.ar.aux_weights}.values():
-            rows = [i for i, p in enumerate(points) if p.ar is ar and (forecasts is None or forecasts[i] is None)]
-            own = ar.fit.sensors
-            states = self._states(counts[rows], own) if rows else None
-            for j, name in enumerate(names):
-                slot = self.aux_names.index(name) if name in self.aux_names else -1
-                if rows and slot in own.aux:
-                    i = own.aux.index(slot)
-                    out[rows, j] = states @ ar.aux_weights[i][:n_future].T + own.aux_means[i]
-        return out
-
     def _future(self, n_future: int, forecast: np.ndarray | None) -> np.ndarray:
         """Return the elevation after the latest sample: forecast samples first, then the AR forecast."""
         return self._futures([self._point], n_future, [forecast])[0]
@@ -704,7 +675,8 @@ class Predictor:
         eta_ext = np.empty((n_p, n_known + n_f - 1))
         eta_ext[:, :n_known] = self.history.windows(n_known, counts)
         eta_ext[:, n_known:] = self._futures(points, n_f - 1, forecasts)
-        aux_future = None if self.loads is None else self._sensor_futures(points, counts, n_f - 1, forecasts)
+        aux_future = None if self.loads is None else \
+            self.loads.own_forecasts(points, counts, n_f - 1, forecasts, self.aux_names, self._states)
         xi = np.array([p.xi for p in points])
         pts = self.ops.points
         offsets = (pts - n_lead) * self.dt
@@ -733,7 +705,9 @@ class Predictor:
         if lift:
             rows = self.ops.lift_rows
             lift_std = np.array([std[:, rows] for std in stds])
-            windows = self._lift_windows(offsets, lift_mean + y0[rows], lift_std)
+            weight = self.sim.crane.payload_mass * self.sim.db.g
+            prob = lift_probability(lift_mean + y0[rows], lift_std, self.lift, weight)
+            windows = lift_windows(offsets, prob, self.lift, self.dt)
         out = [Prediction(offsets, None, None, self.sim.output_names, windows[i]) for i in range(n_p)]
         n2 = self.ops.n_fft_h
         for i in np.flatnonzero(full):
@@ -817,13 +791,3 @@ class Predictor:
                                                   self.m_total, self.n_lead, self.ops.points, self.ops.lead_map_t,
                                                   self.ops.h_lift, self.ops.free_lift_t, self.ops.phi_lead_t) or ()
         return self._lift_map_cache or None
-
-    # -- lift windows ---------------------------------------------------------------------------
-    def _lift_windows(self, offsets: np.ndarray, mean: np.ndarray, std: np.ndarray) -> list[LiftWindow]:
-        """
-        Return the lift windows of predictions from the wire angles' and the tension's mean and std.
-
-        ``mean`` and ``std`` are (n_predictions, n_points, 3), in that order (:func:`lift_windows`).
-        """
-        prob = lift_probability(mean, std, self.lift, self.sim.crane.payload_mass * self.sim.db.g)
-        return lift_windows(offsets, prob, self.lift, self.dt)

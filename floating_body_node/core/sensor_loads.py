@@ -276,6 +276,27 @@ class SensorLoads:
                 out[lo:lo + chunk] += np.nan_to_num(self._windows(j, aux_names, histories, part)) @ rows
         return out
 
+    def own_forecasts(self, points, counts, n_future: int, forecasts, aux_names, states_of) -> np.ndarray:
+        """
+        Return the sensors' own forecasts after each point (len(points), n_sensors, n_future); NaN: none.
+
+        ``points`` the predictor's (their forecast fits: :class:`.forecast.SensorForecast`),
+        ``states_of(counts, fit)`` their forecast states; a point given a forecast has none.
+        """
+        out = np.full((len(points), len(self.names), n_future), np.nan)
+        for ar in {id(p.ar): p.ar for p in points if p.ar is not None and p.ar.aux_weights}.values():
+            rows = [i for i, p in enumerate(points) if p.ar is ar and (forecasts is None or forecasts[i] is None)]
+            if not rows:
+                continue
+            own = ar.fit.sensors
+            states = states_of(np.asarray(counts)[rows], own)
+            for j, name in enumerate(self.names):
+                slot = list(aux_names).index(name) if name in aux_names else -1
+                if slot in own.aux:
+                    i = own.aux.index(slot)
+                    out[rows, j] = states @ ar.aux_weights[i][:n_future].T + own.aux_means[i]
+        return out
+
     def horizon_at(self, aux_names, histories, counts, n_steps: int, reference=None, n_known: int = 0,
                    own=None) -> np.ndarray:
         """Return the loads (len(counts), n_steps, N) from the confirmed step at each of ``counts`` on."""
