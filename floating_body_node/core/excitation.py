@@ -108,7 +108,7 @@ KERNEL_BLOCK_ROWS = 128
 
 
 def fine_frequency_grid(omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The uniform grid from 0 to ``omega[-1]`` the impulse responses are integrated on, and its trapezoid weights."""
+    """Return the uniform grid from 0 to ``omega[-1]`` the impulse responses are integrated on, and its weights."""
     omega = np.asarray(omega, dtype=float)
     d_omega = min(0.25 * np.min(np.diff(omega)), 0.005)
     grid = np.arange(0.0, omega[-1] + 0.5 * d_omega, d_omega)

@@ -147,11 +147,11 @@ class SensorLoads:
     fills: tuple[ExcitationFilter, ...] = ()
 
     def offset(self, j: int) -> int:
-        """Steps from the newest sample of sensor ``j`` to the newest its load at the confirmed step needs (<= 0)."""
+        """Return the steps from sensor ``j``'s newest sample to the newest its confirmed load needs (<= 0)."""
         return self.filters[j].n_lead + self.delay_steps - self.n_lead
 
     def span(self, j: int) -> int:
-        """The samples of sensor ``j`` the loads read, the newest last."""
+        """Return how many samples of sensor ``j`` the loads read (the newest last)."""
         return self.filters[j].n_taps - self.offset(j)
 
     @property

@@ -137,7 +137,7 @@ _MODEL_FIELDS = ("heading_deg", "spreading_s", "sensor_xy_m", "extra_damping", "
 
 
 def _load_sensors(sensors) -> tuple[tuple[str, float, float], ...]:
-    """The other sensors as ``((name, x_m, y_m), ...)``, checked."""
+    """Return the other sensors as ``((name, x_m, y_m), ...)``, checked."""
     out = []
     for item in sensors:
         name, x, y = item
@@ -348,7 +348,7 @@ class Simulator:
         self.adopt(self.prepared(crane=crane))
 
     def _excitation_filters(self, heading_deg: float) -> tuple[ExcitationFilter, SensorLoads | None]:
-        """The filter of the elevation that drives the vessel, and the other sensors' loads (None: none)."""
+        """Return the filter of the elevation that drives the vessel, and the other sensors' loads (None: none)."""
         sec = self.sections
         x, y = self.sensor_xy_m
         spread = self.spreading_s
@@ -374,7 +374,7 @@ class Simulator:
         return self._scaled(filt), loads
 
     def _residual(self, heading_deg: float) -> np.ndarray | None:
-        """The cross spectrum of the loads the sensors leave unexplained (None: long-crested, none)."""
+        """Return the cross spectrum of the loads the sensors leave unexplained (None: long-crested, none)."""
         if self.spreading_s <= 0:
             return None
         sec = self.sections
@@ -387,7 +387,7 @@ class Simulator:
         return residual * self.wave_load_factor ** 2
 
     def _scaled(self, filt: ExcitationFilter) -> ExcitationFilter:
-        """The filter times the estimated wave load factor (:meth:`set_corrections`)."""
+        """Return the filter times the estimated wave load factor (:meth:`set_corrections`)."""
         if self.wave_load_factor != 1.0:
             return dataclasses.replace(filt, taps=filt.taps * self.wave_load_factor)
         return filt

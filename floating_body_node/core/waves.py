@@ -566,7 +566,7 @@ def jonswap_components(hs: float, tp: float, gamma: float, heading_deg: float, s
 
 
 def _cos_2s_density(theta: np.ndarray, s: float) -> np.ndarray:
-    """The cos-2s spreading ``cos(theta / 2)^(2 s)`` (not normalized) at ``theta`` in [-pi, pi] [rad] from the mean."""
+    """Return the cos-2s spreading ``cos(theta / 2)^(2 s)`` (not normalized) at ``theta`` in [-pi, pi] [rad]."""
     return np.cos(0.5 * np.asarray(theta, dtype=float)) ** (2.0 * s)
 
 

@@ -18,7 +18,7 @@ from ..core.predictor import Predictor
 from ..core.simulator import Simulator
 from ..core.wave_sensors import WaveSensorSet
 
-__all__ = ["LOADS_TAKE_S", "LoadSensorSchedule"]
+__all__ = ["LOADS_TAKE_S", "LoadSensorSchedule", "drive_of", "follow_drive"]
 
 #: Input time from a change of the sensors to the loads made for them [s].
 LOADS_TAKE_S = 5.0
@@ -34,7 +34,7 @@ class LoadSensorSchedule:
 
     @staticmethod
     def wanted(sensors: WaveSensorSet, slots) -> tuple[tuple[str, float, float], ...]:
-        """The other sensors with a slot among the predictor's, where they now are: ``(name, x_m, y_m)`` each."""
+        """Return the other sensors with a slot among the predictor's, where they now are: ``(name, x_m, y_m)`` each."""
         out = []
         for name in slots:
             aux = sensors.aux.get(name)
@@ -42,8 +42,9 @@ class LoadSensorSchedule:
                 out.append((name, aux.position.x_m, aux.position.y_m))
         return tuple(out)
 
-    def check(self, sim: Simulator, predictor: Predictor, sensors: WaveSensorSet, slots, background: bool) -> None:
-        """After a sample routed: start making the filters of the sensors now heard, if they changed."""
+    def check(self, sim: Simulator, predictor: Predictor, sensors: WaveSensorSet, slots, background: bool,
+              count: int) -> None:
+        """After a sample routed (``count`` steps so far, the block's too): make the filters of the sensors heard."""
         if sim.spreading_s <= 0:
             return
         wanted = self.wanted(sensors, slots)
@@ -56,10 +57,10 @@ class LoadSensorSchedule:
             new = base.prepared(load_sensors=wanted)
             return new, predictor.prepare(new)
 
-        self._job = (predictor.history.count + self.take_steps, Background(make, background, "sensor-loads"), wanted)
+        self._job = (count + self.take_steps, Background(make, background, "sensor-loads"), wanted)
 
     def change_step(self) -> int | None:
-        """The sample count from which the filters being made are taken (None: none are)."""
+        """Return the sample count from which the filters being made are taken (None: none are)."""
         return None if self._job is None else self._job[0]
 
     def take_due(self, sim: Simulator, predictor: Predictor, count: int) -> bool:
@@ -75,3 +76,25 @@ class LoadSensorSchedule:
         predictor.rebuild(matrices)
         self.renewals += 1
         return True
+
+
+def drive_of(sim: Simulator, predictor: Predictor) -> tuple:
+    """Return what a prediction made elsewhere needs of the sensors: (reference position, load sensors, slots)."""
+    return sim.sensor_xy_m, sim.load_sensors, tuple(predictor.aux_names)
+
+
+def follow_drive(sim: Simulator, predictor: Predictor, drive: tuple | None) -> None:
+    """
+    Drive ``sim`` from the sensors ``drive`` (:func:`drive_of` of the node a request came from), if it is not.
+
+    The prediction process does so before a request's prediction: the reference's filter for its
+    position, the other sensors' slots and their loads (a second or so, once per change).
+    """
+    if drive is None:
+        return
+    xy, load_sensors, names = drive
+    for name in names:
+        predictor.add_sensor(name)
+    if (tuple(xy), tuple(load_sensors)) != (sim.sensor_xy_m, sim.load_sensors):
+        sim.adopt(sim.prepared(sensor_xy_m=tuple(xy), load_sensors=load_sensors))
+        predictor.rebuild()

@@ -124,6 +124,9 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "pasts feed the wave forecast", read_only=True),
     ParameterSpec("wave_sensor_order", 120, "wave forecast: coarse samples read back from each sensor besides "
                   "the reference (0: those sensors are not used)", 0, 2000, read_only=True),
+    ParameterSpec("wave_sensor_noise", 0.01, "the wave sensors' noise variance over the elevation's, in the joint "
+                  "estimate of the loads from several sensors of a short-crested sea (wave_spreading > 0)", 1e-6, 1.0,
+                  read_only=True),
     ParameterSpec("wave_sensor_delay", 1.0, "a sensor besides the reference is read this long behind the "
                   "reference's latest sample [s] (its samples must have arrived by then)", 0.0, 30.0,
                   read_only=True),

@@ -1,35 +1,33 @@
 """
 The node's work, without the node: elevation messages in, output messages out.
 
-The live node (:mod:`.ros_node`) and the replay both call this class, so a
-replayed bag goes through exactly the conversions, checks, simulator and
-predictor that run on the vessel.  Everything is driven by the stamps of the
-input (not the wall clock): the same input gives the same output.
+The live node (:mod:`.ros_node`) and the replay both call this class, so a replayed bag goes through
+exactly the conversions, checks, simulator and predictor that run on the vessel.  Everything is
+driven by the stamps of the input (not the wall clock): the same input gives the same output.
 
-:class:`VesselPipeline` steps the simulator and the predictor on the reference
-sensor's samples, one at a time (:meth:`VesselPipeline.on_sample`, the node) or
-a block at once (:meth:`VesselPipeline.on_samples`, the replay: the same
-messages to round-off), and says when a prediction or a scene is due; those
-are the two ways samples come in (the node decodes its bytes with
-:meth:`VesselPipeline.decode_elevation` first), and
-:meth:`VesselPipeline.hindcast_sample` the replay's ``--hindcast``.  What
-each topic carries, and when, is in :mod:`.topics`; the topics a vessel has
-are :attr:`VesselPipeline.output_topics`.  The pipeline owns and calls:
+:class:`VesselPipeline` steps the simulator and the predictor on the reference sensor's samples, one
+at a time (:meth:`VesselPipeline.on_sample`, the node) or a block at once
+(:meth:`VesselPipeline.on_samples`, the replay: the same messages to round-off), and says when a
+prediction or a scene is due; those are the two ways samples come in (the node decodes its bytes
+with :meth:`VesselPipeline.decode_elevation` first), and :meth:`VesselPipeline.hindcast_sample` the
+replay's ``--hindcast``.  What each topic carries, and when, is in :mod:`.topics`; the topics a
+vessel has are :attr:`VesselPipeline.output_topics`.  The pipeline owns and calls:
 
 - :mod:`.wave_inputs`: the ``wave_elevation`` and ``wave_forecast`` messages, checked;
 - :mod:`.sensor_routing`: which wave sensor a sample is, and what becomes of it;
+- :mod:`.load_sensors`: in a short-crested sea, the sensors the loads are estimated from;
 - :mod:`.configuration`: the vessel the parameters make, and a run-time change checked;
 - :mod:`.nowcast_ahead`: the one-sample route's next nowcast, summed ahead;
 - :mod:`.block_plan`: the block route's plan and numerics;
-- :mod:`.motion_correction`, :mod:`.model_estimates`: the motion filter along the
-  steps, and when the model is estimated from the measured motions;
+- :mod:`.motion_correction`, :mod:`.model_estimates`: the motion filter along the steps, and when the
+  model is estimated from the measured motions;
 - :mod:`.output_messages`: the outgoing messages, built;
 - :mod:`.pipeline_status`: the statuses on ``/diagnostics``.
 
-Measured motions (``measured_motions``, ``imu``; :mod:`.motion_inputs`) correct the
-state the outputs come from (:mod:`..core.motion_filter`) and, once sure, the model
-itself (:mod:`..core.model_identification`): in :meth:`VesselPipeline.on_motion` and
-among the samples of :meth:`VesselPipeline.on_samples`, the same in both routes.
+Measured motions (``measured_motions``, ``imu``; :mod:`.motion_inputs`) correct the state the outputs
+come from (:mod:`..core.motion_filter`) and, once sure, the model itself
+(:mod:`..core.model_identification`): in :meth:`VesselPipeline.on_motion` and among the samples of
+:meth:`VesselPipeline.on_samples`, the same in both routes.
 """
 
 from __future__ import annotations
@@ -55,7 +53,7 @@ from . import conversions as cv
 from .block_plan import Between, BlockPlan, Measured, Planned
 from .configuration import (ParameterChange, PreparedChange, adopt_change, check_changes, vessel_from,
                             lift_thresholds, new_predictor, per_mode, prepare_change, sensor_stream, settling_time)
-from .load_sensors import LoadSensorSchedule
+from .load_sensors import LoadSensorSchedule, drive_of, follow_drive
 from .model_estimates import ESTIMATE_TAKE_S, EstimateSchedule
 from .motion_correction import MotionCorrector
 from .motion_inputs import MotionInputs
@@ -113,6 +111,7 @@ class VesselPipeline:
         self.sim = Simulator(self.db, self.radiation, dt=params["time_step"], heading_deg=params["heading_deg"],
                              spreading_s=params["wave_spreading"], extra_damping=extra, vessel=vessel,
                              sensor_delay_steps=int(round(params["wave_sensor_delay"] / params["time_step"])),
+                             sensor_noise=params["wave_sensor_noise"],
                              sections=self.sections, station_keeping=keeping)
         self.stream = sensor_stream(self.params, params["elevation_frame"])
         # the wave sensors: the reference drives the vessel (self.stream checks its samples), the others'
@@ -419,7 +418,7 @@ class VesselPipeline:
                 yield from self._run(block, keep, trajectories)
                 block = BlockPlan()
             update = None
-            if self._reference_sample(t_ns, z, frame, arrival_ns, position, route):
+            if self._reference_sample(t_ns, z, frame, arrival_ns, position, route, ahead=block.steps):
                 update = self.stream.add(t_ns, z, frame, arrival_ns)
                 if update.rejected is None and restarts(update):
                     yield from self._run(block, keep, trajectories)
@@ -575,7 +574,8 @@ class VesselPipeline:
         t_ns, self._prediction_due = self._prediction_due, None
         self._correct_predictor()
         model = None if self.motions.applied is None else (self.motions.model_version, self.motions.applied)
-        return PredictionRequest(t_ns, self.predictor.prediction_input(), self._forecast_after(t_ns), model)
+        return PredictionRequest(t_ns, self.predictor.prediction_input(), self._forecast_after(t_ns), model,
+                                 drive_of(self.sim, self.predictor))
 
     def _correct_predictor(self) -> None:
         """Give the predictor's latest step the motion filter's correction (before a prediction from it)."""
@@ -585,6 +585,7 @@ class VesselPipeline:
         """Return the messages of a :meth:`prediction_request` (made here, or by another pipeline)."""
         if request.model is not None and request.model[0] != self.motions.model_version:
             self._apply_estimate(request.model[1], request.model[0])    # the model the request was made on
+        follow_drive(self.sim, self.predictor, request.drive)            # and the sensors it was driven from
         return self._predict(self.predictor.standing_at(request.state), request.t_ns, request.forecast)
 
     def answer_request(self, request: PredictionRequest) -> tuple[list[Outgoing], Any, PayloadPath | None]:
@@ -612,17 +613,15 @@ class VesselPipeline:
         return out
 
     # -- wave sensors ---------------------------------------------------------------------------
-    def _reference_sample(self, t_ns: int, z: float, frame: str, arrival_ns: int | None,
-                          position: tuple[float, float], route=None, background: bool = False) -> bool:
+    def _reference_sample(self, t_ns: int, z: float, frame: str, arrival_ns: int | None, position: tuple[float, float],
+                          route=None, background: bool = False, ahead: int = 0) -> bool:
         """
-        Route a sample: True if it is the reference's (the vessel steps on it).
+        Route a sample: True if it is the reference's (the vessel steps on it); a new set of sensors' loads made.
 
-        An auxiliary sensor's is kept for the forecast, a new reference (a switch, a move) re-made first;
-        a refused one counted on its sensor's input (:meth:`.sensor_routing.SensorRouting.take`).  In a
-        short-crested sea a new set of sensors has its load filters made (``background``: in a thread).
+        An auxiliary sensor's is kept for the forecast, a new reference (a switch, a move) re-made first; a refused
+        one counted on its sensor's input (:meth:`.sensor_routing.SensorRouting.take`).  ``ahead``: block steps.
         """
-        if route is None:
-            route = self.routing.route(frame, position, t_ns, self.stream)
+        route = self.routing.route(frame, position, t_ns, self.stream) if route is None else route
         routed = self.routing.take(route, frame, SensorPosition(*position), t_ns, z, arrival_ns, self.stream,
                                    self.sim.sensor_xy_m)
         self.stream = routed.stream
@@ -630,7 +629,8 @@ class VesselPipeline:
             self.predictor.add_sensor(name)
         if routed.drive is not None:
             self._drive_from(*routed.drive, t_ns)
-        self.load_schedule.check(self.sim, self.predictor, self.sensors, self.routing.slots, background)
+        self.load_schedule.check(self.sim, self.predictor, self.sensors, self.routing.slots, background,
+                                 self.predictor.history.count + ahead)
         return routed.reference
 
     def _loads_due(self) -> None:

@@ -113,6 +113,7 @@ class PredictionRequest:
     state: PredictionInput
     forecast: np.ndarray | None
     model: tuple | None = None       # (version, estimate) the model ran with (:mod:`.motion_inputs`), None: none
+    drive: tuple | None = None       # the wave sensors the vessel was driven from (:func:`.load_sensors.drive_of`)
 
 
 @dataclass

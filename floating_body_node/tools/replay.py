@@ -84,9 +84,18 @@ def _topic(topics: dict[str, str], wanted: str | None, type_name: str, suffix: s
 
 def bag_heading(reader: BagReader) -> float | None:
     """Return the wave heading a wave bag was made for (``custom_data: wave_heading_deg``), if it says."""
+    return _bag_number(reader, "wave_heading_deg")
+
+
+def bag_spreading(reader: BagReader) -> float | None:
+    """Return the cos-2s spreading of the sea a wave bag was made for (``custom_data: spreading_s``), if it says."""
+    return _bag_number(reader, "spreading_s")
+
+
+def _bag_number(reader: BagReader, key: str) -> float | None:
     custom = (reader.metadata or {}).get("custom_data") or {}
     try:
-        return float(custom["wave_heading_deg"]) if "wave_heading_deg" in custom else None
+        return float(custom[key]) if key in custom else None
     except (TypeError, ValueError):
         return None
 
@@ -131,7 +140,9 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     hindcast
         Use the whole record (exact response; no predictions).
     heading_deg
-        Wave heading [deg]; default the one the bag was made for, else the parameters'.
+        Wave heading [deg]; default the one the bag was made for, else the parameters'.  A bag made
+        for a short-crested sea (``custom_data: spreading_s``) sets ``wave_spreading`` if the
+        parameters leave it 0.
     topic
         The elevation topic when the bag has several.
     progress
@@ -166,11 +177,15 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
         params["heading_deg"], source = bag_heading(reader), "the input bag's custom_data"
     else:
         source = "the parameters"
+    if params.get("wave_spreading", 0.0) == 0.0 and bag_spreading(reader):
+        # a short-crested sea the bag was made for: its loads from the elevations measured (unless set)
+        params["wave_spreading"] = bag_spreading(reader)
     t_setup = time.perf_counter()
     pipe = pipeline or VesselPipeline(params, log=log)
     setup_s = time.perf_counter() - t_setup if pipeline is None else 0.0
-    if pipeline is not None and pipe.params["heading_deg"] != params["heading_deg"]:
-        pipe.set_parameters({"heading_deg": params["heading_deg"]})   # a new excitation filter: 0.3 s
+    for name in ("heading_deg", "wave_spreading"):
+        if pipeline is not None and pipe.params.get(name) != params.get(name):
+            pipe.set_parameters({name: params[name]})      # a new excitation filter: 0.3 s
     prefix = "/"
     out_topics = {wave_topic: ELEVATION_TYPE}
     if forecast_topic:
@@ -189,7 +204,8 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
     # the sea state the wave bag describes travels on (the plot titles use it), then what the replay did
     custom = {str(k): str(v) for k, v in ((reader.metadata or {}).get("custom_data") or {}).items()}
     custom.update({"replay_of": Path(input_path).name, "mode": "hindcast" if hindcast else "live",
-                   "heading_deg": f"{params['heading_deg']:g}", "database": Path(pipe.db.source).name})
+                   "heading_deg": f"{params['heading_deg']:g}", "database": Path(pipe.db.source).name,
+                   "wave_spreading": f"{pipe.params['wave_spreading']:g}"})
     # a recording failure ends the replay with the recorder's reason (raised below), not a log line
     recorder = Recorder(output_path, out_topics, compression=params["record_compression"],
                         max_file_size_bytes=params["record_max_file_size"],

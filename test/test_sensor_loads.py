@@ -1,0 +1,208 @@
+"""
+The loads of a short-crested sea from the wave sensors: one sensor's expected force, several sensors jointly.
+
+The references here are independent of the filters' code: the Wiener weights summed over
+directions on a finer quadrature, and the exact linear response of each wave component in the
+frequency domain (the database's force at the component's own direction, summed in time and
+run through the vessel).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from floating_body_node.core.database import load_database
+from floating_body_node.core.excitation import excitation_filter
+from floating_body_node.core.predictor import Predictor
+from floating_body_node.core.radiation import fit_database
+from floating_body_node.core.sensor_loads import joint_filters, residual_spectrum
+from floating_body_node.core.simulator import Simulator
+from floating_body_node.core.wave_sensors import wavenumber
+from floating_body_node.core.waves import jonswap_components, sample
+
+DT = 0.05
+SPREAD = 10.0
+BUOYS = [("b1", -100.0, -150.0), ("b2", 0.0, -150.0), ("b3", 100.0, -150.0)]
+NS = 1_000_000_000
+
+
+@pytest.fixture(scope="module")
+def db():
+    return load_database("config/crane_barge.npz")
+
+
+@pytest.fixture(scope="module")
+def radiation(db):
+    return fit_database(db)
+
+
+def _wiener(db, omega, positions, noise, step_deg=0.5):
+    """W (n_omega, N, n_s) on a quadrature of ``step_deg`` about the beam heading (not the filters' 2 deg)."""
+    theta = np.radians(np.arange(-180.0, 180.0, step_deg))
+    d = np.cos(0.5 * theta) ** (2 * SPREAD)
+    d /= d.sum()
+    heading = np.radians(90.0) + theta
+    k = wavenumber(omega, np.inf)
+    force = np.array([[np.interp(w, db.omega, f.real) + 1j * np.interp(w, db.omega, f.imag)
+                       for f in db.excitation_at_heading(np.degrees(h)).T] for h in heading for w in omega])
+    force = force.reshape(len(heading), len(omega), -1)                    # (n_dir, n_omega, N)
+    s = np.array([[x * np.cos(h) + y * np.sin(h) for h in heading] for x, y in positions])   # (n_s, n_dir)
+    e = np.exp(1j * k[:, None, None] * s[None])                              # (n_omega, n_s, n_dir)
+    g = np.einsum("d,wjd,wld->wjl", d, e, e.conj()) + noise * np.eye(len(positions))
+    c = np.einsum("d,dwm,wjd->wmj", d, force, e.conj())
+    return np.einsum("wmj,wjl->wml", c, np.linalg.inv(g))
+
+
+def test_one_sensor_filter_of_a_short_crested_sea_is_the_force_averaged_over_directions(db):
+    """At the origin: the FIR's response is the cos-2s mean of the database's force (to 1 % of each force's scale)."""
+    filt = excitation_filter(db, 90.0, DT, spreading_s=SPREAD)
+    omega = np.array([0.4, 0.6, 0.8, 1.0, 1.3])
+    expected = _wiener(db, omega, [(0.0, 0.0)], 0.0)[:, :, 0]
+    scale = np.max(np.abs(db.excitation), axis=(0, 1))
+    scale = np.where(scale > 0, scale, 1.0)                 # the payload's modes take no wave force
+    err = np.abs(filt.frequency_response(omega) - expected) / scale
+    assert err.max() < 0.01
+    # a narrower spread comes nearer the long-crested sea (the roll moment at s = 10 is a quarter off)
+    long_crested = excitation_filter(db, 90.0, DT).frequency_response(omega)
+    roll = db.index("roll")
+    off = [np.max(np.abs(excitation_filter(db, 90.0, DT, spreading_s=s).frequency_response(omega)
+                         - long_crested)[:, roll]) / scale[roll] for s in (10.0, 100.0, 1000.0)]
+    assert off[0] > 0.2 and off[0] > off[1] > off[2] and off[2] < 0.03, off
+
+
+def test_joint_filters_are_the_wiener_weights_of_the_sensors(db):
+    positions = [(0.0, 0.0)] + [(x, y) for _, x, y in BUOYS]
+    filters, fills = joint_filters(db, 90.0, SPREAD, positions, DT, noise=0.01, delay_steps=20)
+    omega = np.array([0.45, 0.63, 0.9, 1.2])
+    expected = _wiener(db, omega, positions, 0.01)
+    scale = np.max(np.abs(db.excitation), axis=(0, 1))
+    scale = np.where(scale > 0, scale, 1.0)                 # the payload's modes take no wave force
+    for name in ("sway", "heave", "roll", "pendulum_gamma"):
+        m = db.index(name)
+        for j, filt in enumerate(filters):
+            err = np.abs(filt.frequency_response(omega)[:, m] - expected[:, m, j]) / scale[m]
+            assert err.max() < 0.02, (name, j, err)
+    # the sensors' leads are within what their samples, 20 steps behind the reference's, allow
+    assert all(f.n_lead <= filters[0].n_lead - 20 for f in filters[1:])
+    # the elevation expected at a buoy from the origin's: |G_j0| / (1 + noise) <= 1, exp(i k s) if long-crested
+    for fill in fills:
+        assert np.all(np.abs(fill.frequency_response(omega)) <= 1.0)
+
+
+def test_a_long_crested_sea_keeps_the_reference_filter_alone(db, radiation):
+    plain = Simulator(db, radiation, dt=DT)
+    given = Simulator(db, radiation, dt=DT, load_sensors=BUOYS)
+    assert given.loads is None and given.load_residual is None
+    assert np.array_equal(plain.excitation.taps, given.excitation.taps)
+
+
+def test_what_the_sensors_leave_unexplained_shrinks_with_more_sensors(db):
+    one = residual_spectrum(db, 90.0, SPREAD, [(0.0, 0.0)], noise=0.01)     # the same sensors' noise
+    four = residual_spectrum(db, 90.0, SPREAD, [(0.0, 0.0)] + [(x, y) for _, x, y in BUOYS], noise=0.01)
+    for r in (one, four):
+        assert np.min(np.linalg.eigvalsh(r)) > -1e-9 * np.max(np.abs(r))     # a covariance
+    tr1, tr4 = np.einsum("wmm->w", one).real, np.einsum("wmm->w", four).real
+    assert np.all(tr4 <= tr1 * (1 + 1e-9))
+    band = (db.omega > 0.4) & (db.omega < 1.2)
+    roll = db.index("roll")
+    assert np.mean(four[band, roll, roll].real) < 0.7 * np.mean(one[band, roll, roll].real)
+
+
+def _ramp(n_t):
+    """Return a ramp that starts the sea smoothly over 200 s: no transient in the lightly damped gamma-roll mode."""
+    t = np.arange(n_t) * DT
+    return np.where(t < 200.0, 0.5 * (1 - np.cos(np.pi * t / 200.0)), 1.0)
+
+
+def _exact_forces(db, comps, n_t):
+    """Each component's force at its own direction (the database's, linear between frequencies): (n_t, N)."""
+    t = np.arange(n_t) * DT
+    out = np.zeros((n_t, db.n_dof))
+    amp = comps.complex_amplitudes
+    for lo in range(0, len(comps.omega), 100):
+        w = comps.omega[lo:lo + 100]
+        force = np.array([[np.interp(wk, db.omega, f.real) + 1j * np.interp(wk, db.omega, f.imag)
+                           for f in db.excitation_at_heading(d).T]
+                          for wk, d in zip(w, comps.directions_deg[lo:lo + 100])]) * amp[lo:lo + 100, None]
+        for t0 in range(0, n_t, 4000):
+            out[t0:t0 + 4000] += (np.exp(-1j * np.outer(t[t0:t0 + 4000], w)) @ force).real
+    return out
+
+
+def _hindcast(db, radiation, eta, aux=None, **kw):
+    """Return the confirmed outputs of a predictor fed the whole record (a replay's blocks), on the truth's steps."""
+    sim = Simulator(db, radiation, dt=DT, **kw)
+    pred = Predictor(sim, horizon_s=10.0, background_fits=False)
+    for name, _, _ in kw.get("load_sensors", ()):
+        pred.add_sensor(name)
+    out = np.vstack([pred.advance(eta[lo:lo + 4000], None, None if aux is None else aux[lo:lo + 4000])[0]
+                     for lo in range(0, len(eta), 4000)])
+    return sim, out[sim.excitation.n_lead:]
+
+
+def test_the_loads_from_every_sensor_beat_one_sensor_in_a_short_crested_sea(db, radiation):
+    """Skill of the confirmed response against the exact one: all four sensors jointly far above one sensor's."""
+    duration = 2400.0
+    comps = jonswap_components(2.0, 10.0, 3.3, 90.0, 7, duration_hint=duration, spreading_s=SPREAD)
+    eta = sample(comps, 1 / DT, duration)[1]
+    ramp = _ramp(len(eta))
+    eta = eta * ramp
+    delay = 20
+    aux = np.full((len(eta), len(BUOYS)), np.nan)
+    for j, (_, x, y) in enumerate(BUOYS):
+        aux[delay:, j] = (sample(comps, 1 / DT, duration, x_m=x, y_m=y)[1] * ramp)[:len(eta) - delay]
+    names = ("heave", "roll", "yaw", "pendulum_gamma")
+    sim_lc, lc = _hindcast(db, radiation, eta)
+    _, one = _hindcast(db, radiation, eta, spreading_s=SPREAD)
+    sim_j, joint = _hindcast(db, radiation, eta, aux, spreading_s=SPREAD, load_sensors=BUOYS,
+                             sensor_delay_steps=delay)
+    assert sim_j.loads is not None and sim_j.loads.names == ("b1", "b2", "b3")
+    cols = [sim_lc.output_names.index(n) for n in names]
+    truth = sim_lc.simulate_forces_fast(_exact_forces(db, comps, len(eta)) * ramp[:, None])[:, cols]
+    keep = slice(int(1200 / DT), None)                         # after the start's transient
+
+    def skill(y):
+        n = min(len(y), len(truth))
+        tr = truth[:n][keep]
+        return 1 - np.sqrt(np.mean((y[:n][keep][:, cols] - tr) ** 2, axis=0)) / np.std(tr, axis=0)
+
+    s_lc, s_one, s_joint = skill(lc), skill(one), skill(joint)
+    # measured: long-crested 0.78 / 0.81 / 0.36 / 0.83, one sensor 0.84 / 0.80 / 0.36 / 0.82, joint 0.93 / 0.91 /
+    # 0.62 / 0.92 (heave, roll, yaw, gamma): the mean over the directions gains in heave; the buoys tell the rest
+    assert s_one[0] > s_lc[0] + 0.03, (s_lc, s_one)
+    assert np.all(s_joint > np.maximum(s_lc, s_one) + 0.05), (s_lc, s_one, s_joint)
+    yaw = names.index("yaw")
+    assert s_joint[yaw] > 0.5 > max(s_lc[yaw], s_one[yaw]), (s_lc, s_one, s_joint)
+
+
+def test_the_node_and_a_replay_take_the_loads_of_new_sensors_at_the_same_sample(db, radiation):
+    """The filters of the sensors heard are made (in a thread live, at once in a block) and taken at one sample."""
+    from floating_body_node.node.parameters import defaults, load_parameter_file, merge
+    from floating_body_node.node.pipeline import VesselPipeline
+
+    params = merge(defaults(), load_parameter_file("config/params.yaml"))
+    params.update(ar_window=240.0, ar_order=40, ar_refit_interval=30.0, stamp_tolerance=0.0, prediction_rate=0.0,
+                  wave_spreading=SPREAD)
+    comps = jonswap_components(2.0, 9.0, 3.3, 90.0, 3, duration_hint=200.0, spreading_s=SPREAD)
+    _, origin = sample(comps, 10.0, 90.0)
+    _, buoy = sample(comps, 5.0, 90.0, x_m=50.0, y_m=-150.0)
+    samples = []
+    for j, z in enumerate(origin):
+        samples.append((j * NS // 10, float(z), "origin", None, 0.0, 0.0))
+        if j % 2 == 0 and j >= 100:                               # the buoy is heard from 10 s on
+            samples.append((j * NS // 10, float(buoy[j // 2]), "buoy", None, 50.0, -150.0))
+    live = VesselPipeline(params, database=db, radiation=radiation)
+    rows_live = []
+    for t_ns, z, frame, arrival, x, y in samples:
+        before = live._last_now
+        live.on_sample(t_ns, z, frame, arrival, position=(x, y))
+        if live._last_now is not before and frame == "origin":
+            rows_live.append(live._last_now[1])
+    replay = VesselPipeline(params, database=db, radiation=radiation)
+    rows_replay = [out.now for out in replay.on_samples(samples) if out.now is not None]
+    for pipe in (live, replay):
+        assert pipe.sim.loads is not None and pipe.sim.loads.names == ("buoy",)
+        assert pipe.load_schedule.renewals == 1
+    assert len(rows_live) == len(rows_replay) == len(origin)
+    assert np.allclose(np.array(rows_live), np.array(rows_replay), rtol=1e-9, atol=1e-12)
