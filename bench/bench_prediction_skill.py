@@ -209,7 +209,12 @@ def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change, p
     origin_mean = None
     if compare_origin:
         alone = VesselPipeline(p, database=db, radiation=radiation)
-        _, _, origin_mean, _ = node_predictions(alone, eta_origin)
+        stamps_o, _, origin_mean, _ = node_predictions(alone, eta_origin)
+        # its filters' lead may differ from the sensors' (the last predictions reach the record's end
+        # sooner): compared at the prediction times both have
+        at = {int(s_): i for i, s_ in enumerate(stamps_o)}
+        origin_mean = np.array([origin_mean[at[int(s_)]] if int(s_) in at else np.full(origin_mean.shape[1:], np.nan)
+                                for s_ in stamps])
     cols = [sim.output_names.index(n) for n in OUTPUTS if n in sim.output_names]
     names = [sim.output_names[c] for c in cols]
     truth = truth_all[:, cols]
@@ -238,7 +243,8 @@ def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change, p
             ref_sk[a] = [skill(ref[:, i], true[:, i]) for i in range(len(cols))]
         result[label] = (offsets[whole], node_sk, ref_sk)
         if origin_mean is not None and label == "all":
-            result["origin alone"] = np.array([[skill(origin_mean[sel, j, c], truth[stamps[sel] + steps[j], i])
+            both = sel & np.isfinite(origin_mean[:, 0, 0])
+            result["origin alone"] = np.array([[skill(origin_mean[both, j, c], truth[stamps[both] + steps[j], i])
                                                 for i, c in enumerate(cols)] for j in whole])
     cover = np.empty((len(offsets) - 1, len(cols)))
     for j in range(1, len(offsets)):
