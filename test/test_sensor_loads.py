@@ -16,7 +16,8 @@ from floating_body_node.core.database import load_database
 from floating_body_node.core.excitation import excitation_filter
 from floating_body_node.core.predictor import Predictor
 from floating_body_node.core.radiation import fit_database
-from floating_body_node.core.sensor_loads import joint_filters, residual_spectrum
+from floating_body_node.core.excitation import ExcitationFilter
+from floating_body_node.core.sensor_loads import SensorLoads, joint_filters, residual_spectrum
 from floating_body_node.core.simulator import Simulator
 from floating_body_node.core.wave_sensors import wavenumber
 from floating_body_node.core.waves import jonswap_components, sample
@@ -206,3 +207,26 @@ def test_the_node_and_a_replay_take_the_loads_of_new_sensors_at_the_same_sample(
         assert pipe.load_schedule.renewals == 1
     assert len(rows_live) == len(rows_replay) == len(origin)
     assert np.allclose(np.array(rows_live), np.array(rows_replay), rtol=1e-9, atol=1e-12)
+
+
+def test_the_loads_over_the_horizon_are_each_sensors_convolution_with_its_samples_then_its_forecast():
+    """Summed in one transform over the sensors: each sensor's plain convolution, the samples after as given."""
+    rng = np.random.default_rng(4)
+    filters = tuple(ExcitationFilter(DT, rng.normal(size=(k, 3)), lead, 90.0) for k, lead in ((40, 5), (25, -3)))
+    loads = SensorLoads(("a", "b"), ((0.0, 0.0), (1.0, 1.0)), filters, delay_steps=2, n_lead=12)
+    windows = [rng.normal(size=(2, loads.span(j))) for j in range(2)]
+    windows[1][1, 3] = np.nan                                      # a sample not known counts as zero
+    n_steps = 30
+    own = rng.normal(size=(2, 2, 60))
+    got = loads.over_horizon(windows, n_steps, reference=np.zeros((2, 50)), n_known=20, own=own)
+    for p in range(2):
+        expected = np.zeros((n_steps, 3))
+        for j, f in enumerate(filters):
+            k = f.n_taps
+            after = own[p, j, :k + n_steps - 1 - loads.span(j)]
+            w = np.concatenate([np.nan_to_num(windows[j][p]), after])
+            for m in range(3):
+                expected[:, m] += np.convolve(w, f.taps[:, m])[k - 1:k - 1 + n_steps]
+        assert np.allclose(got[p], expected, atol=1e-10)
+    # at the confirmed step: the first of them
+    assert np.allclose(loads.confirmed([w[:1] for w in windows]), got[0, 0], atol=1e-10)

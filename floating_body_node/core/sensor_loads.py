@@ -33,6 +33,7 @@ its past tells.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -159,6 +160,10 @@ class SensorLoads:
         """The longest :meth:`span`."""
         return max(self.span(j) for j in range(len(self.filters)))
 
+    @cached_property
+    def _taps_reversed(self) -> tuple[np.ndarray, ...]:
+        return tuple(np.ascontiguousarray(f.taps[::-1]) for f in self.filters)
+
     def confirmed(self, windows) -> np.ndarray:
         """
         Return the loads (len, N) at confirmed steps from each sensor's last :meth:`span` samples there.
@@ -167,8 +172,8 @@ class SensorLoads:
         """
         out = 0.0
         for j, w in enumerate(windows):
-            taps = self.filters[j].taps
-            out = out + np.nan_to_num(np.asarray(w)[:, :taps.shape[0]]) @ taps[::-1]
+            taps = self._taps_reversed[j]
+            out = out + _known_product(np.asarray(w)[:, :taps.shape[0]], taps)
         return out
 
     def over_horizon(self, windows, n_steps: int, reference=None, n_known: int = 0, own=None) -> np.ndarray:
@@ -180,28 +185,51 @@ class SensorLoads:
         the reference's samples at the same points (its latest known at ``n_known - 1``, then its
         forecast), the elevation :attr:`fills` expects from those; else zero.
         """
-        from scipy.signal import fftconvolve
+        import scipy.fft as sfft
 
-        out = 0.0
+        k_max = max(f.n_taps for f in self.filters)
+        extended = []
         for j, w in enumerate(windows):
-            taps = self.filters[j].taps
-            k = taps.shape[0]
+            k = self.filters[j].n_taps
             w = np.nan_to_num(np.asarray(w, dtype=float))
             span = w.shape[1]
             n_after = k + n_steps - 1 - span
-            if reference is not None and self.fills and n_after > 0:
-                after = self._expected(j, reference, n_known, n_after)
+            parts = [np.zeros((len(w), k_max - k)), w]      # padded: every sensor's loads start at k_max - 1
+            if n_after > 0 and (own is not None or (reference is not None and self.fills)):
+                after = np.zeros((len(w), n_after))
+                given = np.zeros(len(w), dtype=bool)
                 if own is not None:
                     forecast = own[:, j, :n_after]
                     given = np.isfinite(forecast).all(axis=1)
                     after[given, :forecast.shape[1]] = forecast[given]
-                w = np.concatenate([w, after], axis=1)
-            full = fftconvolve(w[:, :, None], taps[None], axes=1)        # (len, span + k - 1, N)
-            part = np.zeros((len(w), n_steps, taps.shape[1]))
-            m = min(n_steps, full.shape[1] - (k - 1))
-            part[:, :m] = full[:, k - 1:k - 1 + m]
-            out = out + part
+                if not given.all() and reference is not None and self.fills:   # expected from the reference's
+                    after[~given] = self._expected(j, reference[~given], n_known, n_after)
+                parts.append(after)
+            extended.append(np.concatenate(parts, axis=1))
+        n_fft = sfft.next_fast_len(max(e.shape[1] for e in extended) + k_max - 1, real=True)
+        # the loads' spectra summed over the sensors, one inverse transform for all
+        spec = 0.0
+        for j, e in enumerate(extended):
+            spec = spec + sfft.rfft(e, n_fft, axis=1)[:, :, None] * self._taps_spectrum(j, n_fft)[None]
+        full = sfft.irfft(spec, n_fft, axis=1)
+        out = np.zeros((len(extended[0]), n_steps, full.shape[2]))
+        m = min(n_steps, n_fft - (k_max - 1))
+        out[:, :m] = full[:, k_max - 1:k_max - 1 + m]
         return out
+
+    def _taps_spectrum(self, j: int, n_fft: int) -> np.ndarray:
+        """The transform (n_fft // 2 + 1, N) of sensor ``j``'s taps, kept per length."""
+        key = (j, n_fft)
+        cache = self._spectra
+        if key not in cache:
+            import scipy.fft as sfft
+
+            cache[key] = sfft.rfft(self.filters[j].taps, n_fft, axis=0)
+        return cache[key]
+
+    @cached_property
+    def _spectra(self) -> dict:
+        return {}
 
     def _expected(self, j: int, reference: np.ndarray, n_known: int, n_after: int) -> np.ndarray:
         """
@@ -249,7 +277,10 @@ class SensorLoads:
         name = self.names[j]
         if name not in aux_names:
             return np.zeros((len(counts), self.span(j)))
-        return histories[list(aux_names).index(name)].windows(self.span(j), counts)
+        hist = histories[list(aux_names).index(name)]
+        if len(counts) == 1 and counts[0] == hist.count:
+            return hist.last(self.span(j))[None]                  # the latest: a plain view (the node's)
+        return hist.windows(self.span(j), counts)
 
     def confirmed_at(self, aux_names, histories, counts, chunk: int = 256) -> np.ndarray:
         """Return the loads (len(counts), N) at the confirmed step of each of ``counts`` (the predictor's)."""
@@ -273,7 +304,7 @@ class SensorLoads:
         for lo in range(0, len(counts), chunk):
             part = counts[lo:lo + chunk]
             for j, rows in enumerate(maps):
-                out[lo:lo + chunk] += np.nan_to_num(self._windows(j, aux_names, histories, part)) @ rows
+                out[lo:lo + chunk] += _known_product(self._windows(j, aux_names, histories, part), rows)
         return out
 
     def own_forecasts(self, points, counts, n_future: int, forecasts, aux_names, states_of) -> np.ndarray:
@@ -302,6 +333,15 @@ class SensorLoads:
         """Return the loads (len(counts), n_steps, N) from the confirmed step at each of ``counts`` on."""
         return self.over_horizon([self._windows(j, aux_names, histories, np.asarray(counts, dtype=np.int64))
                                   for j in range(len(self.names))], n_steps, reference, n_known, own)
+
+
+def _known_product(windows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``windows @ matrix``, a sample not known (NaN) counting as zero (copied only for the rows that have one)."""
+    out = windows @ matrix
+    bad = ~np.isfinite(out).all(axis=1)
+    if bad.any():
+        out[bad] = np.nan_to_num(windows[bad]) @ matrix
+    return out
 
 
 def markov_parameters(system, n: int) -> np.ndarray:
