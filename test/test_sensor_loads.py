@@ -178,7 +178,10 @@ def test_the_loads_from_every_sensor_beat_one_sensor_in_a_short_crested_sea(db, 
 
 
 def test_the_node_and_a_replay_take_the_loads_of_new_sensors_at_the_same_sample(db, radiation):
-    """The filters of the sensors heard are made (in a thread live, at once in a block) and taken at one sample."""
+    """The filters of the sensors heard are made (in a thread live, at once in a block) and taken at one sample.
+
+    The buoy is heard from 10 s to 60 s: its loads join, then leave once it is silent.
+    """
     from floating_body_node.node.parameters import defaults, load_parameter_file, merge
     from floating_body_node.node.pipeline import VesselPipeline
 
@@ -191,7 +194,7 @@ def test_the_node_and_a_replay_take_the_loads_of_new_sensors_at_the_same_sample(
     samples = []
     for j, z in enumerate(origin):
         samples.append((j * NS // 10, float(z), "origin", None, 0.0, 0.0))
-        if j % 2 == 0 and j >= 100:                               # the buoy is heard from 10 s on
+        if j % 2 == 0 and 100 <= j < 600:                         # the buoy is heard from 10 s to 60 s
             samples.append((j * NS // 10, float(buoy[j // 2]), "buoy", None, 50.0, -150.0))
     live = VesselPipeline(params, database=db, radiation=radiation)
     rows_live = []
@@ -203,8 +206,9 @@ def test_the_node_and_a_replay_take_the_loads_of_new_sensors_at_the_same_sample(
     replay = VesselPipeline(params, database=db, radiation=radiation)
     rows_replay = [out.now for out in replay.on_samples(samples) if out.now is not None]
     for pipe in (live, replay):
-        assert pipe.sim.loads is not None and pipe.sim.loads.names == ("buoy",)
-        assert pipe.load_schedule.renewals == 1
+        assert pipe.sim.loads is None and pipe.load_schedule.renewals == 2      # with it, then without
+        values = pipe._simulator_status(False)[3]
+        assert values["wave_spreading"] == SPREAD and values["load_sensors"] == ""
     assert len(rows_live) == len(rows_replay) == len(origin)
     assert np.allclose(np.array(rows_live), np.array(rows_replay), rtol=1e-9, atol=1e-12)
 

@@ -33,21 +33,29 @@ class LoadSensorSchedule:
         self.renewals = 0
 
     @staticmethod
-    def wanted(sensors: WaveSensorSet, slots) -> tuple[tuple[str, float, float], ...]:
-        """Return the other sensors with a slot among the predictor's, where they now are: ``(name, x_m, y_m)`` each."""
+    def wanted(sensors: WaveSensorSet, slots, t_ns: int) -> tuple[tuple[str, float, float], ...]:
+        """
+        Return the other sensors with a slot, heard lately, where they now are: ``(name, x_m, y_m)`` each.
+
+        A sensor silent (or refused) for longer than its delay and a bridged gap before ``t_ns`` (as
+        /diagnostics says ``silent``) is left out, so that the loads are made without it.
+        """
+        allowed_ns = (sensors.delay_s + sensors.gap_bridge_s) * 1e9
         out = []
         for name in slots:
             aux = sensors.aux.get(name)
-            if name != sensors.reference and aux is not None:
+            if name == sensors.reference or aux is None or aux.last_time_ns is None:
+                continue
+            if t_ns - aux.last_time_ns <= allowed_ns:
                 out.append((name, aux.position.x_m, aux.position.y_m))
         return tuple(out)
 
     def check(self, sim: Simulator, predictor: Predictor, sensors: WaveSensorSet, slots, background: bool,
-              count: int) -> None:
-        """After a sample routed (``count`` steps so far, the block's too): make the filters of the sensors heard."""
+              count: int, t_ns: int) -> None:
+        """After a sample at ``t_ns`` routed (``count`` steps, the block's too): make the sensors' filters."""
         if sim.spreading_s <= 0:
             return
-        wanted = self.wanted(sensors, slots)
+        wanted = self.wanted(sensors, slots, t_ns)
         current = self._job[2] if self._job is not None else sim.load_sensors
         if wanted == current:
             return

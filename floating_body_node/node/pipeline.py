@@ -630,7 +630,7 @@ class VesselPipeline:
         if routed.drive is not None:
             self._drive_from(*routed.drive, t_ns)
         self.load_schedule.check(self.sim, self.predictor, self.sensors, self.routing.slots, background,
-                                 self.predictor.history.count + ahead)
+                                 self.predictor.history.count + ahead, t_ns)
         return routed.reference
 
     def _loads_due(self) -> None:

@@ -153,6 +153,8 @@ def simulator_status(sim, predictor, point, *, params: dict[str, Any], dof_names
               "forecast_sensors": " ".join(sensor_slots[slot] or "unnamed"
                                            for slot in getattr(getattr(point.ar, "fit", None), "aux", ())),
               "reinitialisations": reinitialisations,
+              "wave_spreading": sim.spreading_s,
+              "load_sensors": " ".join(name for name, _, _ in sim.load_sensors) if sim.loads is not None else "",
               "database": source}
     for timing, scale, unit in timings:
         values.update(timing.summary(scale, unit))
