@@ -34,7 +34,7 @@ BUOYS = (("b1", -100.0, -150.0), ("b2", 0.0, -150.0), ("b3", 100.0, -150.0))
 
 
 def samples(minutes: float, rate: float):
-    """The sensors' samples in stamp order: (stamp [ns], z [m], frame, x, y)."""
+    """Return the sensors' samples in stamp order: (stamp [ns], z [m], frame, x, y)."""
     duration = 60.0 * minutes
     comps = jonswap_components(2.0, 10.0, 3.3, 90.0, 5, duration_hint=duration, spreading_s=10.0)
     out = [(int(round(t * NS)), float(z), "origin", 0.0, 0.0) for t, z in zip(*sample(comps, rate, duration))]

@@ -178,7 +178,8 @@ def test_the_loads_from_every_sensor_beat_one_sensor_in_a_short_crested_sea(db, 
 
 
 def test_the_node_and_a_replay_take_the_loads_of_new_sensors_at_the_same_sample(db, radiation):
-    """The filters of the sensors heard are made (in a thread live, at once in a block) and taken at one sample.
+    """
+    The filters of the sensors heard are made (in a thread live, at once in a block) and taken at one sample.
 
     The buoy is heard from 10 s to 60 s: its loads join, then leave once it is silent.
     """

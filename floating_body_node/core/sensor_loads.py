@@ -218,7 +218,7 @@ class SensorLoads:
         return out
 
     def _taps_spectrum(self, j: int, n_fft: int) -> np.ndarray:
-        """The transform (n_fft // 2 + 1, N) of sensor ``j``'s taps, kept per length."""
+        """Return the transform (n_fft // 2 + 1, N) of sensor ``j``'s taps, kept per length."""
         key = (j, n_fft)
         cache = self._spectra
         if key not in cache:
