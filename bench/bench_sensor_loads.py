@@ -10,7 +10,9 @@ same samples in turns of 250 reference samples each (the host's moods fall on bo
 sample at a time as the node's callback takes them (``on_sample``; a filter made in a worker
 is taken 5 s of input later).  Printed after the first half (every fit and filter made):
 ``on_sample`` of the reference's samples p50 / p99 / max [us], a prediction over the
-horizon p50 / p99 [ms], and the time to make the joint filters (a worker's) [s].
+horizon p50 / p99 [ms], and the time to make the joint filters (a worker's) [s].  The samples
+come faster than real time, so the forecast fits run at the sample that takes them (the
+maximum), not in a thread as live (``bench_node_latency.py`` measures that sharing).
 """
 
 from __future__ import annotations
@@ -53,6 +55,10 @@ def main() -> None:
     first = VesselPipeline(params)
     pipes = {s: VesselPipeline(dict(params, wave_spreading=s), database=first.db, radiation=first.radiation)
              for s in (0.0, 10.0)}
+    for pipe in pipes.values():
+        # fed faster than real time, a fit in a thread would not be done by the sample that takes it (5 s of
+        # input later, a tenth of a second here): the fits run at that sample instead, one in 1,200
+        pipe.predictor.background_fits = False
     feed = samples(args.minutes, args.rate)
     t_half = feed[len(feed) // 2][0]
     times = {s: [] for s in pipes}
