@@ -714,9 +714,9 @@ class Predictor:
             # one at a time: a prediction's trajectories do not depend on which others of the batch have
             # theirs (a matrix product's rounding can depend on its number of rows), so a replay that
             # keeps a few gives them byte for byte as one that keeps all
-            own = None if aux_future is None else aux_future[i:i + 1]
+            # (u_spec is None only on the lift map's route, which the other sensors' loads do not take)
             spec = u_spec[i] if u_spec is not None else \
-                self._state_now(eta_ext[i:i + 1], xi[i:i + 1], counts[i:i + 1], own)[1][0]
+                self._state_now(eta_ext[i:i + 1], xi[i:i + 1], counts[i:i + 1])[1][0]
             y_forced = np.fft.irfft(apply_response(self.ops.h_spec_ahead, spec), n2, axis=0)[pts - n_lead]
             base = (self.ops.free_points_t.T @ xi_now[i]).reshape(len(pts), -1) + y_forced
             out[i] = Prediction(offsets, base @ self.ops.w_out_t + y0, stds[i].copy(), self.sim.output_names,
