@@ -359,6 +359,15 @@ class WaveSensorSet:
                                                       position_tolerance_m=self.position_tolerance_m)
         return new, sensor.add(t_ns, z, position, arrival_ns)
 
+    def is_silent(self, aux: AuxiliarySensor, last_ns: int, gap_bridge_s: float | None = None) -> bool:
+        """
+        Whether ``aux`` has been silent (or refused) for longer than its delay and a bridged gap before ``last_ns``.
+
+        ``gap_bridge_s``: that gap (default the set's :attr:`gap_bridge_s`).
+        """
+        gap = self.gap_bridge_s if gap_bridge_s is None else gap_bridge_s
+        return aux.last_time_ns is None or last_ns - aux.last_time_ns > (self.delay_s + gap) * 1e9
+
     def aux_at(self, names: list[str], grid_ns) -> np.ndarray:
         """
         Return the elevations (len(grid_ns), len(names)) of the auxiliary sensors ``names``.

@@ -4,7 +4,8 @@ The other wave sensors the loads are estimated from in a short-crested sea, rene
 With ``wave_spreading`` > 0 the vessel's loads are estimated from every sensor
 jointly (:mod:`..core.sensor_loads`): the reference's filter and one per other
 sensor, made for their positions.  When the set of other sensors changes (one
-is heard for the first time, moves, or the reference changes) the filters are
+is heard for the first time, moves, falls silent or comes back, or the reference
+changes) the filters are
 made anew in a worker thread (2-3 s on this machine) from a copy of the
 model, and taken :data:`LOADS_TAKE_S` of input later, at the first sample
 after that step, by the node and by a replay alike (a replay makes them at
@@ -40,13 +41,10 @@ class LoadSensorSchedule:
         A sensor silent (or refused) for longer than its delay and a bridged gap before ``t_ns`` (as
         /diagnostics says ``silent``) is left out, so that the loads are made without it.
         """
-        allowed_ns = (sensors.delay_s + sensors.gap_bridge_s) * 1e9
         out = []
         for name in slots:
             aux = sensors.aux.get(name)
-            if name == sensors.reference or aux is None or aux.last_time_ns is None:
-                continue
-            if t_ns - aux.last_time_ns <= allowed_ns:
+            if name != sensors.reference and aux is not None and not sensors.is_silent(aux, t_ns):
                 out.append((name, aux.position.x_m, aux.position.y_m))
         return tuple(out)
 

@@ -116,11 +116,10 @@ def sensor_values(values: dict, sensors: WaveSensorSet, sensor_slots: Sequence[s
     values.update({"reference_sensor": sensors.reference, "reference_position_m": f"{ref.x_m:g} {ref.y_m:g}",
                    "reference_moves": sensors.reference_moves, "sensors": 1 + len(sensors.aux)})
     quiet = []
-    allowed_ns = (sensors.delay_s + gap_bridge_s) * 1e9
     for name, aux in sensors.aux.items():
         key = f"sensor_{name or 'unnamed'}"
         st = aux.stream.stats
-        silent = last_ns is not None and (aux.last_time_ns is None or last_ns - aux.last_time_ns > allowed_ns)
+        silent = last_ns is not None and sensors.is_silent(aux, last_ns, gap_bridge_s)
         if silent:
             quiet.append(name)
         values.update({f"{key}_position_m": f"{aux.position.x_m:g} {aux.position.y_m:g}",
