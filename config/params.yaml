@@ -42,7 +42,7 @@ floating_body:
     reacquire_samples: 5         # consistent samples behind the stream re-acquire it (a sensor clock reset)
     elevation_frame: ""          # frame id the samples must carry ("" accepts any)
     wave_reference_sensor: ""    # the sensor (frame id) that drives the vessel ("" = nearest the origin)
-    wave_sensor_order: 120       # wave forecast: coarse samples read back from each other sensor
+    wave_sensor_order: 120       # wave forecast with other sensors: coarse samples read back from each (reference too)
     wave_sensor_delay: 1.0       # other sensors are read this far behind the reference's latest sample [s]
     wave_sensor_position_tolerance: 2.0  # a sensor that moves farther [m] starts anew there
     earth_frame: world           # frames of the outputs

@@ -194,6 +194,35 @@ def test_a_sensor_that_sees_the_future_makes_the_forecast_and_one_that_sees_noth
     assert errors["alone"][1].cutoff in CUTOFFS
 
 
+def test_with_other_sensors_every_sensor_is_read_as_far_back_from_origins_of_their_own():
+    # the reference's own order (120 s) is longer than the other sensors' (60 s): the joint fit reads
+    # the reference 60 s back too, and from the origins that 60 s allow (more than the 120 s leave)
+    dt = 0.25
+    n = int(2000 / dt)
+    comps = _sea(n, 4, dt)
+    _, ref = sample(comps, 1 / dt, n * dt)
+    _, upwave = sample(comps, 1 / dt, n * dt, x_m=0.0, y_m=-150.0)
+    lead = int(8 / dt)
+    fc = DirectForecaster(dt, order=120, step_s=1.0, window_s=1200.0, n_fine_max=lead + 1, aux_order=60,
+                          forecast_aux=True)
+    for end in range(int(1200 / dt), n, int(60 / dt)):
+        fit = fc.fit(ref[:end], end, upwave[None, :end])
+    assert fit.aux == (0,) and fit.aux_order == 60 and fit.order_used == 60
+    assert fit.weights.shape[1] == 120 + 60
+    assert np.all(fit.weights[:, 60:120] == 0.0) and np.any(fit.weights[:, :60] != 0.0)
+    reference_only = fit.fallback
+    assert reference_only.aux == () and reference_only.order_used == 120
+    # origins every 0.5 s over the window less the lags read and the targets
+    for f, lag_s in ((fit, 59.0), (reference_only, 119.0)):
+        assert abs(f.n_samples - (1200.0 - lag_s - (fc.n_ahead_fine + 1) * dt) / 0.5) <= 2
+    own = fit.sensors.weights[0]
+    assert np.all(own[:, 60:120] == 0.0)
+    # the buoy upwave tells the origin's next 8 s: the joint forecast is close
+    end = n - lead - 1
+    err = fc.forecast(ref[:end], lead, upwave[None, :end]) - ref[end:end + lead]
+    assert np.sqrt(np.mean(err ** 2)) < 0.1 * np.std(ref)
+
+
 def test_pipeline_with_an_origin_sensor_and_a_buoy(db):
     """Outputs at the reference's samples only; the buoy feeds the forecast; a buoy that stops is shown."""
     from floating_body_node.core.radiation import fit_database

@@ -379,7 +379,8 @@ class DirectForecaster(_CoarseState):
     target_step_s
         Time between target offsets [s].
     aux_order
-        Regressors of each other sensor (:mod:`.wave_sensors`): coarse samples back from its latest.
+        Regressors of each sensor when the other sensors (:mod:`.wave_sensors`) enter a fit: coarse
+        samples back from its latest, the reference's included.
     forecast_aux
         Also forecast each other sensor's own elevation from the same state, with the reference's
         (the loads of a short-crested sea read them ahead: :mod:`.sensor_loads`).
@@ -455,9 +456,10 @@ class DirectForecaster(_CoarseState):
 
         ``aux`` (n_slots, len(history)): the other sensors' elevations at the same
         steps (NaN where unknown).  The fit then has two families of candidates,
-        the reference's past alone and with the sensors that are known enough
-        (:data:`AUX_MIN_SHARE`), and keeps the one whose forecasts from unseen
-        origins erred least: a sensor that tells nothing costs nothing.
+        the reference's past alone (``order`` coarse samples back) and every sensor
+        known enough (:data:`AUX_MIN_SHARE`) with the reference, each ``aux_order``
+        back, and keeps the one whose forecasts from unseen origins erred least: a
+        sensor that tells nothing costs nothing.
         """
         x = np.asarray(history[-self.n_history:], dtype=float)
         n = len(x)
@@ -480,19 +482,25 @@ class DirectForecaster(_CoarseState):
         if families[0] is None:
             return None
         a = None if aux is None or len(aux) == 0 else np.asarray(aux, dtype=float)[:, -n:]
-        slots, p_aux, aux_means, blocks = self._aux_blocks(a, origins, order, n)
+        # with the other sensors, every sensor (the reference too) is read ``aux_order`` back, from
+        # origins of their own: the reference's full order beside the others' would leave too few
+        # origins per coefficient in the window
+        p_joint = min(self.aux_order, order)
+        j_origins = np.arange(last, max((p_joint - 1) * k, first_ok) - 1, -self.row_step)
+        slots, p_aux, aux_means, blocks = self._aux_blocks(a, j_origins, order, n)
         joint = None
         aux_solved: list = []              # per candidate, the other sensors' own forecasts (forecast_aux)
         if slots:
             blocks = [b - m for b, m in zip(blocks, aux_means)]
-            known = np.all([np.isfinite(b).all(axis=1) for b in blocks], axis=0)
+            z_j = x[j_origins[:, None] + np.concatenate([offsets, -k * np.arange(p_aux)])[None, :]] - mean
+            known = np.isfinite(z_j).all(axis=1) & np.all([np.isfinite(b).all(axis=1) for b in blocks], axis=0)
             aux_targets = []
             if self.forecast_aux:
                 # each sensor's own samples at the target offsets after its latest, beside the reference's
-                aux_targets = [a[s_][origins[:, None] + offsets[None, :]] - m for s_, m in zip(slots, aux_means)]
+                aux_targets = [a[s_][j_origins[:, None] + offsets[None, :]] - m for s_, m in zip(slots, aux_means)]
                 known &= np.all([np.isfinite(t).all(axis=1) for t in aux_targets], axis=0)
-            joint = (known, np.hstack([regressors[known]] + [b[known] for b in blocks]))
-            solved = self._solve(np.hstack([targets[known]] + [t[known] for t in aux_targets]), joint[1])
+            joint = (known, np.hstack([z_j[known, n_t:]] + [b[known] for b in blocks]), z_j[known, :n_t])
+            solved = self._solve(np.hstack([joint[2]] + [t[known] for t in aux_targets]), joint[1])
             if solved is None:
                 slots, p_aux, aux_means = [], 0, []
             else:
@@ -511,7 +519,7 @@ class DirectForecaster(_CoarseState):
             if family == 0:
                 use_t, use_r, use_rows, w = targets, regressors, rows, self.order
             else:
-                use_t, use_r, use_rows, w = targets[joint[0]], joint[1], int(joint[0].sum()), width
+                use_t, use_r, use_rows, w = joint[2], joint[1], int(joint[0].sum()), width
             if cov is None:
                 # the fit's own residuals are smaller than a forecast's error by about n / (n - p), with
                 # n counted in coarse steps (origins closer than a step add little)
@@ -519,18 +527,19 @@ class DirectForecaster(_CoarseState):
                 n_c = use_rows * self.row_step / k
                 cov = resid.T @ resid / use_rows * (n_c / max(n_c - coef.shape[1], 1.0))
             weights = np.zeros((n_t, w))
-            weights[:, :order] = coef[:, :order]
+            n_ref = order if family == 0 else p_aux          # the reference's lags in this family
+            weights[:, :n_ref] = coef[:, :n_ref]
             sensors = None
             if aux_solved and aux_solved[j]:
                 own = []
                 for c in aux_solved[j]:
                     w_aux = np.zeros((n_t, width))
-                    w_aux[:, :order], w_aux[:, self.order:] = c[:, :order], c[:, order:]
+                    w_aux[:, :p_aux], w_aux[:, self.order:] = c[:, :p_aux], c[:, p_aux:]
                     own.append(w_aux)
                 sensors = SensorForecast(tuple(own), mean, tuple(slots), p_aux, tuple(aux_means))
             if family == 1:
-                weights[:, self.order:] = coef[:, order:]
-                return DirectFit(weights, _square_root(cov), mean, use_rows, order, CUTOFFS[j], limit, fallback,
+                weights[:, self.order:] = coef[:, p_aux:]
+                return DirectFit(weights, _square_root(cov), mean, use_rows, p_aux, CUTOFFS[j], limit, fallback,
                                  tuple(slots), p_aux, tuple(aux_means), interpolation, sensors, spectrum)
             return DirectFit(weights, _square_root(cov), mean, use_rows, order, CUTOFFS[j], limit, fallback,
                              interpolation_var=interpolation, sensors=sensors, spectrum=spectrum)
@@ -629,7 +638,7 @@ class DirectForecaster(_CoarseState):
                     blocks = self._scored_blocks(a, rows, slots, p_aux, aux_means)
                     if blocks is not None:
                         known = np.isfinite(blocks).all(axis=1)
-                        full = np.hstack([state[known], blocks[known]])
+                        full = np.hstack([state[known][:, :p_aux], blocks[known]])
                         for coef in candidates[n_ref:]:
                             err = targets[known] - full @ coef.T
                             sums.append((err.T @ err, int(known.sum())))

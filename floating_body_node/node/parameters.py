@@ -122,8 +122,9 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("wave_reference_sensor", "", "the wave sensor (frame id of its wave_elevation samples) that "
                   "drives the vessel; empty: the one nearest the origin among those first heard; the others' "
                   "pasts feed the wave forecast", read_only=True),
-    ParameterSpec("wave_sensor_order", 120, "wave forecast: coarse samples read back from each sensor besides "
-                  "the reference (0: those sensors are not used)", 0, 2000, read_only=True),
+    ParameterSpec("wave_sensor_order", 120, "wave forecast with other sensors: coarse samples read back from "
+                  "each sensor, the reference's included (0: the other sensors are not used)", 0, 2000,
+                  read_only=True),
     ParameterSpec("wave_sensor_noise", 0.01, "the wave sensors' noise variance over the elevation's, in the joint "
                   "estimate of the loads from several sensors of a short-crested sea (wave_spreading > 0)", 1e-6, 1.0,
                   read_only=True),
