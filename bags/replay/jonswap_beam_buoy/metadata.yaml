@@ -393,6 +393,7 @@ rosbag2_bagfile_information:
     mode: live
     heading_deg: '90'
     database: crane_barge.npz
+    wave_spreading: '0'
     decimation: 'one per 0.5 s of stamp: /crane_tip_wrench /loads /loads/confirmed
       /motions /motions/confirmed /payload /payload/confirmed /vessel_pose; one per
       2 s of stamp: /scene; one per 60 s of stamp: /prediction /prediction/loads /prediction/loads_std
