@@ -314,16 +314,19 @@ def fitted_support(h: np.ndarray, n_max: int, dt: float, omega: np.ndarray, targ
     ``lead_min``, the lag above ``max(0, -lead)``) whose windowed taps have a frequency response within
     ``allowed`` (N,) of ``target`` (n_omega, N) at ``omega`` on the ``active`` columns.
     ``lead_max`` (default ``n_max``) caps the lead (the samples ahead that are known): a
-    capped filter is the best that the samples allow, not within ``allowed``.
+    capped filter is the best that the samples allow, not within ``allowed`` of ``target``; its
+    lag is then the shortest within ``allowed`` of the capped filter of the longest lag.
     """
     lead_max = n_max if lead_max is None else max(lead_min, min(int(lead_max), n_max))
 
     def taps_of(n_lead: int, n_lag: int) -> np.ndarray:
         return h[n_max - n_lead:n_max + n_lag + 1] * _window(n_lead, n_lag)[:, None] * dt
 
-    def error(n_lead: int, n_lag: int) -> bool:
-        filt = ExcitationFilter(dt, taps_of(n_lead, n_lag), n_lead, 0.0)
-        err = np.max(np.abs(filt.frequency_response(omega) - target), axis=0)
+    def response(n_lead: int, n_lag: int) -> np.ndarray:
+        return ExcitationFilter(dt, taps_of(n_lead, n_lag), n_lead, 0.0).frequency_response(omega)
+
+    def error(n_lead: int, n_lag: int, reference: np.ndarray = target) -> bool:
+        err = np.max(np.abs(response(n_lead, n_lag) - reference), axis=0)
         return bool(np.all(err[active] <= allowed[active]))
 
     def shortest(fits, lo: int, hi: int) -> int:
@@ -335,5 +338,6 @@ def fitted_support(h: np.ndarray, n_max: int, dt: float, omega: np.ndarray, targ
         return hi
 
     n_lead = shortest(lambda n: error(n, n_max), lead_min, lead_max)
-    n_lag = shortest(lambda n: error(n_lead, n), max(0, -n_lead), n_max)
+    reached = target if error(n_lead, n_max) else response(n_lead, n_max)     # capped: the best it reaches
+    n_lag = shortest(lambda n: error(n_lead, n, reached), max(0, -n_lead), n_max)
     return taps_of(n_lead, n_lag), int(n_lead)
