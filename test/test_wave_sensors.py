@@ -163,6 +163,21 @@ def test_the_sensor_nearest_the_origin_drives_the_vessel():
     assert named.route("buoy", buoy, 600 * NS, 0) == "switch"
 
 
+def test_a_sensor_read_at_one_time_gives_the_same_double_as_at_many():
+    # the node reads each sensor at one time per sample, a replay at a block's times: the same numbers
+    rng = np.random.default_rng(2)
+    aux = AuxiliarySensor("buoy", SensorPosition(0.0, -150.0), _stream(), delay_s=1.0, keep_s=30.0)
+    stamps = np.cumsum(rng.integers(150_000_000, 250_000_000, 200))         # a jittered 5 Hz clock
+    for t_ns in stamps:
+        assert aux.add(int(t_ns), float(rng.normal()), SensorPosition(0.0, -150.0)) == ""
+    grid = np.concatenate([rng.integers(stamps[0], stamps[-1] + 3 * NS, 300), stamps[-150:] + NS,
+                           [stamps[-1] + NS, stamps[-1] + NS + 1]])
+    many = aux.at(grid)
+    one = np.array([aux.at([t])[0] for t in grid])
+    assert np.isfinite(many).sum() > 300 and np.isnan(many).sum() > 10
+    assert np.array_equal(many, one, equal_nan=True)
+
+
 def _sea(n, seed, dt):
     comps = jonswap_components(2.0, 9.0, 3.3, 90.0, seed, duration_hint=n * dt)
     return comps

@@ -28,6 +28,7 @@ rate are its own).
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -169,6 +170,10 @@ class AuxiliarySensor:
         out = np.full(t.shape, np.nan)
         if len(self._times) < 2:
             return out
+        if t.size <= _FEW:
+            for i, t_i in enumerate(t.flat):
+                out.flat[i] = self._interpolated(int(t_i))
+            return out
         times = np.fromiter(self._times, dtype=np.int64, count=len(self._times))
         values = np.fromiter(self._values, dtype=float, count=len(self._values))
         ok = (t >= times[0]) & (t <= times[-1])
@@ -176,6 +181,23 @@ class AuxiliarySensor:
             out[ok] = np.interp((t[ok] - times[0]).astype(float), (times - times[0]).astype(float), values)
         return out
 
+    def _interpolated(self, t_ns: int) -> float:
+        """Return its elevation [m] at ``t_ns`` as :func:`numpy.interp` gives it from its samples (NaN outside)."""
+        times, values = self._times, self._values
+        if t_ns < times[0] or t_ns > times[-1]:
+            return math.nan
+        j = bisect.bisect_right(times, t_ns) - 1
+        if j == len(times) - 1:
+            return values[j]
+        # numpy.interp's arithmetic on the same offsets from the first sample: the same double
+        x0, x1 = float(times[j] - times[0]), float(times[j + 1] - times[0])
+        slope = (values[j + 1] - values[j]) / (x1 - x0)
+        return slope * (float(t_ns - times[0]) - x0) + values[j]
+
+
+#: Up to this many times, :meth:`AuxiliarySensor.at` searches its samples for each (the node's
+#: one per sample) instead of copying them all out.
+_FEW = 8
 
 #: A sensor nearer the origin than the reference that is first heard within this time of the
 #: reference's first sample takes its place (the sensors of one stream start at about the same time).
