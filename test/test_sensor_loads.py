@@ -235,3 +235,39 @@ def test_the_loads_over_the_horizon_are_each_sensors_convolution_with_its_sample
         assert np.allclose(got[p], expected, atol=1e-10)
     # at the confirmed step: the first of them
     assert np.allclose(loads.confirmed([w[:1] for w in windows]), got[0, 0], atol=1e-10)
+
+
+def test_a_sensor_far_downwave_neither_stops_the_node_nor_is_refused_for_a_short_forecast_window(db, radiation):
+    """
+    A buoy 300 m downwave, the reference once the origin falls silent, needs the elevation further ahead.
+
+    Its loads lengthen the origin's lead, then as the reference it needs 120 s and more, which 120 s of
+    fit window cannot forecast: the forecaster's window grows to what the lead needs (this once raised
+    at every sample after it), and the motions go on, forecast again from a fit on the longer window.
+    """
+    from floating_body_node.node.parameters import defaults, load_parameter_file, merge
+    from floating_body_node.node.pipeline import VesselPipeline
+
+    params = merge(defaults(), load_parameter_file("config/params.yaml"))
+    params.update(ar_window=120.0, stamp_tolerance=0.0, prediction_rate=0.0, wave_spreading=SPREAD)
+    pipe = VesselPipeline(params, database=db, radiation=radiation)
+    lead_origin_s = pipe.sim.excitation.lead_time
+    comps = jonswap_components(2.0, 10.0, 3.3, 90.0, 5, duration_hint=700.0, spreading_s=SPREAD)
+    _, origin = sample(comps, 20.0, 700.0)
+    _, down = sample(comps, 5.0, 700.0, x_m=0.0, y_m=300.0)
+    with_motions = {"origin": 0, "down": 0}
+    joint_lead_s = None
+    for j in range(len(origin)):
+        t_ns = j * NS // 20
+        if j < 20 * 150:                                          # the origin falls silent at 150 s
+            with_motions["origin"] += bool(pipe.on_sample(t_ns, float(origin[j]), "origin", None, position=(0.0, 0.0)))
+            if pipe.sim.loads is not None and joint_lead_s is None:
+                joint_lead_s = pipe.sim.excitation.lead_time
+        if j % 4 == 0:
+            with_motions["down"] += bool(pipe.on_sample(t_ns + 1000, float(down[j // 4]), "down", None,
+                                                        position=(0.0, 300.0)))
+    assert joint_lead_s is not None and joint_lead_s > lead_origin_s
+    assert pipe.sensors.reference == "down" and pipe.sim.excitation.lead_time > 120.0
+    assert pipe.predictor.forecaster.window_s > 120.0 + 60.0
+    assert with_motions["origin"] == 20 * 150 and with_motions["down"] > 0.9 * 5 * 550
+    assert pipe.predictor.forecaster.ready                        # fitted again, on the window grown

@@ -26,6 +26,7 @@ Arrays are (time,); elevations in metres.
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -428,8 +429,16 @@ class DirectForecaster(_CoarseState):
         return self.fit_result is not None
 
     def reaching(self, n_fine_max: int) -> "DirectForecaster":
-        """Return a forecaster of the same settings whose forecasts reach ``n_fine_max`` fine samples (no fit yet)."""
-        return DirectForecaster(self.dt, self.order, self.k * self.dt, self.window_s, n_fine_max=n_fine_max,
+        """
+        Return a forecaster of the same settings whose forecasts reach ``n_fine_max`` fine samples (no fit yet).
+
+        Its fit window grows to the shortest that holds forecasts that far, if this one's does not (a
+        reference sensor far downwave, a filter of a longer lead: met while running, not refused).
+        """
+        n_ahead_fine = (-(-int(n_fine_max) // self.q) + _STENCIL_AHEAD) * self.q
+        need = 5 * min(self.order, 12) * self.k + n_ahead_fine + 1 + self.q          # as __init__ checks
+        window_s = max(self.window_s, math.ceil(need * self.dt))
+        return DirectForecaster(self.dt, self.order, self.k * self.dt, window_s, n_fine_max=n_fine_max,
                                 row_step_s=self.row_step * self.dt, target_step_s=self.q * self.dt,
                                 aux_order=self.aux_order, forecast_aux=self.forecast_aux)
 

@@ -316,7 +316,7 @@ class Predictor:
         if self._job is None and count >= self.forecaster.n_first and (
                 self._since_refit >= self.refit_steps or not self.forecaster.ready):
             self._since_refit = 0
-            n = min(count, self.forecaster.n_history)
+            n = min(count, self.forecaster.n_history, self.history.length)   # (a window grown by reaching)
             aux = np.array([h.segment(count, n) for h in self._aux]) if self._aux else None
             self._job = FitJob(self.forecaster, self.history.segment(count, n), count,
                                count + self.fit_delay_steps, aux, functools.partial(ar_products, self.ops),

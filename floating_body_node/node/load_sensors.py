@@ -14,7 +14,10 @@ once and splits its block there), so that both give the same numbers.
 
 from __future__ import annotations
 
+from typing import Callable
+
 from ..core.background import Background
+from ..core.errors import FloatingBodyError
 from ..core.predictor import Predictor
 from ..core.simulator import Simulator
 from ..core.wave_sensors import WaveSensorSet
@@ -28,10 +31,12 @@ LOADS_TAKE_S = 5.0
 class LoadSensorSchedule:
     """The load filters of the sensors heard: made for a new set of sensors, taken at a set step."""
 
-    def __init__(self, dt: float) -> None:
+    def __init__(self, dt: float, say: Callable[[str, str], None] | None = None) -> None:
         self.take_steps = max(1, int(round(LOADS_TAKE_S / dt)))
         self._job: tuple[int, Background, tuple] | None = None     # (take at count, the making, the sensors)
         self.renewals = 0
+        self.say = say                  # (level, text): a set of sensors whose loads cannot be taken
+        self.refused: tuple | None = None         # that set (not made again while it is the one wanted)
 
     @staticmethod
     def wanted(sensors: WaveSensorSet, slots, t_ns: int) -> tuple[tuple[str, float, float], ...]:
@@ -55,7 +60,7 @@ class LoadSensorSchedule:
             return
         wanted = self.wanted(sensors, slots, t_ns)
         current = self._job[2] if self._job is not None else sim.load_sensors
-        if wanted == current:
+        if wanted == current or wanted == self.refused:
             return
         base = sim.snapshot()
 
@@ -75,9 +80,17 @@ class LoadSensorSchedule:
             return False
         _, job, wanted = self._job
         self._job = None
-        new, matrices = job.result()
-        if not sim.is_current(new):
-            new, matrices = sim.prepared(load_sensors=wanted), None
+        try:
+            new, matrices = job.result()
+            if not sim.is_current(new):
+                new = sim.prepared(load_sensors=wanted)
+                matrices = predictor.prepare(new)
+        except FloatingBodyError as exc:     # e.g. a lead the forecast's window cannot reach: the loads stay
+            self.refused = wanted
+            if self.say is not None:
+                self.say("error", f"the loads from the sensors {' '.join(n for n, _, _ in wanted) or '(none)'} "
+                                  f"are not taken: {exc}")
+            return False
         sim.adopt(new)
         predictor.rebuild(matrices)
         self.renewals += 1

@@ -111,8 +111,7 @@ class VesselPipeline:
         self.sim = Simulator(self.db, self.radiation, dt=params["time_step"], heading_deg=params["heading_deg"],
                              spreading_s=params["wave_spreading"], extra_damping=extra, vessel=vessel,
                              sensor_delay_steps=int(round(params["wave_sensor_delay"] / params["time_step"])),
-                             sensor_noise=params["wave_sensor_noise"],
-                             sections=self.sections, station_keeping=keeping)
+                             sensor_noise=params["wave_sensor_noise"], sections=self.sections, station_keeping=keeping)
         self.stream = sensor_stream(self.params, params["elevation_frame"])
         # the wave sensors: the reference drives the vessel (self.stream checks its samples), the others'
         # pasts feed the forecast
@@ -122,7 +121,7 @@ class VesselPipeline:
                                      position_tolerance_m=params["wave_sensor_position_tolerance"],
                                      confirm=params["reacquire_samples"], gap_bridge_s=params["input_gap_bridge"])
         self.routing = SensorRouting(self.sensors, self.params)     # its slots: the predictor's sensor slots
-        self.load_schedule = LoadSensorSchedule(params["time_step"])  # the sensors the loads are estimated from
+        self.load_schedule = LoadSensorSchedule(params["time_step"], self._event)  # the sensors of the loads
         self.forecasts = ForecastInput(self.params)
         self.predictor = new_predictor(self.sim, self.params, lift_thresholds(vessel, self.params))
         self.motions = MotionInputs(self.sim, self.case, self.params)
@@ -249,8 +248,7 @@ class VesselPipeline:
         return decode_elevation(data, self.stream, arrival_ns)
 
     def on_sample(self, t_ns: int, z: float, frame: str = "", arrival_ns: int | None = None,
-                  early: Callable[[str, Any], None] | None = None,
-                  wanted: Callable[[str, int], bool] | None = None,
+                  early: Callable[[str, Any], None] | None = None, wanted: Callable[[str, int], bool] | None = None,
                   position: tuple[float, float] = (0.0, 0.0), defer_scene: bool = False) -> list[Outgoing]:
         """
         One elevation sample: stamp [ns], elevation [m], frame id; the messages to publish.
@@ -375,8 +373,7 @@ class VesselPipeline:
 
         Gives, for each sample in turn, what :meth:`on_sample` and then
         :meth:`take_prediction` give it, to round-off: the numerics of the
-        block are done together (:meth:`..core.predictor.Predictor.advance`,
-        ``nowcasts``, ``predictions``).
+        block are done together (:meth:`..core.predictor.Predictor.advance`, ``nowcasts``, ``predictions``).
 
         - ``keep(topic, stamp_ns)`` False: the caller would not keep a sample's
           message of that topic (one of those ``now_messages`` gives, or of the
@@ -490,10 +487,9 @@ class VesselPipeline:
             return
         estimate, prepared = taken
         self._apply_estimate(estimate, self.motions.model_version + 1, prepared)
-        self.last_event = (f"model estimated from the measured motions: roll damping "
-                           f"x{estimate.roll_damping_factor:.3g}, roll restoring "
-                           f"x{estimate.roll_restoring_factor:.3g}, wave loads x{estimate.wave_load_factor:.3g}")
-        self.log("info", self.last_event)
+        self._event("info", f"model estimated from the measured motions: roll damping "
+                            f"x{estimate.roll_damping_factor:.3g}, roll restoring "
+                            f"x{estimate.roll_restoring_factor:.3g}, wave loads x{estimate.wave_load_factor:.3g}")
 
     def _prepare_estimate(self, estimate, base: Simulator) -> tuple:
         """Make the model ``base`` with an estimate, and its predictor's and filter's matrices (any thread)."""
@@ -680,9 +676,13 @@ class VesselPipeline:
         self.last_payload_path = None
         self._prediction_due = None
         self.transient_until_ns = sample_ns + int(self.settling_time_s * 1e9)
-        self.last_event = (f"{cause}: the motions restart from rest and are a transient for "
-                           f"{self.settling_time_s:.0f} s (until stamp {self.transient_until_ns * 1e-9:.3f} s)")
-        self.log("warn", self.last_event)
+        self._event("warn", f"{cause}: the motions restart from rest and are a transient for "
+                            f"{self.settling_time_s:.0f} s (until stamp {self.transient_until_ns * 1e-9:.3f} s)")
+
+    def _event(self, level: str, text: str) -> None:
+        """Say ``text`` on /diagnostics (``last_event``) and in the log at ``level``."""
+        self.last_event = text
+        self.log(level, text)
 
     # -- messages --------------------------------------------------------------------------------
     def _between_messages(self, sample_ns: int, early, wanted) -> list[Outgoing]:
