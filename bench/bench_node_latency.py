@@ -6,6 +6,7 @@ Latency of the floating_body node over real DDS, beside a trivial echo node meas
                                                  [--jitter 0.2 [--seed 0]]
                                                  [--set executor:=single_threaded] [--no-scene]
                                                  [--heading-changes 6]
+                                                 [--buoys 3 [--buoy-rate 5] --set wave_spreading:=10.0]
 
 For each input rate, the echo node (subscribes to ``wave_elevation`` with
 the node's QoS, publishes each sample as a JointState: the floor that rclpy
@@ -62,6 +63,14 @@ for both targets; the publishing stays on the grid).  Printed per rate: the
 fraction of samples answered by one ``motions`` message with their stamp
 (PASS: 100 %, none answered twice), and the motions with a stamp that was
 not sent.
+
+``--buoys 3``: besides the reference samples (at the origin), that many wave
+buoys 150 m upwave (y = -150 m, x spread over -100..100 m, frames ``buoy1``
+...) publish on the same topic at ``--buoy-rate`` Hz, each on its own clock,
+to both targets alike (the echo takes them and answers the reference's only).
+With ``--set wave_spreading:=10.0`` the node then estimates the loads from all
+the sensors jointly (its /diagnostics ``load_sensors``, printed, names those it
+uses).  The round trips are the reference samples'.
 """
 
 from __future__ import annotations
@@ -107,6 +116,8 @@ ECHO = textwrap.dedent("""
     node = Node("echo")
     pub = node.create_publisher(JointState, "motions", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     def on_sample(msg):
+        if msg.header.frame_id.startswith("buoy"):      # --buoys: the reference's samples are answered
+            return
         out = JointState(header=msg.header, name=["wave_elevation"], position=[msg.point.z], velocity=[0.0])
         pub.publish(out)
     node.create_subscription(PointStamped, "wave_elevation", on_sample,
@@ -165,6 +176,8 @@ class Plan:
         Samples in the ``--after`` seconds after a dropout (those its figures are over).
     jitter_s
         Offset of each sample's stamp from its grid time [s] (zeros without ``--jitter``).
+    buoys_m, buoy_every
+        The buoys' positions (x, y) [m]; each publishes after every ``buoy_every``-th reference sample.
 
     """
 
@@ -174,6 +187,8 @@ class Plan:
     pause_at: dict[int, tuple[int, float]] = field(default_factory=dict)
     after_samples: int = 0
     jitter_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    buoys_m: tuple[tuple[float, float], ...] = ()
+    buoy_every: int = 1
 
     @property
     def period_s(self) -> float:
@@ -200,7 +215,7 @@ class Plan:
 
 
 def plan(rate_hz: float, duration_s: float, segment_s: float, dropouts_s: list[float], before_s: float,
-         after_s: float, jitter: float, seed: int) -> Plan:
+         after_s: float, jitter: float, seed: int, buoys: int = 0, buoy_rate_hz: float = 5.0) -> Plan:
     """
     Plan the input of one rate: ``duration_s`` of samples per target, more if the dropouts need it.
 
@@ -215,8 +230,9 @@ def plan(rate_hz: float, duration_s: float, segment_s: float, dropouts_s: list[f
     pause_at = {int(round((k + 1) * spacing)): (k, float(pause)) for k, pause in enumerate(dropouts_s)}
     offsets = (np.random.default_rng(seed).uniform(-jitter, jitter, n_samples) / rate_hz if jitter > 0
                else np.zeros(n_samples))
+    buoys_m = tuple((float(x), -150.0) for x in (np.linspace(-100.0, 100.0, buoys) if buoys > 1 else [0.0] * buoys))
     return Plan(rate_hz, n_samples, max(1, int(round(segment_s * rate_hz))), pause_at,
-                int(round(after_s * rate_hz)), offsets)
+                int(round(after_s * rate_hz)), offsets, buoys_m, max(1, int(round(rate_hz / buoy_rate_hz))))
 
 
 def quantiles_ms(lat_ms: np.ndarray) -> dict[str, float]:
@@ -343,6 +359,9 @@ class _Target:
                                     if k in INPUT_KEYS or k.startswith("rejected_")}
                     out["input_message"] = status.message
                     break
+            out["load_sensors"] = next(
+                (kv.value for msg in reversed(self.diagnostics) for st in msg.status for kv in st.values
+                 if kv.key == "load_sensors"), "no /diagnostics")
         return out
 
 
@@ -404,6 +423,8 @@ def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen,
             target.stamps.append(stamp)
             target.sent[stamp] = time.perf_counter()
             target.pub.publish(msg)
+            if p.buoys_m and j % p.buoy_every == 0:
+                publish_buoys(target, p, stamp0 + int(round((j * period + target.paused_s) * 1e9)), j * period)
             if target.name == "floating_body" and j in change_at:
                 target.set_heading(60.0 if len(target.heading_futures) % 2 == 0 else 90.0)
         count[target.name] += n
@@ -431,6 +452,22 @@ def measure(envs: dict[str, dict[str, str]], p: Plan, counter: subprocess.Popen,
     for t in targets.values():
         t.close()
     return out
+
+
+def publish_buoys(target: "_Target", p: Plan, grid_stamp_ns: int, t_s: float) -> None:
+    """
+    Publish one sample of each buoy of ``p`` to ``target``: a long-crested beam sea's sine seen upwave.
+
+    Each buoy's clock is the grid's plus 0.5 ms per buoy (stamps of their own, never the reference's).
+    """
+    k = 0.6 ** 2 / 9.81                                   # the reference's 0.6 rad/s wave, deep water
+    for i, (x, y) in enumerate(p.buoys_m):
+        msg = target.message()
+        msg.header.frame_id = f"buoy{i + 1}"
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(grid_stamp_ns + 500_000 * (i + 1), 1_000_000_000)
+        msg.point.x, msg.point.y = x, y
+        msg.point.z = 0.5 * np.sin(0.6 * t_s - k * y)
+        target.pub.publish(msg)
 
 
 def dropout_lines(rate_hz: float, echo: dict, node: dict) -> list[str]:
@@ -477,6 +514,9 @@ def main() -> None:
                         help="no subscriber to the node's scene (the node then builds none)")
     parser.add_argument("--heading-changes", type=int, default=0, metavar="N",
                         help="ask the node for N heading changes (60 and 90 deg in turn) spread over its input")
+    parser.add_argument("--buoys", type=int, default=0, metavar="N",
+                        help="also N wave buoys 150 m upwave on the same topic (with --set wave_spreading:=S.0)")
+    parser.add_argument("--buoy-rate", type=float, default=5.0, help="the buoys' rate [Hz]")
     parser.add_argument("--set", action="append", default=[], metavar="NAME:=VALUE",
                         help="another parameter of the node (e.g. executor:=single_threaded)")
     args = parser.parse_args()
@@ -487,7 +527,7 @@ def main() -> None:
     if args.dropouts and not (args.after > 0 and args.before >= 0):
         parser.error("--after must be positive and --before not negative")
     plans = [plan(rate, args.duration, args.segment, args.dropouts, args.before, args.after, args.jitter,
-                  args.seed) for rate in args.rates]
+                  args.seed, args.buoys, args.buoy_rate) for rate in args.rates]
     for p in plans:
         drops = (f", dropouts {', '.join(f'{d:g}' for d in args.dropouts)} s at input "
                  f"{', '.join(f'{j * p.period_s:.1f}' for j in sorted(p.pause_at))} s" if args.dropouts else "")
@@ -507,10 +547,14 @@ def main() -> None:
         # a tolerance above that, unless one is set (a node without the parameter ignores it)
         if not any(item.startswith("stamp_tolerance:=") for item in args.set):
             extra = ["-p", f"stamp_tolerance:={math.ceil(p.wall_s + 60.0):.1f}", *extra]
-        node = NodeProcess(envs["floating_body"], "-p", f"record:={'false' if args.no_record else 'true'}",
-                           "-p", f"record_path:=/tmp/latency_bag_{os.getpid()}_{k}",
-                           "-p", f"time_step:={dt}", "-p", "ar_window:=120.0", *extra)
-        node.wait_for("floating_body: 8 modes")
+        try:
+            node = NodeProcess(envs["floating_body"], "-p", f"record:={'false' if args.no_record else 'true'}",
+                               "-p", f"record_path:=/tmp/latency_bag_{os.getpid()}_{k}",
+                               "-p", f"time_step:={dt}", "-p", "ar_window:=120.0", *extra)
+            node.wait_for("floating_body: 8 modes")
+        except BaseException:
+            echo.kill()                   # a node that does not start (a bad --set) leaves no echo behind
+            raise
         # the predictions are counted by a process of their own: in this one, taking ~300 kB trajectories
         # at 2 Hz (at dt 0.01) would load the interpreter that times the motions, in the node's turns only
         counts = f"/tmp/latency_counts_{os.getpid()}_{k}.json"
@@ -522,7 +566,11 @@ def main() -> None:
         elapsed_s = time.monotonic() - t_start
         node.stop()
         echo.send_signal(signal.SIGINT)
-        echo.wait(30)
+        try:
+            echo.wait(30)
+        except subprocess.TimeoutExpired:     # rclpy may hang at exit: its figures are in already
+            echo.kill()
+            echo.wait()
         for target in ("echo", "floating_body"):
             result = dict(results[target], target=target, rate_hz=rate)
             rows.append(result)
@@ -534,6 +582,8 @@ def main() -> None:
             print(f"{rate:g} Hz node: {line[:300]}", flush=True)
         print(f"{rate:g} Hz: measured in {elapsed_s:.0f} s; stamps behind the wall clock by up to "
               f"{n['stamp_lag_max_s']:.1f} s (node)", flush=True)
+        if args.buoys:
+            print(f"{rate:g} Hz node: load_sensors {n.get('load_sensors')!r}", flush=True)
         print(f"{rate:g} Hz node input ({n.get('input_message', 'no /diagnostics')}): "
               + ", ".join(f"{key} {value}" for key, value in n.get("input", {}).items()), flush=True)
         if args.dropouts:
@@ -572,5 +622,7 @@ if __name__ == "__main__":
         main()
     faults = any(a.startswith(("--dropouts", "--jitter")) for a in sys.argv[1:])
     changes = any(a.startswith("--heading-changes") for a in sys.argv[1:])
+    buoys = any(a.startswith("--buoys") for a in sys.argv[1:])
     record_results("Node latency over DDS" + (", dropouts and jitter" if faults else "")
-                   + (", heading changes" if changes else ""), printed.getvalue(), command_line())
+                   + (", heading changes" if changes else "") + (", wave buoys" if buoys else ""),
+                   printed.getvalue(), command_line())
