@@ -623,6 +623,7 @@ if __name__ == "__main__":
     faults = any(a.startswith(("--dropouts", "--jitter")) for a in sys.argv[1:])
     changes = any(a.startswith("--heading-changes") for a in sys.argv[1:])
     buoys = any(a.startswith("--buoys") for a in sys.argv[1:])
+    joint = buoys and any(a.startswith("wave_spreading:=") and float(a.split(":=")[1]) > 0 for a in sys.argv[1:])
     record_results("Node latency over DDS" + (", dropouts and jitter" if faults else "")
-                   + (", heading changes" if changes else "") + (", wave buoys" if buoys else ""),
-                   printed.getvalue(), command_line())
+                   + (", heading changes" if changes else "") + (", wave buoys" if buoys else "")
+                   + (", joint loads" if joint else ""), printed.getvalue(), command_line())

@@ -100,7 +100,8 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("ar_step", 1.0, "wave forecast: the time step of those samples [s]", 0.05, 10.0,
                   read_only=True),
     ParameterSpec("ar_window", 1800.0, "wave forecast: fit window [s]; the order it fits is at most a fifth "
-                  "of the window's coarse steps", 30.0, 7200.0, read_only=True),
+                  "of the window's coarse steps (grown while running if a sensor's lead needs more)", 30.0,
+                  7200.0, read_only=True),
     ParameterSpec("ar_refit_interval", 60.0, "wave forecast: refit interval [s] (a fit runs in the background "
                   "and is taken 5 s after it starts)", 0.5, 3600.0, read_only=True),
     ParameterSpec("lift_max_wire_angle_deg", 1.0, "lift window: largest wire angle from the vertical, each "
