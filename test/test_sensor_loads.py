@@ -271,3 +271,35 @@ def test_a_sensor_far_downwave_neither_stops_the_node_nor_is_refused_for_a_short
     assert pipe.predictor.forecaster.window_s > 120.0 + 60.0
     assert with_motions["origin"] == 20 * 150 and with_motions["down"] > 0.9 * 5 * 550
     assert pipe.predictor.forecaster.ready                        # fitted again, on the window grown
+
+
+def test_loads_that_cannot_be_made_are_refused_once_said_and_the_node_goes_on(db, radiation, monkeypatch):
+    from floating_body_node.core.errors import FloatingBodyError
+    from floating_body_node.node.parameters import defaults, load_parameter_file, merge
+    from floating_body_node.node.pipeline import VesselPipeline
+
+    params = merge(defaults(), load_parameter_file("config/params.yaml"))
+    params.update(ar_window=240.0, ar_order=40, stamp_tolerance=0.0, prediction_rate=0.0, wave_spreading=SPREAD)
+    pipe = VesselPipeline(params, database=db, radiation=radiation)
+    made = []
+    prepared = Simulator.prepared
+
+    def failing(self, *args, **kwargs):
+        if kwargs.get("load_sensors"):
+            made.append(kwargs["load_sensors"])
+            raise FloatingBodyError("no filters for these sensors (the test's)")
+        return prepared(self, *args, **kwargs)
+
+    monkeypatch.setattr(Simulator, "prepared", failing)
+    comps = jonswap_components(2.0, 9.0, 3.3, 90.0, 3, duration_hint=100.0, spreading_s=SPREAD)
+    _, origin = sample(comps, 10.0, 60.0)
+    _, buoy = sample(comps, 5.0, 60.0, x_m=50.0, y_m=-150.0)
+    answered = 0
+    for j, z in enumerate(origin):
+        answered += bool(pipe.on_sample(j * NS // 10, float(z), "origin", None, position=(0.0, 0.0)))
+        if j % 2 == 0:
+            pipe.on_sample(j * NS // 10, float(buoy[j // 2]), "buoy", None, position=(50.0, -150.0))
+    assert answered == len(origin)                                 # every sample answered
+    assert len(made) == 1 and made[0][0][0] == "buoy"              # made once, not again at every sample
+    assert pipe.sim.loads is None and pipe.load_schedule.refused == made[0]
+    assert "buoy are not taken: no filters for these sensors" in pipe.last_event
