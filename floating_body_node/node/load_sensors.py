@@ -83,9 +83,8 @@ class LoadSensorSchedule:
         try:
             new, matrices = job.result()
             if not sim.is_current(new):
-                new = sim.prepared(load_sensors=wanted)
-                matrices = predictor.prepare(new)
-        except FloatingBodyError as exc:     # e.g. a lead the forecast's window cannot reach: the loads stay
+                new, matrices = sim.prepared(load_sensors=wanted), None
+        except FloatingBodyError as exc:     # filters that cannot be made for these sensors: the loads stay
             self.refused = wanted
             if self.say is not None:
                 self.say("error", f"the loads from the sensors {' '.join(n for n, _, _ in wanted) or '(none)'} "
