@@ -28,14 +28,12 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
-from .background import Background
 from .errors import FloatingBodyError
 
-__all__ = ["ArFit", "ArForecaster", "DirectFit", "DirectForecaster", "FitJob", "same_fit", "CUTOFFS",
+__all__ = ["ArFit", "ArForecaster", "DirectFit", "DirectForecaster", "same_fit", "CUTOFFS",
            "SCORE_SPAN_S", "LIMIT_STD", "AUX_MIN_SHARE"]
 
 #: Coarse samples before and after each coarse interval that interpolate the fine grid: a 6-point
@@ -64,6 +62,17 @@ def _lagrange_stencil(n_fine: int, step: int, n_back: int) -> tuple[np.ndarray, 
             if m != o:
                 weights[:, j] *= (w - m) / (o - m)
     return i[:, None] + grid[None, :] + n_back, weights
+
+
+def _window_needed(order: int, k: int, q: int, n_fine_max: int) -> int:
+    """
+    Return the fine samples a direct forecaster's fit window must hold, reaching ``n_fine_max`` ahead.
+
+    Those before its first fit (a model of order 12 at most, coarse step ``k``, and the targets every
+    ``q`` up to the reach), and one target step.
+    """
+    n_ahead_fine = (-(-n_fine_max // q) + _STENCIL_AHEAD) * q
+    return 5 * min(order, 12) * k + n_ahead_fine + 1 + q
 
 
 class _CoarseState:
@@ -405,7 +414,7 @@ class DirectForecaster(_CoarseState):
         n_grid = -(-self.n_fine_max // self.q) + _STENCIL_AHEAD                 # target offsets ahead
         self.target_offsets = self.q * np.concatenate([-np.arange(_STENCIL_BACK, 0, -1), np.arange(1, n_grid + 1)])
         self.n_ahead_fine = n_grid * self.q
-        need = self.n_first + self.q
+        need = _window_needed(self.order, self.k, self.q, self.n_fine_max)
         if self.n_history < need:
             raise FloatingBodyError(
                 f"forecast fit window {window_s} s is too short for forecasts {self.n_ahead_fine * dt:g} s ahead "
@@ -421,7 +430,7 @@ class DirectForecaster(_CoarseState):
     @property
     def n_first(self) -> int:
         """Fine samples before the first fit: enough for a model of order 12."""
-        return 5 * min(self.order, 12) * self.k + self.n_ahead_fine + 1
+        return _window_needed(self.order, self.k, self.q, self.n_fine_max) - self.q
 
     @property
     def ready(self) -> bool:
@@ -435,8 +444,7 @@ class DirectForecaster(_CoarseState):
         Its fit window grows to the shortest that holds forecasts that far, if this one's does not (a
         reference sensor far downwave, a filter of a longer lead: met while running, not refused).
         """
-        n_ahead_fine = (-(-int(n_fine_max) // self.q) + _STENCIL_AHEAD) * self.q
-        need = 5 * min(self.order, 12) * self.k + n_ahead_fine + 1 + self.q          # as __init__ checks
+        need = _window_needed(self.order, self.k, self.q, max(1, int(n_fine_max)))
         window_s = max(self.window_s, math.ceil(need * self.dt))
         return DirectForecaster(self.dt, self.order, self.k * self.dt, window_s, n_fine_max=n_fine_max,
                                 row_step_s=self.row_step * self.dt, target_step_s=self.q * self.dt,
@@ -761,46 +769,3 @@ def same_fit(a, b) -> bool:
     if isinstance(a, ArFit):
         return a.sigma == b.sigma and np.array_equal(a.coef, b.coef)
     return np.array_equal(a.weights, b.weights) and np.array_equal(a.factor, b.factor)
-
-
-class FitJob:
-    """
-    A forecast fit on a window of the history with a copy of the forecaster, in a thread or at once.
-
-    ``products(fit, forecaster)`` makes what the fit gives its user (the predictor's tables);
-    :meth:`result` gives them and the forecaster that made it (products None if the fit failed),
-    waiting for the thread if it still runs.
-    """
-
-    def __init__(self, forecaster, window: np.ndarray, count: int, take_at: int, aux: np.ndarray | None,
-                 products: Callable, background: bool) -> None:
-        self.take_at = int(take_at)
-        self._background = background
-        holder = forecaster.clone()
-
-        def fit():
-            result = holder.fit(window, count) if aux is None else holder.fit(window, count, aux)
-            return (None if result is None else products(result, holder)), holder
-
-        self._job = Background(fit, background, "forecast-fit")
-
-    def remade(self, products: Callable) -> "FitJob":
-        """
-        Return this job with its products remade by ``products(fit, forecaster)`` (new matrices), in a thread after it.
-
-        The fit is not run again; the new job is taken at the same step (not in the background:
-        remade there, when taken).
-        """
-        job = copy.copy(self)
-        old = self._job
-
-        def remake():
-            made, holder = old.result()
-            return (None if made is None else products(made.fit, holder)), holder
-
-        job._job = Background(remake, self._background, "forecast-products", deferred=True)
-        return job
-
-    def result(self):
-        """Return (the products, or None if the fit failed; the forecaster that made it), waiting for the thread."""
-        return self._job.result()

@@ -28,7 +28,8 @@ import numpy as np
 import scipy.fft as sfft
 
 from .errors import FloatingBodyError
-from .forecast import ArFit, ArForecaster, DirectForecaster, FitJob, same_fit
+from .forecast import ArFit, ArForecaster, DirectForecaster, same_fit
+from .forecast_job import FitJob
 from .lift import LiftThresholds, LiftWindow, lift_probability, lift_windows
 from .motion_filter import MotionCorrection, force_noise_table
 from .prediction_operators import (LIFT_MAP_MIN_BATCH, PredictorOperators, apply_response, ar_products,
