@@ -96,7 +96,7 @@ def directional_truth(sim, comps, n_t, dt):
         part = dataclasses.replace(comps, amplitude=comps.amplitude * share, direction_deg=None)
         eta_i = sample(part, 1 / dt, n_t * dt)[1][:n_t]
         forces += excitation_filter(db, heads[i], dt).force(eta_i)
-    return sim.simulate_forces_fast(forces)
+    return sim.simulate_forces(forces)
 
 
 def node_predictions(pipe, eta, aux=None):
@@ -201,8 +201,10 @@ def run_case(params, db, radiation, hs, tp, heading, seed, hours, step_change, p
         truth_all = directional_truth(sim, comps, len(eta_origin), dt)
     else:
         # the node's own exact response: the whole-record run from its reference sensor (from the origin's
-        # record it differs only by what the records' starts leave in the lightly damped modes)
-        truth_all = sim.simulate_elevation(eta_ref, fast=True)
+        # record it differs only by what the records' starts leave in the lightly damped modes), stepped
+        # as the node steps (the block route's round-off, some 1e-10 of the largest output, would stand
+        # above the bands of what a near-exact forecast leaves in the outputs a beam sea hardly moves)
+        truth_all = sim.simulate_elevation(eta_ref)
     t0 = time.perf_counter()
     stamps, offsets, mean, std = node_predictions(pipe, eta_ref, aux)
     node_s = time.perf_counter() - t0

@@ -133,3 +133,40 @@ def test_a_state_the_sharp_fit_would_amplify_falls_back_to_the_cautious_one():
     cautious = np.abs(noisy @ fit.fallback.weights.T).max(axis=1)
     assert np.all(sharp[~fit.trusted(noisy)] > fit.limit) and not fit.trusted(noisy).any()
     assert cautious.max() < fit.limit
+
+
+def test_the_interpolation_error_between_targets_is_the_one_measured_on_the_sea():
+    """
+    Check the error components of the stencil between the targets against a JONSWAP record's own.
+
+    Even targets known exactly leave the fine samples between them in error by the stencil's miss.
+    That error is coherent with the sea: what a vessel makes of it (here smooth weightings over the
+    horizon in the wave band) is what :meth:`DirectForecaster.interpolation_patterns` says, measured on
+    1,100 origins of an hour's record, and not what independent errors of the same variance at every
+    sample would give (95 times the measured at 0.5 rad/s).
+    """
+    from floating_body_node.core.fine_grid import lagrange_stencil
+    from floating_body_node.core.forecast import DirectForecaster
+    from floating_body_node.core.waves import jonswap_components, sample
+
+    dt, n = 0.05, 600
+    x = sample(jonswap_components(2.0, 9.0, 3.3, 90.0, 4, duration_hint=3600.0), 1 / dt, 3600.0)[1]
+    fc = DirectForecaster(dt, order=20, step_s=1.0, window_s=900.0, n_fine_max=n)
+    end = int(1000 / dt)
+    assert fc.fit(x[:end], end) is not None
+    patterns = fc.interpolation_patterns(n)
+    index, weights = lagrange_stencil(n, fc.q, 2)
+    origins = np.arange(100, len(x) - n - 20, 61)
+    grid = x[origins[:, None] + (np.arange(index.max() + 1) - 2)[None, :] * fc.q]
+    error = np.einsum("so,nso->ns", weights, grid[:, index]) - x[origins[:, None] + np.arange(1, n + 1)[None, :]]
+    measured = np.mean(error ** 2, axis=0)
+    between = np.arange(1, n + 1) % fc.q != 0
+    assert np.all(np.sum(patterns ** 2, axis=1)[~between] == 0.0)       # the targets themselves: no miss
+    assert 0.85 < np.sum(patterns[between] ** 2) / measured[between].sum() < 1.2
+    t = np.arange(1, n + 1) * dt
+    for omega in (0.5, 0.7, 1.0, 1.5):
+        weighting = np.exp(-((t - 15.0) / 5.0) ** 2) * np.cos(omega * t)
+        ratio = np.sum((weighting @ patterns) ** 2) / np.mean((error @ weighting) ** 2)
+        assert 0.75 < ratio < 1.35, (omega, ratio)
+    weighting = np.exp(-((t - 15.0) / 5.0) ** 2) * np.cos(0.5 * t)
+    assert measured.mean() * np.sum(weighting ** 2) > 20 * np.mean((error @ weighting) ** 2)

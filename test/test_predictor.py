@@ -142,16 +142,6 @@ def _direct_std(pred):
         du = np.array([np.convolve(error, taps[:, a])[:n_f] for a in range(taps.shape[1])]).T
         sim = copy.copy(pred.sim)
         var = var + (sim.simulate_forces(du, np.zeros_like(sim.xi)) - sim.system.y0) ** 2
-    interpolation = getattr(fc.fit_result, "interpolation_var", 0.0)
-    if interpolation:
-        # independent errors of that variance at every fine step ahead: a unit one at the first step, run
-        # step by step, and the squares of its shifted copies summed
-        unit = np.zeros(n_f)
-        unit[1] = 1.0
-        du = np.array([np.convolve(unit, taps[:, a])[:n_f] for a in range(taps.shape[1])]).T
-        sim = copy.copy(pred.sim)
-        response = sim.simulate_forces(du, np.zeros_like(sim.xi)) - sim.system.y0
-        var = var + interpolation * np.cumsum(response ** 2, axis=0)
     std = np.sqrt(var)
     std[0] = 0.0
     return std

@@ -32,36 +32,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import FloatingBodyError
+from .fine_grid import STENCIL_AHEAD, STENCIL_BACK, interpolation_patterns, lagrange_stencil
 
 __all__ = ["ArFit", "ArForecaster", "DirectFit", "DirectForecaster", "same_fit", "CUTOFFS",
            "SCORE_SPAN_S", "LIMIT_STD", "AUX_MIN_SHARE"]
-
-#: Coarse samples before and after each coarse interval that interpolate the fine grid: a 6-point
-#: Lagrange stencil (quintic).  Linear interpolation over 1 s loses about (omega h)^2 / 12 of the
-#: amplitude in the wave band (7 % at Tp 7 s), an error the innovations do not describe: it left
-#: about 6 % of each response's std unexplained even with a perfect coarse forecast; the 6-point
-#: stencil leaves 0.1 to 0.2 %.
-_STENCIL_BACK = 2
-_STENCIL_AHEAD = 3
-
-
-def _lagrange_stencil(n_fine: int, step: int, n_back: int) -> tuple[np.ndarray, np.ndarray]:
-    """
-    Lagrange interpolation of the fine offsets ``1 .. n_fine`` from grid values every ``step`` fine steps.
-
-    Per fine offset: the grid offsets of its stencil (``n_back`` before its interval, 3 after),
-    shifted by ``n_back`` to index values that start at grid offset ``-n_back``, and their weights;
-    (n_fine, n_back + 4) each.
-    """
-    grid = np.arange(-n_back, _STENCIL_AHEAD + 1)
-    i, r = np.divmod(np.arange(1, n_fine + 1), step)
-    w = r / step
-    weights = np.ones((n_fine, len(grid)))
-    for j, o in enumerate(grid):
-        for m in grid:
-            if m != o:
-                weights[:, j] *= (w - m) / (o - m)
-    return i[:, None] + grid[None, :] + n_back, weights
 
 
 def _window_needed(order: int, k: int, q: int, n_fine_max: int) -> int:
@@ -71,7 +45,7 @@ def _window_needed(order: int, k: int, q: int, n_fine_max: int) -> int:
     Those before its first fit (a model of order 12 at most, coarse step ``k``, and the targets every
     ``q`` up to the reach), and one target step.
     """
-    n_ahead_fine = (-(-n_fine_max // q) + _STENCIL_AHEAD) * q
+    n_ahead_fine = (-(-n_fine_max // q) + STENCIL_AHEAD) * q
     return 5 * min(order, 12) * k + n_ahead_fine + 1 + q
 
 
@@ -224,8 +198,8 @@ class ArForecaster(_CoarseState):
         (shifted by ``n_back`` so that they index an array starting at coarse
         offset ``-n_back``), the Lagrange weights (n_fine, n_st), and ``n_back``.
         """
-        n_back = min(_STENCIL_BACK, self.order - 1)     # coarse values before offset 0 are in the state
-        return (*_lagrange_stencil(n_fine, self.k, n_back), n_back)
+        n_back = min(STENCIL_BACK, self.order - 1)     # coarse values before offset 0 are in the state
+        return (*lagrange_stencil(n_fine, self.k, n_back), n_back)
 
     def forecast_weights(self, n_fine: int) -> np.ndarray:
         """
@@ -312,7 +286,6 @@ class DirectFit:
     aux: tuple[int, ...] = ()   # the slots of the other sensors whose pasts are regressors
     aux_order: int = 0          # coarse samples of each
     aux_means: tuple[float, ...] = ()     # [m]
-    interpolation_var: float = 0.0        # [m^2] mean square error of the fine samples between targets
     #: the other sensors' own elevations ahead (:attr:`DirectForecaster.forecast_aux`), or None
     sensors: "SensorForecast | None" = None
     #: (omega [rad/s], one-sided spectral density [m^2 s/rad]) of the window's elevation, or None
@@ -411,8 +384,8 @@ class DirectForecaster(_CoarseState):
         self.n_fine_max = max(1, int(n_fine_max))
         self.aux_order = max(0, int(aux_order))
         self.forecast_aux = bool(forecast_aux)
-        n_grid = -(-self.n_fine_max // self.q) + _STENCIL_AHEAD                 # target offsets ahead
-        self.target_offsets = self.q * np.concatenate([-np.arange(_STENCIL_BACK, 0, -1), np.arange(1, n_grid + 1)])
+        n_grid = -(-self.n_fine_max // self.q) + STENCIL_AHEAD                 # target offsets ahead
+        self.target_offsets = self.q * np.concatenate([-np.arange(STENCIL_BACK, 0, -1), np.arange(1, n_grid + 1)])
         self.n_ahead_fine = n_grid * self.q
         need = _window_needed(self.order, self.k, self.q, self.n_fine_max)
         if self.n_history < need:
@@ -483,7 +456,7 @@ class DirectForecaster(_CoarseState):
         count = n if count is None else int(count)
         k, offsets = self.k, self.target_offsets
         last = n - 1 - self.n_ahead_fine                 # the latest origin whose targets are all known
-        first_ok = _STENCIL_BACK * self.q
+        first_ok = STENCIL_BACK * self.q
         order = min(self.order, (last - first_ok) // (5 * k))
         if order < 1:
             return None
@@ -557,43 +530,20 @@ class DirectForecaster(_CoarseState):
             if family == 1:
                 weights[:, self.order:] = coef[:, p_aux:]
                 return DirectFit(weights, _square_root(cov), mean, use_rows, p_aux, CUTOFFS[j], limit, fallback,
-                                 tuple(slots), p_aux, tuple(aux_means), interpolation, sensors, spectrum)
+                                 tuple(slots), p_aux, tuple(aux_means), sensors, spectrum)
             return DirectFit(weights, _square_root(cov), mean, use_rows, order, CUTOFFS[j], limit, fallback,
-                             interpolation_var=interpolation, sensors=sensors, spectrum=spectrum)
+                             sensors=sensors, spectrum=spectrum)
 
         # a forecast further than this from the mean is not of this sea: the state has entered the
         # directions the chosen candidate amplifies (the sea changed); the most cautious reference-only
         # candidate is used then, and where another sensor's samples are missing
         limit = LIMIT_STD * float(np.sqrt(np.mean(targets[:, -1] ** 2)))
-        interpolation = self._interpolation_var(x)
         spectrum = _spectrum(x, self.dt)
         last = len(CUTOFFS) - 1
         self._candidates = ([c for fam in families for c in fam], mean, order, int(origins[0]),
                             tuple(slots), p_aux, tuple(aux_means))
         self.fit_result = made(best, None if best == last else made(last, None))
         return self.fit_result
-
-    def _interpolation_var(self, x: np.ndarray, most: int = 2000) -> float:
-        """
-        Return the mean square error [m^2] of the 6-point stencil that fills the fine samples between the targets.
-
-        It is measured on the record ``x`` (at most ``most`` intervals): an error the targets' own
-        covariance does not hold, and all there is where the targets are known almost exactly (a buoy
-        upwave).
-        """
-        q = self.q
-        if q == 1:
-            return 0.0
-        index, weights = _lagrange_stencil(q - 1, q, _STENCIL_BACK)     # phases 1 .. q - 1 of an interval
-        grid = (index - _STENCIL_BACK) * q                                # fine offsets of the stencil's values
-        starts = np.arange(_STENCIL_BACK * q, len(x) - _STENCIL_AHEAD * q - q, q)
-        if len(starts) == 0:
-            return 0.0
-        starts = starts[np.linspace(0, len(starts) - 1, min(most, len(starts))).astype(int)]
-        values = x[starts[:, None, None] + grid[None, :, :]]             # (intervals, phase, 6)
-        estimate = np.einsum("ipj,pj->ip", values, weights)
-        truth = x[starts[:, None] + np.arange(1, q)[None, :]]
-        return float(np.sum(np.mean((estimate - truth) ** 2, axis=0)) / q)
 
     @staticmethod
     def _solve(targets: np.ndarray, regressors: np.ndarray) -> list[np.ndarray] | None:
@@ -702,15 +652,15 @@ class DirectForecaster(_CoarseState):
         """
         cache = self.__dict__.setdefault("_stencils", {})
         if n_fine not in cache:
-            if n_fine > self.n_ahead_fine - _STENCIL_AHEAD * self.q:
+            if n_fine > self.n_ahead_fine - STENCIL_AHEAD * self.q:
                 raise FloatingBodyError(f"a forecast of {n_fine} samples is longer than this forecaster's "
-                                        f"{self.n_ahead_fine - _STENCIL_AHEAD * self.q}")
-            cache[n_fine] = _lagrange_stencil(n_fine, self.q, _STENCIL_BACK)
+                                        f"{self.n_ahead_fine - STENCIL_AHEAD * self.q}")
+            cache[n_fine] = lagrange_stencil(n_fine, self.q, STENCIL_BACK)
         return cache[n_fine]
 
     def _grid_values(self, rows: np.ndarray, at_zero: np.ndarray) -> np.ndarray:
         """Return the grid values (offsets -2q, -q, 0, q, ...) from the targets' ``rows`` and offset 0's."""
-        return np.concatenate([rows[:_STENCIL_BACK], at_zero[None], rows[_STENCIL_BACK:]])
+        return np.concatenate([rows[:STENCIL_BACK], at_zero[None], rows[STENCIL_BACK:]])
 
     def forecast_weights(self, n_fine: int) -> np.ndarray:
         """Linear map (n_fine, order) from the coarse state to the next ``n_fine`` fine samples."""
@@ -732,14 +682,21 @@ class DirectForecaster(_CoarseState):
 
     def error_patterns(self, n_fine: int) -> np.ndarray:
         """
-        Fine-grid forecast errors (n_fine, n_components) of independent unit innovations.
+        Fine-grid forecast errors (n_fine, n_components) of independent unit components.
 
-        The sum of their outer products is the errors' covariance.
+        The sum of their outer products is the errors' covariance: the targets' errors carried to the
+        fine samples by the stencil, then the error of the stencil itself on the sea's elevation
+        (:meth:`interpolation_patterns`).
         """
         index, weights = self._stencil(n_fine)
         factor = self.fit_result.factor
         values = self._grid_values(factor, np.zeros(factor.shape[1]))    # offset 0 is known
-        return np.einsum("so,sop->sp", weights, values[index])
+        targets = np.einsum("so,sop->sp", weights, values[index])
+        return np.hstack([targets, self.interpolation_patterns(n_fine)])
+
+    def interpolation_patterns(self, n_fine: int) -> np.ndarray:
+        """Return the error of the stencil on the sea's own elevation (:func:`.fine_grid.interpolation_patterns`)."""
+        return interpolation_patterns(n_fine, self.q, self.dt, getattr(self.fit_result, "spectrum", None))
 
 
 def _spectrum(x: np.ndarray, dt: float, segment_s: float = 200.0) -> tuple[np.ndarray, np.ndarray]:

@@ -129,10 +129,8 @@ class PredictorOperators:
     the points; ``phi_lead_t``, ``lead_map_t`` the state now from the confirmed state and the
     forces over the lead time; the ``h_spec_*`` spectra of the Markov parameters ``h[i] = c
     phi^(i-1) gamma`` for the horizon (``ahead``), the forecast errors (``err``) and the lift rows;
-    ``g_now_*`` the nowcast from the known and the forecast samples; ``white_table`` (m_total, ny)
-    the variance of each output ``m`` steps after the confirmed state from independent unit
-    elevation errors at every step after now; ``load_maps`` the other sensors' share of the nowcast
-    in a short-crested sea (None: none).  ``m_total`` steps from the confirmed state,
+    ``g_now_*`` the nowcast from the known and the forecast samples; ``load_maps`` the other
+    sensors' share of the nowcast in a short-crested sea (None: none).  ``m_total`` steps from the confirmed state,
     ``n_lead`` of them to now.  Transposed copies (``_t``) are laid out for the products that use them.
     """
 
@@ -162,7 +160,6 @@ class PredictorOperators:
     free_now_t: Any
     g_now_known_t: Any
     g_now_future: Any
-    white_table: Any
     load_maps: Any = None
     model_error: Any = None
     model_error_omega: Any = None
@@ -201,8 +198,8 @@ def ar_products(ops: PredictorOperators, fit, forecaster) -> ArProducts:
     Return a forecast fit's weights, nowcast terms and band table under the operators ``ops``.
 
     ``forecaster`` holds the fit.  The variance of an output is the sum of the squared responses
-    to the fit's independent unit innovations (their error patterns), plus, for a fit on
-    interpolated fine samples, their interpolation error at every step ahead.
+    to the fit's independent error components (its forecaster's error patterns), plus the loads'
+    error that the sensors leave in a short-crested sea.
     """
     n_f = ops.m_total
     weights = forecaster.forecast_weights(n_f)                    # (n_f, p)
@@ -210,9 +207,6 @@ def ar_products(ops: PredictorOperators, fit, forecaster) -> ArProducts:
     error = np.zeros((patterns.shape[1], n_f))
     error[:, 1:] = patterns.T                                     # e[0] = 0: eta[n] is known
     variance = np.sum((_error_responses(ops, error) @ ops.w_out_t) ** 2, axis=0)     # (n_f, ny)
-    interpolation = float(getattr(fit, "interpolation_var", 0.0))
-    if interpolation > 0:
-        variance += interpolation * ops.white_table
     model = model_error_variance(ops, fit)
     variance[0] = 0.0         # y[c] sees the elevation up to n only: known, but for the model's error
     std_table = np.sqrt(variance + model[None, :])
@@ -310,9 +304,6 @@ def build_operators(sim: Simulator, m_total: int, stride: int) -> PredictorOpera
     ops["free_now_t"] = (sysd.c @ ops["phi_lead_t"].T).T.copy()      # (nx, ny)
     ops["g_now_known_t"] = g_now[:, :n_known].T.copy()              # (n_known, ny)
     ops["g_now_future"] = g_now[:, n_known:]
-    unit = np.zeros((1, m))
-    unit[0, 1] = 1.0
-    ops["white_table"] = np.cumsum((_error_responses(ops, unit)[0] @ ops["w_out_t"]) ** 2, axis=0)
     # the other sensors' loads' share of the nowcast (:meth:`.sensor_loads.SensorLoads.nowcast_maps`)
     ops["load_maps"] = None if sim.loads is None else sim.loads.nowcast_maps(sim.system)
     if sim.load_residual is not None:
