@@ -110,6 +110,45 @@ def test_what_the_sensors_leave_unexplained_shrinks_with_more_sensors(db):
     assert np.mean(four[band, roll, roll].real) < 0.7 * np.mean(one[band, roll, roll].real)
 
 
+def test_the_unexplained_loads_are_those_of_the_filters_made_for_noisier_sensors(db):
+    """
+    Check the loads' error of filters made for one noise on sensors of another, against a Monte Carlo sea.
+
+    At three frequencies, 40,000 seas of independent complex amplitudes per direction (a 1 deg
+    quadrature of the cos-2s spreading) and exact or noisy sensors; the estimate is ``W eta`` with
+    ``W`` the Wiener weights for sensors of noise 0.01.  Its error's covariance is what
+    :func:`residual_spectrum` gives with ``sensor_noise`` the sensors' own, and (for exact sensors)
+    not what it gives for sensors as noisy as the filters assume.
+    """
+    from floating_body_node.core.wave_sensors import along_waves_m
+    from floating_body_node.core.waves import cos_2s_directions
+
+    positions = [(0.0, 0.0)] + [(x, y) for _, x, y in BUOYS]
+    directions, weights = cos_2s_directions(90.0, SPREAD, step_deg=1.0)
+    rng = np.random.default_rng(5)
+    n_seas, made_for = 40000, 0.01
+    heave = db.index("heave")
+    for i in np.searchsorted(db.omega, [0.5, 0.7, 0.9]):
+        force = np.stack([db.excitation_at_heading(d)[i] for d in directions], axis=1)       # (N, n_dir)
+        k = wavenumber(db.omega[i:i + 1], db.water_depth, db.g)[0]
+        phase = np.exp(1j * k * np.array([[along_waves_m(x, y, d) for d in directions] for x, y in positions]))
+        amplitude = (rng.standard_normal((len(directions), n_seas))
+                     + 1j * rng.standard_normal((len(directions), n_seas))) * np.sqrt(weights / 2)[:, None]
+        coherence = (phase * weights) @ phase.conj().T
+        w = np.linalg.solve((coherence + made_for * np.eye(len(positions))).T, ((force * weights) @ phase.conj().T).T).T
+        for sensor_noise in (0.0, 0.002):
+            noise = (rng.standard_normal((len(positions), n_seas))
+                     + 1j * rng.standard_normal((len(positions), n_seas))) * np.sqrt(sensor_noise / 2)
+            error = force @ amplitude - w @ (phase @ amplitude + noise)
+            measured = np.mean(np.abs(error[heave]) ** 2)
+            given = residual_spectrum(db, 90.0, SPREAD, positions, noise=made_for,
+                                      sensor_noise=sensor_noise)[i, heave, heave].real
+            assert given == pytest.approx(measured, rel=0.03), (db.omega[i], sensor_noise)
+        as_assumed = residual_spectrum(db, 90.0, SPREAD, positions, noise=made_for)[i, heave, heave].real
+        exact = residual_spectrum(db, 90.0, SPREAD, positions, noise=made_for, sensor_noise=0.0)[i, heave, heave].real
+        assert as_assumed > (2.0 if db.omega[i] < 0.8 else 1.05) * exact
+
+
 def _ramp(n_t):
     """Return a ramp that starts the sea smoothly over 200 s: no transient in the lightly damped gamma-roll mode."""
     t = np.arange(n_t) * DT

@@ -44,7 +44,14 @@ from .excitation import (ExcitationFilter, directional_forces, fine_frequency_gr
 from .wave_sensors import along_waves_m, wavenumber
 from .waves import cos_2s_directions
 
-__all__ = ["joint_filters", "SensorLoads", "residual_spectrum", "markov_parameters"]
+__all__ = ["joint_filters", "SensorLoads", "residual_spectrum", "markov_parameters", "FILTER_NOISE_FLOOR"]
+
+#: The joint filters are made for sensors at least this noisy (their noise variance over the elevation's),
+#: whatever the sensors' own: made for exact sensors, they amplify the error of the sensors' forecasts
+#: over the horizon (a cos-2s sea of s = 10, the origin and three buoys 150 m upwave, heave 20 s ahead:
+#: skill 0.710 made for 0.01, 0.667 for 0.001, 0.608 for 0.0001).  The bands take the sensors' own noise
+#: (:func:`residual_spectrum`).
+FILTER_NOISE_FLOOR = 0.01
 
 
 def _coherence(k: np.ndarray, shifts: np.ndarray, weights: np.ndarray, noise: float
@@ -356,14 +363,16 @@ def markov_parameters(system, n: int) -> np.ndarray:
 
 
 def residual_spectrum(db: HydroDatabase, heading_deg: float, spreading_s: float, positions, *, noise: float = 0.0,
-                      extra_at=None, extra_scale=None) -> np.ndarray:
+                      sensor_noise: float | None = None, extra_at=None, extra_scale=None) -> np.ndarray:
     """
     Return the cross spectrum (n_omega, N, N) of the loads the sensors at ``positions`` leave unexplained.
 
-    Per unit elevation spectrum, on the database's frequencies: ``E[F F^H] - C G^-1 C^H``, the
-    error of the estimate ``W eta`` (module docstring) whichever way it is made (one sensor's
-    :func:`.excitation.excitation_filter` with ``noise`` 0, or :func:`joint_filters`); zero in
-    a long-crested sea with one sensor, the model error of the bands (:mod:`.prediction_operators`).
+    Per unit elevation spectrum, on the database's frequencies, the error of the estimate ``W eta``
+    (module docstring) whichever way it is made (one sensor's :func:`.excitation.excitation_filter`
+    with ``noise`` 0, or :func:`joint_filters` with ``noise``), for sensors of noise ``sensor_noise``
+    (default ``noise``): ``E[F F^H] - C G^-1 C^H - (noise - sensor_noise) W W^H``, ``G`` with
+    ``noise`` on its diagonal.  Zero in a long-crested sea with one sensor; the model error of the
+    bands (:mod:`.prediction_operators`).
     """
     directions, forces, scale = directional_forces(db, heading_deg, spreading_s, None, extra_scale, extra_at)
     _, weights = cos_2s_directions(heading_deg, spreading_s)
@@ -373,4 +382,9 @@ def residual_spectrum(db: HydroDatabase, heading_deg: float, spreading_s: float,
     cross = np.einsum("wdm,wjd->wmj", forces, phase.conj())
     explained = cross @ np.linalg.solve(coherence, cross.conj().transpose(0, 2, 1))
     residual = total - explained
+    sensor_noise = noise if sensor_noise is None else float(sensor_noise)
+    if sensor_noise != noise:
+        # the filters made for sensors of ``noise``: their error with sensors of another noise
+        w = _weights(forces, phase, coherence)
+        residual = residual - (noise - sensor_noise) * np.einsum("wmj,wnj->wmn", w, w.conj())
     return 0.5 * (residual + residual.conj().transpose(0, 2, 1))

@@ -31,7 +31,7 @@ from .errors import FloatingBodyError
 from .excitation import ExcitationFilter, excitation_filter
 from .frequency_domain import extra_damping_vector, station_keeping_vector
 from .model import ContinuousModel, Crane, build_continuous_model
-from .sensor_loads import SensorLoads, joint_filters, residual_spectrum
+from .sensor_loads import FILTER_NOISE_FLOOR, SensorLoads, joint_filters, residual_spectrum
 from .vessel import Vessel
 
 __all__ = ["DiscreteSystem", "discretize", "Simulator", "steady_sea_run"]
@@ -186,7 +186,8 @@ class Simulator:
         the loads are estimated from jointly with the one that drives the
         vessel in a short-crested sea (:mod:`.sensor_loads`: :attr:`loads`;
         ignored when long-crested).  Their samples come ``sensor_delay_steps``
-        behind; ``sensor_noise`` is their noise variance over the elevation's.
+        behind; ``sensor_noise`` is their noise variance over the elevation's (the filters are made
+        for at least :data:`.sensor_loads.FILTER_NOISE_FLOOR`; the bands take it as it is).
 
     """
 
@@ -194,7 +195,7 @@ class Simulator:
                  extra_damping=None, crane: Crane | None = None, sections=None,
                  sensor_xy_m: tuple[float, float] = (0.0, 0.0), station_keeping=None,
                  vessel: Vessel | None = None, spreading_s: float = 0.0, load_sensors=(),
-                 sensor_delay_steps: int = 0, sensor_noise: float = 0.01) -> None:
+                 sensor_delay_steps: int = 0, sensor_noise: float = 0.001) -> None:
         self.db = db
         self.radiation = radiation
         self.dt = float(dt)
@@ -357,7 +358,7 @@ class Simulator:
         if spread > 0 and self.load_sensors:
             filters = joint_filters(self.db, heading_deg, spread,
                                     [(x, y)] + [(sx, sy) for _, sx, sy in self.load_sensors], self.dt,
-                                    noise=self.sensor_noise, delay_steps=self.sensor_delay_steps, extra_at=extra_at,
+                                    noise=self._filter_noise, delay_steps=self.sensor_delay_steps, extra_at=extra_at,
                                     extra_scale=None if sec is None else sec.wave_scale)
             filters, fills = filters
             filters = [self._scaled(f) for f in filters]
@@ -373,6 +374,11 @@ class Simulator:
                                      extra_at=extra_at)
         return self._scaled(filt), loads
 
+    @property
+    def _filter_noise(self) -> float:
+        """The noise the joint filters are made for: the sensors', at least :data:`.sensor_loads.FILTER_NOISE_FLOOR`."""
+        return max(FILTER_NOISE_FLOOR, self.sensor_noise)
+
     def _residual(self, heading_deg: float) -> np.ndarray | None:
         """Return the cross spectrum of the loads the sensors leave unexplained (None: long-crested, none)."""
         if self.spreading_s <= 0:
@@ -381,7 +387,8 @@ class Simulator:
         joint = self.loads is not None
         positions = [self.sensor_xy_m] + ([(sx, sy) for _, sx, sy in self.load_sensors] if joint else [])
         residual = residual_spectrum(self.db, heading_deg, self.spreading_s, positions,
-                                     noise=self.sensor_noise if joint else 0.0,
+                                     noise=self._filter_noise if joint else 0.0,
+                                     sensor_noise=self.sensor_noise if joint else 0.0,
                                      extra_at=None if sec is None else sec.excitation,
                                      extra_scale=None if sec is None else sec.wave_scale)
         return residual * self.wave_load_factor ** 2

@@ -126,9 +126,10 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("wave_sensor_order", 120, "wave forecast with other sensors: coarse samples read back from "
                   "each sensor, the reference's included (0: the other sensors are not used)", 0, 2000,
                   read_only=True),
-    ParameterSpec("wave_sensor_noise", 0.01, "the wave sensors' noise variance over the elevation's, in the joint "
-                  "estimate of the loads from several sensors of a short-crested sea (wave_spreading > 0)", 1e-6, 1.0,
-                  read_only=True),
+    ParameterSpec("wave_sensor_noise", 0.001, "the wave sensors' noise variance over the elevation's (a buoy of "
+                  "2 cm rms in a sea of Hs 2 m: 0.0016), in the joint estimate of the loads from several sensors of "
+                  "a short-crested sea (wave_spreading > 0): its bands take it, its filters are made for at least "
+                  "0.01", 0.0, 1.0, read_only=True),
     ParameterSpec("wave_sensor_delay", 1.0, "a sensor besides the reference is read this long behind the "
                   "reference's latest sample [s] (its samples must have arrived by then)", 0.0, 30.0,
                   read_only=True),
