@@ -1,7 +1,7 @@
 """
 What the joint loads of a short-crested sea cost per sample and per prediction, beside the long-crested model.
 
-    .venv/bin/python bench/bench_sensor_loads.py [--minutes 12] [--rate 20]
+    .venv/bin/python bench/bench_sensor_loads.py [--minutes 12] [--rate 20] [--paced]
 
 Two pipelines on the same four sensors (the origin at ``--rate`` Hz, three buoys 150 m upwave
 at 5 Hz, a cos-2s sea of s = 10): ``wave_spreading`` 0 (the long-crested model: the buoys
@@ -13,6 +13,8 @@ is taken 5 s of input later).  Printed after the first half (every fit and filte
 horizon p50 / p99 [ms], and the time to make the joint filters (a worker's) [s].  The samples
 come faster than real time, so the forecast fits run at the sample that takes them (the
 maximum), not in a thread as live (``bench_node_latency.py`` measures that sharing).
+``--paced``: the timed half comes at the pace of its stamps (a sleep to the next sample's), as
+live input does; the caches are then cold at each sample, as in the node.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument("--minutes", type=float, default=12.0)
     ap.add_argument("--rate", type=float, default=20.0, help="the reference's rate [Hz]")
+    ap.add_argument("--paced", action="store_true", help="the timed half at the pace of its stamps (cold caches)")
     args = ap.parse_args()
     params = merge(defaults(), load_parameter_file(str(ROOT / "config" / "params.yaml")))
     params.update(time_step=1.0 / args.rate, ar_window=300.0, prediction_rate=0.0)
@@ -76,6 +79,8 @@ def main() -> None:
             t0 = time.perf_counter()
             pipe.on_sample(t_ns, z, frame, None, position=(x, y))
             elapsed = time.perf_counter() - t0
+            if args.paced and t_ns >= t_half and index[s] < len(feed):
+                time.sleep(max(0.0, (feed[index[s]][0] - t_ns) / 1e9 - elapsed))
             if frame == "origin":
                 n_ref += 1
                 if t_ns >= t_half:
@@ -87,7 +92,8 @@ def main() -> None:
         done[s] += 1
         turn += 1
     print(f"reference at {args.rate:g} Hz, three buoys at 5 Hz, {args.minutes:g} min of a cos-2s sea (s = 10); "
-          f"{len(times[0.0])} reference samples timed per pipeline, in turns of 250")
+          f"{len(times[0.0])} reference samples timed per pipeline, in turns of 250"
+          f"{', paced' if args.paced else ', back to back'}")
     print(f"{'wave_spreading':16s} {'on_sample p50 / p99 / max [us]':>32s} {'prediction p50 / p99 [ms]':>28s}")
     for s in pipes:
         cb, pr = np.array(times[s]) * 1e6, np.array(predict[s]) * 1e3
@@ -106,4 +112,5 @@ if __name__ == "__main__":
 
     with tee_stdout() as printed:
         main()
-    record_results("Joint loads of a short-crested sea", printed.getvalue(), command_line())
+    record_results("Joint loads of a short-crested sea" + (", paced" if "--paced" in sys.argv else ""),
+                   printed.getvalue(), command_line())
