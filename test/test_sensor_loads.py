@@ -276,6 +276,32 @@ def test_the_loads_over_the_horizon_are_each_sensors_convolution_with_its_sample
     assert np.allclose(loads.confirmed([w[:1] for w in windows]), got[0, 0], atol=1e-10)
 
 
+def test_the_strided_sums_of_the_loads_are_the_full_sums_of_a_buoy_at_5_hz(db, radiation):
+    """
+    Check the loads at a step, read from every m-th sample of each buoy, against the sum over all.
+
+    The joint filters and the sea are band-limited well below the strided grid's Nyquist frequency,
+    so the strided sums give the full ones (of a 5 Hz buoy interpolated onto the 0.05 s grid, whose
+    images the strided grid folds in) to 1e-4 of each load's rms.
+    """
+    sim = Simulator(db, radiation, dt=DT, spreading_s=SPREAD, load_sensors=BUOYS, sensor_delay_steps=20)
+    loads = sim.loads
+    assert min(loads.strides) >= 4
+    comps = jonswap_components(2.0, 10.0, 3.3, 90.0, 5, duration_hint=1200.0, spreading_s=SPREAD)
+    t = np.arange(int(1200 / DT)) * DT
+    ends = np.arange(len(t) - 4000, len(t), 13)
+    for j, (_, x, y) in enumerate(BUOYS):
+        eta = sample(comps, 1 / DT, 1200.0, x_m=x, y_m=y)[1]
+        buoy = np.interp(t, t[::4], eta[::4])                      # 5 Hz, linear between samples
+        windows = buoy[(ends - loads.span(j))[:, None] + np.arange(loads.span(j))[None, :]]
+        only = [np.zeros((len(ends), loads.span(i))) if i != j else windows for i in range(len(BUOYS))]
+        full = windows[:, :loads.filters[j].n_taps] @ loads.filters[j].taps[::-1]
+        got = loads.confirmed(only)
+        scale = np.sqrt(np.mean(full ** 2, axis=0))
+        active = scale > 1e-6 * scale.max()
+        assert np.all(np.abs(got - full)[:, active] <= 1e-4 * scale[active])
+
+
 def test_a_sensor_far_downwave_neither_stops_the_node_nor_is_refused_for_a_short_forecast_window(db, radiation):
     """
     A buoy 300 m downwave, the reference once the origin falls silent, needs the elevation further ahead.

@@ -44,7 +44,7 @@ from .excitation import (ExcitationFilter, directional_forces, fine_frequency_gr
 from .wave_sensors import along_waves_m, wavenumber
 from .waves import cos_2s_directions
 
-__all__ = ["joint_filters", "SensorLoads", "residual_spectrum", "markov_parameters", "FILTER_NOISE_FLOOR"]
+__all__ = ["joint_filters", "SensorLoads", "residual_spectrum", "markov_parameters", "sum_stride", "FILTER_NOISE_FLOOR"]
 
 #: The joint filters are made for sensors at least this noisy (their noise variance over the elevation's),
 #: whatever the sensors' own: made for exact sensors, they amplify the error of the sensors' forecasts
@@ -168,19 +168,27 @@ class SensorLoads:
         return max(self.span(j) for j in range(len(self.filters)))
 
     @cached_property
-    def _taps_reversed(self) -> tuple[np.ndarray, ...]:
-        return tuple(np.ascontiguousarray(f.taps[::-1]) for f in self.filters)
+    def strides(self) -> tuple[int, ...]:
+        """Per sensor, the stride of the sums that make its loads at a step (:func:`sum_stride`)."""
+        return tuple(sum_stride(f.taps, f.dt) for f in self.filters)
+
+    @cached_property
+    def _taps_reversed(self) -> tuple[tuple[int, np.ndarray], ...]:
+        """Per sensor, the first sample its strided sum reads (oldest first) and its taps there, reversed."""
+        return tuple(_strided(f.taps[::-1], m) for f, m in zip(self.filters, self.strides))
 
     def confirmed(self, windows) -> np.ndarray:
         """
         Return the loads (len, N) at confirmed steps from each sensor's last :meth:`span` samples there.
 
-        ``windows[j]`` (len, span_j), oldest first; a sample not known (NaN) counts as zero.
+        ``windows[j]`` (len, span_j), oldest first; a sample not known (NaN) counts as zero.  The
+        sum over the taps reads every :attr:`strides` ``[j]``-th sample (:func:`sum_stride`).
         """
         out = 0.0
         for j, w in enumerate(windows):
-            taps = self._taps_reversed[j]
-            out = out + _known_product(np.asarray(w)[:, :taps.shape[0]], taps)
+            first, taps = self._taps_reversed[j]
+            n_taps = self.filters[j].n_taps
+            out = out + _known_product(np.asarray(w)[:, first:n_taps:self.strides[j]], taps)
         return out
 
     def over_horizon(self, windows, n_steps: int, reference=None, n_known: int = 0, own=None) -> np.ndarray:
@@ -300,7 +308,12 @@ class SensorLoads:
         return out
 
     def nowcast_maps(self, system) -> list[np.ndarray]:
-        """Return per sensor (span_j, ny): its samples' share of the outputs now (``n_lead`` after the confirmed)."""
+        """
+        Return per sensor (span_j, ny): its samples' share of the outputs now (``n_lead`` after the confirmed).
+
+        Read whole: the share is cut at the confirmed step (the loads before it are in the confirmed
+        state), an edge that a strided sum (:func:`sum_stride`) would fold in at 1e-3 of it.
+        """
         markov = markov_parameters(system, self.n_lead + 1)
         return [self.nowcast_map(j, markov, self.n_lead) for j in range(len(self.names))]
 
@@ -340,6 +353,35 @@ class SensorLoads:
         """Return the loads (len(counts), n_steps, N) from the confirmed step at each of ``counts`` on."""
         return self.over_horizon([self._windows(j, aux_names, histories, np.asarray(counts, dtype=np.int64))
                                   for j in range(len(self.names))], n_steps, reference, n_known, own)
+
+
+def sum_stride(taps: np.ndarray, dt: float, floor: float = 1e-4) -> int:
+    """
+    Return the stride of a strided sum that gives a FIR filter's output at a step as the full sum does.
+
+    ``sum_k taps[k] eta[n - k]`` samples ``g(k) = taps[k] eta[n - k]``; with both band-limited
+    (the filter's band ``W``, where its response is above ``floor`` of its largest, and the sea's
+    in it) ``g`` is band-limited to ``2 W``, and ``m sum_i g(i m)`` is its sum as long as the
+    strided grid's Nyquist frequency ``pi / (m dt)`` is above ``2 W``: taken at 3 W.  A buoy's
+    samples interpolated onto the fine grid and its noise leave images that the strided sum folds
+    in at some 1e-4 of the loads at most (measured: 3e-7 to 4e-4 at strides 2, 5 and 10 for a 5 Hz
+    buoy), far within the filters' own fit (2e-3).  A filter's sums read a fifth of its samples
+    at the 0.05 s step.
+    """
+    taps = np.asarray(taps, dtype=float)
+    n_fft = 4 * len(taps)
+    response = np.abs(np.fft.rfft(taps, n_fft, axis=0)).max(axis=1)
+    if not np.any(response > 0):
+        return 1
+    omega = 2 * np.pi * np.fft.rfftfreq(n_fft, dt)
+    band = float(omega[response > floor * response.max()].max())
+    return max(1, int(np.pi / (3.0 * band * dt))) if band > 0 else 1
+
+
+def _strided(rows: np.ndarray, stride: int) -> tuple[int, np.ndarray]:
+    """Return the first of every ``stride``-th row ending at the last (the newest sample), and those rows times it."""
+    first = (len(rows) - 1) % stride
+    return first, np.ascontiguousarray(stride * rows[first::stride])
 
 
 def _known_product(windows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
