@@ -48,7 +48,8 @@ class Listener:
         for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
             os.environ[key] = env[key]
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        # the domain given, not one an earlier context of this process left to the middleware
+        rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
         self.node = rclpy.create_node("test_listener", context=self.context)
         qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
         self.messages: dict[str, list] = {"motions": [], "motions/confirmed": [], "/diagnostics": [],
