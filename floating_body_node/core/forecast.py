@@ -477,7 +477,7 @@ class DirectForecaster(_CoarseState):
         # origins per coefficient in the window
         p_joint = min(self.aux_order, order)
         j_origins = np.arange(last, max((p_joint - 1) * k, first_ok) - 1, -self.row_step)
-        slots, p_aux, aux_means, blocks = self._aux_blocks(a, j_origins, order, n)
+        slots, p_aux, aux_means, blocks = self._aux_blocks(a, j_origins, p_joint, n)
         joint = None
         aux_solved: list = []              # per candidate, the other sensors' own forecasts (forecast_aux)
         if slots:
@@ -562,13 +562,13 @@ class DirectForecaster(_CoarseState):
             out.append((vt[keep].T @ (uty[keep] / sv[keep, None])).T)
         return out
 
-    def _aux_blocks(self, a: np.ndarray | None, origins: np.ndarray, order: int, n: int):
+    def _aux_blocks(self, a: np.ndarray | None, origins: np.ndarray, p_aux: int, n: int):
         """
-        Return the other sensors that enter a fit on the origins ``origins`` (window indices).
+        Return the other sensors that enter a fit on the origins ``origins`` (window indices), ``p_aux`` lags each.
 
-        That is their slots, the order used, their means and regressor blocks (rows, aux_order) each.
+        That is their slots, the order used (``p_aux``, 0 if none), their means and regressor blocks
+        (rows, p_aux) each.
         """
-        p_aux = min(self.aux_order, order)
         if a is None or p_aux < 1 or a.shape[1] != n:
             return [], 0, [], []
         lags = origins[:, None] - self.k * np.arange(p_aux)[None, :]
