@@ -157,7 +157,9 @@ def test_predictions_come_at_the_prediction_rate_of_input_time(params, bundled_d
     assert len(last.points[0].accelerations) == 8
     std = out["prediction/std"][-1]
     s = np.array([list(p.positions) for p in std.points])
-    assert np.all(np.isfinite(s)) and s[0].max() < s[-1].max()
+    # four sinusoids are forecast almost exactly: the bands hold little more than the error of the
+    # stencil between the forecast's targets (under a micrometre of heave, at every horizon)
+    assert np.all(np.isfinite(s)) and np.all(s >= 0) and 0 < s.max() < 1e-5
     assert list(out["prediction/loads"][-1].joint_names)[0] == "wire_tension"
     window = out["lift_window"][-1].status[0]
     keys = {kv.key for kv in window.values}
