@@ -63,10 +63,19 @@ def _coherence(k: np.ndarray, shifts: np.ndarray, weights: np.ndarray, noise: fl
     return phase, coherence
 
 
+def _cross(forces: np.ndarray, phase: np.ndarray) -> np.ndarray:
+    """``C`` (n_w, N, n_s), each force's cross spectrum with each sensor, from the weighted forces per direction."""
+    return np.einsum("wdm,wjd->wmj", forces, phase.conj())
+
+
+def _wiener(cross: np.ndarray, coherence: np.ndarray) -> np.ndarray:
+    """``W = C G^-1`` (n_w, N, n_s)."""
+    return np.linalg.solve(coherence.transpose(0, 2, 1), cross.transpose(0, 2, 1)).transpose(0, 2, 1)
+
+
 def _weights(forces: np.ndarray, phase: np.ndarray, coherence: np.ndarray) -> np.ndarray:
     """``W = C G^-1`` (n_w, N, n_s) from the weighted forces per direction (n_w, n_dir, N)."""
-    cross = np.einsum("wdm,wjd->wmj", forces, phase.conj())
-    return np.linalg.solve(coherence.transpose(0, 2, 1), cross.transpose(0, 2, 1)).transpose(0, 2, 1)
+    return _wiener(_cross(forces, phase), coherence)
 
 
 def joint_filters(db: HydroDatabase, heading_deg: float, spreading_s: float, positions, dt: float, *,
@@ -421,12 +430,10 @@ def residual_spectrum(db: HydroDatabase, heading_deg: float, spreading_s: float,
     shifts = np.array([[along_waves_m(x, y, d) for d in directions] for x, y in positions])
     phase, coherence = _coherence(wavenumber(db.omega, db.water_depth, db.g), shifts, weights, noise)
     total = np.einsum("wdm,wdn->wmn", forces, forces.conj() / weights[None, :, None])
-    cross = np.einsum("wdm,wjd->wmj", forces, phase.conj())
-    explained = cross @ np.linalg.solve(coherence, cross.conj().transpose(0, 2, 1))
-    residual = total - explained
+    cross = _cross(forces, phase)
+    w = _wiener(cross, coherence)
     sensor_noise = noise if sensor_noise is None else float(sensor_noise)
-    if sensor_noise != noise:
-        # the filters made for sensors of ``noise``: their error with sensors of another noise
-        w = _weights(forces, phase, coherence)
-        residual = residual - (noise - sensor_noise) * np.einsum("wmj,wnj->wmn", w, w.conj())
+    # C G^-1 C^H = W C^H; the filters made for sensors of ``noise`` err by (sensor_noise - noise) W W^H more
+    # with sensors of ``sensor_noise``
+    residual = total - w @ cross.conj().transpose(0, 2, 1) - (noise - sensor_noise) * (w @ w.conj().transpose(0, 2, 1))
     return 0.5 * (residual + residual.conj().transpose(0, 2, 1))
