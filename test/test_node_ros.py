@@ -79,6 +79,10 @@ class Listener:
                             return kv.value
         return None
 
+    def matched(self, topic: str = "motions", timeout: float = 30.0) -> None:
+        """Wait until this listener has discovered the node's publisher of ``topic`` (volatile: else lost)."""
+        self.wait(lambda: self.node.count_publishers(topic) > 0, timeout, f"the node's {topic} publisher")
+
     def wait(self, predicate, timeout: float = 60.0, what: str = "") -> None:
         t_end = time.monotonic() + timeout
         while time.monotonic() < t_end:
@@ -143,6 +147,7 @@ def test_two_processes_whole_record_parameters_and_sigint(domain, tmp_path, bund
     listener = Listener(domain)
     try:
         node.wait_for("floating_body: 8 modes")
+        listener.matched()
         t1, z1 = wave_record(1000.0, 80.0)
         t2, z2 = wave_record(1080.0, 40.0)
         done = publish_record(domain, t1, z1, 50.0, tmp_path, "phase1")
@@ -349,6 +354,7 @@ def test_unwritable_record_path_stops_recording_not_the_node(domain, tmp_path):
     listener = Listener(domain)
     try:
         node.wait_for("floating_body: 8 modes")
+        listener.matched()
         t, z = wave_record(100.0, 10.0)
         # a sensor-data (best-effort) publisher this time: the input QoS takes both kinds
         assert publish_record(domain, t, z, 50.0, tmp_path, qos="sensor_data").returncode == 0
@@ -421,6 +427,7 @@ def test_a_killed_prediction_process_leaves_the_node_predicting(domain, tmp_path
     listener = Listener(domain)
     try:
         node.wait_for("floating_body: 8 modes")
+        listener.matched()
         t, z = wave_record(2000.0, 20.0)
         assert publish_record(domain, t, z, 50.0, tmp_path, "before").returncode == 0
         listener.wait(lambda: listener.diagnostic("floating_body: simulator", "prediction_process") == "running"
@@ -454,6 +461,7 @@ def test_measured_motions_over_dds_are_taken_counted_and_recorded(domain, tmp_pa
     listener = Listener(domain)
     try:
         node.wait_for("floating_body: 8 modes")
+        listener.matched()
         t, z = wave_record(100.0, 30.0)
         rolls = 0.01 * np.sin(0.6 * (t - t[0]) / NS)
         rolls[len(rolls) // 2] = 1.0                      # one corrupted reading: an outlier
