@@ -458,7 +458,7 @@ def test_a_sample_builds_only_the_messages_that_have_a_taker(params, bundled_db,
         if i % 2:
             full.prepare_next()                     # the route with the nowcast summed ahead, some of the time
         gated.prepare_next(wanted)                  # here of the outputs of the next step's topics only
-        none_after.append(gated._next_nowcast is None)  # the predictor could not sum the next one ahead
+        none_after.append(gated.ahead.pending is None)  # the predictor could not sum the next one ahead
         keep = [(topic, m) for topic, m in ref
                 if topic in subscribed
                 or (message_stamp_ns(m, -1, STAMP_OFFSETS.get(OUTPUT_TOPICS[topic], 0)) // (NS // 10)) % 20 == 0]

@@ -124,7 +124,7 @@ def test_bad_samples_are_refused_without_touching_the_state(bundled_db, radiatio
 def _stepped_reference(pred, forecast=None):
     """Compute the prediction's mean by stepping the simulator from the confirmed state, the force by direct sums."""
     n_f = pred.m_total
-    eta_ext = np.concatenate([pred.history.last(pred.n_taps), pred._future(n_f - 1, forecast)])
+    eta_ext = np.concatenate([pred.history.last(pred.n_taps), pred._futures([pred.point], n_f - 1, [forecast])[0]])
     taps = pred.sim.excitation.taps
     forces = np.array([eta_ext[j:j + pred.n_taps][::-1] @ taps for j in range(n_f)])
     sim = copy.copy(pred.sim)
@@ -291,7 +291,7 @@ def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, ra
     """
     Check next_nowcast() against push(z) then nowcast().
 
-    next_nowcast() before a sample z, a + b z, is push(z) then nowcast(), to round-off, and so is its sum of
+    next_nowcast() before a sample z, at(z), is push(z) then nowcast(), to round-off, and so is its sum of
     some outputs only; None where the next push is not a plain step (before the lead time is filled, a
     refit due, a rebuild pending).
     """
@@ -315,9 +315,9 @@ def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, ra
             continue
         mean, _ = pred.nowcast()
         scale = np.maximum(np.abs(mean), 1.0)
-        assert np.all(np.abs(ahead[0] + ahead[1] * eta - mean) <= 1e-11 * scale), k
-        assert ahead_some[0].shape == (len(some),)
-        assert np.all(np.abs(ahead_some[0] + ahead_some[1] * eta - mean[some]) <= 1e-11 * scale[some]), k
+        assert np.all(np.abs(ahead.at(eta) - mean) <= 1e-11 * scale), k
+        assert ahead_some.at(eta).shape == (len(some),)
+        assert np.all(np.abs(ahead_some.at(eta) - mean[some]) <= 1e-11 * scale[some]), k
         checked += 1
     # skipped: the lead time, the steps that take a fit, the rebuild
     assert checked > 1500 and pred.n_lead < skipped < pred.n_lead + 800

@@ -220,7 +220,8 @@ def test_the_node_and_a_replay_take_the_loads_of_new_sensors_at_the_same_sample(
     """
     The filters of the sensors heard are made (in a thread live, at once in a block) and taken at one sample.
 
-    The buoy is heard from 10 s to 60 s: its loads join, then leave once it is silent.
+    The buoy is heard from 10 s to 60 s: its loads join, then leave once it is silent.  The node's route
+    (each nowcast summed ahead after the sample before, :meth:`prepare_next`) gives the replay's nowcasts.
     """
     from floating_body_node.node.parameters import defaults, load_parameter_file, merge
     from floating_body_node.node.pipeline import VesselPipeline
@@ -238,11 +239,15 @@ def test_the_node_and_a_replay_take_the_loads_of_new_sensors_at_the_same_sample(
             samples.append((j * NS // 10, float(buoy[j // 2]), "buoy", None, 50.0, -150.0))
     live = VesselPipeline(params, database=db, radiation=radiation)
     rows_live = []
+    summed_with_loads = 0                                          # origin samples answered by the sum made ahead
     for t_ns, z, frame, arrival, x, y in samples:
         before = live._last_now
+        ahead = live.ahead.pending is not None and frame == "origin" and live.sim.loads is not None
         live.on_sample(t_ns, z, frame, arrival, position=(x, y))
+        live.prepare_next()                                        # as the node, after each sample's messages
         if live._last_now is not before and frame == "origin":
             rows_live.append(live._last_now[1])
+            summed_with_loads += ahead
     replay = VesselPipeline(params, database=db, radiation=radiation)
     rows_replay = [out.now for out in replay.on_samples(samples) if out.now is not None]
     for pipe in (live, replay):
@@ -251,6 +256,7 @@ def test_the_node_and_a_replay_take_the_loads_of_new_sensors_at_the_same_sample(
         assert values["wave_spreading"] == SPREAD and values["load_sensors"] == ""
     assert len(rows_live) == len(rows_replay) == len(origin)
     assert np.allclose(np.array(rows_live), np.array(rows_replay), rtol=1e-9, atol=1e-12)
+    assert summed_with_loads > 300, summed_with_loads          # the buoy's loads in the sum made ahead
 
 
 def test_the_loads_over_the_horizon_are_each_sensors_convolution_with_its_samples_then_its_forecast():
@@ -368,3 +374,55 @@ def test_loads_that_cannot_be_made_are_refused_once_said_and_the_node_goes_on(db
     assert len(made) == 1 and made[0][0][0] == "buoy"              # made once, not again at every sample
     assert pipe.sim.loads is None and pipe.load_schedule.refused == made[0]
     assert "buoy are not taken: no filters for these sensors" in pipe.last_event
+
+
+def test_the_nowcast_summed_ahead_with_buoys_is_the_step_and_the_nowcast(db, radiation):
+    """
+    Check next_nowcast() of a predictor with the joint loads and a forecast from the buoys against push then nowcast.
+
+    Before each sample, next_nowcast() (made from the past only) given the step's samples of the reference
+    and of the buoys equals push() then nowcast() to round-off: on steps whose forecast reads the buoys' pasts
+    and on steps where a buoy's sample is missing (NaN), of all outputs and of some.  Where a buoy the forecast
+    reads has no new sample, the step takes the forecast's fallback (the nowcast stays known: it was NaN there
+    once) and the sum ahead declines.
+    """
+    duration = 1200.0
+    comps = jonswap_components(2.0, 10.0, 3.3, 90.0, 7, duration_hint=duration, spreading_s=SPREAD)
+    eta = sample(comps, 1 / DT, duration)[1] * _ramp(int(duration / DT))
+    delay = 20
+    aux = np.full((len(eta), len(BUOYS)), np.nan)
+    for j, (_, x, y) in enumerate(BUOYS):
+        aux[delay:, j] = sample(comps, 1 / DT, duration, x_m=x, y_m=y)[1][:len(eta) - delay]
+    aux[int(900 / DT):int(910 / DT), 1] = np.nan                  # a buoy silent for 10 s
+    aux[int(1000 / DT), 2] = np.nan                                # and one sample of another missing
+    sim = Simulator(db, radiation, dt=DT, spreading_s=SPREAD, load_sensors=BUOYS, sensor_delay_steps=delay)
+    pred = Predictor(sim, horizon_s=10.0, ar_window_s=900.0, ar_order=60, aux_order=30, refit_interval_s=30.0,
+                     background_fits=False)
+    for name, _, _ in BUOYS:
+        pred.add_sensor(name)
+    start = int(750 / DT)                       # the forecast reads the buoys from about 780 s on
+    pred.advance(eta[:start], None, aux[:start])
+    some = np.array([2, 3, 5, 7])
+    checked = with_buoys = missing = fallbacks = 0
+    for k in range(start, len(eta)):
+        ahead, ahead_some = pred.next_nowcast(), pred.next_nowcast(some)
+        pred.push(eta[k], aux[k])
+        assert (ahead is None) == (ahead_some is None)
+        if ahead is None:
+            continue
+        mean, _ = pred.nowcast(with_std=False)
+        assert np.isfinite(mean).all(), k              # a buoy's missing sample: the forecast's fallback
+        got, got_some = ahead.at(eta[k], aux[k]), ahead_some.at(eta[k], aux[k])
+        assert (got is None) == (got_some is None)
+        if got is None:                                 # the new sample of a buoy the forecast reads is missing
+            assert np.isnan(aux[k]).any() and not pred.point.ar.fit.aux, k
+            fallbacks += 1
+            continue
+        scale = np.maximum(np.abs(mean), 1.0)
+        assert np.all(np.abs(got - mean) <= 1e-9 * scale), k
+        assert np.all(np.abs(got_some - mean[some]) <= 1e-9 * scale[some]), k
+        checked += 1
+        with_buoys += bool(pred.point.ar.fit.aux)
+        missing += bool(np.isnan(aux[k]).any())
+    assert checked > 8500 and with_buoys > 6000 and missing > 150 and fallbacks >= 2, \
+        (checked, with_buoys, missing, fallbacks)

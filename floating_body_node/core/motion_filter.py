@@ -131,6 +131,23 @@ class MotionCorrection:
     force_var: np.ndarray
     variance_scale: np.ndarray
 
+    def variance_now(self, c: np.ndarray) -> np.ndarray:
+        """Variance (ny,) the correction adds to the nowcast of the outputs ``c xi``: ``c P c'``, calibrated."""
+        return np.sum((c @ self.cov) * c, axis=1) * self.variance_scale
+
+    def variance_ahead(self, free_points: np.ndarray, w_out: np.ndarray, force_noise: np.ndarray) -> np.ndarray:
+        """
+        Variance (n_points, ny) the correction adds at points ahead, calibrated.
+
+        The covariance of the state now carried by the free response (``free_points`` (n_pts, n_b, nx),
+        outputs ``w_out`` (ny, n_b)), ``c phi^o P phi^o' c'``, and the model's force error from now to
+        each point, ``sum_m s_m sum_{l < o} (c phi^l gamma_m)^2`` (``force_noise``,
+        :func:`force_noise_table`).
+        """
+        cov = (free_points @ self.cov) @ free_points.transpose(0, 2, 1)          # (n_pts, n_b, n_b)
+        var = np.einsum("pbc,kb,kc->pk", cov, w_out, w_out)
+        return (np.maximum(var, 0.0) + force_noise @ self.force_var) * self.variance_scale
+
 
 def output_channel(names, name: str, noise_std: float) -> Channel:
     """Return the channel of the model output ``name`` measured directly."""

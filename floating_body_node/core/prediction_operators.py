@@ -193,6 +193,30 @@ def model_error_variance(ops: PredictorOperators, fit) -> np.ndarray:
     return density @ ops.model_error
 
 
+def band_std(ar: ArProducts | None, m: np.ndarray, n_forecast: int, ny: int) -> np.ndarray:
+    """
+    Return the std (len(m), ny) of the outputs ``m`` steps after the confirmed state, from the fit's table.
+
+    ``y[c + m]`` needs the elevation up to ``n + m``: it is uncertain once ``m`` passes the known samples and
+    the ``n_forecast`` samples of a forecast given; NaN without a fit.
+    """
+    if ar is None:
+        return np.full((len(m), ny), np.nan)
+    shifted = m - n_forecast
+    out = np.zeros((len(m), ny))
+    ok = shifted >= 1
+    out[ok] = ar.std_table[np.minimum(shifted[ok], len(ar.std_table) - 1)]
+    return out
+
+
+def lift_forced(ops: PredictorOperators, xi_now: np.ndarray, u_spec: np.ndarray, n_lead: int) -> np.ndarray:
+    """Return the lift rows (n, n_points, 3) at the points, without ``y0``: from the states now and force spectra."""
+    pts, n2 = ops.points, ops.n_fft_h
+    workers = 2 if len(xi_now) >= 16 else 1
+    y_lift = sfft.irfft(apply_response(ops.h_spec_lift, u_spec), n2, axis=1, workers=workers)
+    return (xi_now @ ops.free_lift_t).reshape(len(xi_now), len(pts), -1) + y_lift[:, pts - n_lead]
+
+
 def ar_products(ops: PredictorOperators, fit, forecaster) -> ArProducts:
     """
     Return a forecast fit's weights, nowcast terms and band table under the operators ``ops``.

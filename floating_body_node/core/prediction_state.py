@@ -18,7 +18,7 @@ from .forecast import ArFit
 from .lift import LiftWindow
 from .motion_filter import MotionCorrection
 
-__all__ = ["Prediction", "ArProducts", "StatePoint", "PredictionInput", "PreparedMatrices"]
+__all__ = ["Prediction", "ArProducts", "StatePoint", "PredictionInput", "PreparedMatrices", "NextNowcast"]
 
 
 @dataclass(frozen=True)
@@ -110,3 +110,46 @@ class PreparedMatrices:
     ops: Any                     # .prediction_operators.PredictorOperators
     fit: Any
     products: ArProducts | None
+
+
+@dataclass(frozen=True)
+class NextNowcast:
+    """
+    The nowcast after the next step, summed before its samples come (:meth:`.predictor.Predictor.next_nowcast`).
+
+    With the reference's new sample ``z`` [m] and the other sensors' ``aux`` [m] (by slot, NaN: not
+    known) it is ``a + b z + aux[ar_slots] @ ar_aux + aux @ load_aux`` (n_o each): ``ar_aux`` the
+    newest lags of the sensors in the forecast's state (each must be known: else the step takes the
+    forecast's fallback, not summed here), ``load_aux`` (n_slots, n_o) every sensor's loads' newest
+    row (a sample not known counts as zero, as in the loads' sums); None without them.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    n_slots: int = 0
+    ar_slots: tuple[int, ...] = ()
+    ar_aux: np.ndarray | None = None       # (len(ar_slots), n_o)
+    load_aux: np.ndarray | None = None     # (n_slots, n_o)
+
+    def at(self, z: float, aux=None) -> np.ndarray | None:
+        """
+        Return the nowcast (n_o,) given the step's samples: ``z`` the reference's, ``aux`` the others' by slot.
+
+        None if a sensor the forecast reads has no new sample (the step then takes the forecast's fallback,
+        :meth:`.predictor.Predictor.push`).
+        """
+        out = self.a + self.b * z
+        if not self.n_slots:
+            return out
+        values = np.full(self.n_slots, np.nan)
+        if aux is not None:
+            given = np.asarray(aux, dtype=float).ravel()[:self.n_slots]
+            values[:len(given)] = given
+        if self.ar_slots:
+            new = values[list(self.ar_slots)]
+            if not np.isfinite(new).all():
+                return None
+            out = out + new @ self.ar_aux
+        if self.load_aux is not None:
+            out = out + np.nan_to_num(values) @ self.load_aux
+        return out

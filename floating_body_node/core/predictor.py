@@ -32,15 +32,15 @@ from .forecast import ArFit, ArForecaster, DirectForecaster, same_fit
 from .forecast_job import FitJob
 from .lift import LiftThresholds, LiftWindow, lift_probability, lift_windows
 from .motion_filter import MotionCorrection, force_noise_table
-from .prediction_operators import (LIFT_MAP_MIN_BATCH, PredictorOperators, apply_response, ar_products,
-                                   build_operators, lift_route_map)
-from .prediction_state import ArProducts, Prediction, PredictionInput, PreparedMatrices, StatePoint
+from .prediction_operators import (LIFT_MAP_MIN_BATCH, PredictorOperators, apply_response, ar_products, band_std,
+                                   build_operators, lift_forced, lift_route_map)
+from .prediction_state import ArProducts, NextNowcast, Prediction, PredictionInput, PreparedMatrices, StatePoint
 from .sample_history import SampleHistory
 from .simulator import Simulator
 
 # the state and lift types are defined in .prediction_state and .lift; they are imported here for
 # the predictor's users, which take them with it
-__all__ = ["Predictor", "Prediction", "PredictionInput", "StatePoint", "ArProducts", "LiftThresholds",
+__all__ = ["Predictor", "Prediction", "PredictionInput", "StatePoint", "NextNowcast", "ArProducts", "LiftThresholds",
            "LiftWindow", "lift_probability", "lift_windows"]
 
 
@@ -130,8 +130,8 @@ class Predictor:
         self._load_maps = self.ops.load_maps
         if isinstance(self.forecaster, DirectForecaster):   # the loads read the sensors' own forecasts
             self.forecaster.forecast_aux = self.loads is not None
-        self._force_noise_table: np.ndarray | None = None             # _motion_variance's
-        self._nowcast_columns: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}   # next_nowcast's, per outputs
+        self._force_noise_table: np.ndarray | None = None             # _band_points'
+        self._nowcast_columns: dict[bytes, tuple] = {}     # next_nowcast's matrices, per outputs
         self._lift_map_cache = None
         self._products_kept: ArProducts | None = None     # standing_at: of the last fit taken elsewhere
 
@@ -359,13 +359,16 @@ class Predictor:
         Return the model for the steps that make ``counts`` samples: ``ar``, or its fallback.
 
         The fallback is taken where the state before the step would take the forecast beyond what the sea
-        allows (:meth:`.forecast.DirectFit.trusted`).
+        allows (:meth:`.forecast.DirectFit.trusted`), and where the step's own state reads another sensor's
+        sample that is not known (a buoy that stopped: its newest sample, then each lag the gap reaches).
         """
         counts = np.asarray(counts, dtype=np.int64)
         if ar is None or ar.fallback_fit is None:
             return [ar] * len(counts)
-        states = self._states(counts - 1, ar.fit)
-        return [ar if ok else self._fallback(ar) for ok in ar.fit.trusted(states)]
+        ok = ar.fit.trusted(self._states(counts - 1, ar.fit))
+        if getattr(ar.fit, "aux", ()):
+            ok &= np.isfinite(self._states(counts, ar.fit)).all(axis=1)
+        return [ar if good else self._fallback(ar) for good in ok]
 
     # -- stepping -------------------------------------------------------------------------------
     def push(self, eta: float, aux=None) -> np.ndarray:
@@ -404,53 +407,94 @@ class Predictor:
         self._point = StatePoint(hist.count, xi_c, self._trusted(self._ar, [hist.count])[0], self.refit_count)
         return y
 
-    def next_nowcast(self, outputs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    def next_nowcast(self, outputs: np.ndarray | None = None) -> NextNowcast | None:
         """
-        Return ``(a, b)``: the nowcast after the next sample ``z`` is ``a + b z`` (ny each), made ahead.
+        Return the nowcast after the next sample, made ahead: linear in that step's new samples (:class:`NextNowcast`).
 
         The nowcast is linear in the confirmed state, the known samples and the
-        AR state, and the next sample enters it through the newest tap and the
-        newest AR lag only, so everything else can be summed before the sample
-        comes (the node does so after publishing a sample, to answer the next
-        one sooner).  None when the next :meth:`push` is not a plain step: the
-        confirmed time still before the first sample, a refit due, a rebuild
-        pending.  Equal to :meth:`push` then :meth:`nowcast` to round-off.
+        AR state, and the next step's samples (the reference's ``z``, each other
+        sensor's) enter it through the newest tap, the newest AR lag of each
+        sensor and the newest row of each sensor's loads only, so everything
+        else can be summed before the sample comes (the node does so after
+        publishing a sample, to answer the next one sooner).  None when the
+        next :meth:`push` is not a plain step: the confirmed time still before
+        the first sample, a refit due, a rebuild pending.  Equal to
+        :meth:`push` then :meth:`nowcast` to round-off (the model trusted is
+        the one :meth:`push` takes: it is decided on the state before the step).
 
-        ``outputs``: the indices of the outputs wanted (default: all); ``a``
-        and ``b`` are then of those only.  The sum over the known samples (the
+        ``outputs``: the indices of the outputs wanted (default: all); the
+        sums are then of those only.  The sum over the known samples (the
         bulk of the work: n_taps x ny) then reads their columns only, kept
         apart per set of outputs.
         """
-        hist, fc = self.history, self.forecaster
+        hist = self.history
         count = hist.count + 1
         if count <= self.n_lead or self._next_step_changes_fit() or self.sim.change_pending:
             return None
-        if self._aux:
-            return None               # the other sensors' next samples enter the state too: summed then
-        free, g, y0 = self._nowcast_terms(outputs)                      # (nx, n_o), (n_known, n_o), (n_o,)
+        free, g, y0, maps = self._nowcast_terms(outputs)                # (nx, n_o), (n_known, n_o), (n_o,)
         a = self.sim.xi @ free + hist.last(self.ops.n_known - 1) @ g[:-1] + y0
         b = g[-1].copy()
-        ar = self._trusted(self._ar, [count])[0]
+        ar_slots, ar_aux, load_aux = (), None, None
+        ar = self._ar
         if ar is not None:
-            # the AR state after z: z, then every k-th sample back from k samples before it
-            older = hist.last(fc.order * fc.k)[::-1][fc.k - 1::fc.k][:fc.order - 1]
-            m = ar.fit.mean
+            lags, starts, means = self._state_after(ar.fit)
+            if ar.fallback_fit is not None and not (ar.fit.trusted(self._states([hist.count], ar.fit))[0]
+                                                    and np.isfinite(np.delete(lags, starts)).all()):
+                # the model push takes (_trusted); the new samples are asked to be known by NextNowcast.at
+                ar = self._fallback(ar)
+                lags, starts, means = self._state_after(ar.fit)
+            older = np.ones(len(lags), dtype=bool)
+            older[starts] = False
+            fit = ar.fit
             g_ar, g_mean = (ar.g_ar, ar.g_mean) if outputs is None else (ar.g_ar[outputs], ar.g_mean[outputs])
-            a += (older - m) @ g_ar[:, 1:].T - m * g_ar[:, 0] + g_mean * m
+            # the state after the step: its older lags (known), and each sensor's new sample less its mean
+            a += lags[older] @ g_ar[:, older].T - means @ g_ar[:, starts].T + g_mean * fit.mean
             b += g_ar[:, 0]
-        return a, b
+            ar_slots = tuple(getattr(fit, "aux", ()))
+            ar_aux = g_ar[:, starts[1:]].T if ar_slots else None
+        if maps is not None:
+            # each sensor's loads: its samples so far, then its new one (:meth:`.sensor_loads.SensorLoads.nowcast_at`)
+            load_aux = np.zeros((len(self._aux), len(a)))
+            for name, rows in zip(self.loads.names, maps):
+                if name in self.aux_names:
+                    slot = self.aux_names.index(name)
+                    a += np.nan_to_num(self._aux[slot].last(len(rows) - 1)) @ rows[:-1]
+                    load_aux[slot] = rows[-1]
+        return NextNowcast(a, b, len(self._aux), ar_slots, ar_aux, load_aux)
 
-    def _nowcast_terms(self, outputs: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return the nowcast's matrices from the state and the known samples, and y0, for ``outputs`` (None: all)."""
+    def _state_after(self, fit) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        Return the forecast state of ``fit`` after the next step (:meth:`_states`) as far as it is known now.
+
+        The state less the means, NaN at each sensor's new sample; the columns of those (the reference's, then
+        each other sensor's of ``fit.aux``) and their means.
+        """
+        fc = self.forecaster
+        slots = getattr(fit, "aux", ())
+        blocks = [(self.history, fc.order, fit.mean)] + [(self._aux[slot], fit.aux_order, m)
+                                                         for slot, m in zip(slots, getattr(fit, "aux_means", ()))]
+        lags = []
+        for samples, order, m in blocks:
+            lags += [np.nan], samples.last(order * fc.k)[::-1][fc.k - 1::fc.k][:order - 1] - m
+        starts = np.cumsum([0] + [order for _, order, _ in blocks[:-1]])
+        return np.concatenate(lags), starts, np.array([m for *_, m in blocks])
+
+    def _nowcast_terms(self, outputs: np.ndarray | None):
+        """
+        Return the nowcast's matrices for ``outputs`` (None: all): from the state, the known samples, y0, the loads'.
+
+        The loads' (one per other sensor, :meth:`.sensor_loads.SensorLoads.nowcast_maps`) are None without them.
+        """
         if outputs is None:
-            return self.ops.free_now_t, self.ops.g_now_known_t, self.sim.system.y0
+            return self.ops.free_now_t, self.ops.g_now_known_t, self.sim.system.y0, self._load_maps
         key = np.asarray(outputs, dtype=np.intp).tobytes()
         terms = self._nowcast_columns.get(key)
         if terms is None:           # made with the matrices (_build), so never older than they are
+            maps = None if self._load_maps is None else [np.ascontiguousarray(m[:, outputs]) for m in self._load_maps]
             terms = (np.ascontiguousarray(self.ops.free_now_t[:, outputs]),
-                     np.ascontiguousarray(self.ops.g_now_known_t[:, outputs]))
+                     np.ascontiguousarray(self.ops.g_now_known_t[:, outputs]), maps)
             self._nowcast_columns[key] = terms
-        return (*terms, self.sim.system.y0[outputs])
+        return (*terms[:2], self.sim.system.y0[outputs], terms[2])
 
     def advance(self, etas: np.ndarray, marks=None, aux=None) -> tuple[np.ndarray, list[StatePoint]]:
         """
@@ -563,10 +607,6 @@ class Predictor:
             out[i, len(known):] = weights @ state + ar.fit.mean
         return out
 
-    def _future(self, n_future: int, forecast: np.ndarray | None) -> np.ndarray:
-        """Return the elevation after the latest sample: forecast samples first, then the AR forecast."""
-        return self._futures([self._point], n_future, [forecast])[0]
-
     # -- now --------------------------------------------------------------------------------------
     def nowcast(self, forecast: np.ndarray | None = None, with_std: bool = True
                 ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -589,9 +629,9 @@ class Predictor:
             mean += self.loads.nowcast_at(self.aux_names, self._aux, [point.count], self._load_maps)[0]
         if not with_std:
             return mean, None
-        std = self._std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast))[0]
+        std = band_std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast), self._ny)[0]
         if point.motion is not None:
-            std = np.sqrt(std ** 2 + self._motion_variance_now(point.motion))
+            std = np.sqrt(std ** 2 + point.motion.variance_now(self.sim.system.c))
         return mean, std
 
     def correct(self, motion: MotionCorrection | None) -> None:
@@ -621,36 +661,24 @@ class Predictor:
             mean += self.loads.nowcast_at(self.aux_names, self._aux, counts, self._load_maps)
         if not with_std:
             return mean, None
-        std = np.array([self._std(p.ar, np.array([self.n_lead]),
-                                  0 if forecasts is None or forecasts[i] is None else len(forecasts[i]))[0]
+        std = np.array([band_std(p.ar, np.array([self.n_lead]),
+                                 0 if forecasts is None or forecasts[i] is None else len(forecasts[i]), self._ny)[0]
                         for i, p in enumerate(points)]).reshape(len(points), -1)
         for i in corrected:
-            std[i] = np.sqrt(std[i] ** 2 + self._motion_variance_now(points[i].motion))
+            std[i] = np.sqrt(std[i] ** 2 + points[i].motion.variance_now(self.sim.system.c))
         return mean, std
 
-    def _motion_variance_now(self, motion: MotionCorrection) -> np.ndarray:
-        """Variance (ny,) the motion filter adds to the nowcast: ``c P c'``, calibrated (:mod:`.motion_filter`)."""
-        c = self.sim.system.c
-        return np.sum((c @ motion.cov) * c, axis=1) * motion.variance_scale
-
-    def _std(self, ar: ArProducts | None, m: np.ndarray, n_forecast: int) -> np.ndarray:
-        ny = len(self.sim.system.y0)
-        if ar is None:
-            return np.full((len(m), ny), np.nan)
-        # y[c + m] needs the elevation up to n + m: it is uncertain once m passes the known samples
-        shifted = m - n_forecast
-        out = np.zeros((len(m), ny))
-        ok = shifted >= 1
-        out[ok] = ar.std_table[np.minimum(shifted[ok], len(ar.std_table) - 1)]
-        return out
+    @property
+    def _ny(self) -> int:
+        return len(self.sim.system.y0)
 
     def _std_points(self, ar: ArProducts | None, n_forecast: int) -> np.ndarray:
         """Return the bands at the published points (the same for every prediction of one AR fit)."""
         if ar is None:
-            return self._std(None, self.ops.points, n_forecast)
+            return band_std(None, self.ops.points, n_forecast, self._ny)
         table = ar.std_cache.get(n_forecast)
         if table is None:
-            table = ar.std_cache[n_forecast] = self._std(ar, self.ops.points, n_forecast)
+            table = ar.std_cache[n_forecast] = band_std(ar, self.ops.points, n_forecast, self._ny)
         return table
 
     # -- ahead ------------------------------------------------------------------------------------
@@ -699,7 +727,7 @@ class Predictor:
             xi_now, u_spec = self._state_now(eta_ext, xi, counts, aux_future)
             if corrected:
                 xi_now[corrected] += np.array([points[i].motion.delta for i in corrected])
-            lift_mean = self._lift_forced(xi_now, u_spec) if lift else None
+            lift_mean = lift_forced(self.ops, xi_now, u_spec, self.n_lead) if lift else None
         n_forecast = [0 if forecasts is None or forecasts[i] is None else len(forecasts[i]) for i in range(n_p)]
         stds = [self._band_points(p, n_forecast[i]) for i, p in enumerate(points)]
         windows = [None] * n_p
@@ -729,21 +757,8 @@ class Predictor:
         std = self._std_points(point.ar, n_forecast)
         if point.motion is None:
             return std
-        return np.sqrt(std ** 2 + self._motion_variance(point.motion))
-
-    def _motion_variance(self, motion: MotionCorrection) -> np.ndarray:
-        """
-        Variance (n_points, ny) the motion filter adds at the published points.
-
-        The covariance of the state now carried by the free response, ``c phi^o P phi^o' c'``, and the
-        model's force error from now to each point, ``sum_m s_m sum_{l < o} (c phi^l gamma_m)^2``, times
-        the calibration of the filter's account from its measured residuals (:mod:`.motion_filter`).
-        """
-        fp = self.ops.free_points                                       # (n_pts, n_b, nx)
-        cov = (fp @ motion.cov) @ fp.transpose(0, 2, 1)              # (n_pts, n_b, n_b)
-        w = self.ops.w_out.T                                            # (n_b, ny)
-        var = np.einsum("pbc,bk,ck->pk", cov, w, w)
-        return (np.maximum(var, 0.0) + self._force_noise() @ motion.force_var) * motion.variance_scale
+        return np.sqrt(std ** 2 + point.motion.variance_ahead(self.ops.free_points, self.ops.w_out,
+                                                              self._force_noise()))
 
     def _force_noise(self) -> np.ndarray:
         """Return the motion filter's force noise carried to each point (:func:`.motion_filter.force_noise_table`)."""
@@ -773,17 +788,6 @@ class Predictor:
                                           aux_future)[:, :, self.ops.active]
         xi_now = xi @ self.ops.phi_lead_t + u[:, :n_lead].reshape(n_p, -1) @ self.ops.lead_map_t
         return xi_now, sfft.rfft(u[:, n_lead:], n2, axis=1, workers=workers)
-
-    def _lift_forced(self, xi_now: np.ndarray, u_spec: np.ndarray) -> np.ndarray:
-        """
-        Return the lift rows at the points (n, n_points, 3), without ``y0``.
-
-        They are computed from the states now and the force spectra.
-        """
-        pts, n2 = self.ops.points, self.ops.n_fft_h
-        workers = 2 if len(xi_now) >= 16 else 1
-        y_lift = sfft.irfft(apply_response(self.ops.h_spec_lift, u_spec), n2, axis=1, workers=workers)
-        return (xi_now @ self.ops.free_lift_t).reshape(len(xi_now), len(pts), -1) + y_lift[:, pts - self.n_lead]
 
     def _lift_map(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Return the lift-window route as one matrix (:func:`.prediction_operators.lift_route_map`), once."""

@@ -18,6 +18,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..core.prediction_state import NextNowcast
 from ..core.predictor import Predictor
 from .output_messages import OutputMessages
 
@@ -27,7 +28,7 @@ __all__ = ["Ahead", "NowcastAhead"]
 @dataclass
 class Ahead:
     """
-    The next sample's nowcast summed ahead (prepare_next): ``a + b z`` at ``t_ns``.
+    The next sample's nowcast summed ahead (prepare_next): ``nowcast.at(z, aux)`` at ``t_ns``.
 
     It is for the topics ``topics`` (None: all), whose outputs are ``outputs`` (None: all), if the
     predictor is then still ``predictor`` after ``count`` samples.
@@ -38,8 +39,8 @@ class Ahead:
     t_ns: int
     topics: tuple[str, ...] | None
     outputs: np.ndarray | None
-    a: np.ndarray
-    b: np.ndarray
+    nowcast: NextNowcast
+    now: np.ndarray | None = None        # the nowcast, once the sample came (:meth:`NowcastAhead.take`)
 
 
 class NowcastAhead:
@@ -62,6 +63,10 @@ class NowcastAhead:
         then (and of the scene's, if ``scene_due`` and wanted); ``every_output``: of all outputs (the motion
         filter reads them all).
         """
+        held = self.pending
+        if held is not None and held.predictor is predictor and held.count == predictor.history.count \
+                and held.t_ns == t_next:
+            return          # an other sensor's sample came since: nothing the sum read changed
         self.pending = None
         topics = outputs = None
         if wanted is not None and not every_output:
@@ -72,17 +77,20 @@ class NowcastAhead:
                                                + [np.zeros(0, int)]))
         ahead = predictor.next_nowcast(outputs)
         if ahead is not None:
-            self.pending = Ahead(predictor, predictor.history.count, t_next, topics, outputs, *ahead)
+            self.pending = Ahead(predictor, predictor.history.count, t_next, topics, outputs, ahead)
 
-    def take(self, predictor: Predictor, t_ns: int, elevations: Sequence[float], forecast: bool) -> Ahead | None:
+    def take(self, predictor: Predictor, t_ns: int, elevations: Sequence[float], forecast: bool,
+             aux=None) -> Ahead | None:
         """
         Return the sum for a sample that closes the steps of ``elevations`` up to ``t_ns``, if it holds; clear it.
 
         It holds if made by ``predictor`` at its count now, for that one step, with no forecast
-        (``forecast``: one is kept).
+        (``forecast``: one is kept), and the step's samples of the sensors the forecast reads are known
+        (``aux``: the other sensors', by slot).  Its :attr:`Ahead.now` is then the nowcast.
         """
         ahead, self.pending = self.pending, None
         if (ahead is not None and ahead.predictor is predictor and ahead.count == predictor.history.count
                 and ahead.t_ns == t_ns and len(elevations) == 1 and not forecast):
-            return ahead
+            ahead.now = ahead.nowcast.at(elevations[0], aux)
+            return ahead if ahead.now is not None else None
         return None

@@ -57,7 +57,7 @@ from .load_sensors import LoadSensorSchedule, drive_of, follow_drive
 from .model_estimates import ESTIMATE_TAKE_S, EstimateSchedule
 from .motion_correction import MotionCorrector
 from .motion_inputs import MotionInputs
-from .nowcast_ahead import Ahead, NowcastAhead
+from .nowcast_ahead import NowcastAhead
 from .output_messages import OutputMessages, every_topic
 from .parameters import ParameterError
 from .pipeline_status import Timing, input_status, simulator_status
@@ -165,11 +165,6 @@ class VesselPipeline:
     def _latest_step(self) -> tuple[int, int] | None:
         """The latest step (count, grid time [ns]), None before one (:mod:`.motion_correction`)."""
         return self.correction.latest_step
-
-    @property
-    def _next_nowcast(self) -> Ahead | None:
-        """The next sample's nowcast summed ahead, None if none is (:mod:`.nowcast_ahead`)."""
-        return self.ahead.pending
 
     # -- configuration ---------------------------------------------------------------------------
     def set_parameters(self, changes: dict[str, Any]) -> None:
@@ -288,7 +283,9 @@ class VesselPipeline:
         pred = self.predictor
         t_now = update.times_ns[-1]
         sample_ns = update.sample_ns
-        ahead = self.ahead.take(pred, t_now, update.elevations, self.forecasts.latest is not None)
+        aux = self.routing.aux_at(update.times_ns)    # the other sensors' at the same steps, by slot
+        ahead = self.ahead.take(pred, t_now, update.elevations, self.forecasts.latest is not None,
+                                None if aux is None else aux[0])
         now = out = None
         later: tuple[str, ...] = ()                   # topics wanted now that the sum ahead left out
         # a scene due, and wanted: asked once the motions are out
@@ -297,7 +294,7 @@ class VesselPipeline:
         wanted_scene = wanted or every_topic
         if ahead is not None:
             # made after the previous sample: the motions go out before the step is taken
-            now = self.correction.filtered(ahead.count + 1, t_now, ahead.a + ahead.b * update.elevations[0])
+            now = self.correction.filtered(ahead.count + 1, t_now, ahead.now)
             summed = ahead.topics
             if summed is None:
                 out = self.messages.now_messages(t_now, now, early, wanted, sample_ns)
@@ -315,7 +312,6 @@ class VesselPipeline:
                     scene_row = now
             if scene_due and scene_row is None:
                 scene_due = wanted_scene("scene", t_now)
-        aux = self.routing.aux_at(update.times_ns)
         count0 = pred.history.count
         for i, zk in enumerate(update.elevations):
             confirmed = pred.push(zk, None if aux is None else aux[i])
@@ -357,9 +353,10 @@ class VesselPipeline:
         (most samples: the motions), and :meth:`on_sample` uses it if the
         next sample wants no other.
         """
-        self.ahead.clear()
         t_last = self.stream.latest_grid_time_ns
-        if self.forecasts.latest is None and t_last is not None:
+        if self.forecasts.latest is not None or t_last is None:
+            self.ahead.clear()
+        else:
             t_next = t_last + self.stream.dt_ns
             # with the motion filter active, of every output (the filter reads them all)
             self.ahead.prepare(self.predictor, t_next, wanted, self.motions.filter.active,
@@ -623,6 +620,7 @@ class VesselPipeline:
         self.stream = routed.stream
         for name in routed.new_slots:          # a slot among the forecast's regressors
             self.predictor.add_sensor(name)
+            self.ahead.clear()
         if routed.drive is not None:
             self._drive_from(*routed.drive, t_ns)
         self.load_schedule.check(self.sim, self.predictor, self.sensors, self.routing.slots, background,
