@@ -9,6 +9,7 @@ outputs as :mod:`.model`; times in seconds.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -131,6 +132,15 @@ class NextNowcast:
     ar_aux: np.ndarray | None = None       # (len(ar_slots), n_o)
     load_aux: np.ndarray | None = None     # (n_slots, n_o)
 
+    def __post_init__(self) -> None:
+        # [a; b; ar_aux and load_aux summed by slot]^T: with every sample known, one product when the sample comes
+        if not self.n_slots:
+            return
+        per_slot = np.zeros((self.n_slots, len(self.a))) if self.load_aux is None else self.load_aux.copy()
+        if self.ar_slots:
+            per_slot[list(self.ar_slots)] += self.ar_aux
+        object.__setattr__(self, "_stacked_t", np.ascontiguousarray(np.vstack([self.a, self.b, per_slot]).T))
+
     def at(self, z: float, aux=None) -> np.ndarray | None:
         """
         Return the nowcast (n_o,) given the step's samples: ``z`` the reference's, ``aux`` the others' by slot.
@@ -138,18 +148,18 @@ class NextNowcast:
         None if a sensor the forecast reads has no new sample (the step then takes the forecast's fallback,
         :meth:`.predictor.Predictor.push`).
         """
-        out = self.a + self.b * z
         if not self.n_slots:
-            return out
-        values = np.full(self.n_slots, np.nan)
-        if aux is not None:
-            given = np.asarray(aux, dtype=float).ravel()[:self.n_slots]
-            values[:len(given)] = given
+            return self.a + self.b * z
+        given = [] if aux is None else [float(v) for v in aux][:self.n_slots]
+        given += [math.nan] * (self.n_slots - len(given))
+        if all(map(math.isfinite, given)):      # (a matrix-vector product: the fewest calls in a cold cache)
+            return self._stacked_t.dot(np.array([1.0, float(z), *given]))
+        if any(not math.isfinite(given[slot]) for slot in self.ar_slots):
+            return None
+        values = np.array(given)
+        out = self.a + self.b * z
         if self.ar_slots:
-            new = values[list(self.ar_slots)]
-            if not np.isfinite(new).all():
-                return None
-            out = out + new @ self.ar_aux
+            out = out + values[list(self.ar_slots)] @ self.ar_aux
         if self.load_aux is not None:
             out = out + np.nan_to_num(values) @ self.load_aux
         return out

@@ -181,6 +181,10 @@ class AuxiliarySensor:
             out[ok] = np.interp((t[ok] - times[0]).astype(float), (times - times[0]).astype(float), values)
         return out
 
+    def value_at(self, grid_ns: int) -> float:
+        """Return its elevation [m] ``delay_s`` before one reference grid time (NaN as :meth:`at`)."""
+        return self._interpolated(int(grid_ns) - self.delay_ns) if len(self._times) >= 2 else math.nan
+
     def _interpolated(self, t_ns: int) -> float:
         """Return its elevation [m] at ``t_ns`` as :func:`numpy.interp` gives it from its samples (NaN outside)."""
         times, values = self._times, self._values
@@ -396,6 +400,9 @@ class WaveSensorSet:
 
         They are at the reference's grid times (see :meth:`AuxiliarySensor.at`).
         """
+        if isinstance(grid_ns, (list, tuple)) and len(grid_ns) == 1:      # the node's one step: a row
+            t_ns = int(grid_ns[0])
+            return np.array([[self.aux[name].value_at(t_ns) if name in self.aux else math.nan for name in names]])
         grid_ns = np.atleast_1d(np.asarray(grid_ns, dtype=np.int64))
         out = np.full((len(grid_ns), len(names)), np.nan)
         for j, name in enumerate(names):
