@@ -343,7 +343,8 @@ class _Target:
                 values = {kv.key: kv.value for st in msg.status for kv in st.values}
                 if "callback_p99_us" in values:
                     out.update({k: float(values[k]) / 1e3 for k in ("callback_p50_us", "callback_p99_us",
-                                                                    "callback_max_us")})
+                                                                    "callback_max_us", "motions_out_p50_us",
+                                                                    "motions_out_p99_us") if k in values})
                     out["accepted"] = int(values.get("accepted", -1))
                     out["predictions_skipped"] = int(values.get("predictions_skipped", -1))
                     out.update({k: float(values[k]) for k in ("prediction_p50_ms", "prediction_p99_ms",
@@ -602,7 +603,10 @@ def main() -> None:
     for rate in args.rates:
         e, n = (next(r for r in rows if r["rate_hz"] == rate and r["target"] == t) for t in ("echo", "floating_body"))
         print(f"{rate:4.0f} Hz: round trip p99 node / echo = {n['rt_p99_ms'] / e['rt_p99_ms']:.2f}, "
-              f"p50 {n['rt_p50_ms'] / e['rt_p50_ms']:.2f}")
+              f"p50 {n['rt_p50_ms'] / e['rt_p50_ms']:.2f}"
+              + (f"; in the node, from a sample's callback to its motions published p50 / p99 "
+                 f"{n['motions_out_p50_us']:.3f} / {n['motions_out_p99_us']:.3f} ms"
+                 if "motions_out_p50_us" in n else ""))
     if args.dropouts:
         print(f"\nafter each dropout (the first {args.after:g} s of samples)\n{DROPOUT_HEADER}")
         for rate in args.rates:

@@ -240,11 +240,14 @@ def test_the_node_and_a_replay_take_the_loads_of_new_sensors_at_the_same_sample(
     live = VesselPipeline(params, database=db, radiation=radiation)
     rows_live = []
     summed_with_loads = 0                                          # origin samples answered by the sum made ahead
-    for t_ns, z, frame, arrival, x, y in samples:
+    for i, (t_ns, z, frame, arrival, x, y) in enumerate(samples):
         before = live._last_now
         ahead = live.ahead.pending is not None and frame == "origin" and live.sim.loads is not None
         live.on_sample(t_ns, z, frame, arrival, position=(x, y))
-        live.prepare_next()                                        # as the node, after each sample's messages
+        if frame == "origin" or i % 3:
+            # as the node, after each sample's messages; not always after the buoy's: the next origin
+            # sample then finds the buoy's samples changed since the sum, and reads them itself
+            live.prepare_next()
         if live._last_now is not before and frame == "origin":
             rows_live.append(live._last_now[1])
             summed_with_loads += ahead

@@ -127,6 +127,7 @@ class AuxiliarySensor:
         self._start_ns: int | None = None       # the first sample of the current run (after a gap or a move)
         self.moves = 0
         self.accepted = 0
+        self.runs = 0               # its samples cleared (a move, a restart): :meth:`WaveSensorSet.aux_state`
 
     def add(self, t_ns: int, z: float, position: SensorPosition, arrival_ns: int | None = None) -> str:
         """Take one sample; "" if accepted, else why not (its counters are the stream's)."""
@@ -153,6 +154,7 @@ class AuxiliarySensor:
         self._times.clear()
         self._values.clear()
         self._start_ns = None
+        self.runs += 1
 
     @property
     def last_time_ns(self) -> int | None:
@@ -393,6 +395,14 @@ class WaveSensorSet:
         """
         gap = self.gap_bridge_s if gap_bridge_s is None else gap_bridge_s
         return aux.last_time_ns is None or last_ns - aux.last_time_ns > (self.delay_s + gap) * 1e9
+
+    def aux_state(self, names) -> tuple:
+        """
+        Per sensor of ``names``, the sensor and its counts of samples taken and of runs (None: not one now).
+
+        Equal at two times: no sample was taken or cleared between them, so :meth:`aux_at` gives the same.
+        """
+        return tuple(None if (aux := self.aux.get(name)) is None else (aux, aux.accepted, aux.runs) for name in names)
 
     def aux_at(self, names: list[str], grid_ns) -> np.ndarray:
         """

@@ -21,6 +21,7 @@ import numpy as np
 from ..core.prediction_state import NextNowcast
 from ..core.predictor import Predictor
 from .output_messages import OutputMessages
+from .sensor_routing import SensorRouting
 
 __all__ = ["Ahead", "NowcastAhead"]
 
@@ -41,6 +42,11 @@ class Ahead:
     outputs: np.ndarray | None
     nowcast: NextNowcast
     now: np.ndarray | None = None        # the nowcast, once the sample came (:meth:`NowcastAhead.take`)
+    #: the other sensors' samples as they were (:meth:`.sensor_routing.SensorRouting.aux_state`) when
+    #: ``with_sensors``, the nowcast less ``b z``, was summed with their elevations at ``t_ns``
+    #: (None: a sensor the forecast reads had none)
+    sensors_state: tuple | None = None
+    with_sensors: np.ndarray | None = None
 
 
 class NowcastAhead:
@@ -79,18 +85,45 @@ class NowcastAhead:
         if ahead is not None:
             self.pending = Ahead(predictor, predictor.history.count, t_next, topics, outputs, ahead)
 
+    def fix_sensors(self, routing: SensorRouting) -> None:
+        """
+        Add the other sensors' elevations at the next step to the sum, as their samples are now.
+
+        Those samples usually come before the reference's (they are read ``wave_sensor_delay``
+        behind it), so the sample's nowcast is then ``a + b z`` as without them; :meth:`take` uses
+        it while no sensor has taken a sample since.
+        """
+        ahead = self.pending
+        if ahead is None or not ahead.nowcast.n_slots:
+            return
+        state = routing.aux_state()
+        if ahead.sensors_state != state:
+            ahead.with_sensors = ahead.nowcast.at(0.0, _row(routing.aux_at((ahead.t_ns,))))
+            ahead.sensors_state = state
+
     def take(self, predictor: Predictor, t_ns: int, elevations: Sequence[float], forecast: bool,
-             aux=None) -> Ahead | None:
+             routing: SensorRouting | None = None) -> Ahead | None:
         """
         Return the sum for a sample that closes the steps of ``elevations`` up to ``t_ns``, if it holds; clear it.
 
         It holds if made by ``predictor`` at its count now, for that one step, with no forecast
         (``forecast``: one is kept), and the step's samples of the sensors the forecast reads are known
-        (``aux``: the other sensors', by slot).  Its :attr:`Ahead.now` is then the nowcast.
+        (``routing``: the other sensors').  Its :attr:`Ahead.now` is then the nowcast.
         """
         ahead, self.pending = self.pending, None
-        if (ahead is not None and ahead.predictor is predictor and ahead.count == predictor.history.count
+        if not (ahead is not None and ahead.predictor is predictor and ahead.count == predictor.history.count
                 and ahead.t_ns == t_ns and len(elevations) == 1 and not forecast):
-            ahead.now = ahead.nowcast.at(elevations[0], aux)
-            return ahead if ahead.now is not None else None
-        return None
+            return None
+        z = elevations[0]
+        if not ahead.nowcast.n_slots or routing is None:
+            ahead.now = ahead.nowcast.at(z)
+        elif ahead.sensors_state is not None and ahead.sensors_state == routing.aux_state():
+            ahead.now = None if ahead.with_sensors is None else ahead.with_sensors + ahead.nowcast.b * z
+        else:
+            ahead.now = ahead.nowcast.at(z, _row(routing.aux_at((t_ns,))))
+        return ahead if ahead.now is not None else None
+
+
+def _row(aux: np.ndarray | None) -> np.ndarray | None:
+    """The one step's row of :meth:`.sensor_routing.SensorRouting.aux_at` (None: no sensors)."""
+    return None if aux is None else aux[0]

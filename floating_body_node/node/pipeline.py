@@ -283,9 +283,7 @@ class VesselPipeline:
         pred = self.predictor
         t_now = update.times_ns[-1]
         sample_ns = update.sample_ns
-        aux = self.routing.aux_at(update.times_ns)    # the other sensors' at the same steps, by slot
-        ahead = self.ahead.take(pred, t_now, update.elevations, self.forecasts.latest is not None,
-                                None if aux is None else aux[0])
+        ahead = self.ahead.take(pred, t_now, update.elevations, self.forecasts.latest is not None, self.routing)
         now = out = None
         later: tuple[str, ...] = ()                   # topics wanted now that the sum ahead left out
         # a scene due, and wanted: asked once the motions are out
@@ -312,6 +310,7 @@ class VesselPipeline:
                     scene_row = now
             if scene_due and scene_row is None:
                 scene_due = wanted_scene("scene", t_now)
+        aux = self.routing.aux_at(update.times_ns)    # the other sensors' at the same steps, by slot
         count0 = pred.history.count
         for i, zk in enumerate(update.elevations):
             confirmed = pred.push(zk, None if aux is None else aux[i])
@@ -361,6 +360,7 @@ class VesselPipeline:
             # with the motion filter active, of every output (the filter reads them all)
             self.ahead.prepare(self.predictor, t_next, wanted, self.motions.filter.active,
                                self.scene_cadence.due_at(t_next, self.params["scene_rate"]))
+            self.ahead.fix_sensors(self.routing)
 
     def on_samples(self, samples, keep: Callable[[str, int], bool] | None = None,
                    trajectories: Callable[[int], bool] | None = None,

@@ -124,6 +124,8 @@ class FloatingBodyNode(Node):
             self.predictions = PredictionProcess(self.pipeline, self._on_prediction_result,
                                                  self._on_prediction_failure, log=self._log)
         self.callback_timing = Timing.new("callback")
+        self.motions_timing = Timing.new("motions_out")     # from a sample's callback to its motions published
+        self._callback_start = time.perf_counter()
         self.publish_timing = Timing.new("prediction_publish", 200)    # a prediction's messages, published
         self._last_sample = time.monotonic()
         self.create_subscription(self._input_types["wave_elevation"], "wave_elevation", self._on_elevation,
@@ -193,7 +195,7 @@ class FloatingBodyNode(Node):
 
     def _on_elevation(self, data: bytes) -> None:
         self._last_sample = time.monotonic()
-        t_start = time.perf_counter()
+        t_start = self._callback_start = time.perf_counter()
         try:
             self._handle_elevation(data)
         finally:
@@ -223,6 +225,8 @@ class FloatingBodyNode(Node):
 
         def publish_now(topic: str, msg) -> None:
             self._output_publishers[topic].publish(msg)
+            if topic == "motions":                     # the part of the round trip that is the node's
+                self.motions_timing.add(time.perf_counter() - self._callback_start)
             early.append(topic)
 
         outgoing = self.pipeline.on_sample(t_ns, z, frame, arrival_ns=now, early=publish_now, wanted=self._wanted,
@@ -355,7 +359,7 @@ class FloatingBodyNode(Node):
             self.recorder.flush_pending()
         statuses = self.pipeline.statuses(now)
         extra = {"predictions_skipped": self.predictions_skipped, "parameter_changes_pending": self._changes.pending,
-                 **self.callback_timing.summary(1e6, "us")}
+                 **self.callback_timing.summary(1e6, "us"), **self.motions_timing.summary(1e6, "us")}
         if self.predictions is not None:
             extra.update(self.predictions.values())
             extra.update(self.publish_timing.summary(1e3, "ms"))

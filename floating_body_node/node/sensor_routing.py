@@ -130,3 +130,7 @@ class SensorRouting:
         if not self.slots or not len(times_ns):
             return None
         return self.sensors.aux_at(self.slots, times_ns)
+
+    def aux_state(self) -> tuple:
+        """What the other sensors' elevations at any time depend on: per slot its sensor and samples taken."""
+        return self.sensors.aux_state(self.slots)
