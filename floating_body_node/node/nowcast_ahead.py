@@ -125,5 +125,5 @@ class NowcastAhead:
 
 
 def _row(aux: np.ndarray | None) -> np.ndarray | None:
-    """The one step's row of :meth:`.sensor_routing.SensorRouting.aux_at` (None: no sensors)."""
+    """Return the one step's row of :meth:`.sensor_routing.SensorRouting.aux_at` (None: no sensors)."""
     return None if aux is None else aux[0]

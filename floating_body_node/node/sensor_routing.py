@@ -132,5 +132,5 @@ class SensorRouting:
         return self.sensors.aux_at(self.slots, times_ns)
 
     def aux_state(self) -> tuple:
-        """What the other sensors' elevations at any time depend on: per slot its sensor and samples taken."""
+        """Return what the other sensors' elevations at any time depend on: per slot its sensor and samples taken."""
         return self.sensors.aux_state(self.slots)
