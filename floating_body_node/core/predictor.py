@@ -437,21 +437,21 @@ class Predictor:
         ar_slots, ar_aux, load_aux = (), None, None
         ar = self._ar
         if ar is not None:
-            lags, starts, means = self._state_after(ar.fit)
+            blocks = self._lags_after(ar.fit)
             if ar.fallback_fit is not None and not (ar.fit.trusted(self._states([hist.count], ar.fit))[0]
-                                                    and np.isfinite(np.delete(lags, starts)).all()):
+                                                    and all(np.isfinite(older).all() for older, *_ in blocks[1:])):
                 # the model push takes (_trusted); the new samples are asked to be known by NextNowcast.at
                 ar = self._fallback(ar)
-                lags, starts, means = self._state_after(ar.fit)
-            older = np.ones(len(lags), dtype=bool)
-            older[starts] = False
+                blocks = self._lags_after(ar.fit)
             fit = ar.fit
             g_ar, g_mean = (ar.g_ar, ar.g_mean) if outputs is None else (ar.g_ar[outputs], ar.g_mean[outputs])
-            # the state after the step: its older lags (known), and each sensor's new sample less its mean
-            a += lags[older] @ g_ar[:, older].T - means @ g_ar[:, starts].T + g_mean * fit.mean
+            # the state after the step: per sensor its new sample (column ``col``), then its older lags, less its mean
+            for older, m, col, order in blocks:
+                a += (older - m) @ g_ar[:, col + 1:col + order].T - m * g_ar[:, col]
+            a += g_mean * fit.mean
             b += g_ar[:, 0]
             ar_slots = tuple(getattr(fit, "aux", ()))
-            ar_aux = g_ar[:, starts[1:]].T if ar_slots else None
+            ar_aux = g_ar[:, [col for _, _, col, _ in blocks[1:]]].T if ar_slots else None
         if maps is not None:
             # each sensor's loads: its samples so far, then its new one (:meth:`.sensor_loads.SensorLoads.nowcast_at`)
             load_aux = np.zeros((len(self._aux), len(a)))
@@ -462,22 +462,20 @@ class Predictor:
                     load_aux[slot] = rows[-1]
         return NextNowcast(a, b, len(self._aux), ar_slots, ar_aux, load_aux)
 
-    def _state_after(self, fit) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _lags_after(self, fit) -> list[tuple[np.ndarray, float, int, int]]:
         """
-        Return the forecast state of ``fit`` after the next step (:meth:`_states`) as far as it is known now.
+        Return per sensor of the forecast state of ``fit`` (:meth:`_states`) what is known of it after the next step.
 
-        The state less the means, NaN at each sensor's new sample; the columns of those (the reference's, then
-        each other sensor's of ``fit.aux``) and their means.
+        ``(older, mean, col, order)``: its lags but the new sample (every k-th sample back from k samples before
+        it), its mean, the state's column of its new sample, and its lags in all; the reference's first, then the
+        other sensors of ``fit.aux``.
         """
         fc = self.forecaster
-        slots = getattr(fit, "aux", ())
-        blocks = [(self.history, fc.order, fit.mean)] + [(self._aux[slot], fit.aux_order, m)
-                                                         for slot, m in zip(slots, getattr(fit, "aux_means", ()))]
-        lags = []
-        for samples, order, m in blocks:
-            lags += [np.nan], samples.last(order * fc.k)[::-1][fc.k - 1::fc.k][:order - 1] - m
-        starts = np.cumsum([0] + [order for _, order, _ in blocks[:-1]])
-        return np.concatenate(lags), starts, np.array([m for *_, m in blocks])
+        blocks = [(self.history, fc.order, fit.mean, 0)]
+        blocks += [(self._aux[slot], fit.aux_order, m, fc.order + i * fit.aux_order)
+                   for i, (slot, m) in enumerate(zip(getattr(fit, "aux", ()), getattr(fit, "aux_means", ())))]
+        return [(samples.last(order * fc.k)[::-1][fc.k - 1::fc.k][:order - 1], m, col, order)
+                for samples, order, m, col in blocks]
 
     def _nowcast_terms(self, outputs: np.ndarray | None):
         """
