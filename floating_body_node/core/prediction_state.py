@@ -119,27 +119,22 @@ class NextNowcast:
     The nowcast after the next step, summed before its samples come (:meth:`.predictor.Predictor.next_nowcast`).
 
     With the reference's new sample ``z`` [m] and the other sensors' ``aux`` [m] (by slot, NaN: not
-    known) it is ``a + b z + aux[ar_slots] @ ar_aux + aux @ load_aux`` (n_o each): ``ar_aux`` the
-    newest lags of the sensors in the forecast's state (each must be known: else the step takes the
-    forecast's fallback, not summed here), ``load_aux`` (n_slots, n_o) every sensor's loads' newest
-    row (a sample not known counts as zero, as in the loads' sums); None without them.
+    known) it is ``a + b z + aux @ per_slot`` (n_o each).  ``per_slot`` (n_slots, n_o), None
+    without other sensors, holds each sensor's newest lag in the forecast's state (of the sensors
+    ``ar_slots`` it reads: each of their samples must be known, else the step takes the forecast's
+    fallback, not summed here) and its loads' newest row (a sample not known counts as zero there,
+    as in the loads' sums).
     """
 
     a: np.ndarray
     b: np.ndarray
-    n_slots: int = 0
     ar_slots: tuple[int, ...] = ()
-    ar_aux: np.ndarray | None = None       # (len(ar_slots), n_o)
-    load_aux: np.ndarray | None = None     # (n_slots, n_o)
+    per_slot: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        # [a; b; ar_aux and load_aux summed by slot]^T: with every sample known, one product when the sample comes
-        if not self.n_slots:
-            return
-        per_slot = np.zeros((self.n_slots, len(self.a))) if self.load_aux is None else self.load_aux.copy()
-        if self.ar_slots:
-            per_slot[list(self.ar_slots)] += self.ar_aux
-        object.__setattr__(self, "_stacked_t", np.ascontiguousarray(np.vstack([self.a, self.b, per_slot]).T))
+        # [a; b; per_slot]^T: the nowcast one matrix-vector product when the sample comes
+        if self.per_slot is not None:
+            object.__setattr__(self, "_stacked_t", np.ascontiguousarray(np.vstack([self.a, self.b, self.per_slot]).T))
 
     def at(self, z: float, aux=None) -> np.ndarray | None:
         """
@@ -148,18 +143,13 @@ class NextNowcast:
         None if a sensor the forecast reads has no new sample (the step then takes the forecast's fallback,
         :meth:`.predictor.Predictor.push`).
         """
-        if not self.n_slots:
+        if self.per_slot is None:
             return self.a + self.b * z
-        given = [] if aux is None else [float(v) for v in aux][:self.n_slots]
-        given += [math.nan] * (self.n_slots - len(given))
-        if all(map(math.isfinite, given)):      # (a matrix-vector product: the fewest calls in a cold cache)
-            return self._stacked_t.dot(np.array([1.0, float(z), *given]))
+        n_slots = len(self.per_slot)
+        given = [] if aux is None else [float(v) for v in aux][:n_slots]
+        given += [math.nan] * (n_slots - len(given))
         if any(not math.isfinite(given[slot]) for slot in self.ar_slots):
             return None
-        values = np.array(given)
-        out = self.a + self.b * z
-        if self.ar_slots:
-            out = out + values[list(self.ar_slots)] @ self.ar_aux
-        if self.load_aux is not None:
-            out = out + np.nan_to_num(values) @ self.load_aux
-        return out
+        known = [v if math.isfinite(v) else 0.0 for v in given]      # the loads' sample not known: zero
+        # (a matrix-vector product: the fewest numpy calls in a cold cache)
+        return self._stacked_t.dot(np.array([1.0, float(z), *known]))

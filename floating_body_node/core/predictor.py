@@ -434,7 +434,9 @@ class Predictor:
         free, g, y0, maps = self._nowcast_terms(outputs)                # (nx, n_o), (n_known, n_o), (n_o,)
         a = self.sim.xi @ free + hist.last(self.ops.n_known - 1) @ g[:-1] + y0
         b = g[-1].copy()
-        ar_slots, ar_aux, load_aux = (), None, None
+        # per other sensor (slot), its new sample's share: its newest AR lag, its loads' newest row
+        per_slot = np.zeros((len(self._aux), len(a))) if self._aux else None
+        ar_slots = ()
         ar = self._ar
         if ar is not None:
             blocks = self._lags_after(ar.fit)
@@ -451,16 +453,16 @@ class Predictor:
             a += g_mean * fit.mean
             b += g_ar[:, 0]
             ar_slots = tuple(getattr(fit, "aux", ()))
-            ar_aux = g_ar[:, [col for _, _, col, _ in blocks[1:]]].T if ar_slots else None
+            for slot, (_, _, col, _) in zip(ar_slots, blocks[1:]):
+                per_slot[slot] += g_ar[:, col]
         if maps is not None:
             # each sensor's loads: its samples so far, then its new one (:meth:`.sensor_loads.SensorLoads.nowcast_at`)
-            load_aux = np.zeros((len(self._aux), len(a)))
             for name, rows in zip(self.loads.names, maps):
                 if name in self.aux_names:
                     slot = self.aux_names.index(name)
                     a += np.nan_to_num(self._aux[slot].last(len(rows) - 1)) @ rows[:-1]
-                    load_aux[slot] = rows[-1]
-        return NextNowcast(a, b, len(self._aux), ar_slots, ar_aux, load_aux)
+                    per_slot[slot] += rows[-1]
+        return NextNowcast(a, b, ar_slots, per_slot)
 
     def _lags_after(self, fit) -> list[tuple[np.ndarray, float, int, int]]:
         """

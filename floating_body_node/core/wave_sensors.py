@@ -168,13 +168,14 @@ class AuxiliarySensor:
         NaN where its samples do not bracket that time: before its run started, beyond its latest sample,
         across a gap.
         """
-        t = np.asarray(grid_ns, dtype=np.int64) - self.delay_ns
+        grid_ns = np.asarray(grid_ns, dtype=np.int64)
+        t = grid_ns - self.delay_ns
         out = np.full(t.shape, np.nan)
         if len(self._times) < 2:
             return out
         if t.size <= _FEW:
-            for i, t_i in enumerate(t.flat):
-                out.flat[i] = self._interpolated(int(t_i))
+            for i, g in enumerate(grid_ns.flat):
+                out.flat[i] = self.value_at(int(g))
             return out
         times = np.fromiter(self._times, dtype=np.int64, count=len(self._times))
         values = np.fromiter(self._values, dtype=float, count=len(self._values))

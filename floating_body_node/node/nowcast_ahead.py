@@ -91,18 +91,13 @@ class NowcastAhead:
 
         Those samples usually come before the reference's (they are read ``wave_sensor_delay``
         behind it), so the sample's nowcast is then ``a + b z`` as without them; :meth:`take` uses
-        it while no sensor has taken a sample since.
+        it while no sensor has taken a sample since, else sums them again.
         """
-        ahead = self.pending
-        if ahead is None or not ahead.nowcast.n_slots:
-            return
-        state = routing.aux_state()
-        if ahead.sensors_state != state:
-            ahead.with_sensors = ahead.nowcast.at(0.0, _row(routing.aux_at((ahead.t_ns,))))
-            ahead.sensors_state = state
+        if self.pending is not None:
+            _with_sensors(self.pending, routing)
 
     def take(self, predictor: Predictor, t_ns: int, elevations: Sequence[float], forecast: bool,
-             routing: SensorRouting | None = None) -> Ahead | None:
+             routing: SensorRouting) -> Ahead | None:
         """
         Return the sum for a sample that closes the steps of ``elevations`` up to ``t_ns``, if it holds; clear it.
 
@@ -115,15 +110,20 @@ class NowcastAhead:
                 and ahead.t_ns == t_ns and len(elevations) == 1 and not forecast):
             return None
         z = elevations[0]
-        if not ahead.nowcast.n_slots or routing is None:
+        if ahead.nowcast.per_slot is None:
             ahead.now = ahead.nowcast.at(z)
-        elif ahead.sensors_state is not None and ahead.sensors_state == routing.aux_state():
-            ahead.now = None if ahead.with_sensors is None else ahead.with_sensors + ahead.nowcast.b * z
         else:
-            ahead.now = ahead.nowcast.at(z, _row(routing.aux_at((t_ns,))))
+            _with_sensors(ahead, routing)
+            ahead.now = None if ahead.with_sensors is None else ahead.with_sensors + ahead.nowcast.b * z
         return ahead if ahead.now is not None else None
 
 
-def _row(aux: np.ndarray | None) -> np.ndarray | None:
-    """Return the one step's row of :meth:`.sensor_routing.SensorRouting.aux_at` (None: no sensors)."""
-    return None if aux is None else aux[0]
+def _with_sensors(ahead: Ahead, routing: SensorRouting) -> None:
+    """Sum the other sensors' elevations at ``ahead.t_ns`` into ``ahead.with_sensors``, unless done as they are."""
+    if ahead.nowcast.per_slot is None:
+        return
+    state = routing.aux_state()
+    if ahead.sensors_state != state:
+        aux = routing.aux_at((ahead.t_ns,))
+        ahead.with_sensors = ahead.nowcast.at(0.0, None if aux is None else aux[0])
+        ahead.sensors_state = state
