@@ -212,16 +212,18 @@ def test_prediction_equals_a_step_by_step_run_from_the_confirmed_state(bundled_d
             assert (w.start, w.end) == (p.time_offsets[loop[0]], p.time_offsets[loop[1]])
 
 
-def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, sea):
+@pytest.mark.parametrize("with_lift", [True, False])
+def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, sea, with_lift):
     """
     Check advance() by uneven blocks against push() / nowcast() / predict().
 
     advance() by uneven blocks (refits inside them, the first one while the AR warms up) gives the
     confirmed outputs, nowcasts, bands and predictions of push() / nowcast() / predict() sample by
     sample, to round-off, and the same refits; a prediction's trajectories do not depend on the
-    others of its batch, nor its lift window on whether the trajectories were asked for.
+    others of its batch, nor its lift window on whether the trajectories were asked for.  Without a
+    lift window, the predictions asked without trajectories are left out of the batch's state now.
     """
-    lift = LiftThresholds(wire_angle=np.radians(4.0), dynamic_tension=5e5)     # found in some, not all
+    lift = LiftThresholds(wire_angle=np.radians(4.0), dynamic_tension=5e5) if with_lift else None
     sea = 0.3 * sea
     one, blocks = (Predictor(Simulator(bundled_db, radiation, extra_damping=TUNED), stride=4, lift=lift,
                              ar_window_s=120.0) for _ in range(2))
@@ -262,10 +264,13 @@ def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, 
             for j, k in enumerate(ks):
                 ref = pred_one[k]
                 w, w_ref = made[j].lift_window, ref.lift_window
-                np.testing.assert_equal(dataclasses.astuple(w), dataclasses.astuple(lift_only[j].lift_window))
-                np.testing.assert_equal((w.found, w.start, w.end, w.open_ended),
-                                        (w_ref.found, w_ref.start, w_ref.end, w_ref.open_ended))
-                assert abs(w.confidence - w_ref.confidence) < 1e-9
+                if lift is None:
+                    assert w is None and w_ref is None and lift_only[j].lift_window is None
+                else:
+                    np.testing.assert_equal(dataclasses.astuple(w), dataclasses.astuple(lift_only[j].lift_window))
+                    np.testing.assert_equal((w.found, w.start, w.end, w.open_ended),
+                                            (w_ref.found, w_ref.start, w_ref.end, w_ref.open_ended))
+                    assert abs(w.confidence - w_ref.confidence) < 1e-9
                 if full[j]:
                     scale = np.abs(ref.mean - blocks.sim.system.y0).max(axis=0) + 1e-300
                     assert np.max(np.abs(made[j].mean - ref.mean) / scale) < 1e-11
@@ -283,8 +288,10 @@ def test_blocks_give_what_the_samples_one_at_a_time_give(bundled_db, radiation, 
     assert blocks.refit_count == one.refit_count >= 6          # one each refit interval after the first
     np.testing.assert_allclose(blocks.forecaster.fit_result.weights, one.forecaster.fit_result.weights,
                                rtol=1e-12)
-    found = sum(p.lift_window.found for p in pred_one.values())
-    assert len(pred_one) >= 20 and 0 < found < len(pred_one)
+    assert len(pred_one) >= 20
+    if lift is not None:
+        found = sum(p.lift_window.found for p in pred_one.values())
+        assert 0 < found < len(pred_one)
 
 
 def test_the_nowcast_summed_ahead_equals_the_step_and_the_nowcast(bundled_db, radiation, sea):

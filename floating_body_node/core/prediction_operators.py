@@ -128,7 +128,8 @@ class PredictorOperators:
     (:func:`output_basis`); ``free_points`` (n_points, n_base, nx) the free response ``c phi^i`` at
     the points; ``phi_lead_t``, ``lead_map_t`` the state now from the confirmed state and the
     forces over the lead time; the ``h_spec_*`` spectra of the Markov parameters ``h[i] = c
-    phi^(i-1) gamma`` for the horizon (``ahead``), the forecast errors (``err``) and the lift rows;
+    phi^(i-1) gamma`` for the horizon (``ahead``) and the lift rows, ``e_spec_err`` that of the
+    elevation's impulse response (the forecast errors');
     ``g_now_*`` the nowcast from the known and the forecast samples; ``load_maps`` the other
     sensors' share of the nowcast in a short-crested sea (None: none).  ``m_total`` steps from the confirmed state,
     ``n_lead`` of them to now.  Transposed copies (``_t``) are laid out for the products that use them.
@@ -151,7 +152,7 @@ class PredictorOperators:
     n_fft_e: Any
     taps_spec: Any
     h_spec_ahead: Any
-    h_spec_err: Any
+    e_spec_err: Any
     lift_rows: Any
     h_spec_lift: Any
     h_lift: Any
@@ -165,18 +166,15 @@ class PredictorOperators:
     model_error_omega: Any = None
 
 
-def _error_responses(ops: dict[str, Any] | PredictorOperators, error: np.ndarray) -> np.ndarray:
+def _error_responses(ops: PredictorOperators, error: np.ndarray) -> np.ndarray:
     """
     Return the base rows' responses (n_pattern, m_total, n_base) to elevation error patterns (n_pattern, m_total).
 
-    An elevation error at ``n + s`` enters the forces ``U[c + j]`` through ``taps[j - s]``, and they
-    the outputs through the Markov parameters (scipy's transforms: they let the sample callbacks run
-    while a background thread makes them).
+    One convolution with the elevation's impulse response on the base rows, ``ops.e_spec_err``
+    (scipy's transforms: they let the sample callbacks run while a background thread makes them).
     """
-    get = ops.get if isinstance(ops, dict) else lambda name: getattr(ops, name)
-    n_f, n1, n2 = error.shape[1], get("n_fft_u"), get("n_fft_e")
-    du = sfft.irfft(sfft.rfft(error, n1, axis=1)[:, :, None] * get("taps_spec")[None], n1, axis=1)[:, :n_f]
-    return sfft.irfft(apply_response(get("h_spec_err"), sfft.rfft(du, n2, axis=1)), n2, axis=1)[:, :n_f]
+    n_f, n_fft = error.shape[1], ops.n_fft_e
+    return sfft.irfft(sfft.rfft(error, n_fft, axis=1)[:, :, None] * ops.e_spec_err[None], n_fft, axis=1)[:, :n_f]
 
 
 def model_error_variance(ops: PredictorOperators, fit) -> np.ndarray:
@@ -304,8 +302,12 @@ def build_operators(sim: Simulator, m_total: int, stride: int) -> PredictorOpera
     ops["taps_spec"] = np.fft.rfft(exc.taps[:, act], ops["n_fft_u"], axis=0)    # (nf, n_a)
     ops["h_spec_ahead"] = np.ascontiguousarray(
         np.fft.rfft(h[:n_ahead], ops["n_fft_h"], axis=0).transpose(2, 0, 1))   # (n_a, nf, n_b)
-    ops["h_spec_err"] = np.ascontiguousarray(
-        np.fft.rfft(h, ops["n_fft_e"], axis=0).transpose(2, 0, 1))
+    # The base rows' response to the elevation error: an error at n + s enters the forces U[c + j]
+    # through taps[j - s], and they the outputs through h, so the error sees e[k] = sum_j h[k - j] taps[j]
+    # (k < m: both causal, the lengths exact on the samples kept).
+    e_full = np.fft.irfft(np.einsum("fa,fba->fb", np.fft.rfft(exc.taps[:m, act], ops["n_fft_e"], axis=0),
+                                    np.fft.rfft(h, ops["n_fft_e"], axis=0)), ops["n_fft_e"], axis=0)
+    ops["e_spec_err"] = np.fft.rfft(e_full[:m], ops["n_fft_e"], axis=0)          # (nf, n_b)
     # The lift window needs three outputs only (the wire angles and tension): their rows of
     # the horizon, kept apart, give it without the rest (a replay keeps the lift window of
     # every prediction but the trajectories of few), the same way whatever else is asked.

@@ -676,10 +676,9 @@ class Predictor:
         """Return the bands at the published points (the same for every prediction of one AR fit)."""
         if ar is None:
             return band_std(None, self.ops.points, n_forecast, self._ny)
-        table = ar.std_cache.get(n_forecast)
-        if table is None:
-            table = ar.std_cache[n_forecast] = band_std(ar, self.ops.points, n_forecast, self._ny)
-        return table
+        if n_forecast not in ar.std_cache:
+            ar.std_cache[n_forecast] = band_std(ar, self.ops.points, n_forecast, self._ny)
+        return ar.std_cache[n_forecast]
 
     # -- ahead ------------------------------------------------------------------------------------
     def predict(self, forecast: np.ndarray | None = None) -> Prediction:
@@ -690,13 +689,12 @@ class Predictor:
         """
         Return the prediction from each point (see :meth:`predict`), all in the same array operations.
 
-        ``trajectories`` (one flag, or one per point) False: the lift window
-        only, from the three rows it needs (``mean``, ``std`` None).  A batch
-        of :data:`.prediction_operators.LIFT_MAP_MIN_BATCH` or more (a replay's) takes the state
-        now and the lift rows through one matrix, :meth:`_lift_map`.
+        ``trajectories`` (one flag, or one per point) False: the lift window only, from the three rows
+        it needs (``mean``, ``std`` None; without a lift window, nothing).  A batch of
+        :data:`.prediction_operators.LIFT_MAP_MIN_BATCH` or more (a replay's) takes the state now and
+        the lift rows through one matrix, :meth:`_lift_map`.
         """
-        n_p = len(points)
-        if n_p == 0:
+        if not (n_p := len(points)):
             return []
         full = np.broadcast_to(np.asarray(trajectories, dtype=bool), (n_p,))
         n_f, n_known, n_lead = self.m_total, self.ops.n_known, self.n_lead
@@ -706,28 +704,27 @@ class Predictor:
         eta_ext[:, n_known:] = self._futures(points, n_f - 1, forecasts)
         aux_future = None if self.loads is None else \
             self.loads.own_forecasts(points, counts, n_f - 1, forecasts, self.aux_names, self._states)
-        xi = np.array([p.xi for p in points])
-        pts = self.ops.points
+        xi, pts, y0 = np.array([p.xi for p in points]), self.ops.points, self.sim.system.y0
         offsets = (pts - n_lead) * self.dt
-        y0 = self.sim.system.y0
         lift = self.lift is not None and self.ops.lift_rows is not None
         lift_map = self._lift_map() if lift and n_p >= LIFT_MAP_MIN_BATCH and self.loads is None else None
-        u_spec = None
         corrected = [i for i, p in enumerate(points) if p.motion is not None]
         if lift_map is not None:
             response = eta_ext @ lift_map[0] + xi @ lift_map[1]
             nx = xi.shape[1]
-            xi_now, lift_mean = response[:, :nx], response[:, nx:].reshape(n_p, len(pts), -1)
+            xi_now, lift_mean, u_spec = response[:, :nx], response[:, nx:].reshape(n_p, len(pts), -1), None
             if corrected:
                 # the correction of the state now moves the lift rows by its free response
                 delta = np.array([points[i].motion.delta for i in corrected])
                 xi_now[corrected] += delta
                 lift_mean[corrected] += (delta @ self.ops.free_lift_t).reshape(len(corrected), len(pts), -1)
-        else:
+        elif lift:
             xi_now, u_spec = self._state_now(eta_ext, xi, counts, aux_future)
             if corrected:
                 xi_now[corrected] += np.array([points[i].motion.delta for i in corrected])
-            lift_mean = lift_forced(self.ops, xi_now, u_spec, self.n_lead) if lift else None
+            lift_mean = lift_forced(self.ops, xi_now, u_spec, self.n_lead)
+        else:
+            xi_now = u_spec = None          # no lift window: only the trajectories need the state now (below)
         n_forecast = [0 if forecasts is None or forecasts[i] is None else len(forecasts[i]) for i in range(n_p)]
         stds = [self._band_points(p, n_forecast[i]) for i, p in enumerate(points)]
         windows = [None] * n_p
@@ -738,16 +735,21 @@ class Predictor:
             prob = lift_probability(lift_mean + y0[rows], lift_std, self.lift, weight)
             windows = lift_windows(offsets, prob, self.lift, self.dt)
         out = [Prediction(offsets, None, None, self.sim.output_names, windows[i]) for i in range(n_p)]
-        n2 = self.ops.n_fft_h
         for i in np.flatnonzero(full):
-            # one at a time: a prediction's trajectories do not depend on which others of the batch have
-            # theirs (a matrix product's rounding can depend on its number of rows), so a replay that
-            # keeps a few gives them byte for byte as one that keeps all
-            # (u_spec is None only on the lift map's route, which the other sensors' loads do not take)
-            spec = u_spec[i] if u_spec is not None else \
-                self._state_now(eta_ext[i:i + 1], xi[i:i + 1], counts[i:i + 1])[1][0]
-            y_forced = np.fft.irfft(apply_response(self.ops.h_spec_ahead, spec), n2, axis=0)[pts - n_lead]
-            base = (self.ops.free_points_t.T @ xi_now[i]).reshape(len(pts), -1) + y_forced
+            # one at a time: a prediction's trajectories do not depend on which others of the batch have theirs
+            # (a matrix product's rounding can depend on its number of rows), so a replay that keeps a few gives
+            # them byte for byte as one that keeps all; the state now is made here on the lift map's route, no lift
+            if u_spec is not None:
+                now, spec = xi_now[i], u_spec[i]
+            else:
+                now, spec = (one[0] for one in self._state_now(eta_ext[i:i + 1], xi[i:i + 1], counts[i:i + 1],
+                                                               None if aux_future is None else aux_future[i:i + 1]))
+                if xi_now is not None:
+                    now = xi_now[i]
+                elif points[i].motion is not None:
+                    now = now + points[i].motion.delta
+            y_forced = np.fft.irfft(apply_response(self.ops.h_spec_ahead, spec), self.ops.n_fft_h, axis=0)[pts - n_lead]
+            base = (self.ops.free_points_t.T @ now).reshape(len(pts), -1) + y_forced
             out[i] = Prediction(offsets, base @ self.ops.w_out_t + y0, stds[i].copy(), self.sim.output_names,
                                 windows[i])
         return out

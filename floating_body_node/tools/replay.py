@@ -245,11 +245,12 @@ def replay(input_path: str, output_path: str, params: dict[str, Any], *, hindcas
 
     def run_block() -> None:
         # the same predictions as live; their trajectories are made only if the bag will keep them, or the
-        # scenes draw their payload paths
+        # scenes draw their payload paths (a vessel with a crane)
         planned = recorder.keep_planner()
+        paths_drawn = pipe.params["scene_rate"] > 0 and pipe.has_crane
 
         def trajectories(stamp_ns: int) -> bool:
-            return pipe.params["scene_rate"] > 0 or planned(prefix + PREDICTION_TOPICS[0], stamp_ns)
+            return paths_drawn or planned(prefix + PREDICTION_TOPICS[0], stamp_ns)
 
         outputs = iter(pipe.on_samples([b[0] for b in block if b[0] is not None], keep=keep,
                                        statuses_due=statuses_due, trajectories=trajectories))
