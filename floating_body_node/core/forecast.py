@@ -28,6 +28,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -301,8 +302,13 @@ class DirectFit:
         if self.fallback is None:
             return np.ones(len(states), dtype=bool)
         finite = np.isfinite(states).all(axis=1)
-        near = np.all(np.abs(np.where(finite[:, None], states, 0.0) @ self.weights[::8].T) <= self.limit, axis=1)
+        near = np.all(np.abs(np.where(finite[:, None], states, 0.0) @ self._checked_t) <= self.limit, axis=1)
         return finite & near
+
+    @cached_property
+    def _checked_t(self) -> np.ndarray:
+        """Return the weights of every eighth target, transposed (p, n_checked): the targets :meth:`trusted` checks."""
+        return np.ascontiguousarray(self.weights[::8].T)
 
 
 @dataclass(frozen=True)

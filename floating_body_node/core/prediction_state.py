@@ -52,6 +52,15 @@ class ArProducts:
     fallback_cache: dict = field(default_factory=dict, compare=False, repr=False)   # its products, once made
     #: per sensor the fit forecasts (``fit.aux``), (m_total - 1, p): the state -> its fine samples ahead
     aux_weights: tuple = field(default=(), compare=False, repr=False)
+    columns_cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def columns(self, outputs: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``g_ar`` transposed (p, n_o) and ``g_mean`` of the outputs ``outputs`` (None: all), made once."""
+        key = None if outputs is None else np.asarray(outputs, dtype=np.intp).tobytes()
+        if key not in self.columns_cache:
+            rows = slice(None) if outputs is None else outputs
+            self.columns_cache[key] = (np.ascontiguousarray(self.g_ar[rows].T), self.g_mean[rows])
+        return self.columns_cache[key]
 
 
 @dataclass(frozen=True)
@@ -130,11 +139,12 @@ class NextNowcast:
     b: np.ndarray
     ar_slots: tuple[int, ...] = ()
     per_slot: np.ndarray | None = None
+    #: ``[a; b; per_slot]`` (2 + n_slots, n_o): the nowcast one vector-matrix product when the sample comes
+    terms: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        # [a; b; per_slot]^T: the nowcast one matrix-vector product when the sample comes
-        if self.per_slot is not None:
-            object.__setattr__(self, "_stacked_t", np.ascontiguousarray(np.vstack([self.a, self.b, self.per_slot]).T))
+        if self.per_slot is not None and self.terms is None:
+            object.__setattr__(self, "terms", np.vstack([self.a, self.b, self.per_slot]))
 
     def at(self, z: float, aux=None) -> np.ndarray | None:
         """
@@ -152,4 +162,4 @@ class NextNowcast:
             return None
         known = [v if math.isfinite(v) else 0.0 for v in given]      # the loads' sample not known: zero
         # (a matrix-vector product: the fewest numpy calls in a cold cache)
-        return self._stacked_t.dot(np.array([1.0, float(z), *known]))
+        return np.array([1.0, float(z), *known]) @ self.terms

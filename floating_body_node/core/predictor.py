@@ -36,6 +36,7 @@ from .prediction_operators import (LIFT_MAP_MIN_BATCH, PredictorOperators, apply
                                    build_operators, lift_forced, lift_route_map)
 from .prediction_state import ArProducts, NextNowcast, Prediction, PredictionInput, PreparedMatrices, StatePoint
 from .sample_history import SampleHistory
+from .sensor_loads import known_product
 from .simulator import Simulator
 
 # the state and lift types are defined in .prediction_state and .lift; they are imported here for
@@ -146,6 +147,7 @@ class Predictor:
         self._job: FitJob | None = None
         self._point = StatePoint(0, self.sim.xi.copy(), None)
         self._ar: ArProducts | None = None
+        self._trust_kept: tuple = (None, None, -1, False)
 
     def reset(self) -> None:
         """Back to before the first sample (a gap): the simulator at rest, no history or AR model, the matrices kept."""
@@ -365,10 +367,18 @@ class Predictor:
         counts = np.asarray(counts, dtype=np.int64)
         if ar is None or ar.fallback_fit is None:
             return [ar] * len(counts)
-        ok = ar.fit.trusted(self._states(counts - 1, ar.fit))
+        ok = np.array([self._trusted_after(ar.fit, counts[0] - 1)]) if len(counts) == 1 else \
+            ar.fit.trusted(self._states(counts - 1, ar.fit))
         if getattr(ar.fit, "aux", ()):
             ok &= np.isfinite(self._states(counts, ar.fit)).all(axis=1)
         return [ar if good else self._fallback(ar) for good in ok]
+
+    def _trusted_after(self, fit, count: int) -> bool:
+        """Whether ``fit`` trusts its state after ``count`` samples (the last answer kept: the sum ahead asks first)."""
+        kept = self._trust_kept
+        if not (kept[0] is fit and kept[1] is self.history and kept[2] == count):
+            kept = self._trust_kept = (fit, self.history, int(count), bool(fit.trusted(self._states([count], fit))[0]))
+        return kept[3]
 
     # -- stepping -------------------------------------------------------------------------------
     def push(self, eta: float, aux=None) -> np.ndarray:
@@ -378,11 +388,9 @@ class Predictor:
         ``aux``: the other sensors' elevations at this step, by slot (NaN or
         missing: not known; :meth:`add_sensor`).
 
-        The outputs returned are those of the confirmed step ``n - n_lead``
-        (exact given the samples so far; NaN while that step is before the
-        first sample).  Use :meth:`nowcast` or :meth:`predict` for now and ahead.
-        The one-sample route of :meth:`advance` (the live node's): the same
-        steps with as few array operations as one sample needs.
+        The outputs returned are those of the confirmed step ``n - n_lead`` (exact given the samples so far;
+        NaN while that step is before the first sample); :meth:`nowcast` and :meth:`predict` give now and
+        ahead.  The one-sample route of :meth:`advance` (the live node's): the same steps, fewer array operations.
         """
         if not np.isfinite(eta):
             raise FloatingBodyError(f"elevation sample must be finite, found {eta}")
@@ -411,58 +419,50 @@ class Predictor:
         """
         Return the nowcast after the next sample, made ahead: linear in that step's new samples (:class:`NextNowcast`).
 
-        The nowcast is linear in the confirmed state, the known samples and the
-        AR state, and the next step's samples (the reference's ``z``, each other
-        sensor's) enter it through the newest tap, the newest AR lag of each
-        sensor and the newest row of each sensor's loads only, so everything
-        else can be summed before the sample comes (the node does so after
-        publishing a sample, to answer the next one sooner).  None when the
-        next :meth:`push` is not a plain step: the confirmed time still before
-        the first sample, a refit due, a rebuild pending.  Equal to
-        :meth:`push` then :meth:`nowcast` to round-off (the model trusted is
-        the one :meth:`push` takes: it is decided on the state before the step).
-
-        ``outputs``: the indices of the outputs wanted (default: all); the
-        sums are then of those only.  The sum over the known samples (the
-        bulk of the work: n_taps x ny) then reads their columns only, kept
-        apart per set of outputs.
+        The next step's samples (the reference's ``z``, each other sensor's) enter the nowcast through the
+        newest tap, the newest AR lag of each sensor and the newest row of each sensor's loads only: the
+        rest is summed before they come (the node does so after publishing a sample).  None when the next
+        :meth:`push` is not a plain step: the confirmed time still before the first sample, a refit due, a
+        rebuild pending.  Equal to :meth:`push` then :meth:`nowcast` to round-off (the model trusted is the
+        one :meth:`push` takes: it is decided on the state before the step).  ``outputs``: the indices of
+        the outputs wanted (default: all); the sums are then of those only (their columns kept apart).
         """
         hist = self.history
         count = hist.count + 1
         if count <= self.n_lead or self._next_step_changes_fit() or self.sim.change_pending:
             return None
         free, g, y0, maps = self._nowcast_terms(outputs)                # (nx, n_o), (n_known, n_o), (n_o,)
-        a = self.sim.xi @ free + hist.last(self.ops.n_known - 1) @ g[:-1] + y0
-        b = g[-1].copy()
-        # per other sensor (slot), its new sample's share: its newest AR lag, its loads' newest row
-        per_slot = np.zeros((len(self._aux), len(a))) if self._aux else None
-        ar_slots = ()
-        ar = self._ar
+        # [a; b; per_slot]: per other sensor (slot), its new sample's share (its newest AR lag, its loads' newest row)
+        terms = np.zeros((2 + len(self._aux), len(y0)))
+        a, b, per_slot = terms[0], terms[1], terms[2:]
+        a += self.sim.xi @ free + hist.last(self.ops.n_known - 1) @ g[:-1] + y0
+        b += g[-1]
+        ar_slots, ar = (), self._ar
         if ar is not None:
             blocks = self._lags_after(ar.fit)
-            if ar.fallback_fit is not None and not (ar.fit.trusted(self._states([hist.count], ar.fit))[0]
+            if ar.fallback_fit is not None and not (self._trusted_after(ar.fit, hist.count)
                                                     and all(np.isfinite(older).all() for older, *_ in blocks[1:])):
                 # the model push takes (_trusted); the new samples are asked to be known by NextNowcast.at
                 ar = self._fallback(ar)
                 blocks = self._lags_after(ar.fit)
             fit = ar.fit
-            g_ar, g_mean = (ar.g_ar, ar.g_mean) if outputs is None else (ar.g_ar[outputs], ar.g_mean[outputs])
-            # the state after the step: per sensor its new sample (column ``col``), then its older lags, less its mean
+            g_ar_t, g_mean = ar.columns(outputs)
+            # the state after the step: per sensor its new sample (row ``col``), then its older lags, less its mean
             for older, m, col, order in blocks:
-                a += (older - m) @ g_ar[:, col + 1:col + order].T - m * g_ar[:, col]
+                a += (older - m) @ g_ar_t[col + 1:col + order] - m * g_ar_t[col]
             a += g_mean * fit.mean
-            b += g_ar[:, 0]
+            b += g_ar_t[0]
             ar_slots = tuple(getattr(fit, "aux", ()))
             for slot, (_, _, col, _) in zip(ar_slots, blocks[1:]):
-                per_slot[slot] += g_ar[:, col]
+                per_slot[slot] += g_ar_t[col]
         if maps is not None:
             # each sensor's loads: its samples so far, then its new one (:meth:`.sensor_loads.SensorLoads.nowcast_at`)
             for name, rows in zip(self.loads.names, maps):
                 if name in self.aux_names:
                     slot = self.aux_names.index(name)
-                    a += np.nan_to_num(self._aux[slot].last(len(rows) - 1)) @ rows[:-1]
+                    a += known_product(self._aux[slot].last(len(rows) - 1), rows[:-1])
                     per_slot[slot] += rows[-1]
-        return NextNowcast(a, b, ar_slots, per_slot)
+        return NextNowcast(a, b, ar_slots, per_slot if self._aux else None, terms)
 
     def _lags_after(self, fit) -> list[tuple[np.ndarray, float, int, int]]:
         """

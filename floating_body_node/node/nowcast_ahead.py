@@ -55,6 +55,7 @@ class NowcastAhead:
     def __init__(self, messages: OutputMessages) -> None:
         self._messages = messages
         self.pending: Ahead | None = None
+        self._outputs: dict[tuple[str, ...], np.ndarray] = {}      # the outputs of a set of topics
 
     def clear(self) -> None:
         """Drop the sum (the model, the state or the outputs it needs changed)."""
@@ -79,8 +80,10 @@ class NowcastAhead:
             topics = tuple(t for t in self._messages.now_topics if wanted(t, t_next))
             if scene_due and wanted("scene", t_next):
                 topics += ("scene",)
-            outputs = np.unique(np.concatenate([self._messages.topic_outputs[t] for t in topics]
-                                               + [np.zeros(0, int)]))
+            outputs = self._outputs.get(topics)
+            if outputs is None:
+                outputs = self._outputs[topics] = np.unique(np.concatenate(
+                    [self._messages.topic_outputs[t] for t in topics] + [np.zeros(0, int)]))
         ahead = predictor.next_nowcast(outputs)
         if ahead is not None:
             self.pending = Ahead(predictor, predictor.history.count, t_next, topics, outputs, ahead)
