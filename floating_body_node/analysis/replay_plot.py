@@ -32,6 +32,7 @@ from typing import Sequence, TextIO
 
 import numpy as np
 
+from ..core.waves import measured_spectrum
 from .prediction_skill import HorizonSkill, PredictionSet, Series, at_horizon
 
 __all__ = ["Quantity", "QUANTITIES", "TIME_SERIES", "SECTION_TIME_SERIES", "section_quantity", "SUMMARY_HORIZONS",
@@ -264,13 +265,7 @@ def welch_spectrum(s: Series, segment_s: float = 300.0) -> tuple[np.ndarray, np.
 
     Each segment is detrended linearly first (without station keeping sway has no restoring and drifts).
     """
-    from scipy.signal import welch
-
-    dt = float(np.median(np.diff(s.t_ns))) / NS
-    n = len(s.values)
-    nperseg = int(min(n, max(16, round(segment_s / dt))))
-    f, p = welch(s.values, fs=1.0 / dt, nperseg=nperseg, detrend="linear")
-    return 2 * np.pi * f, p / (2 * np.pi)
+    return measured_spectrum(s.values, float(np.median(np.diff(s.t_ns))) / NS, segment_s, detrend="linear")
 
 
 def spectra_figure(quantities: Sequence[Quantity], truth: dict[str, Series], elevation: Series,

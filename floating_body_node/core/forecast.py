@@ -34,6 +34,7 @@ import numpy as np
 
 from .errors import FloatingBodyError
 from .fine_grid import STENCIL_AHEAD, STENCIL_BACK, interpolation_patterns, lagrange_stencil
+from .waves import measured_spectrum
 
 __all__ = ["ArFit", "ArForecaster", "DirectFit", "DirectForecaster", "same_fit", "CUTOFFS",
            "SCORE_SPAN_S", "LIMIT_STD", "AUX_MIN_SHARE"]
@@ -256,6 +257,9 @@ SCORE_SPAN_S = 600.0
 #: conditional mean, less often).
 LIMIT_STD = 6.0
 
+
+#: The segments of the Welch spectrum a fit measures of its window (:attr:`DirectFit.spectrum`) [s].
+SPECTRUM_SEGMENT_S = 200.0
 
 #: A sensor besides the reference enters a fit if its regressors are known at this share of the fit's
 #: origins and at the latest one (a buoy that stopped or moved leaves the fits at the next refit).
@@ -544,7 +548,7 @@ class DirectForecaster(_CoarseState):
         # directions the chosen candidate amplifies (the sea changed); the most cautious reference-only
         # candidate is used then, and where another sensor's samples are missing
         limit = LIMIT_STD * float(np.sqrt(np.mean(targets[:, -1] ** 2)))
-        spectrum = _spectrum(x, self.dt)
+        spectrum = measured_spectrum(x, self.dt, SPECTRUM_SEGMENT_S)
         last = len(CUTOFFS) - 1
         self._candidates = ([c for fam in families for c in fam], mean, order, int(origins[0]),
                             tuple(slots), p_aux, tuple(aux_means))
@@ -703,14 +707,6 @@ class DirectForecaster(_CoarseState):
     def interpolation_patterns(self, n_fine: int) -> np.ndarray:
         """Return the error of the stencil on the sea's own elevation (:func:`.fine_grid.interpolation_patterns`)."""
         return interpolation_patterns(n_fine, self.q, self.dt, getattr(self.fit_result, "spectrum", None))
-
-
-def _spectrum(x: np.ndarray, dt: float, segment_s: float = 200.0) -> tuple[np.ndarray, np.ndarray]:
-    """(omega [rad/s], one-sided density [m^2 s/rad]) of the record ``x``: Welch's, segments of ``segment_s``."""
-    from scipy.signal import welch
-
-    f, density = welch(np.asarray(x, dtype=float), fs=1.0 / dt, nperseg=min(len(x), int(round(segment_s / dt))))
-    return 2.0 * np.pi * f, density / (2.0 * np.pi)
 
 
 def _square_root(cov: np.ndarray, kept: float = 1e-9) -> np.ndarray:

@@ -52,7 +52,7 @@ from .frequency_domain import extra_damping_vector, rao, roll_radiation_damping_
 from .model import Crane, crane_matrices, load_raos
 from .wave_sensors import along_waves_m, wavenumber
 
-__all__ = ["VesselEstimate", "ModelIdentification", "FitJob"]
+__all__ = ["VesselEstimate", "ModelIdentification", "EstimateJob"]
 
 #: Bounds of the estimated factors (roll damping, roll restoring, wave loads).
 FACTOR_BOUNDS = ((0.2, 10.0), (0.5, 1.5), (0.5, 1.5))
@@ -174,7 +174,7 @@ class ModelIdentification:
         """Fit the factors on the samples up to step ``count``; return the estimate (None: see ``last_failure``)."""
         return self.take(self.start_fit(count, background=False))
 
-    def start_fit(self, count: int, background: bool = True) -> "FitJob":
+    def start_fit(self, count: int, background: bool = True) -> "EstimateJob":
         """
         Start the fit of step ``count`` on a copy of the samples, in a thread (``background``): :meth:`take` it.
 
@@ -183,9 +183,9 @@ class ModelIdentification:
         """
         self._next_fit = count + self.refit_steps
         samples = (list(self._eta), {name: list(q) for name, q in self._meas.items()})
-        return FitJob(self, count, samples, background)
+        return EstimateJob(self, count, samples, background)
 
-    def take(self, job: "FitJob") -> VesselEstimate | None:
+    def take(self, job: "EstimateJob") -> VesselEstimate | None:
         """Wait for a fit and keep its estimate; return it (None, and why in ``last_failure``, if none)."""
         estimate, failure = job.result()
         if estimate is None:
@@ -341,8 +341,8 @@ class ModelIdentification:
                               self._extra_roll(factors[0]), relative, tuple(names), count)
 
 
-class FitJob:
-    """One fit of :class:`ModelIdentification`, in a thread or run at once; :meth:`result` waits for it."""
+class EstimateJob:
+    """One estimate of the vessel's factors (:class:`ModelIdentification`), in a thread or at once."""
 
     def __init__(self, ident: ModelIdentification, count: int, samples, background: bool) -> None:
         self.count = count

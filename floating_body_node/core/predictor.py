@@ -36,7 +36,6 @@ from .prediction_operators import (LIFT_MAP_MIN_BATCH, PredictorOperators, apply
                                    build_operators, lift_forced, lift_route_map)
 from .prediction_state import ArProducts, NextNowcast, Prediction, PredictionInput, PreparedMatrices, StatePoint
 from .sample_history import SampleHistory
-from .sensor_loads import known_product
 from .simulator import Simulator
 
 # the state and lift types are defined in .prediction_state and .lift; they are imported here for
@@ -141,7 +140,7 @@ class Predictor:
         fc = self.forecaster
         self.history = SampleHistory(max(fc.n_history, self.ops.n_known + 1, fc.order * fc.k + 1,
                                          0 if self.loads is None else self.loads.max_span + 1))
-        self._aux = [SampleHistory(self.history.length, np.nan) for _ in self.aux_names]
+        self._aux = [SampleHistory(self.history.length, np.nan, zeroed=True) for _ in self.aux_names]
         self.forecaster.forget()
         self._since_refit = 0
         self._job: FitJob | None = None
@@ -159,8 +158,8 @@ class Predictor:
         if name in self.aux_names:
             return self.aux_names.index(name)
         self.aux_names.append(name)
-        hist = SampleHistory(self.history.length, np.nan)
-        hist.count = self.history.count
+        hist = SampleHistory(self.history.length, np.nan, zeroed=True)
+        hist.count = hist.zeroed.count = self.history.count
         self._aux.append(hist)
         return len(self.aux_names) - 1
 
@@ -179,6 +178,11 @@ class Predictor:
             return ref
         return np.hstack([ref] + [self._aux[slot].coarse(counts, fit.aux_order, fc.k) - m
                                   for slot, m in zip(slots, fit.aux_means)])
+
+    @property
+    def _loads_aux(self) -> list[SampleHistory]:
+        """The other sensors' histories with a sample not known as zero: what their loads' sums read."""
+        return [h.zeroed for h in self._aux]
 
     def _aux_values(self, aux, n: int) -> np.ndarray:
         """``aux`` (n, <= n_slots) as (n_slots, n), NaN where not given."""
@@ -407,7 +411,7 @@ class Predictor:
         force = np.zeros(self.ops.n_inputs)
         force[self.ops.active] = hist.last(self.n_taps) @ self.ops.taps_rev
         if self.loads is not None:
-            force += self.loads.confirmed_at(self.aux_names, self._aux, [hist.count])[0]
+            force += self.loads.confirmed_at(self.aux_names, self._loads_aux, [hist.count])[0]
         self.sim.align(force)
         xi_c = self.sim.xi.copy()                     # xi_c, before the force at c is applied
         y = self.sim.step(force)
@@ -460,7 +464,7 @@ class Predictor:
             for name, rows in zip(self.loads.names, maps):
                 if name in self.aux_names:
                     slot = self.aux_names.index(name)
-                    a += known_product(self._aux[slot].last(len(rows) - 1), rows[:-1])
+                    a += self._aux[slot].zeroed.last(len(rows) - 1) @ rows[:-1]
                     per_slot[slot] += rows[-1]
         return NextNowcast(a, b, ar_slots, per_slot if self._aux else None, terms)
 
@@ -537,7 +541,7 @@ class Predictor:
 
                 forces[:, self.ops.active] = oaconvolve(segment[:, None], self.ops.taps_rev[::-1], mode="valid", axes=0)
             if self.loads is not None:
-                forces += self.loads.confirmed_at(self.aux_names, self._aux, counts[first:])
+                forces += self.loads.confirmed_at(self.aux_names, self._loads_aux, counts[first:])
             xi_before[first:], out[first:] = self.sim.advance(forces)
         # the fits started and taken where the one-sample route would have, and the model at each step
         ar_at = [self._ar] * k_all
@@ -626,10 +630,10 @@ class Predictor:
         if point.motion is not None:
             mean += self.sim.system.c @ point.motion.delta
         if self.loads is not None:
-            mean += self.loads.nowcast_at(self.aux_names, self._aux, [point.count], self._load_maps)[0]
+            mean += self.loads.nowcast_at(self.aux_names, self._loads_aux, [point.count], self._load_maps)[0]
         if not with_std:
             return mean, None
-        std = band_std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast), self._ny)[0]
+        std = band_std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast), mean.size)[0]
         if point.motion is not None:
             std = np.sqrt(std ** 2 + point.motion.variance_now(self.sim.system.c))
         return mean, std
@@ -658,26 +662,22 @@ class Predictor:
         if corrected:
             mean[corrected] += np.array([points[i].motion.delta for i in corrected]) @ self.sim.system.c.T
         if self.loads is not None:
-            mean += self.loads.nowcast_at(self.aux_names, self._aux, counts, self._load_maps)
+            mean += self.loads.nowcast_at(self.aux_names, self._loads_aux, counts, self._load_maps)
         if not with_std:
             return mean, None
-        std = np.array([band_std(p.ar, np.array([self.n_lead]),
-                                 0 if forecasts is None or forecasts[i] is None else len(forecasts[i]), self._ny)[0]
+        std = np.array([band_std(p.ar, np.array([self.n_lead]), 0 if forecasts is None or forecasts[i] is None
+                                 else len(forecasts[i]), mean.shape[1])[0]
                         for i, p in enumerate(points)]).reshape(len(points), -1)
         for i in corrected:
             std[i] = np.sqrt(std[i] ** 2 + points[i].motion.variance_now(self.sim.system.c))
         return mean, std
 
-    @property
-    def _ny(self) -> int:
-        return len(self.sim.system.y0)
-
     def _std_points(self, ar: ArProducts | None, n_forecast: int) -> np.ndarray:
         """Return the bands at the published points (the same for every prediction of one AR fit)."""
         if ar is None:
-            return band_std(None, self.ops.points, n_forecast, self._ny)
+            return band_std(None, self.ops.points, n_forecast, self.sim.system.y0.size)
         if n_forecast not in ar.std_cache:
-            ar.std_cache[n_forecast] = band_std(ar, self.ops.points, n_forecast, self._ny)
+            ar.std_cache[n_forecast] = band_std(ar, self.ops.points, n_forecast, self.sim.system.y0.size)
         return ar.std_cache[n_forecast]
 
     # -- ahead ------------------------------------------------------------------------------------
@@ -786,7 +786,7 @@ class Predictor:
         u = sfft.irfft(spec[:, :, None] * self.ops.taps_spec[None], n1, axis=1, workers=workers)
         u = u[:, n_known - 1:n_known - 1 + n_f]                      # U[c + j], j = 0..n_f-1 (excited)
         if self.loads is not None:                                   # the other sensors' share, at ``counts``
-            u = u + self.loads.horizon_at(self.aux_names, self._aux, counts, n_f, eta_ext, n_known,
+            u = u + self.loads.horizon_at(self.aux_names, self._loads_aux, counts, n_f, eta_ext, n_known,
                                           aux_future)[:, :, self.ops.active]
         xi_now = xi @ self.ops.phi_lead_t + u[:, :n_lead].reshape(n_p, -1) @ self.ops.lead_map_t
         return xi_now, sfft.rfft(u[:, n_lead:], n2, axis=1, workers=workers)

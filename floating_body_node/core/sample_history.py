@@ -23,12 +23,15 @@ class SampleHistory:
     (:meth:`end_positions`).  Before the first sample the buffer holds zeros.
     """
 
-    def __init__(self, length: int, fill: float = 0.0) -> None:
+    def __init__(self, length: int, fill: float = 0.0, zeroed: bool = False) -> None:
         self.length = length
         self.fill = float(fill)
         self._buf = np.full(2 * length, self.fill)
         self._pos = length
         self.count = 0
+        #: the same samples with those not known (NaN) as zeros, kept beside (``zeroed``), else this history:
+        #: what a sum that counts a sample not known as zero reads (the other sensors' loads)
+        self.zeroed: SampleHistory = SampleHistory(length) if zeroed else self
 
     @classmethod
     def of_window(cls, window: np.ndarray, count: int) -> "SampleHistory":
@@ -39,12 +42,14 @@ class SampleHistory:
         hist._pos = hist.length
         hist.count = int(count)
         hist.fill = 0.0
+        hist.zeroed = cls.of_window(np.nan_to_num(window), count) if np.isnan(window).any() else hist
         return hist
 
     def copy(self) -> "SampleHistory":
         """Return an independent copy, with its own buffer."""
         twin = copy.copy(self)
         twin._buf = self._buf.copy()
+        twin.zeroed = twin if self.zeroed is self else self.zeroed.copy()
         return twin
 
     def push(self, value: float) -> None:
@@ -53,6 +58,8 @@ class SampleHistory:
         self._buf[self._pos] = value
         self._pos += 1
         self.count += 1
+        if self.zeroed is not self:
+            self.zeroed.push(value if value == value else 0.0)
 
     def extend(self, values: np.ndarray) -> None:
         k = len(values)
@@ -61,6 +68,8 @@ class SampleHistory:
         self._buf[self._pos:self._pos + k] = values
         self._pos += k
         self.count += k
+        if self.zeroed is not self:
+            self.zeroed.extend(np.nan_to_num(values))
 
     def _make_room(self, k: int) -> None:
         keep = self._buf[self._pos - self.length:self._pos]

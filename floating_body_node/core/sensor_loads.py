@@ -44,8 +44,7 @@ from .excitation import (ExcitationFilter, directional_forces, fine_frequency_gr
 from .wave_sensors import along_waves_m, wavenumber
 from .waves import cos_2s_directions
 
-__all__ = ["known_product", "joint_filters", "SensorLoads", "residual_spectrum", "markov_parameters", "sum_stride",
-           "FILTER_NOISE_FLOOR"]
+__all__ = ["joint_filters", "SensorLoads", "residual_spectrum", "markov_parameters", "sum_stride", "FILTER_NOISE_FLOOR"]
 
 #: The joint filters are made for sensors at least this noisy (their noise variance over the elevation's),
 #: whatever the sensors' own: made for exact sensors, they amplify the error of the sensors' forecasts
@@ -198,7 +197,7 @@ class SensorLoads:
         for j, w in enumerate(windows):
             first, taps = self._taps_reversed[j]
             n_taps = self.filters[j].n_taps
-            out = out + known_product(np.asarray(w)[:, first:n_taps:self.strides[j]], taps)
+            out = out + _known_product(np.asarray(w)[:, first:n_taps:self.strides[j]], taps)
         return out
 
     def over_horizon(self, windows, n_steps: int, reference=None, n_known: int = 0, own=None) -> np.ndarray:
@@ -334,7 +333,7 @@ class SensorLoads:
         for lo in range(0, len(counts), chunk):
             part = counts[lo:lo + chunk]
             for j, rows in enumerate(maps):
-                out[lo:lo + chunk] += known_product(self._windows(j, aux_names, histories, part), rows)
+                out[lo:lo + chunk] += _known_product(self._windows(j, aux_names, histories, part), rows)
         return out
 
     def own_forecasts(self, points, counts, n_future: int, forecasts, aux_names, states_of) -> np.ndarray:
@@ -394,11 +393,9 @@ def _strided(rows: np.ndarray, stride: int) -> tuple[int, np.ndarray]:
     return first, np.ascontiguousarray(stride * rows[first::stride])
 
 
-def known_product(windows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+def _known_product(windows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     """``windows @ matrix``, a sample not known (NaN) counting as zero (copied only for the rows that have one)."""
     out = windows @ matrix
-    if windows.ndim == 1:            # one window: the live nowcast's
-        return out if np.isfinite(out).all() else np.nan_to_num(windows) @ matrix
     bad = ~np.isfinite(out).all(axis=1)
     if bad.any():
         out[bad] = np.nan_to_num(windows[bad]) @ matrix

@@ -47,6 +47,7 @@ __all__ = [
     "jonswap_components",
     "sample",
     "spectral_moments",
+    "measured_spectrum",
 ]
 
 #: Peak-width parameters of the JONSWAP enhancement, below and above the peak (DNV-RP-C205 3.5.5).
@@ -284,6 +285,21 @@ def spectral_moments(omega: npt.ArrayLike, spectrum: npt.ArrayLike) -> SpectralM
         tp = 2.0 * math.pi / w[k] if s[k] > 0.0 and w[k] > 0.0 else math.inf
     return SpectralMoments(m0=m0, m1=m1, m2=m2, hs=4.0 * math.sqrt(m0), tm01=tm01, tz=tz,
                            tp=float(tp))
+
+
+def measured_spectrum(x: npt.ArrayLike, dt: float, segment_s: float, detrend: str = "constant"
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return the one-sided spectral density of a record sampled every ``dt`` [s]: (omega [rad/s], S [unit^2 s/rad]).
+
+    Welch's average over segments of ``segment_s`` (at least 16 samples, at most the record), each
+    detrended (``detrend``: scipy's, "constant" or "linear").
+    """
+    from scipy.signal import welch
+
+    x = np.asarray(x, dtype=float)
+    f, density = welch(x, fs=1.0 / dt, nperseg=int(min(len(x), max(16, round(segment_s / dt)))), detrend=detrend)
+    return 2.0 * np.pi * f, density / (2.0 * np.pi)
 
 
 def _band_fraction(w_lo: float, w_hi: float, hs: float, tp: float, gamma: float) -> float:
