@@ -9,12 +9,32 @@ step of the input, so a run gives the same numbers whichever way it ran.
 
 from __future__ import annotations
 
+import atexit
 import threading
+import weakref
 from typing import Callable, Generic, TypeVar
 
 __all__ = ["Background"]
 
 T = TypeVar("T")
+
+#: How long the interpreter's exit waits for each computation still running [s].
+EXIT_WAIT_S = 10.0
+
+_running: "weakref.WeakSet[threading.Thread]" = weakref.WeakSet()
+
+
+@atexit.register
+def _finish_running() -> None:
+    """
+    Let the computations still running end before the interpreter does.
+
+    Their threads are daemons (a node that stops does not wait for a fit it no longer needs), but one
+    stopped inside scipy's FFT, whose C++ worker pool is torn down at exit, aborts the process
+    ("terminate called without an active exception").
+    """
+    for thread in list(_running):
+        thread.join(EXIT_WAIT_S)
 
 
 class Background(Generic[T]):
@@ -42,6 +62,7 @@ class Background(Generic[T]):
         if background:
             self._thread = threading.Thread(target=run, name=name, daemon=True)
             self._thread.start()
+            _running.add(self._thread)
         elif deferred:
             self._deferred = run
         else:
