@@ -617,26 +617,10 @@ class Predictor:
         """
         Return the outputs at the latest sample time (mean, std), (n_outputs,) each (std None if not asked for).
 
-        The one-point route of :meth:`nowcasts` (the live node's, at every sample).
+        :meth:`nowcasts` of the latest point (the node's where no nowcast was summed ahead, :meth:`next_nowcast`).
         """
-        point = self._point
-        mean = (point.xi @ self.ops.free_now_t + self.history.last(self.ops.n_known) @ self.ops.g_now_known_t
-                + self.sim.system.y0)
-        ar = point.ar
-        if forecast is not None:
-            mean += self._futures([point], self.n_lead, [forecast])[0] @ self.ops.g_now_future.T
-        elif ar is not None:
-            mean += self._states([point.count], ar.fit)[0] @ ar.g_ar.T + ar.g_mean * ar.fit.mean
-        if point.motion is not None:
-            mean += self.sim.system.c @ point.motion.delta
-        if self.loads is not None:
-            mean += self.loads.nowcast_at(self.aux_names, self._loads_aux, [point.count], self._load_maps)[0]
-        if not with_std:
-            return mean, None
-        std = band_std(ar, np.array([self.n_lead]), 0 if forecast is None else len(forecast), mean.size)[0]
-        if point.motion is not None:
-            std = np.sqrt(std ** 2 + point.motion.variance_now(self.sim.system.c))
-        return mean, std
+        mean, std = self.nowcasts([self._point], None if forecast is None else [forecast], with_std)
+        return mean[0], None if std is None else std[0]
 
     def correct(self, motion: MotionCorrection | None) -> None:
         """Set the measured motions' correction of the latest step (:mod:`.motion_filter`); None: none."""
@@ -653,6 +637,7 @@ class Predictor:
         for ar in {id(p.ar): p.ar for p in points if p.ar is not None}.values():
             rows = [i for i, p in enumerate(points) if p.ar is ar and plain[i]]
             if rows:
+                rows = slice(None) if len(rows) == len(points) else rows          # all (one point): a view
                 mean[rows] += self._states(counts[rows], ar.fit) @ ar.g_ar.T + ar.g_mean * ar.fit.mean
         other = [i for i in range(len(points)) if not plain[i]]
         if other:

@@ -94,8 +94,10 @@ class SampleHistory:
     def windows(self, n: int, counts: np.ndarray) -> np.ndarray:
         """Return the last ``n`` samples at each of ``counts`` (len(counts), n), oldest first (a view if contiguous)."""
         ends = self.end_positions(counts)
+        if len(ends) == 1:
+            return self._buf[ends[0] - n:ends[0]][None]                     # one window: a plain view
         step = np.diff(ends)
-        if len(ends) and (len(ends) == 1 or (step[0] > 0 and np.all(step == step[0]))):
+        if len(ends) and step[0] > 0 and np.all(step == step[0]):
             # evenly spaced windows: a strided view of the buffer, no copy
             item = self._buf.strides[0]
             return np.lib.stride_tricks.as_strided(self._buf[ends[0] - n:], (len(ends), n),
