@@ -128,23 +128,31 @@ class NextNowcast:
     The nowcast after the next step, summed before its samples come (:meth:`.predictor.Predictor.next_nowcast`).
 
     With the reference's new sample ``z`` [m] and the other sensors' ``aux`` [m] (by slot, NaN: not
-    known) it is ``a + b z + aux @ per_slot`` (n_o each).  ``per_slot`` (n_slots, n_o), None
-    without other sensors, holds each sensor's newest lag in the forecast's state (of the sensors
-    ``ar_slots`` it reads: each of their samples must be known, else the step takes the forecast's
-    fallback, not summed here) and its loads' newest row (a sample not known counts as zero there,
-    as in the loads' sums).
+    known) it is ``[1, z, aux] @ terms``, ``terms`` = ``[a; b; per_slot]`` (2 + n_slots, n_o): one
+    vector-matrix product when the sample comes.  ``per_slot`` (n_slots, n_o), None without other
+    sensors, holds each sensor's newest lag in the forecast's state (of the sensors ``ar_slots`` it
+    reads: each of their samples must be known, else the step takes the forecast's fallback, not
+    summed here) and its loads' newest row (a sample not known counts as zero there, as in the
+    loads' sums).
     """
 
-    a: np.ndarray
-    b: np.ndarray
+    terms: np.ndarray
     ar_slots: tuple[int, ...] = ()
-    per_slot: np.ndarray | None = None
-    #: ``[a; b; per_slot]`` (2 + n_slots, n_o): the nowcast one vector-matrix product when the sample comes
-    terms: np.ndarray | None = None
 
-    def __post_init__(self) -> None:
-        if self.per_slot is not None and self.terms is None:
-            object.__setattr__(self, "terms", np.vstack([self.a, self.b, self.per_slot]))
+    @property
+    def a(self) -> np.ndarray:
+        """The nowcast with the step's new samples all zero (n_o,)."""
+        return self.terms[0]
+
+    @property
+    def b(self) -> np.ndarray:
+        """The nowcast per metre of the reference's new sample (n_o,)."""
+        return self.terms[1]
+
+    @property
+    def per_slot(self) -> np.ndarray | None:
+        """The nowcast per metre of each other sensor's new sample (n_slots, n_o), None without them."""
+        return self.terms[2:] if len(self.terms) > 2 else None
 
     def at(self, z: float, aux=None) -> np.ndarray | None:
         """
@@ -153,9 +161,9 @@ class NextNowcast:
         None if a sensor the forecast reads has no new sample (the step then takes the forecast's fallback,
         :meth:`.predictor.Predictor.push`).
         """
-        if self.per_slot is None:
+        n_slots = len(self.terms) - 2
+        if not n_slots:
             return self.a + self.b * z
-        n_slots = len(self.per_slot)
         given = [] if aux is None else [float(v) for v in aux][:n_slots]
         given += [math.nan] * (n_slots - len(given))
         if any(not math.isfinite(given[slot]) for slot in self.ar_slots):

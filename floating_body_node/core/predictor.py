@@ -466,7 +466,7 @@ class Predictor:
                     slot = self.aux_names.index(name)
                     a += self._aux[slot].zeroed.last(len(rows) - 1) @ rows[:-1]
                     per_slot[slot] += rows[-1]
-        return NextNowcast(a, b, ar_slots, per_slot if self._aux else None, terms)
+        return NextNowcast(terms, ar_slots)
 
     def _lags_after(self, fit) -> list[tuple[np.ndarray, float, int, int]]:
         """
